@@ -1,0 +1,1 @@
+"""The thin command line: parse, build the config, call the library, turn MftoolError into one line."""

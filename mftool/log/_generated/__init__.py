@@ -1,0 +1,1 @@
+"""Protobuf classes generated from schemas/mftool (see scripts/gen_schemas.py)."""

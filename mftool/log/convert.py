@@ -1,0 +1,175 @@
+"""Conversions between numpy arrays and the protobuf messages on mftool's channels."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.Pose_pb2 import Pose as FoxPose
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from google.protobuf.timestamp_pb2 import Timestamp
+
+from mftool.errors import LogError
+from mftool.geometry import se3
+from mftool.log._generated.common_pb2 import Pose, Vec3
+
+# --- time ---------------------------------------------------------------------------------------------------
+
+
+def stamp(t_ns: int) -> Timestamp:
+    """Integer nanoseconds -> google.protobuf.Timestamp."""
+    return Timestamp(seconds=t_ns // 1_000_000_000, nanos=t_ns % 1_000_000_000)
+
+
+def stamp_ns(ts: Timestamp) -> int:
+    return ts.seconds * 1_000_000_000 + ts.nanos
+
+
+# --- vectors and poses --------------------------------------------------------------------------------------
+
+
+def vec3(p: np.ndarray) -> Vec3:
+    x, y, z = (float(c) for c in np.asarray(p, dtype=float).reshape(3))
+    return Vec3(x=x, y=y, z=z)
+
+
+def from_vec3(v: Vec3) -> np.ndarray:
+    return np.array([v.x, v.y, v.z])
+
+
+def pose(T: np.ndarray) -> Pose:
+    """(4, 4) -> mftool.Pose."""
+    p = se3.to_pq(T)
+    pb = Pose(position=vec3(p[:3]))
+    pb.orientation.x, pb.orientation.y, pb.orientation.z, pb.orientation.w = (float(c) for c in p[3:])
+    return pb
+
+
+def from_pose(pb: Pose | FoxPose) -> np.ndarray:
+    """mftool.Pose or foxglove.Pose -> (4, 4)."""
+    o, q = pb.position, pb.orientation
+    return se3.from_pq(np.array([o.x, o.y, o.z, q.x, q.y, q.z, q.w]))
+
+
+def fox_pose(T: np.ndarray) -> FoxPose:
+    """(4, 4) -> foxglove.Pose."""
+    p = se3.to_pq(T)
+    out = FoxPose()
+    out.position.x, out.position.y, out.position.z = (float(c) for c in p[:3])
+    out.orientation.x, out.orientation.y, out.orientation.z, out.orientation.w = (float(c) for c in p[3:])
+    return out
+
+
+def frame_transform(T_parent_from_child: np.ndarray, parent: str, child: str, t_ns: int) -> FrameTransform:
+    """A Foxglove FrameTransform: the child frame's pose in the parent frame."""
+    p = se3.to_pq(T_parent_from_child)
+    msg = FrameTransform(timestamp=stamp(t_ns), parent_frame_id=parent, child_frame_id=child)
+    msg.translation.x, msg.translation.y, msg.translation.z = (float(c) for c in p[:3])
+    msg.rotation.x, msg.rotation.y, msg.rotation.z, msg.rotation.w = (float(c) for c in p[3:])
+    return msg
+
+
+def from_frame_transform(msg: FrameTransform) -> np.ndarray:
+    """FrameTransform -> T_parent_from_child (4, 4)."""
+    t, q = msg.translation, msg.rotation
+    return se3.from_pq(np.array([t.x, t.y, t.z, q.x, q.y, q.z, q.w]))
+
+
+# --- camera -------------------------------------------------------------------------------------------------
+
+
+def calibration(K: np.ndarray, width: int, height: int, t_ns: int, frame_id: str = "camera") -> CameraCalibration:
+    """Pinhole intrinsics K (3, 3) -> CameraCalibration (no distortion)."""
+    K = np.asarray(K, dtype=float)
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    return CameraCalibration(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        width=width,
+        height=height,
+        distortion_model="plumb_bob",
+        D=[0.0] * 5,
+        K=K.reshape(-1).tolist(),
+        R=np.eye(3).reshape(-1).tolist(),
+        P=P.reshape(-1).tolist(),
+    )
+
+
+def intrinsics(msg: CameraCalibration) -> np.ndarray:
+    """CameraCalibration -> K (3, 3)."""
+    if len(msg.K) != 9:
+        raise LogError("calibration", f"expected 9 values in K, got {len(msg.K)}")
+    return np.array(msg.K, dtype=float).reshape(3, 3)
+
+
+# --- images -------------------------------------------------------------------------------------------------
+
+_RAW_DTYPES = {
+    "rgb8": (np.uint8, 3),
+    "bgr8": (np.uint8, 3),
+    "rgba8": (np.uint8, 4),
+    "mono8": (np.uint8, 1),
+    "16UC1": (np.uint16, 1),
+    "mono16": (np.uint16, 1),
+    "32FC1": (np.float32, 1),
+}
+
+
+def raw_image(img: np.ndarray, encoding: str, t_ns: int, frame_id: str = "camera") -> RawImage:
+    """An (H, W) or (H, W, C) array -> RawImage with ``encoding`` (rgb8, 16UC1, 32FC1, ...)."""
+    dtype, channels = _RAW_DTYPES[encoding]
+    img = np.ascontiguousarray(img, dtype=dtype)
+    h, w = img.shape[:2]
+    return RawImage(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        width=w,
+        height=h,
+        encoding=encoding,
+        step=w * channels * img.itemsize,
+        data=img.tobytes(),
+    )
+
+
+def compressed_image(rgb: np.ndarray, fmt: str, t_ns: int, frame_id: str = "camera", quality: int = 90):
+    """An RGB (H, W, 3) uint8 array -> CompressedImage in ``fmt`` ("jpeg" or "png")."""
+    bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)
+    params = [cv2.IMWRITE_JPEG_QUALITY, quality] if fmt == "jpeg" else [cv2.IMWRITE_PNG_COMPRESSION, 6]
+    ok, buf = cv2.imencode(".jpg" if fmt == "jpeg" else ".png", bgr, params)
+    if not ok:
+        raise LogError("image", f"could not encode a {fmt} image")
+    return CompressedImage(timestamp=stamp(t_ns), frame_id=frame_id, format=fmt, data=buf.tobytes())
+
+
+def decode_image(msg: RawImage | CompressedImage) -> np.ndarray:
+    """RawImage or CompressedImage -> numpy: colour as RGB (H, W, 3) uint8, depth as (H, W) uint16/float32."""
+    if isinstance(msg, CompressedImage):
+        arr = cv2.imdecode(np.frombuffer(msg.data, np.uint8), cv2.IMREAD_UNCHANGED)
+        if arr is None:
+            raise LogError("image", f"could not decode a {msg.format or 'compressed'} image")
+        if arr.ndim == 3:
+            code = cv2.COLOR_BGRA2RGB if arr.shape[2] == 4 else cv2.COLOR_BGR2RGB
+            arr = cv2.cvtColor(arr, code)
+        return arr
+    if msg.encoding not in _RAW_DTYPES:
+        raise LogError("image", f"unsupported RawImage encoding {msg.encoding!r}")
+    dtype, channels = _RAW_DTYPES[msg.encoding]
+    row = msg.width * channels * np.dtype(dtype).itemsize
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise LogError("image", f"RawImage data too short for {msg.width}x{msg.height} {msg.encoding}")
+    buf = np.frombuffer(msg.data, np.uint8)[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row]
+    arr = np.ascontiguousarray(buf).view(dtype).reshape(msg.height, msg.width, channels)
+    if msg.encoding == "bgr8":
+        arr = arr[..., ::-1]
+    return arr[..., 0] if channels == 1 else arr
+
+
+def depth_m(msg: RawImage | CompressedImage) -> np.ndarray:
+    """Depth message -> (H, W) float32 metres, 0 where invalid."""
+    arr = decode_image(msg)
+    if arr.dtype == np.uint16:
+        return arr.astype(np.float32) / 1000.0
+    return np.nan_to_num(arr.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)

@@ -1,0 +1,152 @@
+"""Atomic, deterministic MCAP writing of registry channels, with a provenance metadata record."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from google.protobuf.message import Message as ProtoMessage
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import build_file_descriptor_set
+
+import mftool
+from mftool.errors import InputError, LogError
+from mftool.log.channels import channel_for
+
+PROFILE = "mftool"
+PROVENANCE = "mftool.provenance"
+
+
+@dataclass
+class Provenance:
+    """What made a log: the stage, the resolved parameters and content hashes of its inputs.
+
+    ``wall_time_s`` is recorded only when set (``--record-wall-time``): it differs run to run, and by default
+    the same inputs and parameters must give byte-identical output.
+    """
+
+    stage: str
+    params: dict[str, Any] = field(default_factory=dict)
+    inputs: dict[str, str] = field(default_factory=dict)
+    history: list[dict[str, str]] = field(default_factory=list)
+    wall_time_s: float | None = None
+
+    def to_record(self) -> dict[str, str]:
+        record = {
+            "stage": self.stage,
+            "mftool_version": mftool.__version__,
+            "params": json.dumps(self.params, sort_keys=True, default=str),
+            "inputs": json.dumps(self.inputs, sort_keys=True),
+            "history": json.dumps(self.history, sort_keys=True),
+        }
+        if self.wall_time_s is not None:
+            record["wall_time_s"] = f"{self.wall_time_s:.3f}"
+        return record
+
+
+class LogWriter:
+    """Write registry channels to ``path`` atomically: a temporary file in the same folder, renamed on success.
+
+    An exception inside the ``with`` block removes the temporary file and leaves ``path`` untouched. Time
+    stamps are always explicit, so the same calls give byte-identical files.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, provenance: Provenance | None = None) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"{self.path}: is a folder; give an output file name ending in .mcap")
+        if not self.path.parent.exists():
+            raise InputError(f"{self.path.parent}: output folder does not exist")
+        self.provenance = provenance
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        self._tmp = Path(tmp)
+        self._stream = os.fdopen(fd, "wb")
+        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self._writer.start(profile=PROFILE, library=f"mftool/{mftool.__version__}")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self._closed = False
+
+    def __enter__(self) -> LogWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    def _schema_id(self, name: str, data: bytes) -> int:
+        if name not in self._schemas:
+            self._schemas[name] = self._writer.register_schema(name=name, encoding="protobuf", data=data)
+        return self._schemas[name]
+
+    def _channel_id(self, topic: str, schema_name: str, schema_data: bytes, metadata: dict[str, str]) -> int:
+        key = f"{topic}\0{schema_name}"
+        if key not in self._channels:
+            schema_id = self._schema_id(schema_name, schema_data)
+            self._channels[key] = self._writer.register_channel(
+                topic=topic, message_encoding="protobuf", schema_id=schema_id, metadata=metadata
+            )
+        return self._channels[key]
+
+    def write(self, topic: str, message: ProtoMessage, log_time_ns: int) -> None:
+        """Write one message on a registry topic at ``log_time_ns`` (integer nanoseconds)."""
+        channel = channel_for(topic)
+        if not isinstance(message, channel.types):
+            raise LogError(
+                self.path,
+                f"expected {' or '.join(channel.schema_names)}, got {message.DESCRIPTOR.full_name}",
+                channel=topic,
+            )
+        name = message.DESCRIPTOR.full_name
+        if f"{topic}\0{name}" not in self._channels:
+            data = build_file_descriptor_set(type(message)).SerializeToString(deterministic=True)
+            metadata = {"frame_id": channel.frame_id, "units": channel.units}
+        else:
+            data, metadata = b"", {}
+        self.write_raw(topic, name, data, metadata, message.SerializeToString(deterministic=True), log_time_ns)
+
+    def write_raw(
+        self,
+        topic: str,
+        schema_name: str,
+        schema_data: bytes,
+        metadata: dict[str, str],
+        data: bytes,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+    ) -> None:
+        """Write already-encoded bytes (used to carry input channels through a stage unchanged)."""
+        channel_id = self._channel_id(topic, schema_name, schema_data, metadata)
+        seq = self._sequence.get(channel_id, 0)
+        self._sequence[channel_id] = seq + 1
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        self._writer.add_message(channel_id, log_time=log_time_ns, data=data, publish_time=publish, sequence=seq)
+
+    def close(self) -> None:
+        """Finish the log (summary, indexes, provenance) and move it into place."""
+        if self._closed:
+            return
+        if self.provenance is not None:
+            self._writer.add_metadata(PROVENANCE, self.provenance.to_record())
+        self._writer.finish()
+        self._stream.close()
+        os.replace(self._tmp, self.path)
+        self._closed = True
+
+    def abort(self) -> None:
+        """Drop everything written so far; ``path`` is left as it was."""
+        if self._closed:
+            return
+        self._stream.close()
+        self._tmp.unlink(missing_ok=True)
+        self._closed = True
