@@ -24,7 +24,9 @@ def emit_json(obj: Any) -> None:
 
 def progress(items: Iterable[T], *, desc: str, total: int | None = None, enabled: bool = True) -> Iterator[T]:
     """A progress bar on stderr, shown only when stderr is a terminal."""
-    return iter(tqdm(items, desc=desc, total=total, disable=not (enabled and sys.stderr.isatty()), leave=False))
+    return iter(
+        tqdm(items, desc=desc, total=total, disable=not (enabled and sys.stderr.isatty()), leave=False)
+    )
 
 
 def help_formatter(prog: str) -> argparse.HelpFormatter:

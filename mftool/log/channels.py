@@ -13,7 +13,6 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
-from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.message import Message as ProtoMessage
 
@@ -113,10 +112,14 @@ CHANNELS: tuple[Channel, ...] = (
     _C("/plan/ee_trajectory", (SE3Trajectory,), BASE, "m, s", "plan", "a_t, end-effector poses"),
     _C("/sim/success", (SuccessReport,), "", "see metrics", "sim", "physics success report"),
     _C("/gt/tool_pose", (PoseInFrame,), "camera or base", "m", "sim", "ground truth: tool pose per frame"),
-    _C("/gt/target_pose", (PoseInFrame,), "camera or base", "m", "sim", "ground truth: target pose per frame"),
+    _C(
+        "/gt/target_pose", (PoseInFrame,), "camera or base", "m", "sim", "ground truth: target pose per frame"
+    ),
     _C("/gt/keypoints", (FunctionalKeypoints,), "camera or base", "m", "sim", "ground truth: K per frame"),
     _C("/gt/function_plan", (FunctionPlan,), "", "frame index", "sim", "ground truth: keyframes"),
-    _C("/gt/function_frames", (FunctionFrame,), "camera or base", "m", "sim", "ground truth: function frames"),
+    _C(
+        "/gt/function_frames", (FunctionFrame,), "camera or base", "m", "sim", "ground truth: function frames"
+    ),
     _C("/gt/scene", (SimScene,), "", "m", "sim", "ground truth: objects, shape seeds, layout, settings"),
 )
 

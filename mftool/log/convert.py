@@ -80,7 +80,9 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
 # --- camera -------------------------------------------------------------------------------------------------
 
 
-def calibration(K: np.ndarray, width: int, height: int, t_ns: int, frame_id: str = "camera") -> CameraCalibration:
+def calibration(
+    K: np.ndarray, width: int, height: int, t_ns: int, frame_id: str = "camera"
+) -> CameraCalibration:
     """Pinhole intrinsics K (3, 3) -> CameraCalibration (no distortion)."""
     K = np.asarray(K, dtype=float)
     P = np.zeros((3, 4))

@@ -113,7 +113,9 @@ class LogWriter:
             metadata = {"frame_id": channel.frame_id, "units": channel.units}
         else:
             data, metadata = b"", {}
-        self.write_raw(topic, name, data, metadata, message.SerializeToString(deterministic=True), log_time_ns)
+        self.write_raw(
+            topic, name, data, metadata, message.SerializeToString(deterministic=True), log_time_ns
+        )
 
     def write_raw(
         self,
@@ -130,7 +132,9 @@ class LogWriter:
         seq = self._sequence.get(channel_id, 0)
         self._sequence[channel_id] = seq + 1
         publish = log_time_ns if publish_time_ns is None else publish_time_ns
-        self._writer.add_message(channel_id, log_time=log_time_ns, data=data, publish_time=publish, sequence=seq)
+        self._writer.add_message(
+            channel_id, log_time=log_time_ns, data=data, publish_time=publish, sequence=seq
+        )
 
     def close(self) -> None:
         """Finish the log (summary, indexes, provenance) and move it into place."""
