@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -20,14 +21,16 @@ from mftool.log.channels import channel_for
 
 PROFILE = "mftool"
 PROVENANCE = "mftool.provenance"
+RECORD_WALL_TIME_ENV = "MFTOOL_RECORD_WALL_TIME"
 
 
 @dataclass
 class Provenance:
     """What made a log: the stage, the resolved parameters and content hashes of its inputs.
 
-    ``wall_time_s`` is recorded only when set (``--record-wall-time``): it differs run to run, and by default
-    the same inputs and parameters must give byte-identical output.
+    ``wall_time_s`` (seconds from opening the writer to closing it) is recorded only when the environment sets
+    ``MFTOOL_RECORD_WALL_TIME=1``: it differs run to run, and by default the same inputs and parameters must
+    give byte-identical output.
     """
 
     stage: str
@@ -72,6 +75,7 @@ class LogWriter:
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self._closed = False
+        self._t_open = time.perf_counter()
 
     def __enter__(self) -> LogWriter:
         return self
@@ -141,6 +145,8 @@ class LogWriter:
         if self._closed:
             return
         if self.provenance is not None:
+            if os.environ.get(RECORD_WALL_TIME_ENV) == "1":
+                self.provenance.wall_time_s = time.perf_counter() - self._t_open
             self._writer.add_metadata(PROVENANCE, self.provenance.to_record())
         self._writer.finish()
         self._stream.close()
