@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+import zstandard
 from google.protobuf.message import DecodeError
 from google.protobuf.message import Message as ProtoMessage
 from mcap.exceptions import McapError
@@ -25,6 +26,9 @@ from mftool.log.channels import KNOWN_TYPES
 from mftool.log.writer import PROVENANCE
 
 MAGIC = b"\x89MCAP0\r\n"
+#: What decompressing a damaged chunk raises besides McapError: zstd and lz4 errors, and a MemoryError when a
+#: flipped bit turns a size field into an absurd allocation.
+CORRUPT_DATA_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, RuntimeError, MemoryError)
 RECOVER_HINT = "run `mftool doctor --recover` to salvage the complete messages"
 
 
@@ -94,8 +98,12 @@ class LogReader:
         check_magic(self.path)
         self._fallback = DecoderFactory()
         self._stream: IO[bytes] = self.path.open("rb")
-        self._reader = make_reader(self._stream, validate_crcs=True)
-        self._summary: Summary | None = self._guard(self._reader.get_summary)
+        try:
+            self._reader = make_reader(self._stream, validate_crcs=True)
+            self._summary: Summary | None = self._guard(self._reader.get_summary)
+        except BaseException:
+            self._stream.close()
+            raise
 
     def __enter__(self) -> LogReader:
         return self
@@ -111,7 +119,15 @@ class LogReader:
             return fn()
         except LogError:
             raise
-        except (McapError, ValueError, struct.error, EOFError, KeyError, DecodeError) as exc:
+        except (
+            McapError,
+            ValueError,
+            struct.error,
+            EOFError,
+            KeyError,
+            DecodeError,
+            *CORRUPT_DATA_ERRORS,
+        ) as exc:
             raise LogError(self.path, _describe(exc), channel=channel) from None
 
     @property
@@ -185,6 +201,8 @@ class LogReader:
 
 def _describe(exc: BaseException) -> str:
     name = type(exc).__name__
+    if isinstance(exc, CORRUPT_DATA_ERRORS):
+        return f"corrupt: a chunk does not decompress ({name}: {exc}); {RECOVER_HINT}"
     if name == "CRCValidationError":
         return f"corrupt: CRC check failed ({exc}); {RECOVER_HINT}"
     if isinstance(exc, DecodeError):

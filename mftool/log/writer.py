@@ -52,6 +52,12 @@ class Provenance:
         return record
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 class LogWriter:
     """Write registry channels to ``path`` atomically: a temporary file in the same folder, renamed on success.
 
@@ -140,17 +146,27 @@ class LogWriter:
             channel_id, log_time=log_time_ns, data=data, publish_time=publish, sequence=seq
         )
 
+    def add_metadata(self, name: str, record: dict[str, str]) -> None:
+        """Write a metadata record (``doctor --recover`` carries surviving records over with this)."""
+        self._writer.add_metadata(name, dict(record))
+
     def close(self) -> None:
         """Finish the log (summary, indexes, provenance) and move it into place."""
         if self._closed:
             return
-        if self.provenance is not None:
-            if os.environ.get(RECORD_WALL_TIME_ENV) == "1":
-                self.provenance.wall_time_s = time.perf_counter() - self._t_open
-            self._writer.add_metadata(PROVENANCE, self.provenance.to_record())
-        self._writer.finish()
-        self._stream.close()
-        os.replace(self._tmp, self.path)
+        try:
+            if self.provenance is not None:
+                if os.environ.get(RECORD_WALL_TIME_ENV) == "1":
+                    self.provenance.wall_time_s = time.perf_counter() - self._t_open
+                self._writer.add_metadata(PROVENANCE, self.provenance.to_record())
+            self._writer.finish()
+            self._stream.close()
+            # mkstemp makes the file readable by its owner only; give the log the usual umask permissions.
+            os.chmod(self._tmp, 0o666 & ~_umask())
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
         self._closed = True
 
     def abort(self) -> None:
