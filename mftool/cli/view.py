@@ -1,7 +1,61 @@
-"""Commands: view (being built)."""
+"""Commands: view (a log as a rerun recording)."""
+
+from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from mftool.cli._common import add_json_flag, emit_json, help_formatter
+from mftool.viz import ViewConfig, view_log
+
+VIEW_HELP = """\
+Draw every kind the log holds (images, depth, masks, hands, keypoints, function frames, poses,
+trajectories, reports) into a rerun recording on a `frame` timeline and a `time` timeline
+(seconds since the log's first message). Entity paths are listed in `mftool.viz.rerun_view`.
+Open the result with `rerun OUT.rrd`.
+"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Register this module's commands."""
+    p = sub.add_parser(
+        "view",
+        help="save a log as a rerun recording (.rrd), optionally opening the viewer",
+        description=VIEW_HELP,
+        formatter_class=help_formatter,
+    )
+    p.add_argument("log", type=Path, metavar="LOG", help="the MCAP log to draw")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        metavar="OUT.rrd",
+        help="the recording to write (default: LOG with the suffix .rrd, in LOG's folder)",
+    )
+    p.add_argument(
+        "--spawn",
+        action="store_true",
+        help="also start the rerun viewer and stream the recording to it (needs a display)",
+    )
+    p.add_argument(
+        "--axis-length",
+        type=float,
+        default=ViewConfig.axis_length_m,
+        metavar="M",
+        help="length of drawn pose and function-frame axes, in metres (default: %(default)s)",
+    )
+    add_json_flag(p)
+    p.set_defaults(func=run_view)
+
+
+def run_view(args: argparse.Namespace) -> int:
+    config = ViewConfig(out_path=args.output, spawn=args.spawn, axis_length_m=args.axis_length)
+    result = view_log(args.log, config)
+    if args.json:
+        emit_json(result.to_json())
+        return 0
+    drawn = sum(result.drawn.values())
+    print(f"{result.rrd_path}: {drawn} messages on {len(result.drawn)} topics drawn")
+    for topic, n in result.skipped.items():
+        print(f"  skipped {topic}: {n} messages of a kind not drawn")
+    return 0

@@ -1,0 +1,255 @@
+"""An mftool log as a rerun recording (rerun-sdk 0.41): every kind the log has, drawn on stable entity paths.
+
+Timelines: ``frame`` (sequence) is the index of the message's log time among the log's distinct log times
+(for an imported demo, the video frame index); ``time`` (duration) is seconds since the log's first message.
+
+Entity paths. ``world`` is the robot base frame when the log has /camera/extrinsics, else the camera frame.
+Content in a frame lives under that frame's root: ``world`` (base), ``world/camera`` (camera),
+``world/target`` (target), followed by the topic, e.g. /extract/keypoints in the target frame is
+``world/target/extract/keypoints`` and /gt/tool_pose in the camera frame is ``world/camera/gt/tool_pose``.
+
+=============================================  ================================================================
+entity                                         drawn from
+=============================================  ================================================================
+world/camera                                   /camera/extrinsics: Transform3D + TransformAxes3D (base frame)
+world/camera/image                             /camera/calibration: Pinhole, camera_xyz RDF (OpenCV)
+world/camera/image/color                       /camera/color: EncodedImage (CompressedImage) or Image (RawImage)
+world/camera/image/depth                       /camera/depth: DepthImage, meter 1000 (16UC1 mm) or 1 (32FC1 m)
+world/camera/image/masks/<role>                /masks: SegmentationImage; AnnotationContext on .../masks
+world/camera/image/hand                        /hand/keypoints: the joints' pixels, Points2D with joint names
+world/camera/hand/keypoints[/skeleton]         /hand/keypoints: Points3D with joint names; LineStrips3D
+world/target                                   /extract/target_frame: Transform3D + TransformAxes3D
+<root>/<topic>[/axis]                          FunctionalKeypoints: Points3D p_func, p_grasp, p_center; Arrows3D
+<root>/<topic>                                 FunctionFrame: Arrows3D v, u, n
+<root>/align/function_keyframe/pi_func|pi_init /align/function_keyframe: Arrows3D v, u, n
+<root>/align/candidates/<index>                /align/candidates: Arrows3D v, u, n, green valid, red rejected
+<root>/<topic>                                 PoseInFrame, /plan/grasp: Transform3D + TransformAxes3D
+<root>/<topic>[/keyframes]                     SE3Trajectory: LineStrips3D of positions; Arrows3D at keyframes
+task, sim/success                              /task, /sim/success: TextDocument (Markdown)
+=============================================  ================================================================
+
+Topics of other kinds (function plans, point clouds, the simulator's scene) are counted as skipped.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from tqdm import tqdm
+
+from mftool.errors import ConfigError, InputError
+from mftool.log import convert
+from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
+from mftool.log._generated.function_frame_pb2 import FunctionFrame
+from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
+from mftool.log._generated.grasp_pb2 import GraspPose
+from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
+from mftool.log._generated.object_mask_pb2 import ObjectMask
+from mftool.log._generated.success_pb2 import SuccessReport
+from mftool.log._generated.task_pb2 import Task
+from mftool.log._generated.trajectory_pb2 import SE3Trajectory
+from mftool.log.reader import LogReader, Message, file_sha256
+from mftool.viz import camera, scene
+from mftool.viz.frames import Scene
+
+APPLICATION_ID = "mftool"
+VIEWER_PORT = 9876
+
+Drawer = Callable[[Scene, Message], None]
+
+
+def _name(cls: type) -> str:
+    return cls.DESCRIPTOR.full_name
+
+
+#: (topic, schema name) -> drawer; a topic of None matches the schema on any topic.
+DRAWERS: dict[tuple[str | None, str], Drawer] = {
+    ("/camera/calibration", _name(CameraCalibration)): camera.calibration,
+    ("/camera/extrinsics", _name(FrameTransform)): camera.extrinsics,
+    ("/camera/color", _name(CompressedImage)): camera.color_compressed,
+    ("/camera/color", _name(RawImage)): camera.color_raw,
+    ("/camera/depth", _name(RawImage)): camera.depth,
+    ("/extract/target_frame", _name(FrameTransform)): scene.target_frame,
+    (None, _name(ObjectMask)): camera.mask,
+    (None, _name(HandKeypoints)): camera.hand,
+    (None, _name(FunctionalKeypoints)): scene.keypoints,
+    (None, _name(FunctionFrame)): scene.function_frame,
+    (None, _name(FunctionKeyframe)): scene.function_keyframe,
+    (None, _name(AlignmentCandidate)): scene.candidate,
+    (None, _name(PoseInFrame)): scene.pose,
+    (None, _name(SE3Trajectory)): scene.trajectory,
+    (None, _name(GraspPose)): scene.grasp,
+    (None, _name(SuccessReport)): scene.success,
+    (None, _name(Task)): scene.task,
+}
+
+#: Drawers whose content is 2-D or text only: a log with nothing else gets no 3-D world axes.
+FLAT_DRAWERS = frozenset(
+    {camera.color_compressed, camera.color_raw, camera.depth, camera.mask, scene.success, scene.task}
+)
+
+
+def drawer_for(topic: str, schema_name: str) -> Drawer | None:
+    """The drawer for a message on ``topic`` with ``schema_name``, or None when the kind is not drawn."""
+    return DRAWERS.get((topic, schema_name)) or DRAWERS.get((None, schema_name))
+
+
+@dataclass(frozen=True)
+class ViewConfig:
+    """Options of ``mftool view``.
+
+    ``out_path``: the .rrd to write (None: the log's path with the suffix .rrd). ``spawn``: also stream to a
+    newly started rerun viewer. ``axis_length_m``: length of drawn pose and function-frame axes, metres.
+    """
+
+    out_path: Path | None = None
+    spawn: bool = False
+    axis_length_m: float = 0.05
+    show_progress: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.axis_length_m > 0:
+            raise ConfigError(
+                f"axis_length_m: expected a positive length in metres, got {self.axis_length_m}"
+            )
+
+
+@dataclass
+class ViewResult:
+    """What ``view_log`` wrote: the .rrd, its recording id, and messages drawn and skipped per topic."""
+
+    rrd_path: Path
+    recording_id: str
+    drawn: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "rrd": str(self.rrd_path),
+            "recording_id": self.recording_id,
+            "drawn": self.drawn,
+            "skipped": self.skipped,
+        }
+
+
+def default_rrd_path(log_path: Path) -> Path:
+    """``demo.mcap`` -> ``demo.rrd`` in the same folder."""
+    return log_path.with_suffix(".rrd")
+
+
+def recording_id_for(log_path: Path) -> str:
+    """A recording id fixed by the log's content (a UUID derived from its SHA-256)."""
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"mftool:{file_sha256(log_path)}"))
+
+
+def view_log(log_path: str | os.PathLike[str], config: ViewConfig = ViewConfig()) -> ViewResult:
+    """Draw every message of the log at ``log_path`` into a rerun recording saved as an .rrd file.
+
+    The .rrd is written to a temporary file beside it and renamed when complete. Raises ``LogError`` for an
+    unreadable log and ``InputError`` for an unusable output path or a viewer that cannot start.
+    """
+    log_path = Path(log_path)
+    out = Path(config.out_path) if config.out_path is not None else default_rrd_path(log_path)
+    viewer = _viewer_executable() if config.spawn else None
+    with LogReader(log_path) as reader:
+        if out.resolve() == log_path.resolve():
+            raise InputError(f"{out}: the output would overwrite the input log; choose another -o")
+        if not out.parent.is_dir():
+            raise InputError(f"{out.parent}: output folder does not exist")
+        result = ViewResult(out, recording_id_for(log_path))
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+        os.close(fd)
+        tmp = Path(tmp_name)
+        try:
+            rec = _recording(result.recording_id, tmp, viewer)
+            _draw_all(rec, reader, config, result)
+            rec.flush()
+            rec.disconnect()
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+    return result
+
+
+def _recording(recording_id: str, path: Path, viewer: str | None) -> rr.RecordingStream:
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+    rec.set_log_time_enabled(False)
+    if viewer is None:
+        rec.set_sinks(rr.FileSink(path))
+        return rec
+    try:
+        rr.spawn(port=VIEWER_PORT, connect=False, executable_path=viewer, recording=rec)
+    except RuntimeError as exc:
+        raise InputError(f"cannot start the rerun viewer {viewer}: {str(exc).splitlines()[0]}") from None
+    rec.set_sinks(rr.FileSink(path), rr.GrpcSink(f"rerun+http://127.0.0.1:{VIEWER_PORT}/proxy"))
+    return rec
+
+
+def _viewer_executable() -> str:
+    """The rerun viewer to spawn; an InputError when none is installed or there is no display to show it on."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise InputError(
+            "--spawn: no display to open the rerun viewer on (DISPLAY and WAYLAND_DISPLAY unset)"
+        )
+    beside = Path(sys.executable).parent / "rerun"
+    found = str(beside) if beside.exists() else shutil.which("rerun")
+    if found is None:
+        raise InputError("--spawn: no rerun viewer found (install rerun-sdk, which provides `rerun`)")
+    return found
+
+
+def _draw_all(rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, result: ViewResult) -> None:
+    counts = reader.message_counts()
+    has_extrinsics = "/camera/extrinsics" in counts
+    view = Scene(rec, str(reader.path), config.axis_length_m)
+    if has_extrinsics:
+        first = next(reader.iter_messages("/camera/extrinsics"))
+        view.T_world_from_camera = convert.from_frame_transform(first.proto)
+    setup_done: set[str] = set()
+    t0: int | None = None
+    last_t: int | None = None
+    frame = -1
+    messages = tqdm(
+        reader.iter_messages(),
+        total=sum(counts.values()),
+        desc="view",
+        unit="msg",
+        file=sys.stderr,
+        disable=not (config.show_progress and sys.stderr.isatty()),
+        leave=False,
+    )
+    for msg in messages:
+        t0 = msg.log_time_ns if t0 is None else t0
+        if msg.log_time_ns != last_t:
+            frame, last_t = frame + 1, msg.log_time_ns
+        draw = drawer_for(msg.topic, msg.schema_name)
+        if draw is None:
+            result.skipped[msg.topic] = result.skipped.get(msg.topic, 0) + 1
+            continue
+        if draw not in FLAT_DRAWERS and "world" not in setup_done:
+            coords = rr.ViewCoordinates.RIGHT_HAND_Z_UP if has_extrinsics else rr.ViewCoordinates.RDF
+            rec.log("world", coords, static=True)
+            setup_done.add("world")
+        if draw is camera.mask and "masks" not in setup_done:
+            rec.log(f"{camera.IMAGE}/masks", camera.MASK_ANNOTATIONS, static=True)
+            setup_done.add("masks")
+        rec.set_time("frame", sequence=frame)
+        rec.set_time("time", duration=np.timedelta64(msg.log_time_ns - t0, "ns"))
+        draw(view, msg)
+        result.drawn[msg.topic] = result.drawn.get(msg.topic, 0) + 1
