@@ -1,0 +1,248 @@
+"""Physics checks: execute a plan's end-effector trajectory in MuJoCo and judge the function's outcome.
+
+The success conditions of the paper (appendix A), made measurable:
+
+- pour: the particles in the tool end up in the target container (fraction >= POUR_MIN_FRACTION);
+- cut: the blade touches the target's interaction part from above (contact normal near vertical, edge down);
+- scoop: after lifting, particles rest on the tool above the container's rim (>= SCOOP_MIN_PARTICLES);
+- pound: the bottom of the tool head strikes the nail head (contact onset with the head's face down, at
+  >= POUND_MIN_SPEED_MPS) and drives the nail in (>= POUND_MIN_DEPTH_M);
+- brush: the bristles slide along the target's surface and displace the crumbs (>= BRUSH_MIN_MOVED of them
+  by more than BRUSH_MOVED_M).
+
+The tool is held rigidly at the plan's grasp (``tool_from_ee``); the run is deterministic, so the same scene
+and plan give the same report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mftool.errors import InputError
+from mftool.geometry import se3
+from mftool.log._generated.grasp_pb2 import GraspPose
+from mftool.log._generated.sim_scene_pb2 import SimScene
+from mftool.log._generated.success_pb2 import Metric, SuccessReport
+from mftool.log._generated.trajectory_pb2 import SE3Trajectory
+from mftool.log.convert import from_pose, stamp_ns
+from mftool.sim import assets
+from mftool.sim.physics import PhysicsConfig, World, build_world, cavity, scene_layout
+
+POUR_MIN_FRACTION = 0.5
+SCOOP_MIN_PARTICLES = 3
+POUND_MIN_SPEED_MPS = 0.3
+POUND_MIN_DEPTH_M = 0.002
+BRUSH_MIN_MOVED = 0.3
+BRUSH_MOVED_M = 0.01
+BRUSH_MIN_CONTACT_S = 0.2
+MAX_TILT_DEG = 35.0
+GRASP_TOLERANCE_M = 0.02
+SETTLE_S = 0.5
+
+
+@dataclass
+class _Trace:
+    """What the run observed, step by step, for the judges."""
+
+    contact_s: float = 0.0
+    first_tilt_deg: float = float("nan")
+    from_above: bool = False
+    impacts: list[float] = field(default_factory=list)
+    in_contact: bool = False
+
+
+def ee_samples(traj: SE3Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """An SE3Trajectory -> times (N,) s and poses (N, 4, 4)."""
+    if not traj.points:
+        raise InputError("end-effector trajectory has no points")
+    t = np.array([p.t_s for p in traj.points])
+    if np.any(np.diff(t) <= 0):
+        raise InputError("end-effector trajectory times must increase strictly")
+    return t, np.array([from_pose(p.pose) for p in traj.points])
+
+
+def _pose_at(t_s: np.ndarray, T: np.ndarray, t: float) -> np.ndarray:
+    """Piecewise-geodesic interpolation of the samples at time ``t`` (held before the first and after
+    the last sample)."""
+    i = int(np.searchsorted(t_s, t, side="right")) - 1
+    if i < 0:
+        return T[0]
+    if i >= len(t_s) - 1:
+        return T[-1]
+    s = (t - t_s[i]) / (t_s[i + 1] - t_s[i])
+    return se3.interpolate(T[i], T[i + 1], s)
+
+
+def _tilt_deg(T_base_from_tool: np.ndarray) -> float:
+    """Angle between the tool's up axis (+z) and the world's up, in degrees."""
+    return float(np.degrees(np.arccos(np.clip(T_base_from_tool[2, 2], -1.0, 1.0))))
+
+
+def _observe(world: World, function: str, tr: _Trace, v_func: np.ndarray) -> None:
+    """Record this step's contacts between the tool's and the target's interaction parts."""
+    d = world.data
+    n = d.ncon
+    if function in ("pour", "scoop") or n == 0:
+        return
+    tool_part = world.geoms_of("tool", world.tool_model.interaction_part)
+    if function == "pound":
+        tgt = [g for gs in world.target_geoms.values() for g in gs if world.model.geom_bodyid[g] != 0]
+        tgt = tgt or world.geoms_of("target", world.target_model.interaction_part)
+    else:
+        tgt = world.geoms_of("target", world.target_model.interaction_part)
+    g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+    hit = (np.isin(g1, tool_part) & np.isin(g2, tgt)) | (np.isin(g2, tool_part) & np.isin(g1, tgt))
+    touching = bool(hit.any())
+    if touching:
+        tr.contact_s += world.model.opt.timestep
+        normal_z = np.abs(d.contact.frame[:n, 2][hit])
+        vertical = bool(np.any(normal_z >= np.cos(np.radians(MAX_TILT_DEG))))
+        tilt = _tilt_deg(world.tool_pose())
+        if np.isnan(tr.first_tilt_deg):
+            tr.first_tilt_deg = tilt
+        if vertical and tilt <= MAX_TILT_DEG:
+            tr.from_above = True
+            if function == "pound" and not tr.in_contact:
+                tr.impacts.append(float(-v_func[2]))
+    tr.in_contact = touching
+
+
+def _metric(name: str, value: float, unit: str) -> Metric:
+    return Metric(name=name, value=float(value), unit=unit)
+
+
+def _judge(function: str, world: World, tr: _Trace, p0: np.ndarray) -> tuple[bool, str, list[Metric]]:
+    p = world.particle_positions()
+    if function == "pour":
+        cav = cavity(world.target_model)
+        if cav is None or len(p) == 0:
+            return False, "the target has no container to pour into", []
+        T, r_in, z0, z1 = cav
+        q = se3.apply(se3.inverse(world.T_base_from_target @ T), p)
+        inside = (np.hypot(q[:, 0], q[:, 1]) < r_in) & (q[:, 2] > z0 - 0.005) & (q[:, 2] < z1 + 0.01)
+        frac = float(inside.mean())
+        ok = frac >= POUR_MIN_FRACTION
+        reason = f"{inside.sum()} of {len(p)} particles ({frac:.0%}) ended in the {world.target_model.name}"
+        return (
+            ok,
+            reason,
+            [_metric("transferred_fraction", frac, "1"), _metric("transferred", inside.sum(), "count")],
+        )
+    if function == "scoop":
+        rim_z = float(se3.apply(world.T_base_from_target, world.target_model.keypoints["interaction"])[2])
+        q = se3.apply(se3.inverse(world.tool_pose()), p)
+        on_tool = assets.surface_distance(world.tool_model, q) < 0.012 if len(p) else np.zeros(0, bool)
+        held = on_tool & (p[:, 2] > rim_z + 0.01)
+        ok = int(held.sum()) >= SCOOP_MIN_PARTICLES
+        reason = f"the tool holds {held.sum()} particles above the container after lifting"
+        return (
+            ok,
+            reason,
+            [
+                _metric("held", held.sum(), "count"),
+                _metric("held_fraction", held.mean() if len(p) else 0, "1"),
+            ],
+        )
+    if function == "brush":
+        moved_m = np.hypot(*(p - p0)[:, :2].T) if len(p) else np.zeros(0)
+        frac = float((moved_m > BRUSH_MOVED_M).mean()) if len(p) else 0.0
+        ok = frac >= BRUSH_MIN_MOVED and tr.contact_s >= BRUSH_MIN_CONTACT_S and tr.from_above
+        reason = (
+            f"the bristles touched the surface for {tr.contact_s:.2f} s and moved {frac:.0%} of the crumbs"
+            f" more than {BRUSH_MOVED_M * 100:.0f} cm"
+        )
+        metrics = [
+            _metric("moved_fraction", frac, "1"),
+            _metric("mean_displacement", float(moved_m.mean()) if len(p) else 0.0, "m"),
+            _metric("surface_contact", tr.contact_s, "s"),
+        ]
+        return ok, reason, metrics
+    if function == "cut":
+        reason = (
+            "the blade touched the target from above, edge down"
+            if tr.from_above
+            else (
+                "the blade never touched the target"
+                if tr.contact_s == 0
+                else "the blade touched the target but not edge-down from above"
+            )
+        )
+        return (
+            tr.from_above,
+            reason,
+            [
+                _metric("blade_contact", tr.contact_s, "s"),
+                _metric("tilt_at_contact", tr.first_tilt_deg, "deg"),
+            ],
+        )
+    depth = world.nail_depth_m()
+    speed = max(tr.impacts, default=0.0)
+    ok = speed >= POUND_MIN_SPEED_MPS and depth >= POUND_MIN_DEPTH_M
+    reason = f"{len(tr.impacts)} strikes on the nail head with the head's face (fastest {speed:.2f} m/s) drove it {depth * 1000:.1f} mm"
+    metrics = [
+        _metric("strikes", len(tr.impacts), "count"),
+        _metric("impact_speed", speed, "m/s"),
+        _metric("nail_displacement", depth, "m"),
+    ]
+    return ok, reason, metrics
+
+
+def check(
+    function: str,
+    scene: SimScene,
+    grasp: GraspPose,
+    ee_traj: SE3Trajectory,
+    *,
+    config: PhysicsConfig | None = None,
+) -> SuccessReport:
+    """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded at
+    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``. Deterministic."""
+    config = config or PhysicsConfig()
+    tool, target, T_tool0, T_target = scene_layout(scene)
+    t_s, T_ee = ee_samples(ee_traj)
+    T_tool_from_ee = from_pose(grasp.tool_from_ee)
+    T_held0 = T_ee[0] @ se3.inverse(T_tool_from_ee)
+    offset_m = float(np.linalg.norm(T_held0[:3, 3] - T_tool0[:3, 3]))
+    report = SuccessReport(timestamp=scene.timestamp, function=function, tool=tool.name, target=target.name)
+    report.checker = f"mftool.sim.checks (MuJoCo {mujoco.__version__}, dt {config.dt_s} s)"
+    if offset_m > GRASP_TOLERANCE_M:
+        report.reason = (
+            f"the plan's first end-effector pose holds the tool {offset_m * 100:.1f} cm from where it lies"
+        )
+        report.metrics.append(_metric("grasp_offset", offset_m, "m"))
+        return report
+    world = build_world(function, tool, target, T_held0, T_target, T_ee[0], config)
+    p0 = world.particle_positions()
+    f = tool.keypoints["function"]
+    tr = _Trace()
+    dt = world.model.opt.timestep
+    steps = int(np.ceil((t_s[-1] - t_s[0] + SETTLE_S) / dt))
+    p_prev, v_prev = se3.apply(world.tool_pose(), f), np.zeros(3)
+    for k in range(steps):
+        world.set_ee(_pose_at(t_s, T_ee, t_s[0] + (k + 1) * dt))
+        mujoco.mj_step(world.model, world.data)
+        _observe(world, function, tr, v_prev)  # the speed before this step: pre-impact
+        p_func = se3.apply(world.tool_pose(), f)
+        p_prev, v_prev = p_func, (p_func - p_prev) / dt
+    ok, reason, metrics = _judge(function, world, tr, p0)
+    report.success = ok
+    report.reason = reason[0].upper() + reason[1:] + "."
+    report.metrics.extend([*metrics, _metric("grasp_offset", offset_m, "m")])
+    return report
+
+
+def report_dict(report: SuccessReport) -> dict:
+    """A SuccessReport as a plain dict (for --json): success is a boolean; metrics by name."""
+    return {
+        "function": report.function,
+        "tool": report.tool,
+        "target": report.target,
+        "success": bool(report.success),
+        "reason": report.reason,
+        "metrics": {m.name: {"value": m.value, "unit": m.unit} for m in report.metrics},
+        "checker": report.checker,
+        "t_ns": stamp_ns(report.timestamp),
+    }

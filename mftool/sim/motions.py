@@ -1,0 +1,221 @@
+"""Scripted function motions: how a tool moves to use its function on a target, for all five functions.
+
+A motion is a chain of keyframe poses joined by minimum-jerk segments. Each keyframe fixes the tool's
+rotation and the world position of its function point p_func; between keyframes p_func moves on a straight
+line and the rotation on the geodesic, both with the same minimum-jerk time law, so a tilt pivots about
+p_func (a mug pours over its lip, a knife saws along its edge). Keyframes are placed from the tool's
+keypoints and the target's "interaction" keypoint only, so the same script drives every tool of a function.
+
+The holding orientation faces the tool's long axis (+x, handle toward the functional end) horizontally from
+the tool's start toward the target, with the tool's +z up. Each function then adds its own tilt about the
+tool's side axis (+y; a positive angle lowers the functional end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mftool.geometry import se3, so3
+
+FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
+PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
+UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A tool trajectory in the world frame, one sample per frame.
+
+    ``t_s`` (N,) seconds from the first frame; ``T_world_from_tool`` (N, 4, 4); ``phase`` (N,) labels from
+    PHASES; ``keyframes`` maps "t_0", "t_g", "t_f", "t_end" to frame indices (t_0 < t_g < t_f < t_end).
+    """
+
+    t_s: np.ndarray
+    T_world_from_tool: np.ndarray
+    phase: tuple[str, ...]
+    keyframes: dict[str, int]
+
+
+@dataclass(frozen=True)
+class _Key:
+    """The pose reached at the end of a segment: tool rotation R (3, 3) and p_func in the world (3,)."""
+
+    R: np.ndarray
+    p: np.ndarray
+    dur_s: float
+    phase: str
+    label: str | None = None
+
+
+@dataclass
+class _Script:
+    """Keyframes in order, starting from the tool's start pose."""
+
+    R0: np.ndarray
+    p0: np.ndarray
+    keys: list[_Key] = field(default_factory=list)
+
+    @property
+    def R(self) -> np.ndarray:
+        return self.keys[-1].R if self.keys else self.R0
+
+    @property
+    def p(self) -> np.ndarray:
+        return self.keys[-1].p if self.keys else self.p0
+
+    def to(self, R: np.ndarray, p: np.ndarray, dur_s: float, phase: str, label: str | None = None) -> None:
+        self.keys.append(_Key(np.asarray(R, dtype=float), np.asarray(p, dtype=float), dur_s, phase, label))
+
+    def hold(self, dur_s: float, phase: str, label: str | None = None) -> None:
+        self.to(self.R, self.p, dur_s, phase, label)
+
+
+def min_jerk(tau: np.ndarray) -> np.ndarray:
+    """Minimum-jerk time law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 for tau in [0, 1], shape preserved."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def tilt(R: np.ndarray, angle_rad: float) -> np.ndarray:
+    """``R`` (3, 3) rotated about its own side axis (+y): a positive angle lowers the tool's +x end."""
+    return R @ so3.exp(np.array([0.0, angle_rad, 0.0]))
+
+
+def holding_rotation(heading: np.ndarray) -> np.ndarray:
+    """Tool rotation (3, 3) with +x along the horizontal ``heading`` (3,) and +z up."""
+    h = np.array([heading[0], heading[1], 0.0])
+    n = np.linalg.norm(h)
+    h = np.array([1.0, 0.0, 0.0]) if n < 1e-9 else h / n
+    return np.stack([h, np.cross(UP, h), UP], axis=-1)
+
+
+def _sample(script: _Script, fps: float, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str], dict]:
+    """Sample the script at ``fps``: times (N,), tool poses (N, 4, 4), phases and labelled frame indices."""
+    Rs, ps, phases, labels = [script.R0], [script.p0], [script.keys[0].phase], {}
+    R_prev, p_prev = script.R0, script.p0
+    for key in script.keys:
+        n = max(1, round(key.dur_s * fps))
+        w = so3.log(R_prev.T @ key.R)
+        for s in min_jerk(np.arange(1, n + 1) / n):
+            Rs.append(R_prev @ so3.exp(s * w))
+            ps.append(p_prev + s * (key.p - p_prev))
+            phases.append(key.phase)
+        if key.label is not None:
+            labels[key.label] = len(ps) - 1
+        R_prev, p_prev = key.R, key.p
+    R, p = np.array(Rs), np.array(ps)
+    T = se3.make(R, p - np.einsum("nij,j->ni", R, f))
+    return np.arange(len(ps)) / fps, T, phases, labels
+
+
+def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float = 1.2) -> float:
+    """A seeded factor for human-like variation (1.0 for the robot, which repeats exactly)."""
+    return float(rng.uniform(lo, hi)) if human else 1.0
+
+
+def _function_keys(
+    function: str, s: _Script, R_hold: np.ndarray, p_goal: np.ndarray, var: dict[str, float], speed: float
+) -> None:
+    """Append the function's keyframes (transport end, function, retreat) to ``s``; p_goal is the target's
+    interaction point in the world (3,)."""
+    h = R_hold[:, 0]
+    if function == "pour":
+        # Lip over the bowl, tilt 90-120 degrees about the side axis, hold while it empties, tilt back.
+        p_pour = p_goal + UP * 0.06 * var["height"]
+        s.to(R_hold, p_pour + UP * 0.05, 1.0 * speed, "transport")
+        s.to(R_hold, p_pour, 0.5 * speed, "transport")
+        s.to(tilt(R_hold, np.deg2rad(105.0 * var["angle"])), p_pour, 1.0 * speed, "function", "t_f")
+        s.hold(0.8 * speed, "function")
+        s.to(R_hold, p_pour, 0.8 * speed, "function")
+        s.to(R_hold, p_pour + UP * 0.10, 0.7 * speed, "retreat")
+    elif function == "cut":
+        # Edge down onto the block from above, press in a few millimetres, a short saw stroke, lift off.
+        stroke = 0.03 * var["amplitude"]
+        s.to(R_hold, p_goal + UP * 0.08, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal + UP * 0.01, 0.6 * speed, "transport")
+        s.to(R_hold, p_goal - UP * 0.004, 0.4 * speed, "function", "t_f")
+        s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
+        s.to(R_hold, s.p - 2 * h * stroke, 0.6 * speed, "function")
+        s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
+        s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
+    elif function == "scoop":
+        # Tip down into the particles, push forward while rotating level, lift level out of the container.
+        R_dip = tilt(R_hold, np.deg2rad(40.0 * var["angle"]))
+        s.to(R_dip, p_goal + UP * 0.10 - h * 0.02, 1.0 * speed, "transport")
+        s.to(R_dip, p_goal - h * 0.02, 0.7 * speed, "function", "t_f")
+        s.to(R_hold, p_goal + h * 0.02 + UP * 0.01, 0.8 * speed, "function")
+        s.to(R_hold, p_goal + h * 0.02 + UP * 0.16, 1.0 * speed, "function")
+        s.hold(0.5 * speed, "retreat")
+    elif function == "brush":
+        # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
+        stroke = 0.05 * var["amplitude"]
+        start = p_goal - h * stroke
+        s.to(R_hold, start + UP * 0.06, 1.0 * speed, "transport")
+        s.to(R_hold, start - UP * 0.003, 0.5 * speed, "function", "t_f")
+        s.to(R_hold, p_goal + h * stroke * 0.6 - UP * 0.003, 0.6 * speed, "function")
+        s.to(R_hold, p_goal - h * stroke * 0.2 - UP * 0.003, 0.4 * speed, "function")
+        s.to(R_hold, p_goal + h * stroke * 1.4 - UP * 0.003, 0.7 * speed, "function")
+        s.to(R_hold, s.p + UP * 0.08, 0.6 * speed, "retreat")
+    elif function == "pound":
+        # Raise the head and strike the nail head with the striking face, three times, driving it in.
+        R_up = tilt(R_hold, -np.deg2rad(30.0 * var["angle"]))
+        s.to(R_hold, p_goal + UP * 0.08, 1.0 * speed, "transport")
+        for i in range(3):
+            s.to(R_up, p_goal + UP * 0.12 * var["height"], 0.35 * speed, "function")
+            s.to(R_hold, p_goal - UP * (0.01 + 0.006 * i), 0.12, "function", "t_f" if i == 0 else None)
+            s.hold(0.1, "function")
+        s.to(R_hold, p_goal + UP * 0.10, 0.6 * speed, "retreat")
+    else:
+        raise ValueError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
+
+
+def function_motion(
+    function: str,
+    tool,
+    target,
+    T_world_from_tool0: np.ndarray,
+    T_world_from_target: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    fps: float,
+    human: bool,
+) -> Motion:
+    """The tool's motion for ``function`` on ``target``, sampled at ``fps`` frames per second.
+
+    ``tool`` and ``target`` are mftool.sim.assets.ObjectModel; poses are (4, 4) in the world frame (table top
+    z = 0). ``human=True`` gives demo timing: the tool rests while a hand reaches and grasps it (phases rest,
+    approach, grasp), then transport, function, retreat back to its start pose; timing, heights, angles and
+    stroke lengths vary with ``rng``. ``human=False`` gives the oracle's robot path: it starts at the grasp
+    (a short grasp phase), with fixed timing, so the same inputs give the same motion.
+    """
+    if function not in FUNCTIONS:
+        raise ValueError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
+    T0 = np.asarray(T_world_from_tool0, dtype=float)
+    f = np.asarray(tool.keypoints["function"], dtype=float)
+    p_goal = se3.apply(np.asarray(T_world_from_target, dtype=float), target.keypoints["interaction"])
+    R0, p0 = T0[:3, :3], se3.apply(T0, f)
+    var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
+    speed = _jitter(rng, human) * (1.0 if human else 0.8)
+
+    s = _Script(R0, p0)
+    if human:
+        s.hold(_jitter(rng, human, 0.3, 0.6), "rest")
+        s.hold(_jitter(rng, human, 0.9, 1.4), "approach")
+        s.hold(_jitter(rng, human, 0.3, 0.5), "grasp", "t_g")
+    else:
+        s.hold(0.3, "grasp", "t_g")
+    R_hold = holding_rotation(p_goal - p0)
+    lift = UP * 0.12 * var["height"]
+    s.to(R0, p0 + lift, 0.6 * speed, "transport")
+    s.to(R_hold, p_goal + lift + UP * 0.06, 1.2 * speed, "transport")
+    _function_keys(function, s, R_hold, p_goal, var, speed)
+    if human:
+        s.to(R0, p0 + lift, 1.2 * speed, "retreat")
+        s.to(R0, p0, 0.6 * speed, "retreat")
+        s.hold(_jitter(rng, human, 0.4, 0.8), "retreat")
+
+    t_s, T, phases, labels = _sample(s, fps, f)
+    keyframes = {"t_0": 0, "t_g": labels["t_g"], "t_f": labels["t_f"], "t_end": len(t_s) - 1}
+    return Motion(t_s, T, tuple(phases), keyframes)

@@ -1,0 +1,201 @@
+"""The scripted expert (`mftool sim oracle`): a plan from a scene's ground truth, the upper bound of any planner.
+
+It reads only /gt/scene, rebuilds the tool and the target from their names and shape seeds, runs the
+function's robot motion (mftool.sim.motions, ``human=False``) from the tool's pose, and holds the tool at
+its grasp point: the end effector approaches along the tool's -up axis (from above, as held), fingers
+closing across the handle along the tool's side axis, origin on the handle's centre line. Same scene, same
+plan, byte for byte.
+
+``perturb`` makes the negative controls used by tests and the sweep: the same plan shifted 5 cm sideways,
+never tilted, or stopping 5 cm short of the function keyframe.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from mftool.errors import InputError
+from mftool.geometry import se3
+from mftool.geometry.function_frame import function_frame
+from mftool.log._generated.grasp_pb2 import GraspPose
+from mftool.log._generated.sim_scene_pb2 import SimScene
+from mftool.log._generated.trajectory_pb2 import SE3Trajectory
+from mftool.log.convert import pose, stamp
+from mftool.log.reader import LogReader, file_sha256
+from mftool.log.writer import LogWriter, Provenance
+from mftool.sim.assets import ObjectModel
+from mftool.sim.motions import function_motion, min_jerk
+from mftool.sim.physics import scene_layout
+
+PLAN_FPS = 50.0
+PERTURBATIONS = ("shift", "untilted", "short")
+SHIFT_M = 0.05
+SHORT_M = 0.05
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A robot plan in the base frame: ``t_s`` (N,) s, ``T_base_from_ee`` (N, 4, 4), the rigid hold
+    ``T_tool_from_ee`` (4, 4) and gripper opening ``width_m``, keyframe indices "t_0", "t_g", "t_f", and the
+    tool's function frames Pi_R^t in the target frame ``T_target_from_func`` (N, 4, 4)."""
+
+    t_s: np.ndarray
+    T_base_from_ee: np.ndarray
+    T_tool_from_ee: np.ndarray
+    width_m: float
+    keyframes: dict[str, int]
+    T_target_from_func: np.ndarray
+
+
+def grasp_hold(tool: ObjectModel) -> tuple[np.ndarray, float]:
+    """T_tool_from_ee (4, 4) for a grasp at the tool's grasp point, and the handle width across the
+    fingers (m). EE +z (approach) = tool -z, EE +y (closing) = tool +y, origin on the handle's centre line
+    nearest p_grasp."""
+    part = tool.part(tool.handle_part)
+    T = part.T_obj_from_part
+    q = se3.apply(se3.inverse(T), tool.keypoints["grasp"])
+    if part.shape in ("cylinder", "capsule", "tube", "ring"):
+        centre = np.array(
+            [0.0, 0.0, np.clip(q[2], -part.size[-2 if part.shape == "tube" else 1], part.size[1])]
+        )
+        half = np.array([part.size[0]] * 3)
+    elif part.shape == "box":
+        half = np.array(part.size[:3])
+        centre = np.where(half == half.max(), q, 0.0)
+    else:
+        half, centre = np.full(3, part.size[0] if part.size else 0.01), np.zeros(3)
+    origin = se3.apply(T, centre)
+    width = 2.0 * float(np.abs(T[1, :3]) @ half)
+    R = np.stack([np.cross([0.0, 1.0, 0.0], [0.0, 0.0, -1.0]), [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]], axis=-1)
+    return se3.make(R, origin), width
+
+
+def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
+    """The expert plan for ``scene`` (a /gt/scene message in the base frame)."""
+    tool, target, T_tool0, T_target = scene_layout(scene)
+    motion = function_motion(
+        scene.function, tool, target, T_tool0, T_target, rng=np.random.default_rng(0), fps=fps, human=False
+    )
+    T_tool_from_ee, width = grasp_hold(tool)
+    K = tool.keypoints
+    Pi = function_frame(K["function"], K["grasp"], K["center"]).T
+    return Plan(
+        t_s=motion.t_s,
+        T_base_from_ee=motion.T_world_from_tool @ T_tool_from_ee,
+        T_tool_from_ee=T_tool_from_ee,
+        width_m=width,
+        keyframes={k: motion.keyframes[k] for k in ("t_0", "t_g", "t_f")},
+        T_target_from_func=se3.inverse(T_target) @ motion.T_world_from_tool @ Pi,
+    )
+
+
+def perturb(plan: Plan, kind: str) -> Plan:
+    """A negative control from ``plan``: "shift" moves the tool 5 cm sideways (horizontally across its long
+    axis at t_f, ramped in after the grasp); "untilted" keeps the end effector's starting orientation
+    throughout; "short" stops and holds where the function point first comes within 5 cm of its t_f
+    position."""
+    T = plan.T_base_from_ee.copy()
+    n, t_g, t_f = len(T), plan.keyframes["t_g"], plan.keyframes["t_f"]
+    if kind == "shift":
+        R_tool = T[t_f, :3, :3] @ plan.T_tool_from_ee[:3, :3].T
+        side = np.array([R_tool[0, 1], R_tool[1, 1], 0.0])
+        side /= np.linalg.norm(side)
+        ramp = min_jerk((np.arange(n) - t_g) / max(1, (t_f - t_g) // 2))
+        T[:, :3, 3] += SHIFT_M * ramp[:, None] * side
+    elif kind == "untilted":
+        T[:, :3, :3] = T[0, :3, :3]
+    elif kind == "short":
+        p_f = plan.T_target_from_func[:, :3, 3]  # distances do not depend on the frame
+        near = np.flatnonzero(np.linalg.norm(p_f - p_f[t_f], axis=1) <= SHORT_M)
+        stop = int(near[near > t_g][0])
+        T[stop:] = T[stop]
+    else:
+        raise InputError(f"unknown perturbation {kind!r}; known: {', '.join(PERTURBATIONS)}")
+    return replace(plan, T_base_from_ee=T)
+
+
+def grasp_message(plan: Plan, t_ns: int) -> GraspPose:
+    """/plan/grasp: the end-effector pose at the grasp (base frame) and the rigid hold."""
+    g = plan.keyframes["t_g"]
+    return GraspPose(
+        timestamp=stamp(t_ns),
+        frame_id="base",
+        ee_pose=pose(plan.T_base_from_ee[g]),
+        tool_from_ee=pose(plan.T_tool_from_ee),
+        width_m=plan.width_m,
+        score=1.0,
+    )
+
+
+def trajectory_message(
+    t_s: np.ndarray, T: np.ndarray, keyframes: dict[str, int], frame_id: str, body: str, t_ns: int
+) -> SE3Trajectory:
+    """An SE3Trajectory from times (N,) and poses (N, 4, 4)."""
+    msg = SE3Trajectory(timestamp=stamp(t_ns), frame_id=frame_id, body=body)
+    for i, (t, Ti) in enumerate(zip(t_s, T, strict=True)):
+        msg.points.add(t_s=float(t), pose=pose(Ti), frame_index=i)
+    msg.keyframes.extend([keyframes["t_0"], keyframes["t_g"], keyframes["t_f"]])
+    return msg
+
+
+def read_scene(path: str | os.PathLike[str]) -> tuple[SimScene, int]:
+    """The /gt/scene message of a scene log and its log time (ns)."""
+    with LogReader(path) as r:
+        msg = r.read("/gt/scene")[0]
+    if msg.proto.frame_id != "base":
+        raise InputError(
+            f"{path}: /gt/scene is in frame {msg.proto.frame_id!r}; the oracle needs a robot scene (base)"
+        )
+    return msg.proto, msg.log_time_ns
+
+
+def write_plan(
+    scene_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    plan: Plan,
+    t_ns: int,
+    *,
+    stage: str,
+    params: dict,
+) -> None:
+    """Write ``plan`` to ``out_path`` with every channel of the scene log carried through unchanged."""
+    prov = Provenance(stage=stage, params=params, inputs={Path(scene_path).name: file_sha256(scene_path)})
+    with LogReader(scene_path) as r, LogWriter(out_path, provenance=prov) as w:
+        for m in r.iter_raw():
+            if not m.channel.topic.startswith("/plan/"):
+                w.write_raw(
+                    m.channel.topic,
+                    m.schema.name if m.schema else "",
+                    m.schema.data if m.schema else b"",
+                    dict(m.channel.metadata),
+                    m.data,
+                    m.log_time_ns,
+                    m.publish_time_ns,
+                )
+        w.write("/plan/grasp", grasp_message(plan, t_ns), t_ns)
+        w.write(
+            "/plan/ee_trajectory",
+            trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", t_ns),
+            t_ns,
+        )
+        w.write(
+            "/plan/tool_trajectory",
+            trajectory_message(
+                plan.t_s, plan.T_target_from_func, plan.keyframes, "target", "tool_function_frame", t_ns
+            ),
+            t_ns,
+        )
+
+
+def write_oracle(
+    scene_path: str | os.PathLike[str], out_path: str | os.PathLike[str], *, fps: float = PLAN_FPS
+) -> Plan:
+    """`mftool sim oracle SCENE -o PLAN`: plan from the scene's ground truth and write the plan log."""
+    scene, t_ns = read_scene(scene_path)
+    plan = oracle_plan(scene, fps=fps)
+    write_plan(scene_path, out_path, plan, t_ns, stage="sim.oracle", params={"fps": fps})
+    return plan

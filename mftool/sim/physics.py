@@ -1,0 +1,287 @@
+"""The MuJoCo world of a physics check: table, target, held tool, and the function's particles or nail.
+
+The target stands still on the table (its geoms are fixed to the world), except a pound target's nail,
+which sits on a vertical slide joint with a stiff spring that yields plastically (``springyield``), so a
+strike drives it in and a miss leaves it. The tool is a free body of realistic mass with gravity
+compensation, welded to a mocap body that follows the end effector; contacts therefore see the tool's
+real velocity. Particles are small free spheres: in the tool for pour, in the container for scoop,
+crumbs (small boxes) on the plate for brush. Settings follow the measured ones (CG solver,
+implicitfast, pyramidal cone, contact time constant 2 dt).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mftool.errors import InputError
+from mftool.geometry import se3, so3
+from mftool.log._generated.sim_scene_pb2 import SimScene
+from mftool.log.convert import from_pose
+from mftool.sim.assets import Geom, ObjectModel, Part, build, physics_geoms
+
+#: Particle setup per function: (count, radius m, mass kg).
+PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (120, 0.0045, 0.001), "brush": (40, 0.003, 0.0003)}
+NAIL_STIFFNESS_N_PER_M = 4000.0
+NAIL_YIELD_N = 15.0
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Simulation settings. ``dt_s`` time step (s; 0.004 is enough for fast tests); ``particles`` overrides
+    the particle count (None = the function's default); ``seed`` jitters particle start positions."""
+
+    dt_s: float = 0.002
+    particles: int | None = None
+    seed: int = 0
+
+
+@dataclass
+class World:
+    """A built simulation: the model, its data, and the ids a check needs."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    tool_body: int
+    mocap: int
+    tool_geoms: dict[str, list[int]]
+    target_geoms: dict[str, list[int]]
+    particle_bodies: np.ndarray
+    particle_geoms: np.ndarray
+    nail_joint: int
+    T_base_from_target: np.ndarray
+    tool_model: ObjectModel
+    target_model: ObjectModel
+
+    def set_ee(self, T_base_from_ee: np.ndarray) -> None:
+        """Move the mocap end effector to ``T_base_from_ee`` (4, 4)."""
+        self.data.mocap_pos[self.mocap] = T_base_from_ee[:3, 3]
+        self.data.mocap_quat[self.mocap] = _wxyz(T_base_from_ee[:3, :3])
+
+    def tool_pose(self) -> np.ndarray:
+        """T_base_from_tool (4, 4) now."""
+        return se3.make(self.data.xmat[self.tool_body].reshape(3, 3), self.data.xpos[self.tool_body])
+
+    def particle_positions(self) -> np.ndarray:
+        """(P, 3) particle centres in the base frame."""
+        return self.data.xpos[self.particle_bodies].copy()
+
+    def nail_depth_m(self) -> float:
+        """How far the nail has been driven down (m); 0 without a nail."""
+        if self.nail_joint < 0:
+            return 0.0
+        return float(-self.data.qpos[self.model.jnt_qposadr[self.nail_joint]])
+
+    def geoms_of(self, role: str, part: str) -> list[int]:
+        """Geom ids of ``part`` of the tool or the target."""
+        return (self.tool_geoms if role == "tool" else self.target_geoms).get(part, [])
+
+
+def _wxyz(R: np.ndarray) -> np.ndarray:
+    x, y, z, w = so3.to_quat(R)
+    return np.array([w, x, y, z])
+
+
+def _fmt(values: np.ndarray | tuple[float, ...]) -> str:
+    return " ".join(f"{float(v):.9g}" for v in np.asarray(values, dtype=float).reshape(-1))
+
+
+def _pose_attr(T: np.ndarray) -> str:
+    return f'pos="{_fmt(T[:3, 3])}" quat="{_fmt(_wxyz(T[:3, :3]))}"'
+
+
+def _geom_volume(g: Geom) -> float:
+    s = g.size
+    if g.shape == "box":
+        return 8 * s[0] * s[1] * s[2]
+    if g.shape == "cylinder":
+        return np.pi * s[0] ** 2 * 2 * s[1]
+    if g.shape == "capsule":
+        return np.pi * s[0] ** 2 * 2 * s[1] + 4 / 3 * np.pi * s[0] ** 3
+    if g.shape == "sphere":
+        return 4 / 3 * np.pi * s[0] ** 3
+    v = g.vertices
+    return float(np.prod(v.max(axis=0) - v.min(axis=0))) * 0.5
+
+
+class _Xml:
+    """Collects assets, bodies and geom names while the model is written."""
+
+    def __init__(self) -> None:
+        self.assets: list[str] = []
+        self.names: list[tuple[str, str, str]] = []  # (geom name, role, part)
+
+    def geoms(self, geoms: list[Geom], role: str, T_body_from_obj: np.ndarray, mass_kg: float = 0.0) -> str:
+        vols = np.array([_geom_volume(g) for g in geoms])
+        out = []
+        for i, g in enumerate(geoms):
+            name = f"{role}_{len(self.names)}"
+            self.names.append((name, role, g.part))
+            T = T_body_from_obj @ g.T_obj_from_geom
+            mass = f' mass="{mass_kg * vols[i] / vols.sum():.9g}"' if mass_kg > 0 else ""
+            if g.shape == "mesh":
+                self.assets.append(f'<mesh name="m_{name}" vertex="{_fmt(g.vertices)}"/>')
+                shape = f'type="mesh" mesh="m_{name}"'
+            else:
+                shape = f'type="{g.shape}" size="{_fmt(g.size)}"'
+            out.append(f'<geom name="{name}" {shape} {_pose_attr(T)}{mass}/>')
+        return "\n".join(out)
+
+
+def _container(model: ObjectModel) -> Part | None:
+    """The largest tube with a bottom: the cavity that holds particles (a mug's body, a container)."""
+    tubes = [p for p in model.parts if p.shape == "tube" and p.size[3] > 0.5]
+    return max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2], default=None)
+
+
+def cavity(model: ObjectModel) -> tuple[np.ndarray, float, float, float] | None:
+    """The particle-holding cavity of ``model``: (T_obj_from_part (4, 4), inner radius, z of the inner
+    bottom, z of the rim) in the part frame (m), or None when it has no tube with a bottom."""
+    part = _container(model)
+    if part is None:
+        return None
+    r_out, wall, hh, _ = part.size
+    return part.T_obj_from_part, r_out - wall, -hh + wall, hh
+
+
+def _fill(
+    cav: tuple[np.ndarray, float, float, float], n: int, r: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Up to ``n`` sphere centres (n, 3) in the object frame on a jittered grid inside the cavity."""
+    T, r_in, z0, z1 = cav
+    step = 2 * r + 0.0012
+    g = np.arange(-r_in + r + 0.001, r_in - r - 0.001 + 1e-9, step)
+    xy = np.array([(x, y) for x in g for y in g if np.hypot(x, y) <= r_in - r - 0.001])
+    layers = max(1, int((z1 - z0 - r) // step))
+    pts = [np.c_[xy, np.full(len(xy), z0 + r + 0.001 + k * step)] for k in range(layers)]
+    pts = np.concatenate(pts)[:n] if len(xy) else np.zeros((0, 3))
+    pts[:, :2] += rng.uniform(-0.0004, 0.0004, size=(len(pts), 2))
+    return se3.apply(T, pts)
+
+
+def particle_start(
+    function: str, tool: ObjectModel, target: ObjectModel, config: PhysicsConfig
+) -> tuple[str, np.ndarray, float, float]:
+    """Where the function's particles start: (owner "tool" | "target", centres (P, 3) in the owner's
+    frame, radius m, mass kg each). No particles for cut and pound."""
+    if function not in PARTICLES:
+        return "", np.zeros((0, 3)), 0.0, 0.0
+    n, r, m = PARTICLES[function]
+    n = n if config.particles is None else config.particles
+    rng = np.random.default_rng(config.seed)
+    if function == "brush":
+        centre = target.keypoints["interaction"]
+        a = rng.uniform(0, 2 * np.pi, n)
+        rad = 0.022 * np.sqrt(rng.uniform(0, 1, n))
+        pts = centre + np.c_[rad * np.cos(a), rad * np.sin(a), np.full(n, r + 0.0005)]
+        return "target", pts, r, m
+    owner = tool if function == "pour" else target
+    cav = cavity(owner)
+    if cav is None:
+        return owner.role, np.zeros((0, 3)), r, m
+    return owner.role, _fill(cav, n, r, rng), r, m
+
+
+def _nail_parts(target: ObjectModel) -> set[str]:
+    """Parts that move with the nail: those named nail*, or the interaction part."""
+    named = {p.name for p in target.parts if p.name.startswith("nail")}
+    return named or {target.interaction_part}
+
+
+def build_world(
+    function: str,
+    tool: ObjectModel,
+    target: ObjectModel,
+    T_base_from_tool0: np.ndarray,
+    T_base_from_target: np.ndarray,
+    T_base_from_ee0: np.ndarray,
+    config: PhysicsConfig,
+) -> World:
+    """The MuJoCo world for one check, with the tool held at its start pose by the end effector."""
+    x = _Xml()
+    dt = config.dt_s
+    tgt_geoms = physics_geoms(target)
+    nail = _nail_parts(target) if function == "pound" else set()
+    fixed = [g for g in tgt_geoms if g.part not in nail]
+    moving = [g for g in tgt_geoms if g.part in nail]
+    nail_body = ""
+    if moving:
+        nail_body = (
+            '<body name="nail" pos="0 0 0">'
+            f'<joint name="nail" type="slide" axis="0 0 1" stiffness="{NAIL_STIFFNESS_N_PER_M}" '
+            f'springyield="{NAIL_YIELD_N}" damping="30" range="-0.05 0.005" limited="true"/>'
+            f"{x.geoms(moving, 'target', np.eye(4), 0.01)}</body>"
+        )
+    owner, pts, r, m = particle_start(function, tool, target, config)
+    T_owner = T_base_from_tool0 if owner == "tool" else T_base_from_target
+    particles = []
+    for i, p in enumerate(se3.apply(T_owner, pts) if len(pts) else []):
+        shape = f'type="box" size="{r} {r} {r * 0.6}"' if function == "brush" else f'type="sphere" size="{r}"'
+        particles.append(
+            f'<body name="p{i}" pos="{_fmt(p)}"><freejoint/>'
+            f'<geom name="particle_{i}" {shape} mass="{m}" friction="0.6 0.005 0.0001"/></body>'
+        )
+    xml = f"""<mujoco model="mftool_check">
+<option timestep="{dt}" solver="CG" integrator="implicitfast" cone="pyramidal" iterations="50"/>
+<default><geom solref="{2 * dt:.6g} 1" friction="0.8 0.005 0.0001" condim="3"/></default>
+<asset>@ASSETS@</asset>
+<worldbody>
+<geom name="table" type="plane" size="2 2 0.1" pos="0 0 0"/>
+<body name="target" {_pose_attr(T_base_from_target)}>
+{x.geoms(fixed, "target", np.eye(4))}
+{nail_body}
+</body>
+<body name="tool" {_pose_attr(T_base_from_tool0)} gravcomp="1"><freejoint/>
+{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg)}
+</body>
+<body name="ee" mocap="true" {_pose_attr(T_base_from_ee0)}/>
+{"".join(particles)}
+</worldbody>
+<equality><weld body1="ee" body2="tool" solref="{max(0.004, 2 * dt):.6g} 1"/></equality>
+</mujoco>"""
+    xml = xml.replace("@ASSETS@", "".join(x.assets))
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    tool_geoms: dict[str, list[int]] = {}
+    target_geoms: dict[str, list[int]] = {}
+    for name, role, part in x.names:
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        (tool_geoms if role == "tool" else target_geoms).setdefault(part, []).append(gid)
+    n = len(particles)
+    bodies = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"p{i}") for i in range(n)], dtype=int
+    )
+    pgeoms = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"particle_{i}") for i in range(n)], dtype=int
+    )
+    return World(
+        model=model,
+        data=data,
+        tool_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "tool"),
+        mocap=int(model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ee")]),
+        tool_geoms=tool_geoms,
+        target_geoms=target_geoms,
+        particle_bodies=bodies,
+        particle_geoms=pgeoms,
+        nail_joint=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "nail") if moving else -1,
+        T_base_from_target=np.asarray(T_base_from_target, dtype=float),
+        tool_model=tool,
+        target_model=target,
+    )
+
+
+def scene_layout(scene: SimScene) -> tuple[ObjectModel, ObjectModel, np.ndarray, np.ndarray]:
+    """The tool and target of a /gt/scene message, built from their names and shape seeds, with their poses
+    at frame 0: (tool, target, T_frame_from_tool (4, 4), T_frame_from_target (4, 4)) in ``scene.frame_id``."""
+    found: dict[str, tuple[ObjectModel, np.ndarray]] = {}
+    for obj in scene.objects:
+        if obj.role in ("tool", "target") and obj.role not in found:
+            found[obj.role] = (build(obj.name, obj.shape_seed), from_pose(obj.pose))
+    missing = [r for r in ("tool", "target") if r not in found]
+    if missing:
+        raise InputError(f"/gt/scene: no object with role {' or '.join(missing)}")
+    (tool, T_tool), (target, T_target) = found["tool"], found["target"]
+    return tool, target, T_tool, T_target
