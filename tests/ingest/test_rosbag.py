@@ -1,0 +1,143 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mftool.errors import InputError
+from mftool.ingest import MaskSpec, RosbagConfig, import_rosbag
+from mftool.ingest.rosbag import pair_by_stamp
+from mftool.log.convert import decode_image, depth_m, intrinsics, stamp_ns
+from mftool.log.reader import LogReader
+
+T0 = 1_700_000_000_000_000_000  # a bag's stamps are wall-clock nanoseconds
+DT = 33_333_333
+
+
+def _read(path):
+    with LogReader(path) as log:
+        out: dict[str, list] = {}
+        for m in log.iter_messages():
+            out.setdefault(m.topic, []).append(m)
+        return out, log.provenance()
+
+
+def _camera(data, n=4, *, drop_depth=(), depth_offset_ns=3_000_000, color="rgb8"):
+    """Colour, depth and info topics: depth lags colour by ``depth_offset_ns``; ``drop_depth`` frames missing."""
+    convert = {
+        "rgb8": lambda a: a,
+        "bgr8": lambda a: a[..., ::-1],
+        "rgba8": lambda a: np.dstack([a, a[..., :1]]),
+    }
+    colors = [data.image_msg(T0 + i * DT, convert[color](data.color_pixels(i)), color) for i in range(n)]
+    depths = [
+        data.image_msg(T0 + i * DT + depth_offset_ns, data.depth_mm(i), "16UC1")
+        for i in range(n)
+        if i not in drop_depth
+    ]
+    return {
+        "/cam/color/image_raw": ("image", colors),
+        "/cam/depth/image_raw": ("image", depths),
+        "/cam/color/camera_info": ("info", [data.info_msg(T0)]),
+    }
+
+
+@pytest.mark.parametrize("color", ["rgb8", "bgr8", "rgba8"])
+def test_picks_the_only_topics_and_pairs_by_stamp_across_a_dropped_depth_frame(
+    write_bag, data, tmp_path, color
+):
+    bag = write_bag(_camera(data, 4, drop_depth=(2,), color=color))
+    summary = import_rosbag(bag, tmp_path / "out.mcap")
+    assert summary.source == {
+        "color_topic": "/cam/color/image_raw",
+        "depth_topic": "/cam/depth/image_raw",
+        "info_topic": "/cam/color/camera_info",
+    }
+    assert summary.frames == 3
+    assert [s.frame for s in summary.skipped] == [f"/cam/color/image_raw @ {(T0 + 2 * DT) / 1e9:.6f} s"]
+    msgs, prov = _read(tmp_path / "out.mcap")
+    colors, depths = msgs["/camera/color"], msgs["/camera/depth"]
+    assert [c.log_time_ns for c in colors] == [T0 + i * DT for i in (0, 1, 3)]
+    for k, i in enumerate((0, 1, 3)):
+        np.testing.assert_array_equal(decode_image(colors[k].proto), data.color_pixels(i))
+        np.testing.assert_array_equal(decode_image(depths[k].proto), data.depth_mm(i))
+        assert depths[k].log_time_ns == colors[k].log_time_ns
+        assert stamp_ns(depths[k].proto.timestamp) == T0 + i * DT + 3_000_000
+    K = intrinsics(msgs["/camera/calibration"][0].proto)
+    assert (K[0, 0], K[1, 1], K[0, 2], K[1, 2]) == (data.FX, data.FY, data.CX, data.CY)
+    assert prov["stage"] == "import rosbag" and set(prov["inputs"]) == {"bag_0.mcap", "metadata.yaml"}
+
+
+def test_tolerance_decides_what_pairs(write_bag, data, tmp_path):
+    bag = write_bag(_camera(data, 1, depth_offset_ns=25_000_000))
+    with pytest.raises(
+        InputError, match=r"no colour frame has a depth frame within 20 ms \(1 colour, 1 depth\)"
+    ):
+        import_rosbag(bag, tmp_path / "out.mcap")
+    assert import_rosbag(bag, tmp_path / "out.mcap", RosbagConfig(sync_tolerance_ms=30)).frames == 1
+
+
+def test_compressed_colour_keeps_the_bytes_and_32fc1_depth_stays_metres(write_bag, data, tmp_path):
+    colors = [data.compressed_msg(T0 + i * DT, data.color_pixels(i)) for i in range(2)]
+    metres = [data.depth_mm(i).astype(np.float32) / 1000 for i in range(2)]
+    metres[1][1, 1] = np.nan
+    depths = [data.image_msg(T0 + i * DT, metres[i], "32FC1") for i in range(2)]
+    bag = write_bag(
+        {"/c": ("compressed", colors), "/d": ("image", depths), "/info": ("info", [data.info_msg(T0)])}
+    )
+    import_rosbag(bag / "bag_0.mcap", tmp_path / "out.mcap")
+    msgs, _ = _read(tmp_path / "out.mcap")
+    assert [m.proto.data for m in msgs["/camera/color"]] == [c["data"] for c in colors]
+    assert msgs["/camera/color"][0].proto.format == "png"
+    got = depth_m(msgs["/camera/depth"][1].proto)
+    assert msgs["/camera/depth"][1].proto.encoding == "32FC1" and got[1, 1] == 0.0
+    np.testing.assert_allclose(np.delete(got.ravel(), 9), np.delete(metres[1].ravel(), 9))
+
+
+def test_several_candidates_are_listed_with_the_flag_and_the_flag_picks(write_bag, data, tmp_path):
+    topics = _camera(data, 2)
+    topics["/cam/ir/image_raw"] = ("image", [data.image_msg(T0, data.color_pixels(5)[..., 0], "mono8")])
+    bag = write_bag(topics)
+    with pytest.raises(
+        InputError,
+        match=r"2 colour image topics \(/cam/color/image_raw, /cam/ir/image_raw\); pick one with --color",
+    ):
+        import_rosbag(bag, tmp_path / "out.mcap")
+    summary = import_rosbag(bag, tmp_path / "out.mcap", RosbagConfig(color="/cam/color/image_raw"))
+    assert summary.frames == 2
+
+
+def test_bad_topic_name_and_bag_without_images(write_bag, data, tmp_path):
+    bag = write_bag(_camera(data, 1))
+    with pytest.raises(InputError, match=r"bad topic name '/nope' \(--depth\): not in the bag"):
+        import_rosbag(bag, tmp_path / "out.mcap", RosbagConfig(depth="/nope"))
+    with pytest.raises(
+        InputError, match=r"'/cam/color/camera_info' \(--color\) is sensor_msgs/msg/CameraInfo"
+    ):
+        import_rosbag(bag, tmp_path / "out.mcap", RosbagConfig(color="/cam/color/camera_info"))
+    only_info = write_bag({"/info": ("info", [data.info_msg(T0)])}, name="info_only")
+    with pytest.raises(InputError, match="no image topics"):
+        import_rosbag(only_info, tmp_path / "out.mcap")
+    with pytest.raises(InputError, match="bag not found"):
+        import_rosbag(tmp_path / "missing", tmp_path / "out.mcap")
+    assert not (tmp_path / "out.mcap").exists()
+
+
+def test_masks_and_task_are_shared_with_the_folder_import(write_bag, data, tmp_path):
+    bag = write_bag(_camera(data, 2))
+    np.save(tmp_path / "m.npy", np.eye(data.H, data.W, dtype=np.int32) * 3)
+    config = RosbagConfig(masks=(MaskSpec.parse(f"target={tmp_path / 'm.npy'}@1"),), task="pour water")
+    import_rosbag(bag, tmp_path / "out.mcap", config)
+    msgs, _ = _read(tmp_path / "out.mcap")
+    (mask,) = msgs["/masks"]
+    assert (mask.proto.role, mask.proto.frame_index, mask.log_time_ns) == ("target", 1, T0 + DT)
+    assert mask.proto.mask == np.eye(data.H, data.W, dtype=np.uint8).tobytes()
+    (task,) = msgs["/task"]
+    assert (task.proto.text, task.proto.tool, list(task.proto.functions)) == ("pour water", "", [])
+
+
+def test_pair_by_stamp_takes_the_closest_first_and_uses_each_depth_once():
+    # depth 1 (t=12) is nearest to colour 1 (t=10) and colour 2 (t=13): colour 2 is closer and wins it.
+    assert pair_by_stamp([0, 10, 13, 40], [1, 12, 41], 5) == [(0, 0), (2, 1), (3, 2)]
+    assert pair_by_stamp([0, 10], [], 5) == []
+    assert pair_by_stamp([20, 10], [11, 19], 0) == []
+    assert pair_by_stamp([20, 10], [11, 19], 1) == [(1, 0), (0, 1)]
