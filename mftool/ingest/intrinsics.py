@@ -9,6 +9,7 @@ Two forms are read, as JSON, YAML or plain ``key value`` / ``key=value`` lines:
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -37,10 +38,13 @@ def _read_mapping(path: Path) -> dict:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot read intrinsics ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
-        data = None
+    try:  # JSON first: Open3D indents its JSON with tabs, which YAML refuses
+        data = json.loads(text)
+    except ValueError:
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError:
+            data = None
     if isinstance(data, dict):
         return data
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]

@@ -41,7 +41,7 @@ from mftool.ingest.frames import (
 )
 from mftool.log.channels import CAMERA
 from mftool.log.convert import raw_image, stamp
-from mftool.log.reader import file_sha256
+from mftool.log.reader import check_magic, file_sha256
 from mftool.log.writer import Provenance
 
 IMAGE = "sensor_msgs/msg/Image"
@@ -98,8 +98,10 @@ class _Bag:
         self.files = files
         self._readers = []
         for path in files:
+            check_magic(path)
             stream = stack.enter_context(path.open("rb"))
-            self._readers.append((path, make_reader(stream, decoder_factories=[DecoderFactory()])))
+            with _guard(path):
+                self._readers.append((path, make_reader(stream, decoder_factories=[DecoderFactory()])))
         self.schemas: dict[str, str] = {}
         for path, reader in self._readers:
             with _guard(path):

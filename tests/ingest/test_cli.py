@@ -100,13 +100,20 @@ def _bad_inputs(root, tmp_path, bag):
         ),
         "bad topic": (["rosbag", bag, "--color", "/nope"], "bad topic name '/nope' (--color)"),
         "no bag": (["rosbag", tmp_path / "nobag"], "nobag: bag not found"),
+        "not mcap": (["rosbag", root / "intrinsic.json"], "not an MCAP log"),
+        "wrong kind": (["rosbag", bag, "--color", "/info"], "'/info' (--color) is sensor_msgs/msg/CameraInfo"),
     }
 
 
 @pytest.mark.slow
 def test_bad_inputs_give_one_line_and_a_nonzero_exit(rgbd_folder, write_bag, cli, data, tmp_path):
     root = rgbd_folder(1)
-    bag = write_bag({"/rgb": ("image", [data.image_msg(0, data.color_pixels(0), "rgb8")])})
+    bag = write_bag(
+        {
+            "/rgb": ("image", [data.image_msg(0, data.color_pixels(0), "rgb8")]),
+            "/info": ("info", [data.info_msg(0)]),
+        }
+    )
     for case, (args, expected) in _bad_inputs(root, tmp_path, bag).items():
         r = cli("import", *args, "-o", tmp_path / "out.mcap")
         assert r.returncode != 0, case

@@ -19,6 +19,16 @@ def test_open3d_matrix_is_column_major(tmp_path):
     np.testing.assert_array_equal(load_intrinsics(path, (640, 480)), K)
 
 
+def test_the_file_open3d_writes_with_tabs(tmp_path):
+    # open3d.io.write_pinhole_camera_intrinsic(path, PinholeCameraIntrinsic(640, 480, 600, 610, 320, 240))
+    path = tmp_path / "intrinsic.json"
+    path.write_text(
+        '{\n\t"height" : 480,\n\t"intrinsic_matrix" : [ 600.0, 0.0, 0.0, 0.0, 610.0, 0.0, 320.0, 240.0, 1.0 ],'
+        '\n\t"width" : 640\n}'
+    )
+    np.testing.assert_array_equal(load_intrinsics(path, (640, 480)), K)
+
+
 def test_row_major_matrix_and_wrong_size_are_refused(tmp_path):
     path = tmp_path / "intrinsic.json"
     path.write_text(json.dumps({"width": 640, "height": 480, "intrinsic_matrix": np.ravel(K).tolist()}))
