@@ -36,7 +36,6 @@ from __future__ import annotations
 import os
 import shutil
 import sys
-import tempfile
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -171,18 +170,28 @@ def view_log(log_path: str | os.PathLike[str], config: ViewConfig = ViewConfig()
         if not out.parent.is_dir():
             raise InputError(f"{out.parent}: output folder does not exist")
         result = ViewResult(out, recording_id_for(log_path))
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-        os.close(fd)
-        tmp = Path(tmp_name)
+        # rerun's file sink creates the file (with the umask's permissions); one name per process
+        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+        rec = _recording(result.recording_id, tmp, viewer)
         try:
-            rec = _recording(result.recording_id, tmp, viewer)
-            _draw_all(rec, reader, config, result)
-            rec.flush()
-            rec.disconnect()
+            try:
+                _draw_all(rec, reader, config, result)
+                _flush(rec, viewer)
+            finally:
+                rec.disconnect()  # closes the file sink: the .rrd footer is written
             os.replace(tmp, out)
         finally:
             tmp.unlink(missing_ok=True)
     return result
+
+
+def _flush(rec: rr.RecordingStream, viewer: str | None) -> None:
+    try:
+        rec.flush()
+    except RuntimeError as exc:
+        if viewer is None:
+            raise
+        raise InputError(f"--spawn: lost the rerun viewer {viewer}: {str(exc).splitlines()[0]}") from None
 
 
 def _recording(recording_id: str, path: Path, viewer: str | None) -> rr.RecordingStream:
