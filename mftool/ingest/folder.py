@@ -8,7 +8,10 @@ Time stamps file: ``#`` lines are comments, and a first line whose last field is
 Each other line is either ``STAMP`` (the lines follow the colour images in sorted order, one per image) or
 ``NAME,STAMP`` / ``NAME STAMP`` (NAME is the frame's file stem or file name). With unit ``auto``, stamps
 written with a decimal point or exponent are seconds and a file of integers is nanoseconds. Stamps must
-increase frame to frame. Without a file, frame i is at ``i / fps`` seconds.
+increase frame to frame. Without a file, the i-th colour image is at ``i / fps`` seconds (so a skipped frame
+leaves a gap). "Sorted" is numeric-aware: ``frame_9`` comes before ``frame_10``.
+
+Relative paths in FolderConfig (and on the command line) are relative to the working folder, not to DIR.
 """
 
 from __future__ import annotations

@@ -101,7 +101,10 @@ def _bad_inputs(root, tmp_path, bag):
         "bad topic": (["rosbag", bag, "--color", "/nope"], "bad topic name '/nope' (--color)"),
         "no bag": (["rosbag", tmp_path / "nobag"], "nobag: bag not found"),
         "not mcap": (["rosbag", root / "intrinsic.json"], "not an MCAP log"),
-        "wrong kind": (["rosbag", bag, "--color", "/info"], "'/info' (--color) is sensor_msgs/msg/CameraInfo"),
+        "wrong kind": (
+            ["rosbag", bag, "--color", "/info"],
+            "'/info' (--color) is sensor_msgs/msg/CameraInfo",
+        ),
     }
 
 

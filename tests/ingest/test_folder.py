@@ -152,11 +152,13 @@ def test_mask_shape_that_differs_from_the_frames_is_refused_and_nothing_is_writt
     assert not (tmp_path / "out.mcap").exists()
 
 
-def test_same_folder_gives_identical_bytes_wherever_it_lies(rgbd_folder, tmp_path):
+def test_same_folder_gives_identical_bytes_wherever_it_lies_and_is_left_as_it_was(rgbd_folder, tmp_path):
     root = rgbd_folder(3, jpg=(0,))
     np.save(root / "tool.npy", np.ones((6, 8), dtype=bool))
     config = FolderConfig(masks=(MaskSpec("tool", root / "tool.npy"),), task="pour")
+    before = {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
     import_folder(root, tmp_path / "a.mcap", config)
+    assert {p: p.read_bytes() for p in root.rglob("*") if p.is_file()} == before
     moved = shutil.copytree(root, tmp_path / "elsewhere" / "copy")
     import_folder(
         moved, tmp_path / "b.mcap", FolderConfig(masks=(MaskSpec("tool", moved / "tool.npy"),), task="pour")
