@@ -11,6 +11,7 @@ from mftool.viz.frames import Scene
 
 CAMERA = "world/camera"
 IMAGE = "world/camera/image"
+MASKS = f"{IMAGE}/masks"
 
 #: Depth encodings and their rerun ``meter`` (stored units per metre).
 DEPTH_METER = {"16UC1": 1000.0, "mono16": 1000.0, "32FC1": 1.0}
@@ -79,7 +80,7 @@ def mask(scene: Scene, msg: Message) -> None:
     class_id = MASK_CLASSES.get(pb.role, OTHER_CLASS)
     pixels = np.frombuffer(pb.mask, dtype=np.uint8)[: pb.width * pb.height].reshape(pb.height, pb.width)
     role = pb.role or "unnamed"
-    scene.rec.log(f"{IMAGE}/masks/{role}", rr.SegmentationImage((pixels > 0).astype(np.uint8) * class_id))
+    scene.rec.log(f"{MASKS}/{role}", rr.SegmentationImage((pixels > 0).astype(np.uint8) * class_id))
 
 
 def hand(scene: Scene, msg: Message) -> None:

@@ -230,7 +230,9 @@ def _draw_all(rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, re
     if has_extrinsics:
         first = next(reader.iter_messages("/camera/extrinsics"))
         view.T_world_from_camera = convert.from_frame_transform(first.proto)
-    setup_done: set[str] = set()
+    # world axes: base frame z up, or the camera's own (OpenCV) axes when the world is the camera frame
+    world_xyz = rr.ViewCoordinates.RIGHT_HAND_Z_UP if has_extrinsics else rr.ViewCoordinates.RDF
+    static_logged: set[str] = set()
     t0: int | None = None
     last_t: int | None = None
     frame = -1
@@ -251,14 +253,21 @@ def _draw_all(rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, re
         if draw is None:
             result.skipped[msg.topic] = result.skipped.get(msg.topic, 0) + 1
             continue
-        if draw not in FLAT_DRAWERS and "world" not in setup_done:
-            coords = rr.ViewCoordinates.RIGHT_HAND_Z_UP if has_extrinsics else rr.ViewCoordinates.RDF
-            rec.log("world", coords, static=True)
-            setup_done.add("world")
-        if draw is camera.mask and "masks" not in setup_done:
-            rec.log(f"{camera.IMAGE}/masks", camera.MASK_ANNOTATIONS, static=True)
-            setup_done.add("masks")
+        for entity, archetype in _static_content(draw, world_xyz):
+            if entity not in static_logged:
+                rec.log(entity, archetype, static=True)
+                static_logged.add(entity)
         rec.set_time("frame", sequence=frame)
         rec.set_time("time", duration=np.timedelta64(msg.log_time_ns - t0, "ns"))
         draw(view, msg)
         result.drawn[msg.topic] = result.drawn.get(msg.topic, 0) + 1
+
+
+def _static_content(draw: Drawer, world_xyz: rr.ViewCoordinates) -> list[tuple[str, rr.AsComponents]]:
+    """What must be logged once, statically, before ``draw`` first runs: world axes, the mask classes."""
+    content: list[tuple[str, rr.AsComponents]] = []
+    if draw not in FLAT_DRAWERS:
+        content.append(("world", world_xyz))
+    if draw is camera.mask:
+        content.append((camera.MASKS, camera.MASK_ANNOTATIONS))
+    return content
