@@ -10,6 +10,8 @@ import textwrap
 import numpy as np
 import pytest
 
+from mftool.cli.main import main
+
 DECODE_WITHOUT_MFTOOL = textwrap.dedent(
     """
     import json, sys
@@ -108,8 +110,8 @@ def _bad_inputs(root, tmp_path, bag):
     }
 
 
-@pytest.mark.slow
-def test_bad_inputs_give_one_line_and_a_nonzero_exit(rgbd_folder, write_bag, cli, data, tmp_path):
+@pytest.fixture
+def bad_inputs(rgbd_folder, write_bag, data, tmp_path):
     root = rgbd_folder(1)
     bag = write_bag(
         {
@@ -117,10 +119,23 @@ def test_bad_inputs_give_one_line_and_a_nonzero_exit(rgbd_folder, write_bag, cli
             "/info": ("info", [data.info_msg(0)]),
         }
     )
-    for case, (args, expected) in _bad_inputs(root, tmp_path, bag).items():
-        r = cli("import", *args, "-o", tmp_path / "out.mcap")
-        assert r.returncode != 0, case
-        assert "Traceback" not in r.stderr, case
-        assert r.stderr.count("\n") == 1 and r.stderr.startswith("mftool: error: "), (case, r.stderr)
-        assert expected in r.stderr, (case, r.stderr)
+    return _bad_inputs(root, tmp_path, bag)
+
+
+def test_bad_inputs_give_one_error_line_and_exit_2(bad_inputs, capsys, tmp_path):
+    for case, (args, expected) in bad_inputs.items():
+        assert main(["import", *map(str, args), "-o", str(tmp_path / "out.mcap")]) == 2, case
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("mftool: error: "), (case, err)
+        assert expected in err, (case, err)
     assert not (tmp_path / "out.mcap").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["missing folder", "mask shape", "bad topic"])
+def test_bad_inputs_in_a_subprocess_print_no_traceback(bad_inputs, cli, tmp_path, case):
+    args, expected = bad_inputs[case]
+    r = cli("import", *args, "-o", tmp_path / "out.mcap")
+    assert r.returncode != 0
+    assert "Traceback" not in r.stderr
+    assert r.stderr.count("\n") == 1 and expected in r.stderr, r.stderr
