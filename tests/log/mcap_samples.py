@@ -65,10 +65,15 @@ def _scalar(fd: FieldDescriptor, k: int) -> object:
     return k
 
 
-def write_sample_log(path: Path, *, seed: int = 0, keypoint_shift: float = 0.0) -> dict[str, int]:
-    """A multi-chunk log: a task, images, keypoints and masks per frame, and provenance. Returns the counts."""
+def write_sample_log(
+    path: Path, *, seed: int = 0, keypoint_shift: float = 0.0, stage: str = "test"
+) -> dict[str, int]:
+    """A multi-chunk log: a task, images, keypoints and masks per frame, and provenance. Returns the counts.
+
+    ``keypoint_shift`` (m) moves p_func of frame 5 only; ``stage`` changes only the provenance record.
+    """
     rng = np.random.default_rng(seed)
-    with LogWriter(path, provenance=Provenance("test", {"seed": seed})) as w:
+    with LogWriter(path, provenance=Provenance(stage, {"seed": seed})) as w:
         w.write("/task", Task(text="pour water", tool="mug", target="bowl", functions=["pour"]), 0)
         for i in range(N_FRAMES):
             t = i * FRAME_NS

@@ -1,0 +1,172 @@
+"""mftool doctor: what is wrong with a damaged log, and --recover salvaging every complete message."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from mcap_samples import add_counts, chunk_spans, write_sample_log
+
+from mftool.cli.main import main
+from mftool.errors import InputError, LogError
+from mftool.log._generated.task_pb2 import Task
+from mftool.log.doctor import check_log, recover_log
+from mftool.log.reader import LogReader
+from mftool.log.writer import LogWriter
+
+
+def _damaged(tmp_path: Path, name: str, data: bytes) -> Path:
+    path = tmp_path / name
+    path.write_bytes(data)
+    return path
+
+
+def _recovered_counts(path: Path) -> dict[str, int]:
+    with LogReader(path) as r:
+        return r.message_counts()
+
+
+def test_healthy_log(sample_log: tuple[Path, dict[str, int]]) -> None:
+    path, counts = sample_log
+    report = check_log(path)
+    assert report.healthy, report.problems
+    assert report.messages == report.expected_messages == counts
+    assert (report.summary_crc, report.data_crc) == ("ok", "ok")
+    assert report.chunks == 2 and report.damaged_chunks == 0
+    assert set(report.schemas.values()) == {"decodable"}
+
+
+def test_cut_in_the_middle_of_a_chunk(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    path, _ = sample_log
+    first, second = chunk_spans(path)
+    cut = (second.start + second.end) // 2
+    bad = _damaged(tmp_path, "cut.mcap", path.read_bytes()[:cut])
+    report = check_log(bad)
+    assert not report.healthy and not report.footer and not report.summary
+    (problem,) = report.problems
+    assert problem.offset == second.start and "cut off" in problem.what
+    assert report.messages == first.counts
+
+    out = recover_log(bad, tmp_path / "rec.mcap")
+    assert out.recovered == first.counts
+    assert check_log(tmp_path / "rec.mcap").healthy
+    assert _recovered_counts(tmp_path / "rec.mcap") == first.counts
+
+
+def test_cut_in_the_summary(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    path, counts = sample_log
+    data = path.read_bytes()
+    bad = _damaged(tmp_path, "cut.mcap", data[: len(data) - 200])
+    report = check_log(bad)
+    assert not report.footer and report.data_crc == "ok"
+    assert report.messages == counts and len(report.problems) == 1
+
+    out = recover_log(bad, tmp_path / "rec.mcap")
+    assert out.recovered == counts and out.lost == {}
+    assert "mftool.provenance" in out.metadata
+    with LogReader(tmp_path / "rec.mcap") as r:
+        assert r.message_counts() == counts
+        assert r.provenance()["params"] == {"seed": 0}
+
+
+def test_bit_flip_inside_a_chunk(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    path, counts = sample_log
+    first, second = chunk_spans(path)
+    data = bytearray(path.read_bytes())
+    flip = (first.data_start + first.end) // 2
+    data[flip] ^= 0x01
+    bad = _damaged(tmp_path, "flip.mcap", bytes(data))
+    report = check_log(bad)
+    assert not report.healthy and report.damaged_chunks == 1
+    assert report.problems[0].offset == first.start and "CRC" in report.problems[0].what
+    assert report.data_crc == "MISMATCH"
+    assert report.lost_messages == first.counts
+    assert report.messages == second.counts
+    assert any("statistics say" in p.what for p in report.problems)
+
+    out = recover_log(bad, tmp_path / "rec.mcap")
+    assert out.recovered == second.counts and out.lost == first.counts
+    assert add_counts(out.recovered, out.lost) == counts
+    assert _recovered_counts(tmp_path / "rec.mcap") == second.counts
+
+
+def test_killed_writer_is_recovered(tmp_path: Path) -> None:
+    """A writer that never reached close(): everything in finished chunks comes back."""
+    finished = tmp_path / "finished.mcap"
+    write_sample_log(finished)
+    *complete, _open = chunk_spans(finished)
+
+    killed = tmp_path / "killed.mcap"
+    writer = LogWriter(tmp_path / "never.mcap")
+    with pytest.raises(RuntimeError):
+        with writer:
+            _write_frames_like_sample(writer, tmp_path)
+            writer._stream.flush()  # what the OS has of the file when the process dies
+            shutil.copyfile(writer._tmp, killed)
+            raise RuntimeError("killed")
+    assert not (tmp_path / "never.mcap").exists()
+    report = check_log(killed)
+    assert not report.healthy and not report.footer
+    out = recover_log(killed, tmp_path / "rec.mcap")
+    assert out.recovered == add_counts(*(c.counts for c in complete))
+    assert _recovered_counts(tmp_path / "rec.mcap") == out.recovered
+    assert "mftool.provenance" in out.metadata  # one naming the recovery, since the original had none
+
+
+def _write_frames_like_sample(writer: LogWriter, tmp_path: Path) -> None:
+    """Re-emit the sample log's messages (same order, same bytes) into an open writer."""
+    src = tmp_path / "src.mcap"
+    write_sample_log(src)
+    with LogReader(src) as r:
+        for m in r.iter_messages():
+            writer.write(m.topic, m.proto, m.log_time_ns)
+
+
+def test_empty_and_foreign_files(tmp_path: Path) -> None:
+    empty = _damaged(tmp_path, "empty.mcap", b"")
+    report = check_log(empty)
+    assert not report.healthy and "empty file" in str(report.problems[0])
+    with pytest.raises(LogError, match="empty file"):
+        recover_log(empty, tmp_path / "rec.mcap")
+    text = _damaged(tmp_path, "notes.mcap", b"hello, not a log\n" * 4)
+    assert not check_log(text).magic
+    with pytest.raises(LogError, match="bad magic"):
+        recover_log(text, tmp_path / "rec.mcap")
+    assert not (tmp_path / "rec.mcap").exists()
+
+
+def test_recovery_never_overwrites_its_input(sample_log: tuple[Path, dict[str, int]]) -> None:
+    path, _ = sample_log
+    before = path.read_bytes()
+    with pytest.raises(InputError, match="never overwrites"):
+        recover_log(path, path)
+    assert path.read_bytes() == before
+
+
+def test_cli_exit_codes_and_json(
+    sample_log: tuple[Path, dict[str, int]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, counts = sample_log
+    assert main(["doctor", str(path)]) == 0
+    assert "healthy" in capsys.readouterr().out
+    bad = _damaged(tmp_path, "cut.mcap", path.read_bytes()[:-100])
+    assert main(["doctor", str(bad), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["healthy"] is False and doc["footer"] is False and doc["messages"] == counts
+    assert main(["doctor", "--recover", str(bad), "-o", str(tmp_path / "rec.mcap")]) == 0
+    out = capsys.readouterr().out
+    assert f"recovered {sum(counts.values())} messages" in out and "/camera/color" in out
+    assert main(["doctor", "--recover", str(bad)]) == 2
+    assert "needs -o FILE" in capsys.readouterr().err
+
+
+def test_undecodable_message_is_reported(tmp_path: Path) -> None:
+    path = tmp_path / "junk.mcap"
+    with LogWriter(path) as w:
+        w.write("/task", Task(text="ok"), 0)
+        w.write_raw("/task", "mftool.Task", b"", {}, b"\xff\xff\xff", 1)
+    report = check_log(path)
+    assert report.undecodable_messages == {"/task": 1}
+    assert any("do not decode" in p.what for p in report.problems)
