@@ -2,7 +2,8 @@
 
 Reads sensor_msgs/msg/Image, CompressedImage and CameraInfo with the definitions embedded in the bag. Colour:
 rgb8, bgr8, rgba8, bgra8, mono8 (stored as RawImage rgb8) or compressed jpeg/png (stored with the original
-bytes). Depth: 16UC1 in mm (stored as 16UC1) or 32FC1 in m (stored as 32FC1, NaN/inf as 0).
+bytes; ``compressedDepth`` topics are not colour). Depth: 16UC1 in mm (stored as 16UC1) or 32FC1 in m
+(stored as 32FC1, NaN/inf as 0).
 
 Each colour frame is paired with the depth frame nearest to it by header stamp, within the sync tolerance;
 pairs are accepted closest first and each depth frame is used at most once. Log times are the bag's colour
@@ -95,7 +96,6 @@ class _Bag:
     """The bag's files opened for reading; every read error becomes an InputError naming the file."""
 
     def __init__(self, files: list[Path], stack: ExitStack) -> None:
-        self.files = files
         self._readers = []
         for path in files:
             check_magic(path)
@@ -140,7 +140,9 @@ def _kinds(bag: _Bag) -> dict[str, list[str]]:
     kinds: dict[str, list[str]] = {"color": [], "depth": [], "info": []}
     for topic, schema in sorted(bag.schemas.items()):
         if schema == COMPRESSED:
-            kinds["color"].append(topic)
+            first = next(bag.messages(topic), None)
+            if first is not None and "compresseddepth" not in first.format.lower():
+                kinds["color"].append(topic)
         elif schema == INFO:
             kinds["info"].append(topic)
         elif schema == IMAGE:
@@ -292,6 +294,9 @@ def import_rosbag(
         topics = {k: _choose(bag, reader, kinds, k, getattr(config, k)) for k in ("color", "depth", "info")}
         color_ns = [_stamp_ns(m) for m in reader.messages(topics["color"])]
         depth_ns = [_stamp_ns(m) for m in reader.messages(topics["depth"])]
+        for kind, stamps in (("color", color_ns), ("depth", depth_ns)):
+            if any(t < 0 for t in stamps):
+                raise InputError(f"{bag} [{topics[kind]}]: header stamp before 1970 (negative sec)")
         info = next(reader.messages(topics["info"]), None)
         if info is None:
             raise InputError(f"{bag} [{topics['info']}]: no CameraInfo message")

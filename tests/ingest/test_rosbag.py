@@ -96,6 +96,8 @@ def test_compressed_colour_keeps_the_bytes_and_32fc1_depth_stays_metres(write_ba
 def test_several_candidates_are_listed_with_the_flag_and_the_flag_picks(write_bag, data, tmp_path):
     topics = _camera(data, 2)
     topics["/cam/ir/image_raw"] = ("image", [data.image_msg(T0, data.color_pixels(5)[..., 0], "mono8")])
+    depth_png = dict(data.compressed_msg(T0, data.color_pixels(0)), format="16UC1; compressedDepth")
+    topics["/cam/depth/image_raw/compressedDepth"] = ("compressed", [depth_png])
     bag = write_bag(topics)
     with pytest.raises(
         InputError,
