@@ -88,7 +88,7 @@ def hand(scene: Scene, msg: Message) -> None:
     pb = msg.proto
     joints = np.array([convert.from_vec3(j) for j in pb.joints]).reshape(-1, 3)
     labels = list(HAND_JOINTS[: len(joints)])
-    entity = scene.entity(msg.topic, pb.frame_id or "camera")
+    entity = scene.entity(msg.topic, pb.frame_id)
     scene.rec.log(entity, rr.Points3D(joints, labels=labels))
     if len(joints) == len(HAND_JOINTS):
         scene.rec.log(f"{entity}/skeleton", rr.LineStrips3D([joints[list(c)] for c in HAND_CHAINS]))

@@ -11,6 +11,7 @@ from mftool.errors import LogError
 from mftool.geometry import se3
 from mftool.log import convert
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
+from mftool.log.channels import channel_for
 
 #: Entity under which each frame id's 3-D content lives. ``world`` is the robot base frame when the log has
 #: /camera/extrinsics, else the camera frame.
@@ -45,7 +46,11 @@ class Scene:
     T_world_from_camera: np.ndarray = field(default_factory=lambda: np.eye(4))
 
     def entity(self, topic: str, frame_id: str, *parts: str) -> str:
-        """``<root of frame_id>/<topic without its leading slash>[/part...]``."""
+        """``<root of frame_id>/<topic without its leading slash>[/part...]``.
+
+        An empty ``frame_id`` falls back to the registry's frame for ``topic`` when it names a single frame.
+        """
+        frame_id = frame_id or _registered_frame(topic)
         try:
             root = FRAME_ROOTS[frame_id]
         except KeyError:
@@ -91,3 +96,11 @@ def transform(T: np.ndarray) -> rr.Transform3D:
     """A pose T_parent_from_child (4, 4) as an rr.Transform3D (quaternion x, y, z, w)."""
     pq = se3.to_pq(T)
     return rr.Transform3D(translation=pq[:3], quaternion=rr.Quaternion(xyzw=pq[3:]))
+
+
+def _registered_frame(topic: str) -> str:
+    try:
+        registered = channel_for(topic).frame_id
+    except LogError:
+        return ""
+    return registered if registered in FRAME_ROOTS else ""

@@ -5,26 +5,13 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from mftool.errors import LogError
 from mftool.log import convert
-from mftool.log.channels import channel_for
 from mftool.log.reader import Message
 from mftool.viz.frames import REJECTED_COLOR, VALID_COLOR, Scene
 
 TARGET = "world/target"
 KEYPOINT_LABELS = ("p_func", "p_grasp", "p_center")
 KEYPOINT_COLORS = np.array([[230, 60, 60], [250, 200, 40], [60, 110, 230]], dtype=np.uint8)
-
-
-def _frame_id(msg: Message, frame_id: str) -> str:
-    """The message's own frame id, else the registry's (when it names a single frame)."""
-    if frame_id:
-        return frame_id
-    try:
-        registered = channel_for(msg.topic).frame_id
-    except LogError:
-        return ""
-    return registered if " " not in registered else ""
 
 
 def target_frame(scene: Scene, msg: Message) -> None:
@@ -36,7 +23,7 @@ def target_frame(scene: Scene, msg: Message) -> None:
 def keypoints(scene: Scene, msg: Message) -> None:
     """FunctionalKeypoints -> labelled points p_func, p_grasp, p_center, and the function axis p_center -> p_func."""
     pb = msg.proto
-    entity = scene.entity(msg.topic, _frame_id(msg, pb.frame_id))
+    entity = scene.entity(msg.topic, pb.frame_id)
     K = np.stack([convert.from_vec3(p) for p in (pb.p_func, pb.p_grasp, pb.p_center)])
     scene.rec.log(entity, rr.Points3D(K, labels=list(KEYPOINT_LABELS), colors=KEYPOINT_COLORS))
     scene.rec.log(f"{entity}/axis", rr.Arrows3D(origins=[K[2]], vectors=[K[0] - K[2]], labels=["v"]))
@@ -45,7 +32,7 @@ def keypoints(scene: Scene, msg: Message) -> None:
 def function_frame(scene: Scene, msg: Message) -> None:
     """FunctionFrame -> arrows v, u, n at its origin."""
     pb = msg.proto
-    scene.log_function_frames(scene.entity(msg.topic, _frame_id(msg, pb.frame_id)), [pb])
+    scene.log_function_frames(scene.entity(msg.topic, pb.frame_id), [pb])
 
 
 def function_keyframe(scene: Scene, msg: Message) -> None:
@@ -54,7 +41,7 @@ def function_keyframe(scene: Scene, msg: Message) -> None:
     for name in ("pi_func", "pi_init"):
         if pb.HasField(name):
             frame = getattr(pb, name)
-            frame_id = _frame_id(msg, frame.frame_id or pb.frame_id)
+            frame_id = frame.frame_id or pb.frame_id
             scene.log_function_frames(scene.entity(msg.topic, frame_id, name), [frame])
 
 
@@ -62,20 +49,20 @@ def candidate(scene: Scene, msg: Message) -> None:
     """AlignmentCandidate -> its frame as arrows at .../candidates/<index>, green when valid, red when not."""
     pb = msg.proto
     color = VALID_COLOR if pb.valid else REJECTED_COLOR
-    entity = scene.entity(msg.topic, _frame_id(msg, pb.frame.frame_id), str(pb.index))
+    entity = scene.entity(msg.topic, pb.frame.frame_id, str(pb.index))
     scene.log_function_frames(entity, [pb.frame], colors=color[None])
 
 
 def pose(scene: Scene, msg: Message) -> None:
     """PoseInFrame -> a transform with axes."""
     pb = msg.proto
-    scene.log_pose(scene.entity(msg.topic, _frame_id(msg, pb.frame_id)), convert.from_pose(pb.pose))
+    scene.log_pose(scene.entity(msg.topic, pb.frame_id), convert.from_pose(pb.pose))
 
 
 def trajectory(scene: Scene, msg: Message) -> None:
     """SE3Trajectory -> the positions as a line strip, and axes at the keyframes (child entity keyframes)."""
     pb = msg.proto
-    entity = scene.entity(msg.topic, _frame_id(msg, pb.frame_id))
+    entity = scene.entity(msg.topic, pb.frame_id)
     if not pb.points:
         return
     T = np.stack([convert.from_pose(p.pose) for p in pb.points])
@@ -88,7 +75,7 @@ def trajectory(scene: Scene, msg: Message) -> None:
 def grasp(scene: Scene, msg: Message) -> None:
     """GraspPose -> the end-effector pose at the grasp, as axes."""
     pb = msg.proto
-    scene.log_pose(scene.entity(msg.topic, _frame_id(msg, pb.frame_id)), convert.from_pose(pb.ee_pose))
+    scene.log_pose(scene.entity(msg.topic, pb.frame_id), convert.from_pose(pb.ee_pose))
 
 
 def success(scene: Scene, msg: Message) -> None:

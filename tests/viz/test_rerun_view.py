@@ -323,6 +323,15 @@ def test_unknown_frame_names_channel_and_frame(tmp_path: Path) -> None:
     assert not list(tmp_path.glob("*.rrd")) and not list(tmp_path.glob(".*.tmp"))
 
 
+def test_empty_frame_id_falls_back_to_the_registry_frame(tmp_path: Path) -> None:
+    log = tmp_path / "noframe.mcap"
+    with LogWriter(log) as w:
+        w.write("/extract/keypoints", _keypoints(0, ""), 0)  # registry: target
+        w.write("/gt/keypoints", _keypoints(0, ""), 0)  # registry: "camera or base" -> world
+    rows, _, _ = read_rrd(view_log(log, ViewConfig(show_progress=False)).rrd_path)
+    assert {"/world/target/extract/keypoints", "/world/gt/keypoints"} <= set(rows)
+
+
 def test_bad_inputs_raise_mftool_errors(full_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
     log, _ = full_log
     with pytest.raises(InputError, match="overwrite the input"):
