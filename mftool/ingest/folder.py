@@ -49,7 +49,8 @@ from mftool.log.writer import Provenance
 
 COLOR_DIRS = ("color", "rgb", "image")
 DEPTH_DIRS = ("depth",)
-COLOR_FORMATS = {".jpg": "jpeg", ".jpeg": "jpeg", ".png": "png"}
+COLOR_SUFFIXES = (".jpg", ".jpeg", ".png")
+PNG = b"\x89PNG\r\n\x1a\n"
 TIMESTAMP_NAMES = ("timestamps.txt", "timestamps.csv")
 TIMESTAMP_UNITS = ("auto", "s", "ns")
 
@@ -196,12 +197,16 @@ class _FolderFrames:
                     f"{depth_path}: depth is not 16-bit (found {depth.dtype}, {channels} channel(s)); "
                     "expected a single-channel 16-bit png"
                 )
-            msg = CompressedImage(
-                timestamp=stamp(t_ns),
-                frame_id=CAMERA,
-                format=COLOR_FORMATS[color_path.suffix.lower()],
-                data=color_bytes,
+            fmt = (
+                "jpeg"
+                if color_bytes.startswith(b"\xff\xd8")
+                else "png"
+                if color_bytes.startswith(PNG)
+                else ""
             )
+            if not fmt:
+                raise InputError(f"{color_path}: not a jpeg or png file (by its first bytes)")
+            msg = CompressedImage(timestamp=stamp(t_ns), frame_id=CAMERA, format=fmt, data=color_bytes)
             h, w = color.shape[:2]
             yield Frame(stem, t_ns, msg, depth_image(depth, self.depth_scale, t_ns), (w, h))
 
@@ -220,7 +225,7 @@ def import_folder(
         raise InputError(f"{folder}: folder not found")
     color_dir = _find_dir(folder, config.color_dir, COLOR_DIRS, "colour", "--color-dir")
     depth_dir = _find_dir(folder, config.depth_dir, DEPTH_DIRS, "depth", "--depth-dir")
-    colors = _list_images(color_dir, tuple(COLOR_FORMATS))
+    colors = _list_images(color_dir, COLOR_SUFFIXES)
     depths = _list_images(depth_dir, (".png",))
     intrinsics_path = config.intrinsics or find_intrinsics(folder)
     if intrinsics_path is None:

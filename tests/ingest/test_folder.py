@@ -199,6 +199,10 @@ def test_bad_folders_name_what_is_wrong(rgbd_folder, tmp_path):
     (root / "color" / "000001.png").write_bytes(b"not a png")
     with pytest.raises(InputError, match=r"000001.png: unreadable image"):
         import_folder(root, out)
+    cv2.imwrite(str(root / "color" / "000001.bmp"), np.zeros((6, 8, 3), np.uint8))
+    (root / "color" / "000001.bmp").rename(root / "color" / "000001.png")
+    with pytest.raises(InputError, match=r"000001.png: not a jpeg or png file"):
+        import_folder(root, out)
     (root / "intrinsic.json").write_text(json.dumps({"width": 8, "height": 6, "intrinsic_matrix": [1, 2]}))
     with pytest.raises(InputError, match=r"intrinsic.json: intrinsics malformed: key 'intrinsic_matrix'"):
         import_folder(root, out)
