@@ -142,7 +142,8 @@ def register_doctor(sub: argparse._SubParsersAction) -> None:
 
 def _run_doctor(args: argparse.Namespace) -> int:
     from mftool.errors import InputError
-    from mftool.log.doctor import check_log, recover_log
+    from mftool.log.doctor import check_log
+    from mftool.log.recover import recover_log
 
     if args.recover:
         if not args.output:

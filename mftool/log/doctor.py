@@ -1,8 +1,8 @@
-"""Diagnose a damaged log and salvage its complete messages (``mftool doctor [--recover]``).
+"""Diagnose a damaged log (``mftool doctor``); mftool.log.recover salvages one with the same walk.
 
-Both walk the file once, record by record, with ``mcap.stream_reader.StreamReader`` (chunks are taken apart
-here, so a chunk whose CRC fails is skipped, not fatal), and stop cleanly at the first record that is cut off or
-unreadable. Offsets are bytes from the start of the file.
+The walk reads the file once, record by record, with ``mcap.stream_reader.StreamReader`` (chunks are taken
+apart here, so a chunk whose CRC fails is skipped, not fatal), and stops cleanly at the first record that is cut
+off or unreadable. Offsets are bytes from the start of the file.
 """
 
 from __future__ import annotations
@@ -37,11 +37,9 @@ from mcap_ros2.decoder import DecoderFactory as Ros2Decoders
 
 from mftool.errors import InputError, LogError
 from mftool.log.info import Progress, format_table, no_progress
-from mftool.log.reader import CORRUPT_DATA_ERRORS, MAGIC, file_sha256
-from mftool.log.writer import PROVENANCE, LogWriter, Provenance
+from mftool.log.reader import CORRUPT_DATA_ERRORS, MAGIC, summary_crc
 
 _RECORD_ERRORS = (McapError, ValueError, struct.error, EOFError, UnicodeDecodeError, *CORRUPT_DATA_ERRORS)
-_FOOTER_CRC_SPAN = 1 + 8 + 8 + 8  # opcode, length, summary_start, summary_offset_start
 
 
 @dataclass(frozen=True)
@@ -56,7 +54,7 @@ class Problem:
 
 
 @dataclass
-class _Scan:
+class Scan:
     """What one pass over the records found."""
 
     size: int
@@ -76,7 +74,6 @@ class _Scan:
     footer_offset: int | None = None
     footer: Footer | None = None
     statistics: Statistics | None = None
-    complete_end: int = len(MAGIC)
 
     def topic(self, channel_id: int) -> str:
         ch = self.channels.get(channel_id)
@@ -98,7 +95,7 @@ def _declared_end(f: BinaryIO, offset: int) -> int | None:
     return offset + 9 + struct.unpack("<BQ", head)[1]
 
 
-def _records(path: Path, scan: _Scan) -> Iterator[tuple[int, McapRecord]]:
+def _records(path: Path, scan: Scan) -> Iterator[tuple[int, McapRecord]]:
     """(offset, record) for every complete top-level record; a problem is noted where the walk stops."""
     with path.open("rb") as f, path.open("rb") as peek:
         head = f.read(len(MAGIC))
@@ -123,7 +120,6 @@ def _records(path: Path, scan: _Scan) -> Iterator[tuple[int, McapRecord]]:
             if declared is not None and declared > scan.size:
                 scan.problems.append(Problem(_cut_reason(peek, offset, scan.size, None), offset))
                 return
-            scan.complete_end = end
             yield offset, record
             offset = end
 
@@ -138,9 +134,13 @@ def _cut_reason(peek: BinaryIO, offset: int, size: int, exc: BaseException | Non
     return f"unreadable record ({type(exc).__name__}: {exc}); the rest of the file is lost"
 
 
-def _scan(path: Path, *, on_message: Any = None, progress: Progress = no_progress) -> _Scan:
-    """Walk ``path``; ``on_message(schema, channel, message)`` is called for every complete message."""
-    scan = _Scan(size=path.stat().st_size)
+def scan_log(path: Path, *, on_message: Any = None, progress: Progress = no_progress) -> Scan:
+    """Walk ``path`` once; ``on_message(schema, channel, message)`` is called for every complete message.
+
+    Chunks whose CRC fails are skipped (their messages are counted as lost from the message indexes that
+    follow them); the walk stops at the first record that is cut off or unreadable.
+    """
+    scan = Scan(size=path.stat().st_size)
     summary = _summary(path)
     if summary is not None:
         # The summary repeats every Schema and Channel record, so messages survive a damaged first chunk.
@@ -172,11 +172,14 @@ def _scan(path: Path, *, on_message: Any = None, progress: Progress = no_progres
 
 
 def _summary(path: Path) -> Summary | None:
-    """The summary section when the footer and summary parse, else None (the walk then finds what it can)."""
+    """The summary section when it parses and its CRC holds, else None (the walk then finds what it can)."""
     with path.open("rb") as f:
         try:
+            crcs = summary_crc(path)
+            if crcs is not None and crcs[0] != crcs[1]:
+                return None
             return make_reader(f).get_summary()
-        except _RECORD_ERRORS:
+        except (LogError, *_RECORD_ERRORS):
             return None
 
 
@@ -186,7 +189,7 @@ def _chunk_error(exc: BaseException) -> str:
     return f"does not decompress: {type(exc).__name__}: {exc}"
 
 
-def _take(scan: _Scan, offset: int, record: McapRecord, on_message: Any) -> None:
+def _take(scan: Scan, offset: int, record: McapRecord, on_message: Any) -> None:
     if isinstance(record, Header):
         scan.header = offset == len(MAGIC)
     elif isinstance(record, Schema):
@@ -341,7 +344,7 @@ def check_log(path: str | os.PathLike[str], *, progress: Progress = no_progress)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     decoding = _Decoding()
-    scan = _scan(path, on_message=decoding, progress=progress)
+    scan = scan_log(path, on_message=decoding, progress=progress)
     problems = list(scan.problems) + decoding.problems
     if scan.size == 0:
         problems = [Problem("empty file (0 bytes), not an MCAP log")]
@@ -382,7 +385,7 @@ def check_log(path: str | os.PathLike[str], *, progress: Progress = no_progress)
     )
 
 
-def _check_data_crc(path: Path, scan: _Scan, problems: list[Problem]) -> str:
+def _check_data_crc(path: Path, scan: Scan, problems: list[Problem]) -> str:
     if scan.data_end is None or scan.data_end_offset is None:
         return "missing (no DataEnd record)"
     if scan.data_end.data_section_crc == 0:
@@ -400,103 +403,21 @@ def _check_data_crc(path: Path, scan: _Scan, problems: list[Problem]) -> str:
     return "ok"
 
 
-def _check_summary_crc(path: Path, scan: _Scan, problems: list[Problem]) -> str:
-    footer = scan.footer
-    if footer is None or scan.footer_offset is None:
+def _check_summary_crc(path: Path, scan: Scan, problems: list[Problem]) -> str:
+    if scan.footer is None:
         return "missing (no footer)"
-    if footer.summary_crc == 0:
+    try:
+        crcs = summary_crc(path)
+    except LogError:
+        problems.append(
+            Problem("bytes after the footer: the footer is not where it must be", scan.footer_offset)
+        )
+        return "unreadable"
+    if crcs is None:
         return "not recorded"
-    start = footer.summary_start or scan.footer_offset
-    actual = _crc(path, start, scan.footer_offset + _FOOTER_CRC_SPAN)
-    if actual != footer.summary_crc:
-        problems.append(Problem("summary CRC mismatch: the summary section is damaged", start))
+    if crcs[0] != crcs[1]:
+        problems.append(
+            Problem("summary CRC mismatch: the summary section is damaged", scan.footer.summary_start)
+        )
         return "MISMATCH"
     return "ok"
-
-
-@dataclass
-class RecoveryReport:
-    """What ``recover_log`` salvaged into ``output`` and what it had to leave behind."""
-
-    input: str
-    output: str
-    recovered: dict[str, int]
-    lost: dict[str, int]
-    skipped_channels: dict[str, str]
-    metadata: list[str]
-    problems: list[Problem]
-
-    def to_dict(self) -> dict[str, Any]:
-        out = asdict(self)
-        out["problems"] = [asdict(p) | {"text": str(p)} for p in self.problems]
-        return out
-
-    def format_text(self) -> str:
-        topics = sorted(set(self.recovered) | set(self.lost))
-        rows = [(t, self.recovered.get(t, 0), self.lost.get(t, 0)) for t in topics]
-        lines = [
-            f"recovered {sum(self.recovered.values())} messages from {self.input} into {self.output}",
-            format_table(("topic", "recovered", "lost in damaged chunks"), rows),
-        ]
-        lines += [f"  skipped {t}: {why}" for t, why in sorted(self.skipped_channels.items())]
-        lines.append("metadata kept: " + (", ".join(self.metadata) or "none"))
-        if self.problems:
-            lines.append("problems met (messages after a cut cannot be counted):")
-            lines += [f"  {p}" for p in self.problems]
-        return "\n".join(lines)
-
-
-def recover_log(
-    src: str | os.PathLike[str], dst: str | os.PathLike[str], *, progress: Progress = no_progress
-) -> RecoveryReport:
-    """Copy every complete message of ``src`` into a new, valid log at ``dst``, in file order.
-
-    Schema, Channel and Message records are re-emitted, including those inside chunks whose CRC holds; chunks
-    that fail their CRC are skipped and their messages counted as lost (from the message indexes that follow
-    them). The walk stops at the first cut or unreadable record. Metadata records that survived are kept; a log
-    without provenance gets one naming this recovery. Only protobuf channels are carried over.
-    """
-    src, dst = Path(src), Path(dst)
-    if not src.is_file():
-        raise InputError(f"{src}: no such file")
-    if dst.exists() and dst.resolve() == src.resolve():
-        raise InputError(f"{dst}: recovery never overwrites its input; give another output file")
-    if src.stat().st_size == 0:
-        raise LogError(src, "empty file (0 bytes): nothing to recover")
-    recovered: dict[str, int] = {}
-    skipped: dict[str, str] = {}
-    with LogWriter(dst) as writer:
-
-        def emit(schema: Schema | None, channel: Channel, message: Message) -> None:
-            if schema is None or schema.encoding != "protobuf" or channel.message_encoding != "protobuf":
-                skipped[channel.topic] = f"not a protobuf channel ({channel.message_encoding})"
-                return
-            meta = dict(channel.metadata)
-            writer.write_raw(
-                channel.topic,
-                schema.name,
-                schema.data,
-                meta,
-                message.data,
-                message.log_time,
-                message.publish_time,
-            )
-            recovered[channel.topic] = recovered.get(channel.topic, 0) + 1
-
-        scan = _scan(src, on_message=emit, progress=progress)
-        if not scan.magic:
-            raise LogError(src, "not an MCAP log (bad magic bytes at the start): nothing to recover")
-        names = [m.name for m in scan.metadata]
-        for record in scan.metadata:
-            writer.add_metadata(record.name, record.metadata)
-        if PROVENANCE not in names:
-            writer.provenance = Provenance(stage="doctor --recover", inputs={src.name: file_sha256(src)})
-    return RecoveryReport(
-        input=str(src),
-        output=str(dst),
-        recovered=dict(sorted(recovered.items())),
-        lost=scan.by_topic(scan.lost),
-        skipped_channels=skipped,
-        metadata=names + ([] if PROVENANCE in names else [PROVENANCE]),
-        problems=scan.problems,
-    )

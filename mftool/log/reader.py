@@ -6,6 +6,7 @@ import hashlib
 import json
 import os
 import struct
+import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +16,7 @@ import zstandard
 from google.protobuf.message import DecodeError
 from google.protobuf.message import Message as ProtoMessage
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel as McapChannel
 from mcap.records import Schema
@@ -30,6 +32,8 @@ MAGIC = b"\x89MCAP0\r\n"
 #: flipped bit turns a size field into an absurd allocation.
 CORRUPT_DATA_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, RuntimeError, MemoryError)
 RECOVER_HINT = "run `mftool doctor --recover` to salvage the complete messages"
+#: The Footer record: opcode, record length, summary_start, summary_offset_start, summary_crc.
+_FOOTER = struct.Struct("<BQQQI")
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,28 @@ def check_magic(path: Path) -> None:
             raise LogError(path, f"truncated or unfinished (no MCAP footer); {RECOVER_HINT}")
 
 
+def summary_crc(path: Path) -> tuple[int, int] | None:
+    """(recorded, computed) CRC32 of the summary section, as the footer defines it; None when none is recorded.
+
+    Call after check_magic (the footer must be there).
+    """
+    size = path.stat().st_size
+    footer_at = size - len(MAGIC) - _FOOTER.size
+    with path.open("rb") as f:
+        f.seek(max(0, footer_at))
+        opcode, _, summary_start, _, recorded = _FOOTER.unpack(
+            f.read(_FOOTER.size).rjust(_FOOTER.size, b"\0")
+        )
+        if opcode != Opcode.FOOTER or footer_at < len(MAGIC):
+            raise LogError(path, f"corrupt: no Footer record before the closing magic; {RECOVER_HINT}")
+        if recorded == 0:
+            return None
+        start = summary_start or footer_at
+        f.seek(start)
+        # The CRC covers the summary and the footer up to (not including) its own summary_crc field.
+        return recorded, zlib.crc32(f.read(footer_at + _FOOTER.size - 4 - start))
+
+
 def file_sha256(path: str | os.PathLike[str]) -> str:
     """Content hash of a file, for provenance records."""
     h = hashlib.sha256()
@@ -96,6 +122,11 @@ class LogReader:
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         check_magic(self.path)
+        crcs = summary_crc(self.path)
+        if crcs is not None and crcs[0] != crcs[1]:
+            raise LogError(
+                self.path, f"corrupt: summary CRC mismatch (the index at the end is damaged); {RECOVER_HINT}"
+            )
         self._fallback = DecoderFactory()
         self._stream: IO[bytes] = self.path.open("rb")
         try:

@@ -12,8 +12,9 @@ from mcap_samples import add_counts, chunk_spans, write_sample_log
 from mftool.cli.main import main
 from mftool.errors import InputError, LogError
 from mftool.log._generated.task_pb2 import Task
-from mftool.log.doctor import check_log, recover_log
+from mftool.log.doctor import check_log
 from mftool.log.reader import LogReader
+from mftool.log.recover import recover_log
 from mftool.log.writer import LogWriter
 
 
@@ -90,6 +91,19 @@ def test_bit_flip_inside_a_chunk(sample_log: tuple[Path, dict[str, int]], tmp_pa
     assert out.recovered == second.counts and out.lost == first.counts
     assert add_counts(out.recovered, out.lost) == counts
     assert _recovered_counts(tmp_path / "rec.mcap") == second.counts
+
+
+def test_damaged_summary(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    path, counts = sample_log
+    data = bytearray(path.read_bytes())
+    data[len(data) - 100] ^= 0x01
+    bad = _damaged(tmp_path, "summary.mcap", bytes(data))
+    report = check_log(bad)
+    assert report.summary_crc == "MISMATCH" and report.data_crc == "ok"
+    assert report.messages == counts
+    out = recover_log(bad, tmp_path / "rec.mcap")
+    assert out.recovered == counts
+    assert _recovered_counts(tmp_path / "rec.mcap") == counts
 
 
 def test_killed_writer_is_recovered(tmp_path: Path) -> None:

@@ -20,7 +20,10 @@ def _variants(path: Path) -> dict[str, bytes]:
     first, second = chunk_spans(path)
     flipped = bytearray(data)
     flipped[(first.data_start + first.end) // 2] ^= 0x01
+    summary_flip = bytearray(data)
+    summary_flip[len(data) - 100] ^= 0x01  # inside the summary offsets, before the 37-byte footer + magic
     return {
+        "summary-flip": bytes(summary_flip),
         "cut-in-chunk": data[: (second.start + second.end) // 2],
         "cut-in-summary": data[: len(data) - 150],
         "bit-flip": bytes(flipped),
@@ -29,6 +32,7 @@ def _variants(path: Path) -> dict[str, bytes]:
 
 
 EXPECTED = {
+    "summary-flip": "corrupt: summary CRC mismatch",
     "cut-in-chunk": "truncated or unfinished",
     "cut-in-summary": "truncated or unfinished",
     "bit-flip": "corrupt: CRC check failed",
@@ -36,12 +40,17 @@ EXPECTED = {
 }
 
 
+CLI_CASES = ("cut-in-chunk", "cut-in-summary", "bit-flip", "empty")
+
+
 @pytest.mark.slow
 def test_damaged_logs_through_the_cli(
     sample_log: tuple[Path, dict[str, int]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path, _ = sample_log
-    for name, data in _variants(path).items():
+    variants = _variants(path)
+    for name in CLI_CASES:
+        data = variants[name]
         bad = tmp_path / f"{name}.mcap"
         bad.write_bytes(data)
         info = run_cli("info", str(bad))
