@@ -1,0 +1,243 @@
+"""A simple human hand and arm: capsule fingers, a palm and forearm wrapped around a handle, 21 MANO joints.
+
+The hand is posed in a *grip frame* G: origin on the axis of the gripped rod (the tool's handle near p_grasp),
++x along the rod toward the tool's functional end, +y from the rod toward the palm, +z = x cross y, the way
+the fingers leave the palm before they curl round the rod. The forearm leaves the wrist along -z. A right
+hand keeps the index finger toward +x; a left hand is the mirror image (x -> -x).
+
+Joints follow MANO order: wrist, thumb 1-4 (CMC, MCP, IP, tip), then index, middle, ring and pinky 1-4
+(MCP, PIP, DIP, tip). Sizes are those of an adult hand (palm 9.5 cm long, middle finger 10 cm).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from mftool.geometry import se3, so3
+from mftool.sim import shapes
+from mftool.sim.assets import ObjectModel, RenderMesh
+
+JOINT_NAMES = (
+    "wrist",
+    *(f"{finger}{i}" for finger in ("thumb", "index", "middle", "ring", "pinky") for i in range(1, 5)),
+)
+SKIN_RGB = (222, 172, 140)
+SLEEVE_RGB = (52, 62, 92)
+
+_PALM_LENGTH_M = 0.095
+_PALM_THICKNESS_M = 0.026
+# Per finger: offset of the MCP along the rod (m), phalanx lengths (m), radius (m).
+_FINGERS = (
+    (0.032, (0.045, 0.026, 0.022), 0.0085),
+    (0.011, (0.048, 0.030, 0.023), 0.0088),
+    (-0.010, (0.044, 0.028, 0.022), 0.0083),
+    (-0.029, (0.035, 0.021, 0.019), 0.0075),
+)
+_THUMB = ((0.045, 0.033, 0.028), 0.0095)  # phalanx lengths (m), radius (m)
+_FOREARM_M = 0.26
+
+
+@dataclass(frozen=True)
+class Grip:
+    """Where a hand holds an object: ``T_obj_from_grip`` (4, 4) and the rod radius ``radius_m``."""
+
+    T_obj_from_grip: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class HandPose:
+    """A posed hand in the world: ``joints`` (21, 3) in MANO order, ``elbow`` (3,), and its ``mesh``
+    (world coordinates, identity pose)."""
+
+    joints: np.ndarray
+    elbow: np.ndarray
+    mesh: RenderMesh
+
+
+def _axis_and_centre(part, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rod axis direction (3,) and the point on the axis (3,) nearest ``p`` (3,), in the part frame."""
+    if part.shape == "box":
+        axis = np.eye(3)[int(np.argmax(part.size))]
+    elif part.shape == "ring" or part.shape == "tube":
+        # Hold the ring's wall: the rod runs along the wall's tangent at p.
+        radial = np.array([p[0], p[1], 0.0])
+        radial /= max(np.linalg.norm(radial), 1e-9)
+        mid = (part.size[0] - part.size[1] / 2) * radial
+        return np.cross([0.0, 0.0, 1.0], radial), np.array([mid[0], mid[1], p[2]])
+    elif part.shape in ("cylinder", "capsule"):
+        axis = np.array([0.0, 0.0, 1.0])
+    else:
+        axis = np.array([1.0, 0.0, 0.0])
+    return axis, axis * float(axis @ p)
+
+
+def tool_grip(tool: ObjectModel) -> Grip:
+    """The power grip on ``tool``'s handle at p_grasp: rod axis from the handle part's shape, the palm on
+    the side of the handle where p_grasp lies, the index finger toward p_func."""
+    part = tool.part(tool.handle_part)
+    T_obj_from_part = part.T_obj_from_part
+    p_grasp = tool.keypoints["grasp"]
+    p_local = se3.apply(se3.inverse(T_obj_from_part), p_grasp)
+    axis_local, c_local = _axis_and_centre(part, p_local)
+    a = se3.rotate(T_obj_from_part, axis_local)
+    c = se3.apply(T_obj_from_part, c_local)
+    if a @ (tool.keypoints["function"] - p_grasp) < 0:
+        a = -a
+    radial = p_grasp - c
+    radial -= a * (a @ radial)
+    radius = float(np.linalg.norm(radial))
+    if radius < 1e-4:
+        # p_grasp on the axis (a degenerate spec): put the palm on the tool's top side.
+        radial = np.array([0.0, 0.0, 1.0]) - a * a[2]
+        radius = 0.01
+    d = radial / np.linalg.norm(radial)
+    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), radius)
+
+
+def rim_grip(T_world_from_obj: np.ndarray, vertices: np.ndarray, toward_world: np.ndarray) -> Grip:
+    """A grip on the top edge of an object (vertices (V, 3) in its frame) on the side facing the world point
+    ``toward_world`` (3,): the rod runs horizontally along that edge, the palm on top. Returns the grip in
+    the object's frame."""
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    centre = (lo + hi) / 2
+    toward = se3.apply(se3.inverse(T_world_from_obj), toward_world) - centre
+    toward[2] = 0.0
+    toward /= max(np.linalg.norm(toward), 1e-9)
+    # Distance from the centre to the bounding box edge along ``toward``.
+    reach = float(np.min((hi[:2] - centre[:2]) / np.maximum(np.abs(toward[:2]), 1e-9)))
+    c = centre + toward * reach
+    c[2] = hi[2]
+    # Palm on top (+y of the grip = up), forearm back toward ``toward_world`` (-z of the grip = toward).
+    a = np.cross(toward, [0.0, 0.0, 1.0])
+    d = np.array([0.0, 0.0, 1.0])
+    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), 0.006)
+
+
+def _chain(start: np.ndarray, direction: np.ndarray, bend_axis: np.ndarray, lengths, bends) -> np.ndarray:
+    """Joint positions (len + 1, 3) of a planar chain: each segment turns by ``bends[i]`` radians about
+    ``bend_axis`` (3,) before it is laid down."""
+    pts, d = [start], direction / np.linalg.norm(direction)
+    for length, bend in zip(lengths, bends, strict=True):
+        d = so3.exp(bend_axis * bend) @ d
+        pts.append(pts[-1] + length * d)
+    return np.array(pts)
+
+
+def hand_joints(radius_m: float, closure: float) -> np.ndarray:
+    """The 21 joints (21, 3) of a right hand in the grip frame around a rod of ``radius_m``; ``closure`` in
+    [0, 1] goes from a relaxed open hand to fingers wrapped round the rod."""
+    c = float(np.clip(closure, 0.0, 1.0))
+    x, _, z = np.eye(3)
+    joints = np.zeros((21, 3))
+    palm_y = radius_m + _PALM_THICKNESS_M / 2
+    joints[0] = [0.0, palm_y + 0.004, -_PALM_LENGTH_M]
+    for k, (offset, lengths, r_f) in enumerate(_FINGERS):
+        R = radius_m + r_f
+        wrap = [
+            lengths[0] / (2 * R),
+            (lengths[0] + lengths[1]) / (2 * R),
+            (lengths[1] + lengths[2]) / (2 * R),
+        ]
+        bends = [min(0.15 + (w - 0.15) * c, lim) for w, lim in zip(wrap, (1.4, 1.7, 1.2), strict=True)]
+        start = np.array([offset, radius_m + r_f, 0.0])
+        # Turning about +x bends the finger from +z toward -y: round the rod.
+        joints[5 + 4 * k : 9 + 4 * k] = _chain(start, z, x, lengths, bends)
+    # The thumb leaves the palm near the wrist on the index side and closes round the far side of the rod
+    # (-z), its tip meeting the index finger; open, it stands off beside the palm.
+    r_t = _THUMB[1]
+    cmc = np.array([0.024, palm_y - 0.010, -_PALM_LENGTH_M + 0.020])
+    tip_open = np.array([0.075, palm_y + 0.010, -0.030])
+    tip_closed = np.array([0.040, -0.35 * (radius_m + r_t), -(radius_m + r_t)])
+    tip = tip_open + c * (tip_closed - tip_open)
+    bulge = np.array([0.018, 0.012, 0.0])
+    for j, s_ in enumerate((0.40, 0.72), start=2):
+        joints[j] = cmc + s_ * (tip - cmc) + np.sin(np.pi * s_) * bulge
+    joints[1], joints[4] = cmc, tip
+    return joints
+
+
+@lru_cache(maxsize=32)
+def _unit_capsule(radius: float) -> shapes.Mesh:
+    """A capsule of ``radius`` with a straight section of half length 1 m, to be stretched per bone."""
+    return shapes.capsule_mesh(radius, 1.0)
+
+
+def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> shapes.Mesh:
+    """A capsule of ``radius`` whose straight section runs from ``a`` (3,) to ``b`` (3,)."""
+    v, f = _unit_capsule(radius)
+    half = max(np.linalg.norm(b - a) / 2, 1e-4)
+    v = v.copy()
+    v[:, 2] -= np.sign(v[:, 2]) * (1.0 - half)
+    R = so3.from_two_vectors(np.array([0.0, 0.0, 1.0]), b - a) if np.linalg.norm(b - a) > 1e-9 else np.eye(3)
+    return v @ R.T + (a + b) / 2, f
+
+
+def _box(T: np.ndarray, half: tuple[float, float, float]) -> shapes.Mesh:
+    v, f = shapes.box_mesh(*half)
+    return se3.apply(T, v), f
+
+
+def _merge(pieces: list[tuple[shapes.Mesh, tuple[int, int, int]]]) -> RenderMesh:
+    verts, faces, rgb, offset = [], [], [], 0
+    for (v, f), colour in pieces:
+        verts.append(v)
+        faces.append(f + offset)
+        rgb.append(np.tile(np.array(colour, dtype=np.uint8), (len(f), 1)))
+        offset += len(v)
+    faces_all = np.concatenate(faces).astype(np.int32)
+    return RenderMesh(
+        np.concatenate(verts), faces_all, np.concatenate(rgb), np.zeros(len(faces_all), dtype=np.int32)
+    )
+
+
+def pose_hand(
+    T_world_from_grip: np.ndarray,
+    radius_m: float,
+    closure: float,
+    shoulder_world: np.ndarray,
+    *,
+    right: bool = True,
+) -> HandPose:
+    """Pose a hand at ``T_world_from_grip`` (4, 4) around a rod of ``radius_m`` with ``closure`` in [0, 1];
+    the forearm runs from the wrist to an elbow 26 cm back, the upper arm on to ``shoulder_world`` (3,)."""
+    joints_g = hand_joints(radius_m, closure)
+    if not right:
+        joints_g = joints_g * np.array([-1.0, 1.0, 1.0])
+    joints = se3.apply(T_world_from_grip, joints_g)
+    back = se3.rotate(T_world_from_grip, np.array([0.0, 0.25, -1.0]))
+    elbow = joints[0] + _FOREARM_M * back / np.linalg.norm(back)
+    pieces = [(_capsule(joints[0], elbow, 0.030), SKIN_RGB)]
+    pieces.append((_capsule(elbow, np.asarray(shoulder_world, dtype=float), 0.042), SLEEVE_RGB))
+    # The palm: metacarpals from the wrist to each knuckle, the thumb from its CMC joint.
+    for k in range(len(_FINGERS)):
+        mcp = joints[5 + 4 * k]
+        base = joints[0] + 0.35 * (mcp - joints[0])
+        pieces.append((_capsule(joints[0], mcp, 0.013), SKIN_RGB))
+        pieces.append((_capsule(base, mcp, 0.012 + 0.002 * (k in (1, 2))), SKIN_RGB))
+    radii = [_THUMB[1]] + [r for _, _, r in _FINGERS]
+    for k, r in enumerate(radii):
+        pts = joints[1 + 4 * k : 5 + 4 * k]
+        if k == 0:
+            pts = np.vstack([joints[:1], pts])
+        for a, b in itertools.pairwise(pts):
+            pieces.append((_capsule(a, b, r), SKIN_RGB))
+    return HandPose(joints, elbow, _merge(pieces))
+
+
+def torso_mesh(T_world_from_torso: np.ndarray) -> RenderMesh:
+    """A seated demonstrator's torso (shirt) and neck, origin at the middle of the hips, +y toward the
+    table, +z up."""
+    pieces = [
+        (_box(T_world_from_torso @ se3.make(np.eye(3), [0.0, 0.0, 0.30]), (0.19, 0.11, 0.30)), SLEEVE_RGB),
+        (
+            _capsule(*se3.apply(T_world_from_torso, np.array([[-0.19, 0, 0.56], [0.19, 0, 0.56]])), 0.05),
+            SLEEVE_RGB,
+        ),
+        (_capsule(*se3.apply(T_world_from_torso, np.array([[0, 0, 0.6], [0, 0, 0.7]])), 0.055), SKIN_RGB),
+    ]
+    return _merge(pieces)

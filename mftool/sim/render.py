@@ -1,0 +1,193 @@
+"""CPU RGB-D rendering by ray casting (Open3D RaycastingScene): colour, z-depth and instance masks.
+
+Shading is Lambert with an ambient term and hard shadows from one fixed light; each triangle has its own
+colour (``RenderMesh.face_rgb``). An optional table (a slab with its top at z = 0 of the world frame) carries a
+procedural wood texture; rays that hit nothing see a plain room (wall above the horizon, dark floor below)
+and have depth 0. Everything is deterministic: no randomness here (sensor noise lives in
+:mod:`mftool.sim.noise`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Protocol
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from mftool.geometry import se3
+
+#: Direction toward the light in the world frame (unit), and the light's ambient / diffuse shares.
+LIGHT_DIR = np.array([0.35, -0.45, 1.0]) / np.linalg.norm([0.35, -0.45, 1.0])
+AMBIENT = 0.38
+DIFFUSE = 0.62
+
+_WOOD_RGB = np.array([0.78, 0.62, 0.45], dtype=np.float32)
+_EDGE_RGB = np.array([0.55, 0.42, 0.30], dtype=np.float32)
+_WALL_RGB = np.array([0.80, 0.79, 0.74], dtype=np.float32)
+_FLOOR_RGB = np.array([0.21, 0.21, 0.23], dtype=np.float32)
+_LIGHT = LIGHT_DIR.astype(np.float32)
+_GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
+_TEXTURE_M = 1.6  # side of the square table texture tile, metres
+_TEXTURE_PX = 1024
+
+
+class MeshLike(Protocol):
+    """What render() needs of a mesh (mftool.sim.assets.RenderMesh satisfies it)."""
+
+    vertices: np.ndarray  # (V, 3) float, object frame
+    faces: np.ndarray  # (F, 3) int
+    face_rgb: np.ndarray  # (F, 3) uint8
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table slab whose top is the plane z = 0 of the world frame, in metres."""
+
+    x_range_m: tuple[float, float] = (-0.6, 0.6)
+    y_range_m: tuple[float, float] = (-0.45, 0.45)
+    thickness_m: float = 0.03
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered RGB-D frame.
+
+    ``rgb`` (H, W, 3) uint8; ``depth_m`` (H, W) float32 z-depth in metres, 0 where no surface was hit;
+    ``instance`` (H, W) int32, -1 for background (table, room) else the index into the mesh list;
+    ``albedo`` (H, W) float32 surface brightness in [0, 1] before shading (dark surfaces return less IR);
+    ``cos_incidence`` (H, W) float32 |cos| of the angle between the ray and the surface normal (0 = grazing).
+    """
+
+    rgb: np.ndarray
+    depth_m: np.ndarray
+    instance: np.ndarray
+    albedo: np.ndarray
+    cos_incidence: np.ndarray
+
+
+@lru_cache(maxsize=1)
+def _wood_texture() -> np.ndarray:
+    """(N, N) float32 brightness in about [0.8, 1.1]: grain stripes along x, knots of low-frequency noise."""
+    rng = np.random.default_rng(20251)
+    n = _TEXTURE_PX
+    low = cv2.resize(rng.normal(size=(8, 8)).astype(np.float32), (n, n), interpolation=cv2.INTER_CUBIC)
+    mid = cv2.resize(rng.normal(size=(64, 16)).astype(np.float32), (n, n), interpolation=cv2.INTER_CUBIC)
+    fine = rng.normal(size=(n, n)).astype(np.float32)
+    y = np.linspace(0.0, _TEXTURE_M, n, endpoint=False, dtype=np.float32)[:, None]
+    grain = np.sin(2 * np.pi * (y * 22.0 + 0.6 * low + 0.15 * mid))
+    tex = 0.95 + 0.05 * grain + 0.04 * low + 0.02 * cv2.GaussianBlur(fine, (0, 0), 1.0)
+    # Planks 0.2 m wide, separated by thin dark seams, each a little lighter or darker.
+    plank = np.floor(y[:, 0] / 0.2).astype(int)
+    tex *= (1.0 + 0.05 * rng.normal(size=plank.max() + 1)[plank])[:, None]
+    tex[(y[:, 0] % 0.2) < 0.002] *= 0.7
+    return tex.astype(np.float32)
+
+
+def _table_mesh(table: Table) -> tuple[np.ndarray, np.ndarray]:
+    (x0, x1), (y0, y1), h = table.x_range_m, table.y_range_m, table.thickness_m
+    v = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (-h, 0.0)], dtype=float)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    return v, np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))], dtype=np.uint32)
+
+
+@dataclass(frozen=True)
+class _Rays:
+    """Per-camera constants: rays (H * W, 6) float32 [origin, direction] with unit camera-z, the direction
+    lengths (H * W,) and the room colour (H * W, 3) seen where a ray hits nothing."""
+
+    rays: np.ndarray
+    dir_len: np.ndarray
+    room_rgb: np.ndarray
+
+
+@lru_cache(maxsize=4)
+def _rays(K_bytes: bytes, T_bytes: bytes, width: int, height: int) -> _Rays:
+    K = np.frombuffer(K_bytes, dtype=np.float64).reshape(3, 3)
+    T = np.frombuffer(T_bytes, dtype=np.float64).reshape(4, 4)
+    rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
+        o3d.core.Tensor(K.copy()), o3d.core.Tensor(T.copy()), width, height
+    )
+    r = rays.numpy().reshape(-1, 6)
+    dir_len = np.sqrt(np.einsum("ij,ij->i", r[:, 3:6], r[:, 3:6]))
+    up = r[:, 5] / dir_len
+    room = _WALL_RGB * (np.float32(0.85) + np.float32(0.15) * np.clip(up, 0, 1))[:, None]
+    room[up < -0.35] = _FLOOR_RGB
+    for a in (r, dir_len, room):
+        a.flags.writeable = False
+    return _Rays(r, dir_len, room)
+
+
+def render(
+    meshes: list[tuple[MeshLike, np.ndarray]],
+    K: np.ndarray,
+    T_world_from_cam: np.ndarray,
+    width: int,
+    height: int,
+    *,
+    table: Table | None = None,
+) -> Frame:
+    """Ray-cast ``meshes`` (each a mesh and its pose T_world_from_obj (4, 4)) into a ``width`` x ``height``
+    pinhole camera with intrinsics ``K`` (3, 3) at ``T_world_from_cam`` (4, 4, OpenCV axes)."""
+    scene = o3d.t.geometry.RaycastingScene()
+    for mesh, T in meshes:
+        v = se3.apply(T, np.asarray(mesh.vertices, dtype=float)).astype(np.float32)
+        scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+    if table is not None:
+        tv, tf = _table_mesh(table)
+        scene.add_triangles(o3d.core.Tensor(tv.astype(np.float32)), o3d.core.Tensor(tf))
+    K = np.asarray(K, dtype=np.float64)
+    T_cam_from_world = se3.inverse(T_world_from_cam)
+    cam = _rays(K.tobytes(), T_cam_from_world.tobytes(), width, height)
+    rays_np = cam.rays
+    hit = scene.cast_rays(o3d.core.Tensor(rays_np))
+    t = hit["t_hit"].numpy().reshape(-1)
+    gid = hit["geometry_ids"].numpy().reshape(-1)
+    prim = hit["primitive_ids"].numpy().reshape(-1)
+    normals = hit["primitive_normals"].numpy().reshape(-1, 3)
+    dirs = rays_np[:, 3:6]
+    origin = rays_np[0, :3]
+
+    hit_mask = np.isfinite(t)
+    depth = np.where(hit_mask, t, np.float32(0.0))
+    facing = np.einsum("ij,ij->i", normals, dirs)
+    cos_inc = np.abs(facing) / cam.dir_len
+    normals *= np.where(facing > 0, np.float32(-1.0), np.float32(1.0))[:, None]
+
+    # Albedo: the room where nothing is hit, per-face colours on the meshes, wood on the table top.
+    albedo_rgb = cam.room_rgb.copy()
+    n_meshes = len(meshes)
+    on_mesh = hit_mask & (gid < n_meshes)
+    if n_meshes:
+        offsets = np.cumsum([0] + [len(m.faces) for m, _ in meshes[:-1]])
+        face_rgb = np.concatenate([np.asarray(m.face_rgb, dtype=np.float32) for m, _ in meshes]) / 255.0
+        sel = np.flatnonzero(on_mesh)
+        albedo_rgb[sel] = face_rgb[offsets[gid[sel]] + prim[sel]]
+    if table is not None:
+        on_table = hit_mask & (gid == n_meshes)
+        top = np.flatnonzero(on_table & (normals[:, 2] > 0.9))
+        xy = origin[:2] + depth[top, None] * dirs[top, :2]
+        ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
+        albedo_rgb[top] = _WOOD_RGB * _wood_texture()[ij[:, 1], ij[:, 0], None]
+        albedo_rgb[on_table & (normals[:, 2] <= 0.9)] = _EDGE_RGB
+
+    idx = np.flatnonzero(hit_mask)
+    n_hit = normals[idx]
+    points = origin + depth[idx, None] * dirs[idx] + 1e-3 * n_hit
+    shadow_rays = np.concatenate([points, np.broadcast_to(_LIGHT, points.shape)], 1)
+    lit = ~scene.test_occlusions(o3d.core.Tensor(shadow_rays.astype(np.float32))).numpy()
+    shade = np.ones(len(t), dtype=np.float32)
+    shade[idx] = AMBIENT + DIFFUSE * np.clip(n_hit @ _LIGHT, 0.0, 1.0) * lit
+    rgb = np.clip(albedo_rgb * (shade[:, None] * 255.0) + 0.5, 0, 255).astype(np.uint8)
+
+    instance = np.where(on_mesh, gid.astype(np.int64), -1).astype(np.int32)
+    shape = (height, width)
+    return Frame(
+        rgb=rgb.reshape(*shape, 3),
+        depth_m=depth.reshape(shape),
+        instance=instance.reshape(shape),
+        albedo=(albedo_rgb @ _GREY).reshape(shape),
+        cos_incidence=np.where(hit_mask, cos_inc, np.float32(0.0)).reshape(shape),
+    )
