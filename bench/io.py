@@ -7,7 +7,7 @@ zero pixels, as a recorder writes them) in a temporary folder, then times
 2. reading every colour and depth frame back through ``LogReader`` + ``convert.decode_image`` / ``depth_m``,
 
 and compares each with a floor: ``cv2.imdecode`` of the same in-memory JPEG/PNG bytes, without MCAP.
-Each step runs ``--repeat`` times and the best time counts (the machine is shared). Throughput is MB of
+The three steps run in turn ``--repeat`` times and each one's best time counts (the machine is shared). Throughput is MB of
 decoded pixels per second (colour 3 bytes + depth 2 bytes per pixel, MB = 1e6 bytes).
 
     .venv/bin/python bench/io.py [--frames 100] [--width 1280] [--height 720] [--repeat 3] [--json]
@@ -92,14 +92,11 @@ def make_folder(folder: Path, frames: int, w: int, h: int) -> list[tuple[bytes, 
     return encoded
 
 
-def _timed(fn: Callable[[], T], repeat: int = 1) -> tuple[float, T]:
-    """Best (shortest) wall time of ``repeat`` calls, in seconds, and the last result."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def _timed(fn: Callable[[], T]) -> tuple[float, T]:
+    """Wall time of one call, in seconds, and its result."""
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
 
 
 def floor_decode(encoded: list[tuple[bytes, bytes]]) -> float:
@@ -145,9 +142,15 @@ def main(argv: list[str] | None = None) -> int:
         t_gen, encoded = _timed(lambda: make_folder(folder, args.frames, args.width, args.height))
         decoded_mb = args.frames * args.width * args.height * (3 + 2) / 1e6
         encoded_mb = sum(len(j) + len(p) for j, p in encoded) / 1e6
-        t_floor, zero = _timed(lambda: floor_decode(encoded), args.repeat)
-        t_import, _ = _timed(lambda: import_folder(folder, log), args.repeat)
-        t_read, (n_color, n_depth) = _timed(lambda: read_back(log), args.repeat)
+        # the steps take turns, so a busy spell on the shared machine slows all three alike
+        t_floor = t_import = t_read = float("inf")
+        for _ in range(args.repeat):
+            t, zero = _timed(lambda: floor_decode(encoded))
+            t_floor = min(t_floor, t)
+            t, _ = _timed(lambda: import_folder(folder, log))
+            t_import = min(t_import, t)
+            t, (n_color, n_depth) = _timed(lambda: read_back(log))
+            t_read = min(t_read, t)
         if n_color != args.frames or n_depth != args.frames:
             print(
                 f"bench/io.py: read back {n_color} colour, {n_depth} depth of {args.frames} frames",
