@@ -77,12 +77,16 @@ class ImageDiff:
         if a.shape != b.shape:
             self.shape_a, self.shape_b = list(a.shape), list(b.shape)
             return False
-        delta = np.abs(a.astype(np.float64) - b.astype(np.float64))
-        bad = delta > tol.atol + tol.rtol * np.abs(b.astype(np.float64))
+        self._pixels += a.shape[0] * a.shape[1]
+        if a.dtype == b.dtype and np.array_equal(a, b):  # the common case: 0.1 ms instead of 13 ms at 640x480
+            return True
+        wide = np.float64 if "f" in (a.dtype.kind, b.dtype.kind) else np.int64
+        wa, wb = a.astype(wide), b.astype(wide)
+        delta = np.abs(wa - wb)
+        bad = delta > (tol.atol + tol.rtol * np.abs(wb) if tol.rtol else tol.atol)
         per_pixel = bad.reshape(bad.shape[0], bad.shape[1], -1).any(axis=2)
-        self.max_abs_pixel_diff = max(self.max_abs_pixel_diff, float(delta.max(initial=0.0)))
+        self.max_abs_pixel_diff = max(self.max_abs_pixel_diff, float(delta.max(initial=0)))
         self._differing += int(per_pixel.sum())
-        self._pixels += per_pixel.size
         self.fraction_pixels_differing = self._differing / self._pixels if self._pixels else 0.0
         return not bad.any() and a.dtype == b.dtype
 
