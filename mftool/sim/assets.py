@@ -16,11 +16,8 @@ lie on the surface by construction; a spec point more than ``SNAP_TOLERANCE_M`` 
 
 from __future__ import annotations
 
-import ast
 import math
-import operator
-import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +28,7 @@ from scipy.spatial.transform import Rotation
 from mftool.errors import ConfigError, InputError
 from mftool.geometry import se3
 from mftool.sim import shapes
+from mftool.sim.expressions import draw_params, evaluate, vector
 
 SPEC_DIR = Path(__file__).parent / "specs"
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
@@ -64,7 +62,8 @@ class Part:
 class ObjectModel:
     """A built tool or target. ``keypoints`` are (3,) points in the object frame: tools "function",
     "grasp" (on the surface) and "center"; targets "interaction". ``axes`` (3, 3): long axis, up, side as
-    columns. ``T_rest`` (4, 4) = T_table_from_obj for the object resting on the table at the origin."""
+    columns. ``T_rest`` (4, 4) = T_table_from_obj for the object resting on the table at the origin.
+    ``params`` holds the dimensions the shape seed drew (metres, as named in the spec)."""
 
     name: str
     role: str
@@ -80,6 +79,7 @@ class ObjectModel:
     mass_kg: float
     T_rest: np.ndarray
     default_target: str = ""
+    params: dict[str, float] = field(default_factory=dict)
 
     def part(self, name: str) -> Part:
         """The part called ``name``."""
@@ -188,81 +188,12 @@ def catalog() -> list[CatalogEntry]:
     return sorted(entries, key=key)
 
 
-# --- expressions over parameters --------------------------------------------------------------------------
-
-_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
-_BINOPS[ast.Pow] = operator.pow
-_UNOPS = {ast.USub: operator.neg, ast.UAdd: operator.pos}
-_FUNCS = {"min": min, "max": max, "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan}
-_FUNCS |= {"atan2": math.atan2, "radians": math.radians, "degrees": math.degrees}
-
-
-def _evaluate(expr: Any, env: dict[str, float], where: str) -> float:
-    """A number, or an arithmetic expression (+ - * / **, min max sqrt sin cos tan atan2 radians degrees,
-    pi) over the parameters in ``env``."""
-    if isinstance(expr, bool) or not isinstance(expr, int | float | str):
-        raise ConfigError(f"{where}: expected a number or an expression, found {expr!r}")
-    if not isinstance(expr, str):
-        return float(expr)
-
-    def ev(node: ast.AST) -> float:
-        if (
-            isinstance(node, ast.Constant)
-            and isinstance(node.value, int | float)
-            and not isinstance(node.value, bool)
-        ):
-            return float(node.value)
-        if isinstance(node, ast.Name):
-            if node.id == "pi":
-                return math.pi
-            if node.id not in env:
-                raise ConfigError(f"{where}: unknown parameter {node.id!r} in {expr!r}")
-            return env[node.id]
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            return _BINOPS[type(node.op)](ev(node.left), ev(node.right))
-        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNOPS:
-            return _UNOPS[type(node.op)](ev(node.operand))
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS:
-            return float(_FUNCS[node.func.id](*(ev(a) for a in node.args)))
-        raise ConfigError(f"{where}: unsupported expression {expr!r}")
-
-    try:
-        return ev(ast.parse(expr, mode="eval").body)
-    except (SyntaxError, ZeroDivisionError, ValueError, TypeError) as exc:
-        raise ConfigError(f"{where}: cannot evaluate {expr!r}: {exc}") from exc
-
-
-def _vector(raw: Any, n: int, env: dict[str, float], where: str) -> tuple[float, ...]:
-    if not isinstance(raw, list) or len(raw) != n:
-        raise ConfigError(f"{where}: expected a list of {n} values, found {raw!r}")
-    return tuple(_evaluate(x, env, where) for x in raw)
-
-
-def draw_params(doc: dict[str, Any], name: str, shape_seed: int, where: str) -> dict[str, float]:
-    """The spec's ``params`` with every ``[lo, hi]`` range drawn uniformly, in file order, from
-    ``default_rng([shape_seed, crc32(name)])``; other entries are numbers or expressions over earlier ones."""
-    rng = np.random.default_rng([int(shape_seed), zlib.crc32(name.encode())])
-    env: dict[str, float] = {}
-    raw = doc.get("params") or {}
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: `params` must be a mapping")
-    for key, value in raw.items():
-        if isinstance(value, list):
-            lo, hi = _vector(value, 2, env, f"{where} params.{key}")
-            if hi < lo:
-                raise ConfigError(f"{where} params.{key}: range [{lo}, {hi}] is empty")
-            env[str(key)] = float(rng.uniform(lo, hi))
-        else:
-            env[str(key)] = _evaluate(value, env, f"{where} params.{key}")
-    return env
-
-
 # --- parts and build --------------------------------------------------------------------------------------
 
 
 def _pose(entry: dict[str, Any], env: dict[str, float], where: str) -> np.ndarray:
-    pos = _vector(entry.get("pos", [0, 0, 0]), 3, env, f"{where}.pos")
-    rpy = _vector(entry.get("rpy_deg", [0, 0, 0]), 3, env, f"{where}.rpy_deg")
+    pos = vector(entry.get("pos", [0, 0, 0]), 3, env, f"{where}.pos")
+    rpy = vector(entry.get("rpy_deg", [0, 0, 0]), 3, env, f"{where}.rpy_deg")
     return se3.make(Rotation.from_euler("xyz", rpy, degrees=True).as_matrix(), np.array(pos))
 
 
@@ -289,7 +220,7 @@ def _part(entry: Any, env: dict[str, float], spec_path: Path, where: str) -> Par
         raise ConfigError(f"{where}: each part needs at least `name` and `shape`")
     where = f"{where} {entry['name']}"
     shape = str(entry["shape"])
-    rgb = _vector(entry.get("rgb", [0.6, 0.6, 0.6]), 3, env, f"{where}.rgb")
+    rgb = vector(entry.get("rgb", [0.6, 0.6, 0.6]), 3, env, f"{where}.rgb")
     if not all(0.0 <= c <= 1.0 for c in rgb):
         raise ConfigError(f"{where}.rgb: components must lie in [0, 1], found {rgb}")
     T = _pose(entry, env, where)
@@ -297,12 +228,12 @@ def _part(entry: Any, env: dict[str, float], spec_path: Path, where: str) -> Par
         from mftool.sim import meshes
 
         file = spec_path.parent / str(entry.get("file", ""))
-        scale = _evaluate(entry.get("scale", 1.0), env, f"{where}.scale")
+        scale = evaluate(entry.get("scale", 1.0), env, f"{where}.scale")
         v, f = meshes.load(file, scale)
         return Part(str(entry["name"]), "mesh", (), T, rgb, v, f)
     if shape not in shapes.SHAPES:
         raise ConfigError(f"{where}: unknown shape {shape!r}; use one of {', '.join(shapes.SHAPES)} or mesh")
-    size = _vector(entry.get("size"), shapes.SIZE_ARITY[shape], env, f"{where}.size")
+    size = vector(entry.get("size"), shapes.SIZE_ARITY[shape], env, f"{where}.size")
     _check_size(shape, size, where)
     return Part(str(entry["name"]), shape, size, T, rgb)
 
@@ -372,7 +303,7 @@ def _keypoint(entry: Any, parts: dict[str, Part], env: dict[str, float], where: 
     """A keypoint ``{at: [x, y, z], part: name}``; with a part, snapped onto that part's surface."""
     if not isinstance(entry, dict) or "at" not in entry:
         raise ConfigError(f"{where}: expected a mapping with `at: [x, y, z]` (and `part` for surface points)")
-    p = np.array(_vector(entry["at"], 3, env, f"{where}.at"))
+    p = np.array(vector(entry["at"], 3, env, f"{where}.at"))
     if "part" not in entry:
         return p
     part = parts.get(str(entry["part"]))
@@ -438,7 +369,7 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
     if role == "tool":
         keypoints["center"] = np.zeros(3)
 
-    rest_rpy = _vector(doc.get("rest_rpy_deg", [0, 0, 0]), 3, env, f"{where}.rest_rpy_deg")
+    rest_rpy = vector(doc.get("rest_rpy_deg", [0, 0, 0]), 3, env, f"{where}.rest_rpy_deg")
     R_rest = Rotation.from_euler("xyz", rest_rpy, degrees=True).as_matrix()
     z_min = (v - origin) @ R_rest[2]
     T_rest = se3.make(R_rest, np.array([0.0, 0.0, -z_min.min()]))
@@ -448,7 +379,7 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
     for label, part_name in (("handle", handle), ("interaction", interaction)):
         if (role == "tool" or label == "interaction") and part_name not in by_name:
             raise ConfigError(f"{where}: `{label}` must name one of the parts, found {part_name!r}")
-    mass = _evaluate(doc.get("mass_kg"), env, f"{where}.mass_kg") if "mass_kg" in doc else float("nan")
+    mass = evaluate(doc.get("mass_kg"), env, f"{where}.mass_kg") if "mass_kg" in doc else float("nan")
     if not mass > 0:
         raise ConfigError(f"{where}: `mass_kg` must be a positive number")
     return ObjectModel(
@@ -466,4 +397,5 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
         mass_kg=mass,
         T_rest=T_rest,
         default_target=str(doc.get("default_target", "")),
+        params=env,
     )

@@ -97,8 +97,11 @@ def decompose(vertices: np.ndarray, faces: np.ndarray) -> list[np.ndarray]:
     owner = np.repeat(np.arange(len(clusters)), [len(c) for c in clusters])
     _, nearest = cKDTree(np.concatenate(clusters)).query(surface)
     pieces = []
+    corners = pitch / 2 * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
     for k, cluster in enumerate(clusters):
-        pts = np.concatenate([cluster, surface[owner[nearest] == k]])
+        # Whole grid cells (not their centres), so neighbouring pieces meet without a gap.
+        cells = (cluster[:, None, :] + corners[None]).reshape(-1, 3)
+        pts = np.concatenate([cells, surface[owner[nearest] == k]])
         hull = _hull(pts)
         if hull is not None:
             pieces.append(pts[hull.vertices])
