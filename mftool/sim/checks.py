@@ -41,6 +41,7 @@ BRUSH_MIN_CONTACT_S = 0.2
 MAX_TILT_DEG = 35.0
 GRASP_TOLERANCE_M = 0.02
 SETTLE_S = 0.5
+STRIKE_GAP_S = 0.05
 
 
 @dataclass
@@ -51,7 +52,8 @@ class _Trace:
     first_tilt_deg: float = float("nan")
     from_above: bool = False
     impacts: list[float] = field(default_factory=list)
-    in_contact: bool = False
+    apart_s: float = float("inf")
+    onset_speed: float | None = None
 
 
 def ee_samples(traj: SE3Trajectory) -> tuple[np.ndarray, np.ndarray]:
@@ -103,11 +105,14 @@ def _observe(world: World, function: str, tr: _Trace, v_func: np.ndarray) -> Non
         tilt = _tilt_deg(world.tool_pose())
         if np.isnan(tr.first_tilt_deg):
             tr.first_tilt_deg = tilt
+        if function == "pound" and tr.apart_s >= STRIKE_GAP_S:
+            tr.onset_speed = float(-v_func[2])  # a new strike: the speed just before contact
         if vertical and tilt <= MAX_TILT_DEG:
             tr.from_above = True
-            if function == "pound" and not tr.in_contact:
-                tr.impacts.append(float(-v_func[2]))
-    tr.in_contact = touching
+            if tr.onset_speed is not None:
+                tr.impacts.append(tr.onset_speed)
+                tr.onset_speed = None
+    tr.apart_s = 0.0 if touching else tr.apart_s + world.model.opt.timestep
 
 
 def _metric(name: str, value: float, unit: str) -> Metric:
@@ -223,7 +228,7 @@ def check(
     p_prev, v_prev = se3.apply(world.tool_pose(), f), np.zeros(3)
     for k in range(steps):
         world.set_ee(_pose_at(t_s, T_ee, t_s[0] + (k + 1) * dt))
-        mujoco.mj_step(world.model, world.data)
+        world.step()
         _observe(world, function, tr, v_prev)  # the speed before this step: pre-impact
         p_func = se3.apply(world.tool_pose(), f)
         p_prev, v_prev = p_func, (p_func - p_prev) / dt

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mftool.geometry import se3, so3
+from mftool.sim.assets import ObjectModel, Part, render_mesh
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
@@ -72,6 +73,22 @@ class _Script:
         self.to(self.R, self.p, dur_s, phase, label)
 
 
+def _container(model: ObjectModel) -> Part | None:
+    """The largest tube with a bottom: the cavity that holds particles (a mug's body, a container)."""
+    tubes = [p for p in model.parts if p.shape == "tube" and p.size[3] > 0.5]
+    return max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2], default=None)
+
+
+def cavity(model: ObjectModel) -> tuple[np.ndarray, float, float, float] | None:
+    """The particle-holding cavity of ``model``: (T_obj_from_part (4, 4), inner radius, z of the inner
+    bottom, z of the rim) in the part frame (m), or None when it has no tube with a bottom."""
+    part = _container(model)
+    if part is None:
+        return None
+    r_out, wall, hh, _ = part.size
+    return part.T_obj_from_part, r_out - wall, -hh + wall, hh
+
+
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk time law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 for tau in [0, 1], shape preserved."""
     tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
@@ -115,12 +132,40 @@ def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float =
     return float(rng.uniform(lo, hi)) if human else 1.0
 
 
+@dataclass(frozen=True)
+class _Setting:
+    """What a function script needs: the tool's render vertices relative to p_func (V, 3) in the tool frame,
+    the target's interaction point p_goal (3,) in the world, and the target's cavity in the world: its axis
+    point ``cav_xy`` (2,), inner radius, inner floor and rim heights (m); no cavity: radius 0, floor and rim
+    at p_goal's height."""
+
+    verts: np.ndarray
+    p_goal: np.ndarray
+    cav_xy: np.ndarray
+    r_in: float
+    floor_z: float
+    rim_z: float
+
+    def lowest(self, R: np.ndarray) -> float:
+        """How far the tool reaches below p_func (m) when rotated by R."""
+        return float(-(self.verts @ R[2]).min())
+
+    def inside_height(self, R: np.ndarray, p: np.ndarray, margin_m: float) -> float:
+        """The lowest height of p_func at horizontal position ``p`` (3,) with rotation R at which the tool
+        clears the cavity: above its floor inside the wall, above its rim outside."""
+        w = self.verts @ R.T
+        r = np.hypot(*(w[:, :2] + p[:2] - self.cav_xy).T)
+        inside = r < self.r_in - margin_m
+        z_in = self.floor_z - w[inside, 2].min() if inside.any() else -np.inf
+        z_out = self.rim_z - w[~inside, 2].min() if (~inside).any() else -np.inf
+        return float(max(z_in, z_out) + margin_m)
+
+
 def _function_keys(
-    function: str, s: _Script, R_hold: np.ndarray, p_goal: np.ndarray, var: dict[str, float], speed: float
+    function: str, s: _Script, R_hold: np.ndarray, st: _Setting, var: dict[str, float], speed: float
 ) -> None:
-    """Append the function's keyframes (transport end, function, retreat) to ``s``; p_goal is the target's
-    interaction point in the world (3,)."""
-    h = R_hold[:, 0]
+    """Append the function's keyframes (transport end, function, retreat) to ``s``."""
+    h, p_goal = R_hold[:, 0], st.p_goal
     if function == "pour":
         # Lip over the bowl, tilt 90-120 degrees about the side axis, hold while it empties, tilt back.
         p_pour = p_goal + UP * 0.06 * var["height"]
@@ -141,12 +186,24 @@ def _function_keys(
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
         s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
     elif function == "scoop":
-        # Tip down into the particles, push forward while rotating level, lift level out of the container.
-        R_dip = tilt(R_hold, np.deg2rad(40.0 * var["angle"]))
-        s.to(R_dip, p_goal + UP * 0.10 - h * 0.02, 1.0 * speed, "transport")
-        s.to(R_dip, p_goal - h * 0.02, 0.7 * speed, "function", "t_f")
-        s.to(R_hold, p_goal + h * 0.02 + UP * 0.01, 0.8 * speed, "function")
-        s.to(R_hold, p_goal + h * 0.02 + UP * 0.16, 1.0 * speed, "function")
+        # Tip down into the particles (filled up to the container's interaction point), push forward while
+        # rotating the bowl up (level, or as near level as the handle allows without touching the rim), lift
+        # straight out of the container and level the bowl above it.
+        R_dip = tilt(R_hold, np.deg2rad(35.0 * var["angle"]))
+        level = p_goal + h * 0.02
+        for angle_deg in (-8.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0):
+            R_cup = tilt(R_hold, np.deg2rad(angle_deg))
+            level[2] = max(p_goal[2] - 0.012 + st.lowest(R_cup), st.inside_height(R_cup, level, 0.004))
+            if level[2] - st.lowest(R_cup) <= p_goal[2]:
+                break
+        dip = level - h * 0.045
+        dip[2] = max(p_goal[2] - 0.02 + st.lowest(R_dip), st.inside_height(R_dip, dip, 0.003))
+        s.to(R_dip, dip + UP * 0.08, 1.0 * speed, "transport")
+        s.to(R_dip, dip, 0.7 * speed, "function", "t_f")
+        s.to(R_cup, level, 1.0 * speed, "function")
+        s.hold(0.3, "function")
+        s.to(R_cup, level + UP * max(0.03, st.rim_z - level[2] + 0.02), 1.0 * speed, "function")
+        s.to(tilt(R_hold, np.deg2rad(-8.0)), s.p + UP * 0.05, 0.8 * speed, "function")
         s.hold(0.5 * speed, "retreat")
     elif function == "brush":
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
@@ -196,6 +253,18 @@ def function_motion(
     f = np.asarray(tool.keypoints["function"], dtype=float)
     p_goal = se3.apply(np.asarray(T_world_from_target, dtype=float), target.keypoints["interaction"])
     R0, p0 = T0[:3, :3], se3.apply(T0, f)
+    cav = cavity(target)
+    if cav is None:
+        cav_geom = (p_goal[:2], 0.0, p_goal[2], p_goal[2])
+    else:
+        T_cav = T_world_from_target @ cav[0]
+        cav_geom = (
+            T_cav[:2, 3],
+            cav[1],
+            float(se3.apply(T_cav, [0, 0, cav[2]])[2]),
+            float(se3.apply(T_cav, [0, 0, cav[3]])[2]),
+        )
+    st = _Setting(render_mesh(tool).vertices - f, p_goal, *cav_geom)
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
 
@@ -210,7 +279,7 @@ def function_motion(
     lift = UP * 0.12 * var["height"]
     s.to(R0, p0 + lift, 0.6 * speed, "transport")
     s.to(R_hold, p_goal + lift + UP * 0.06, 1.2 * speed, "transport")
-    _function_keys(function, s, R_hold, p_goal, var, speed)
+    _function_keys(function, s, R_hold, st, var, speed)
     if human:
         s.to(R0, p0 + lift, 1.2 * speed, "retreat")
         s.to(R0, p0, 0.6 * speed, "retreat")

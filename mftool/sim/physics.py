@@ -20,10 +20,20 @@ from mftool.errors import InputError
 from mftool.geometry import se3, so3
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log.convert import from_pose
-from mftool.sim.assets import Geom, ObjectModel, Part, build, physics_geoms
+from mftool.sim.assets import Geom, ObjectModel, build, physics_geoms
+from mftool.sim.motions import cavity
 
 #: Particle setup per function: (count, radius m, mass kg).
-PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (120, 0.0045, 0.001), "brush": (40, 0.003, 0.0003)}
+PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (260, 0.004, 0.0006), "brush": (40, 0.003, 0.0003)}
+#: Particle geometry and contact: pour particles are beads; scoop particles small cubes that heap like
+#: diced food; brush crumbs flat boxes that slide rather than roll.
+PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
+CONTACT = {"scoop": 'friction="1 0.005 0.0001"'}
+SCOOP_HEAP_RADIUS_M = 0.06
+BRUSH_CRUMBS_RADIUS_M = 0.024
+#: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
+NAIL_COLLISION = ' contype="2" conaffinity="2"'
+TOOL_COLLISION = ' contype="3" conaffinity="3"'
 NAIL_STIFFNESS_N_PER_M = 4000.0
 NAIL_YIELD_N = 15.0
 
@@ -59,6 +69,15 @@ class World:
         """Move the mocap end effector to ``T_base_from_ee`` (4, 4)."""
         self.data.mocap_pos[self.mocap] = T_base_from_ee[:3, 3]
         self.data.mocap_quat[self.mocap] = _wxyz(T_base_from_ee[:3, :3])
+
+    def step(self) -> None:
+        """One time step. The nail yields plastically: when its spring would push back with more than
+        NAIL_YIELD_N, the spring's rest position follows it down, so a strike drives it in for good."""
+        mujoco.mj_step(self.model, self.data)
+        if self.nail_joint >= 0:
+            adr = self.model.jnt_qposadr[self.nail_joint]
+            q, rest = self.data.qpos[adr], self.model.qpos_spring[adr]
+            self.model.qpos_spring[adr] = min(rest, q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M)
 
     def tool_pose(self) -> np.ndarray:
         """T_base_from_tool (4, 4) now."""
@@ -113,7 +132,9 @@ class _Xml:
         self.assets: list[str] = []
         self.names: list[tuple[str, str, str]] = []  # (geom name, role, part)
 
-    def geoms(self, geoms: list[Geom], role: str, T_body_from_obj: np.ndarray, mass_kg: float = 0.0) -> str:
+    def geoms(
+        self, geoms: list[Geom], role: str, T_body_from_obj: np.ndarray, mass_kg: float = 0.0, extra: str = ""
+    ) -> str:
         vols = np.array([_geom_volume(g) for g in geoms])
         out = []
         for i, g in enumerate(geoms):
@@ -126,37 +147,32 @@ class _Xml:
                 shape = f'type="mesh" mesh="m_{name}"'
             else:
                 shape = f'type="{g.shape}" size="{_fmt(g.size)}"'
-            out.append(f'<geom name="{name}" {shape} {_pose_attr(T)}{mass}/>')
+            out.append(f'<geom name="{name}" {shape} {_pose_attr(T)}{mass}{extra}/>')
         return "\n".join(out)
 
 
-def _container(model: ObjectModel) -> Part | None:
-    """The largest tube with a bottom: the cavity that holds particles (a mug's body, a container)."""
-    tubes = [p for p in model.parts if p.shape == "tube" and p.size[3] > 0.5]
-    return max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2], default=None)
-
-
-def cavity(model: ObjectModel) -> tuple[np.ndarray, float, float, float] | None:
-    """The particle-holding cavity of ``model``: (T_obj_from_part (4, 4), inner radius, z of the inner
-    bottom, z of the rim) in the part frame (m), or None when it has no tube with a bottom."""
-    part = _container(model)
-    if part is None:
-        return None
-    r_out, wall, hh, _ = part.size
-    return part.T_obj_from_part, r_out - wall, -hh + wall, hh
-
-
 def _fill(
-    cav: tuple[np.ndarray, float, float, float], n: int, r: float, rng: np.random.Generator
+    cav: tuple[np.ndarray, float, float, float],
+    n: int,
+    r: float,
+    rng: np.random.Generator,
+    heap: tuple[np.ndarray, float, float] | None = None,
 ) -> np.ndarray:
-    """Up to ``n`` sphere centres (n, 3) in the object frame on a jittered grid inside the cavity."""
+    """Up to ``n`` sphere centres (n, 3) in the object frame, layer by layer on a jittered grid inside the
+    cavity from its floor up; ``heap`` = (centre (3,) in the object frame, radius m, height m) piles them in a
+    cone."""
     T, r_in, z0, z1 = cav
     step = 2 * r + 0.0012
-    g = np.arange(-r_in + r + 0.001, r_in - r - 0.001 + 1e-9, step)
+    g = np.arange(-r_in, r_in + 1e-9, step)
     xy = np.array([(x, y) for x in g for y in g if np.hypot(x, y) <= r_in - r - 0.001])
     layers = max(1, int((z1 - z0 - r) // step))
-    pts = [np.c_[xy, np.full(len(xy), z0 + r + 0.001 + k * step)] for k in range(layers)]
-    pts = np.concatenate(pts)[:n] if len(xy) else np.zeros((0, 3))
+    z = z0 + r + 0.001 + step * np.arange(layers)
+    keep = [np.ones(len(xy), bool)] * layers
+    if heap is not None:  # a cone: each layer's radius shrinks to zero at the heap's height
+        c, radius, height = se3.apply(se3.inverse(T), heap[0]), heap[1], heap[2]
+        d = np.hypot(xy[:, 0] - c[0], xy[:, 1] - c[1])
+        keep = [d <= radius * (1 - (zk - z0) / height) for zk in z]
+    pts = np.concatenate([np.c_[xy[k], np.full(k.sum(), zk)] for k, zk in zip(keep, z, strict=True)])[:n]
     pts[:, :2] += rng.uniform(-0.0004, 0.0004, size=(len(pts), 2))
     return se3.apply(T, pts)
 
@@ -171,17 +187,22 @@ def particle_start(
     n, r, m = PARTICLES[function]
     n = n if config.particles is None else config.particles
     rng = np.random.default_rng(config.seed)
-    if function == "brush":
-        centre = target.keypoints["interaction"]
-        a = rng.uniform(0, 2 * np.pi, n)
-        rad = 0.022 * np.sqrt(rng.uniform(0, 1, n))
-        pts = centre + np.c_[rad * np.cos(a), rad * np.sin(a), np.full(n, r + 0.0005)]
+    if function == "brush":  # crumbs on a jittered grid in a disc around the interaction point
+        step = 2 * r + 0.003
+        g = np.arange(-BRUSH_CRUMBS_RADIUS_M, BRUSH_CRUMBS_RADIUS_M + 1e-9, step)
+        xy = np.array([(x, y) for x in g for y in g if np.hypot(x, y) <= BRUSH_CRUMBS_RADIUS_M])[:n]
+        xy += rng.uniform(-0.0008, 0.0008, size=xy.shape)
+        pts = target.keypoints["interaction"] + np.c_[xy, np.full(len(xy), r + 0.0005)]
         return "target", pts, r, m
     owner = tool if function == "pour" else target
     cav = cavity(owner)
     if cav is None:
         return owner.role, np.zeros((0, 3)), r, m
-    return owner.role, _fill(cav, n, r, rng), r, m
+    heap = None
+    if function == "scoop":  # a heap up to just above the interaction point (the motion scoops there)
+        height = target.keypoints["interaction"][2] - se3.apply(cav[0], [0.0, 0.0, cav[2]])[2] + 0.012
+        heap = (target.keypoints["interaction"], min(cav[1] - 0.005, SCOOP_HEAP_RADIUS_M), height)
+    return owner.role, _fill(cav, n, r, rng, heap), r, m
 
 
 def _nail_parts(target: ObjectModel) -> set[str]:
@@ -211,17 +232,18 @@ def build_world(
         nail_body = (
             '<body name="nail" pos="0 0 0">'
             f'<joint name="nail" type="slide" axis="0 0 1" stiffness="{NAIL_STIFFNESS_N_PER_M}" '
-            f'springyield="{NAIL_YIELD_N}" damping="30" range="-0.05 0.005" limited="true"/>'
-            f"{x.geoms(moving, 'target', np.eye(4), 0.01)}</body>"
+            f'damping="30" range="-0.05 0.005" limited="true"/>'
+            f"{x.geoms(moving, 'target', np.eye(4), 0.01, NAIL_COLLISION)}</body>"
         )
     owner, pts, r, m = particle_start(function, tool, target, config)
     T_owner = T_base_from_tool0 if owner == "tool" else T_base_from_target
     particles = []
+    contact = CONTACT.get(function, 'friction="0.6 0.005 0.0001"')
     for i, p in enumerate(se3.apply(T_owner, pts) if len(pts) else []):
-        shape = f'type="box" size="{r} {r} {r * 0.6}"' if function == "brush" else f'type="sphere" size="{r}"'
+        shape = PARTICLE_SHAPE.get(function, 'type="sphere" size="{r}"').format(r=r)
         particles.append(
             f'<body name="p{i}" pos="{_fmt(p)}"><freejoint/>'
-            f'<geom name="particle_{i}" {shape} mass="{m}" friction="0.6 0.005 0.0001"/></body>'
+            f'<geom name="particle_{i}" {shape} mass="{m}" {contact}/></body>'
         )
     xml = f"""<mujoco model="mftool_check">
 <option timestep="{dt}" solver="CG" integrator="implicitfast" cone="pyramidal" iterations="50"/>
@@ -234,7 +256,7 @@ def build_world(
 {nail_body}
 </body>
 <body name="tool" {_pose_attr(T_base_from_tool0)} gravcomp="1"><freejoint/>
-{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg)}
+{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg, TOOL_COLLISION)}
 </body>
 <body name="ee" mocap="true" {_pose_attr(T_base_from_ee0)}/>
 {"".join(particles)}
