@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,7 @@ import pytest
 from mftool.cli.main import main
 from mftool.errors import InputError
 from mftool.log import convert
+from mftool.log._generated.task_pb2 import Task
 from mftool.log.export import export_json, export_json_file
 from mftool.log.writer import LogWriter
 
@@ -75,3 +78,23 @@ def test_cli_stdout_file_and_unknown_topic(
     assert "no channel /nope" in err and "/camera/color" in err
     with pytest.raises(InputError, match="overwrite the input"):
         export_json_file(path, path)
+
+
+@pytest.mark.slow
+def test_reader_closing_the_pipe_early_is_not_an_error(tmp_path: Path) -> None:
+    """Regression: `mftool export json LOG | head -1` ended in a BrokenPipeError traceback."""
+    path = tmp_path / "long.mcap"
+    with LogWriter(path) as w:
+        for i in range(2000):  # about 200 kB of JSON, more than a pipe holds
+            w.write("/task", Task(text="pour the water into the bowl " * 3), i)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mftool.cli.main", "export", "json", str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0
+    assert json.loads(first)["topic"] == "/task"
+    assert "Traceback" not in err and "BrokenPipe" not in err
