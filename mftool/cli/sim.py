@@ -18,6 +18,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     subcommands = parser.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
     register_tools(subcommands)
+    register_demo(subcommands)
+    register_scene(subcommands)
+    register_samples(subcommands)
+    register_sheet(subcommands)
+    register_oracle(subcommands)
+    register_check(subcommands)
 
 
 def register_tools(sub: argparse._SubParsersAction) -> None:
@@ -56,4 +62,235 @@ def _run_tools(args: argparse.Namespace) -> int:
     print(f"\n{'function':<9} {'target':<18} category")
     for e in targets:
         print(f"{e.function:<9} {e.name:<18} {e.category}")
+    return 0
+
+
+# --- demo, scene, samples, sheet (rendering) ----------------------------------------------------------------
+
+_FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
+
+
+def _add_object_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--function", required=True, choices=_FUNCTIONS, help="the function the tool performs")
+    p.add_argument("--tool", required=True, help="tool name (see `mftool sim tools`) or a tool spec .yaml")
+    p.add_argument("--target", help="target name or a target spec .yaml (default: the tool's default target)")
+    p.add_argument(
+        "--shape-seed",
+        type=int,
+        default=0,
+        help="seed that draws the tool's and target's dimensions within their spec ranges (default 0)",
+    )
+
+
+def _add_camera_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--size",
+        default="640x360",
+        metavar="WxH",
+        help="image size in pixels (default 640x360); intrinsics are an Azure Kinect 1280x720 colour "
+        "camera's, scaled to the width",
+    )
+    p.add_argument(
+        "--clean-depth",
+        action="store_true",
+        help="write noise-free depth (1 mm quantised; 0 only where nothing is hit) instead of sensor-like "
+        "depth (range-dependent noise, edge and dark-surface dropout)",
+    )
+    p.add_argument(
+        "--jpeg-quality", type=int, default=90, help="JPEG quality of /camera/color, 1-100 (default 90)"
+    )
+    p.add_argument("-o", "--output", required=True, help="output MCAP log (.mcap)")
+
+
+def register_demo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="write a simulated human demo log (RGB-D video, hand, task, ground truth)",
+        description="Render a human demonstration: the hand reaches, grasps the tool at its handle (t_g), "
+        "performs the function on the target (t_f), puts the tool back and lets go. Writes /camera/color, "
+        "/camera/depth, /camera/calibration, /task, /masks (frame 0), /hand/keypoints and ground truth on "
+        "/gt/... (camera frame).",
+        formatter_class=help_formatter,
+    )
+    _add_object_options(p)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the layout, motion timing and sensor noise (default 0)"
+    )
+    p.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
+    p.add_argument("--no-hand-keypoints", action="store_true", help="leave /hand/keypoints out of the log")
+    p.add_argument("--second-hand", action="store_true", help="add the left hand steadying the target")
+    _add_camera_options(p)
+    p.set_defaults(func=_run_demo)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    import sys
+
+    from mftool.sim import camera, demo, recording
+
+    w, h = camera.parse_size(args.size)
+    config = demo.DemoConfig(
+        function=args.function,
+        tool=args.tool,
+        target=recording.resolve_target(args.tool, args.target),
+        seed=args.seed,
+        shape_seed=args.shape_seed,
+        fps=args.fps,
+        width=w,
+        height=h,
+        clean_depth=args.clean_depth,
+        hand_keypoints=not args.no_hand_keypoints,
+        second_hand=args.second_hand,
+        jpeg_quality=args.jpeg_quality,
+    )
+    demo.write_demo(args.output, config, progress=sys.stderr.isatty())
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register_scene(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "scene",
+        help="write a simulated robot scene log (one RGB-D frame of a random layout, ground truth)",
+        description="Place the tool (resting) and the target at random in the robot workspace "
+        "(x 0.35-0.70 m, y -0.25-0.25 m in frame base) and the camera view, and write one RGB-D frame, "
+        "/camera/extrinsics, /task, /masks and ground truth on /gt/... (base frame).",
+        formatter_class=help_formatter,
+    )
+    _add_object_options(p)
+    p.add_argument(
+        "--layout-seed", type=int, default=0, help="seed of the placement and sensor noise (default 0)"
+    )
+    _add_camera_options(p)
+    p.set_defaults(func=_run_scene)
+
+
+def _run_scene(args: argparse.Namespace) -> int:
+    from mftool.sim import camera, recording, scene
+
+    w, h = camera.parse_size(args.size)
+    config = scene.SceneConfig(
+        function=args.function,
+        tool=args.tool,
+        target=recording.resolve_target(args.tool, args.target),
+        layout_seed=args.layout_seed,
+        shape_seed=args.shape_seed,
+        width=w,
+        height=h,
+        clean_depth=args.clean_depth,
+        jpeg_quality=args.jpeg_quality,
+    )
+    scene.write_scene(args.output, config)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register_samples(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "samples",
+        help="regenerate the sample logs (F_demo.mcap, F_scene.mcap per function)",
+        description="Write the sample logs of sample_logs/ into a folder, byte for byte: per function a demo "
+        "with the demo tool and a scene with a category variant, at 424x240 pixels and 8 fps.",
+        formatter_class=help_formatter,
+    )
+    p.add_argument("-o", "--output", required=True, help="output folder (must exist)")
+    p.add_argument("--function", action="append", choices=_FUNCTIONS, help="only this function (repeatable)")
+    p.set_defaults(func=_run_samples)
+
+
+def _run_samples(args: argparse.Namespace) -> int:
+    import sys
+
+    from mftool.sim import samples
+
+    functions = tuple(args.function) if args.function else samples.FUNCTIONS
+    for path in samples.write_samples(args.output, functions=functions, progress=sys.stderr.isatty()):
+        print(f"wrote {path}")
+    return 0
+
+
+def register_sheet(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sheet",
+        help="draw a contact sheet PNG of a log",
+        description="A grid of frames of a log (the ground-truth keyframes when present, else evenly spaced): "
+        "colour with frame-0 masks, hand skeleton and ground-truth keypoints, and colourised depth below.",
+        formatter_class=help_formatter,
+    )
+    p.add_argument("log", help="input MCAP log")
+    p.add_argument("-o", "--output", required=True, help="output PNG file")
+    p.add_argument("--columns", type=int, default=6, help="number of frames to show (default 6)")
+    p.set_defaults(func=_run_sheet)
+
+
+def _run_sheet(args: argparse.Namespace) -> int:
+    from mftool.sim import contact_sheet
+
+    print(f"wrote {contact_sheet.write_sheet(args.log, args.output, columns=args.columns)}")
+    return 0
+
+
+def register_oracle(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "oracle",
+        help="write the scripted expert plan for a scene (upper bound, positive control)",
+        description="Plan from the scene's ground truth (/gt/scene only): grasp at the tool's grasp point and "
+        "the scripted function motion, as /plan/grasp, /plan/ee_trajectory (end effector in base) and "
+        "/plan/tool_trajectory (function frames in the target frame). The scene's channels are carried "
+        "through. Same scene, same plan, byte for byte.",
+        formatter_class=help_formatter,
+    )
+    p.add_argument("scene", help="scene log (from `mftool sim scene`, or any log with /gt/scene in base)")
+    p.add_argument("-o", "--output", required=True, help="plan log to write (.mcap)")
+    p.add_argument("--fps", type=float, default=50.0, help="plan samples per second (Hz; default 50)")
+    p.set_defaults(func=_run_oracle)
+
+
+def _run_oracle(args: argparse.Namespace) -> int:
+    from mftool.sim import oracle
+
+    plan = oracle.write_oracle(args.scene, args.output, fps=args.fps)
+    print(f"wrote {args.output}: {len(plan.t_s)} end-effector poses over {plan.t_s[-1]:.2f} s")
+    return 0
+
+
+def register_check(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "check",
+        help="execute a plan in MuJoCo on a scene and report success",
+        description="Rebuild the scene's layout from /gt/scene, execute the plan's /plan/ee_trajectory with "
+        "the tool held rigidly at /plan/grasp, and judge the scene's function with measurable conditions "
+        "(pour: fraction of particles transferred; cut: blade contact from above; scoop: particles held "
+        "after lifting; pound: strike speed and nail displacement; brush: crumbs displaced). Exit status 0 "
+        "whether or not the task succeeded (success is data: see `success` in --json); non-zero only when "
+        "the inputs cannot be used.",
+        formatter_class=help_formatter,
+    )
+    p.add_argument("scene", help="scene log with /gt/scene")
+    p.add_argument("plan", help="plan log with /plan/grasp and /plan/ee_trajectory")
+    p.add_argument("-o", "--output", help="also write scene + plan + /sim/success to this log (.mcap)")
+    p.add_argument("--dt", type=float, default=0.002, help="physics time step (s; default 0.002)")
+    add_json_flag(p)
+    p.set_defaults(func=_run_check)
+
+
+def _run_check(args: argparse.Namespace) -> int:
+    from mftool.errors import InputError
+    from mftool.sim import checks
+
+    if not 0.0 < args.dt <= 0.01:
+        raise InputError(f"--dt {args.dt}: expected a time step in (0, 0.01] seconds")
+    report = checks.check_logs(
+        args.scene, args.plan, out_path=args.output, config=checks.PhysicsConfig(dt_s=args.dt)
+    )
+    result = checks.report_dict(report)
+    if args.json:
+        emit_json(result)
+        return 0
+    print(
+        f"{result['function']} with {result['tool']} on {result['target']}: {'success' if result['success'] else 'failure'}"
+    )
+    print(f"  {result['reason']}")
+    for name, m in result["metrics"].items():
+        print(f"  {name}: {m['value']:.4g} {m['unit']}")
     return 0

@@ -16,20 +16,27 @@ and plan give the same report.
 
 from __future__ import annotations
 
+import dataclasses
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from mftool.errors import InputError
+from mftool.errors import InputError, LogError
 from mftool.geometry import se3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log._generated.success_pb2 import Metric, SuccessReport
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.convert import from_pose, stamp_ns
+from mftool.log.reader import LogReader, file_sha256
+from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets
-from mftool.sim.physics import PhysicsConfig, World, build_world, cavity, scene_layout
+from mftool.sim.motions import cavity
+from mftool.sim.oracle import carry, read_scene
+from mftool.sim.physics import PhysicsConfig, World, build_world, scene_layout
 
 POUR_MIN_FRACTION = 0.5
 SCOOP_MIN_PARTICLES = 3
@@ -161,7 +168,7 @@ def _judge(function: str, world: World, tr: _Trace, p0: np.ndarray) -> tuple[boo
         )
         metrics = [
             _metric("moved_fraction", frac, "1"),
-            _metric("mean_displacement", float(moved_m.mean()) if len(p) else 0.0, "m"),
+            _metric("median_displacement", float(np.median(moved_m)) if len(p) else 0.0, "m"),
             _metric("surface_contact", tr.contact_s, "s"),
         ]
         return ok, reason, metrics
@@ -251,3 +258,32 @@ def report_dict(report: SuccessReport) -> dict:
         "checker": report.checker,
         "t_ns": stamp_ns(report.timestamp),
     }
+
+
+def check_logs(
+    scene_path: str | os.PathLike[str],
+    plan_path: str | os.PathLike[str],
+    *,
+    out_path: str | os.PathLike[str] | None = None,
+    config: PhysicsConfig | None = None,
+) -> SuccessReport:
+    """`mftool sim check SCENE PLAN [-o REPORT]`: run the check for the scene's function on the plan's
+    /plan/grasp and /plan/ee_trajectory; with ``out_path``, write scene + plan + /sim/success."""
+    scene, t_ns = read_scene(scene_path)
+    with LogReader(plan_path) as r:
+        grasp = r.read("/plan/grasp")[0].proto
+        traj = r.read("/plan/ee_trajectory")[0].proto
+    if traj.frame_id != "base":
+        raise LogError(
+            plan_path, f"trajectory in frame {traj.frame_id!r}, expected base", channel="/plan/ee_trajectory"
+        )
+    report = check(scene.function, scene, grasp, traj, config=config)
+    if out_path is not None:
+        config = config or PhysicsConfig()
+        inputs = {Path(p).name: file_sha256(p) for p in (scene_path, plan_path)}
+        prov = Provenance(stage="sim.check", params=dataclasses.asdict(config), inputs=inputs)
+        with LogWriter(out_path, provenance=prov) as w:
+            seen = carry(w, scene_path, skip=lambda topic: topic == "/sim/success")
+            carry(w, plan_path, skip=lambda topic: topic in seen or topic == "/sim/success")
+            w.write("/sim/success", report, t_ns)
+    return report

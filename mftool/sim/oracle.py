@@ -13,6 +13,7 @@ never tilted, or stopping 5 cm short of the function keyframe.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -153,6 +154,18 @@ def read_scene(path: str | os.PathLike[str]) -> tuple[SimScene, int]:
     return msg.proto, msg.log_time_ns
 
 
+def carry(w: LogWriter, path: str | os.PathLike[str], skip: Callable[[str], bool]) -> set[str]:
+    """Copy every channel of the log at ``path`` into ``w`` unchanged, except topics where ``skip`` is true;
+    returns the topics copied."""
+    with LogReader(path) as r:
+        raws = [m for m in r.iter_raw() if not skip(m.channel.topic)]
+    for m in raws:
+        schema_name, schema_data = (m.schema.name, m.schema.data) if m.schema else ("", b"")
+        meta = dict(m.channel.metadata)
+        w.write_raw(m.channel.topic, schema_name, schema_data, meta, m.data, m.log_time_ns, m.publish_time_ns)
+    return {m.channel.topic for m in raws}
+
+
 def write_plan(
     scene_path: str | os.PathLike[str],
     out_path: str | os.PathLike[str],
@@ -164,18 +177,8 @@ def write_plan(
 ) -> None:
     """Write ``plan`` to ``out_path`` with every channel of the scene log carried through unchanged."""
     prov = Provenance(stage=stage, params=params, inputs={Path(scene_path).name: file_sha256(scene_path)})
-    with LogReader(scene_path) as r, LogWriter(out_path, provenance=prov) as w:
-        for m in r.iter_raw():
-            if not m.channel.topic.startswith("/plan/"):
-                w.write_raw(
-                    m.channel.topic,
-                    m.schema.name if m.schema else "",
-                    m.schema.data if m.schema else b"",
-                    dict(m.channel.metadata),
-                    m.data,
-                    m.log_time_ns,
-                    m.publish_time_ns,
-                )
+    with LogWriter(out_path, provenance=prov) as w:
+        carry(w, scene_path, skip=lambda topic: topic.startswith("/plan/"))
         w.write("/plan/grasp", grasp_message(plan, t_ns), t_ns)
         w.write(
             "/plan/ee_trajectory",

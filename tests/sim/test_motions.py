@@ -1,0 +1,96 @@
+"""Scripted function motions: smooth, phased, keyframed, pivoting about p_func, seeded human variation."""
+
+import numpy as np
+import pytest
+
+from mftool.geometry import se3, so3
+from mftool.sim import assets
+from mftool.sim.motions import FUNCTIONS, PHASES, function_motion, holding_rotation, min_jerk, tilt
+
+PAIRS = {
+    "pour": ("mug", "bowl"),
+    "cut": ("knife", "cutting_board"),
+    "scoop": ("spoon", "tub"),
+    "brush": ("brush", "plate"),
+    "pound": ("hammer", "nail_block"),
+}
+
+
+def _motion(function: str, *, human: bool, seed: int = 0, fps: float = 30.0):
+    tool, target = (assets.build(n, 0) for n in PAIRS[function])
+    T_tool0 = se3.make(so3.exp(np.array([0.0, 0.0, 0.4])), np.array([0.45, -0.15, 0.0])) @ tool.T_rest
+    T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
+    m = function_motion(
+        function, tool, target, T_tool0, T_target, rng=np.random.default_rng(seed), fps=fps, human=human
+    )
+    return m, tool, target, T_tool0, T_target
+
+
+def test_min_jerk_starts_and_ends_at_rest():
+    tau = np.linspace(0, 1, 101)
+    s = min_jerk(tau)
+    assert s[0] == 0 and s[-1] == 1 and np.all(np.diff(s) >= 0)
+    assert np.gradient(s, tau)[0] == pytest.approx(0, abs=1e-3)
+
+
+def test_tilt_lowers_the_functional_end():
+    R = tilt(holding_rotation(np.array([1.0, 0.0, 0.0])), np.deg2rad(90))
+    np.testing.assert_allclose(R[:, 0], [0, 0, -1], atol=1e-12)
+
+
+@pytest.mark.parametrize("function", FUNCTIONS)
+@pytest.mark.parametrize("human", [True, False])
+def test_motion_is_smooth_phased_and_keyframed(function, human):
+    m, tool, _, T_tool0, _ = _motion(function, human=human)
+    k = m.keyframes
+    assert 0 == k["t_0"] < k["t_g"] < k["t_f"] < k["t_end"] == len(m.t_s) - 1
+    assert set(m.phase) <= set(PHASES) and len(m.phase) == len(m.t_s)
+    np.testing.assert_allclose(m.T_world_from_tool[0], T_tool0, atol=1e-12)
+    assert m.phase[k["t_f"]] == "function"
+    # The tool rests until the grasp (human demos: while the hand reaches).
+    np.testing.assert_allclose(
+        m.T_world_from_tool[: k["t_g"] + 1], np.broadcast_to(T_tool0, (k["t_g"] + 1, 4, 4)), atol=1e-12
+    )
+    if human:
+        assert {"rest", "approach", "grasp"} <= set(m.phase[: k["t_g"] + 1])
+        np.testing.assert_allclose(m.T_world_from_tool[-1], T_tool0, atol=1e-9)  # put back
+    p = se3.apply(m.T_world_from_tool, tool.keypoints["function"])
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) * 30.0
+    assert speed.max() < 3.0  # m/s: no jumps between frames
+    assert np.all(m.T_world_from_tool[:, 2, 3] > -0.01)
+
+
+def test_pour_tilts_about_the_lip_over_the_bowl():
+    m, tool, target, _, T_target = _motion("pour", human=False)
+    t_f = m.keyframes["t_f"]
+    T = m.T_world_from_tool[t_f]
+    assert np.degrees(np.arccos(T[2, 2])) > 90  # the mouth faces down
+    lip = se3.apply(T, tool.keypoints["function"])
+    centre = se3.apply(T_target, target.keypoints["interaction"])
+    assert np.hypot(*(lip - centre)[:2]) < 0.01 and 0.03 < lip[2] - centre[2] < 0.1
+
+
+def test_pound_strikes_the_nail_head_fast():
+    m, tool, target, _, T_target = _motion("pound", human=False, fps=100.0)
+    p = se3.apply(m.T_world_from_tool, tool.keypoints["function"])
+    head = se3.apply(T_target, target.keypoints["interaction"])
+    striking = np.array([ph == "function" for ph in m.phase])
+    below = np.flatnonzero(striking & (p[:, 2] < head[2]))
+    assert len(below) and np.hypot(*(p[below] - head)[:, :2].T).max() < 0.005
+    assert (-np.diff(p[:, 2]) * 100.0).max() > 0.8  # m/s downward before impact
+
+
+def test_robot_motion_is_repeatable_and_human_motion_varies_by_seed():
+    a, b = _motion("cut", human=False, seed=1)[0], _motion("cut", human=False, seed=2)[0]
+    np.testing.assert_array_equal(a.T_world_from_tool, b.T_world_from_tool)
+    h1, h1b, h2 = (_motion("cut", human=True, seed=s)[0] for s in (1, 1, 2))
+    np.testing.assert_array_equal(h1.T_world_from_tool, h1b.T_world_from_tool)
+    assert len(h1.t_s) != len(h2.t_s) or not np.allclose(h1.T_world_from_tool, h2.T_world_from_tool)
+
+
+def test_unknown_function_is_refused():
+    tool, target = assets.build("mug", 0), assets.build("bowl", 0)
+    with pytest.raises(ValueError, match="unknown function"):
+        function_motion(
+            "stir", tool, target, np.eye(4), np.eye(4), rng=np.random.default_rng(0), fps=30, human=False
+        )
