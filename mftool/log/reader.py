@@ -76,26 +76,40 @@ def check_magic(path: Path) -> None:
             raise LogError(path, f"truncated or unfinished (no MCAP footer); {RECOVER_HINT}")
 
 
-def summary_crc(path: Path) -> tuple[int, int] | None:
-    """(recorded, computed) CRC32 of the summary section, as the footer defines it; None when none is recorded.
+@dataclass(frozen=True)
+class FooterInfo:
+    """The Footer record: where it starts, where the summary starts (0: none), and the recorded summary CRC."""
 
-    Call after check_magic (the footer must be there).
-    """
+    offset: int
+    summary_start: int
+    summary_crc: int
+
+
+def read_footer(path: Path) -> FooterInfo | None:
+    """The footer of ``path``, or None when the file does not end in a Footer record and the closing magic."""
     size = path.stat().st_size
-    footer_at = size - len(MAGIC) - _FOOTER.size
+    offset = size - len(MAGIC) - _FOOTER.size
+    if offset < len(MAGIC):
+        return None
     with path.open("rb") as f:
-        f.seek(max(0, footer_at))
-        opcode, _, summary_start, _, recorded = _FOOTER.unpack(
-            f.read(_FOOTER.size).rjust(_FOOTER.size, b"\0")
-        )
-        if opcode != Opcode.FOOTER or footer_at < len(MAGIC):
-            raise LogError(path, f"corrupt: no Footer record before the closing magic; {RECOVER_HINT}")
-        if recorded == 0:
-            return None
-        start = summary_start or footer_at
+        f.seek(offset)
+        tail = f.read(_FOOTER.size + len(MAGIC))
+    opcode, length, summary_start, _, crc = _FOOTER.unpack(tail[: _FOOTER.size])
+    if opcode != Opcode.FOOTER or length != _FOOTER.size - 9 or tail[_FOOTER.size :] != MAGIC:
+        return None
+    return FooterInfo(offset, summary_start, crc)
+
+
+def summary_crc(path: Path) -> tuple[int, int] | None:
+    """(recorded, computed) CRC32 of the summary section; None when the file has no footer or records no CRC."""
+    footer = read_footer(path)
+    if footer is None or footer.summary_crc == 0:
+        return None
+    start = footer.summary_start or footer.offset
+    with path.open("rb") as f:
         f.seek(start)
         # The CRC covers the summary and the footer up to (not including) its own summary_crc field.
-        return recorded, zlib.crc32(f.read(footer_at + _FOOTER.size - 4 - start))
+        return footer.summary_crc, zlib.crc32(f.read(footer.offset + _FOOTER.size - 4 - start))
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:

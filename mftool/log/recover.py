@@ -10,9 +10,9 @@ from typing import Any
 from mcap.records import Channel, Message, Schema
 
 from mftool.errors import InputError, LogError
-from mftool.log.doctor import Problem, scan_log
 from mftool.log.info import Progress, format_table, no_progress
 from mftool.log.reader import file_sha256
+from mftool.log.scan import Problem, scan_log
 from mftool.log.writer import PROVENANCE, LogWriter, Provenance
 
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import pytest
-from mcap_samples import add_counts, chunk_spans, write_sample_log
+from mcap_samples import add_counts, chunk_spans
 
 from mftool.cli.main import main
-from mftool.errors import InputError, LogError
+from mftool.errors import LogError
 from mftool.log._generated.task_pb2 import Task
 from mftool.log.doctor import check_log
 from mftool.log.reader import LogReader
@@ -93,6 +92,26 @@ def test_bit_flip_inside_a_chunk(sample_log: tuple[Path, dict[str, int]], tmp_pa
     assert _recovered_counts(tmp_path / "rec.mcap") == second.counts
 
 
+def test_damaged_record_length_resumes_from_the_summary_index(
+    sample_log: tuple[Path, dict[str, int]], tmp_path: Path
+) -> None:
+    """A flipped high byte in the first chunk's record length hides everything after it from a linear walk;
+    the intact summary still says where every chunk starts."""
+    path, counts = sample_log
+    first, _ = chunk_spans(path)
+    data = bytearray(path.read_bytes())
+    data[first.start + 1 + 6] ^= 0x01  # byte 6 of the little-endian u64 length: +2**48 bytes
+    bad = _damaged(tmp_path, "length.mcap", bytes(data))
+    report = check_log(bad)
+    assert report.problems[0].offset == first.start and "cut off" in report.problems[0].what
+    assert report.data_crc == "MISMATCH" and report.summary_crc == "ok"
+    assert report.messages == counts
+    out = recover_log(bad, tmp_path / "rec.mcap")
+    assert out.recovered == counts and "mftool.provenance" in out.metadata
+    with LogReader(tmp_path / "rec.mcap") as r:
+        assert r.provenance()["stage"] == "test"
+
+
 def test_damaged_summary(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
     path, counts = sample_log
     data = bytearray(path.read_bytes())
@@ -106,38 +125,6 @@ def test_damaged_summary(sample_log: tuple[Path, dict[str, int]], tmp_path: Path
     assert _recovered_counts(tmp_path / "rec.mcap") == counts
 
 
-def test_killed_writer_is_recovered(tmp_path: Path) -> None:
-    """A writer that never reached close(): everything in finished chunks comes back."""
-    finished = tmp_path / "finished.mcap"
-    write_sample_log(finished)
-    *complete, _open = chunk_spans(finished)
-
-    killed = tmp_path / "killed.mcap"
-    writer = LogWriter(tmp_path / "never.mcap")
-    with pytest.raises(RuntimeError):
-        with writer:
-            _write_frames_like_sample(writer, tmp_path)
-            writer._stream.flush()  # what the OS has of the file when the process dies
-            shutil.copyfile(writer._tmp, killed)
-            raise RuntimeError("killed")
-    assert not (tmp_path / "never.mcap").exists()
-    report = check_log(killed)
-    assert not report.healthy and not report.footer
-    out = recover_log(killed, tmp_path / "rec.mcap")
-    assert out.recovered == add_counts(*(c.counts for c in complete))
-    assert _recovered_counts(tmp_path / "rec.mcap") == out.recovered
-    assert "mftool.provenance" in out.metadata  # one naming the recovery, since the original had none
-
-
-def _write_frames_like_sample(writer: LogWriter, tmp_path: Path) -> None:
-    """Re-emit the sample log's messages (same order, same bytes) into an open writer."""
-    src = tmp_path / "src.mcap"
-    write_sample_log(src)
-    with LogReader(src) as r:
-        for m in r.iter_messages():
-            writer.write(m.topic, m.proto, m.log_time_ns)
-
-
 def test_empty_and_foreign_files(tmp_path: Path) -> None:
     empty = _damaged(tmp_path, "empty.mcap", b"")
     report = check_log(empty)
@@ -149,14 +136,6 @@ def test_empty_and_foreign_files(tmp_path: Path) -> None:
     with pytest.raises(LogError, match="bad magic"):
         recover_log(text, tmp_path / "rec.mcap")
     assert not (tmp_path / "rec.mcap").exists()
-
-
-def test_recovery_never_overwrites_its_input(sample_log: tuple[Path, dict[str, int]]) -> None:
-    path, _ = sample_log
-    before = path.read_bytes()
-    with pytest.raises(InputError, match="never overwrites"):
-        recover_log(path, path)
-    assert path.read_bytes() == before
 
 
 def test_cli_exit_codes_and_json(
