@@ -97,11 +97,7 @@ def _observe(world: World, function: str, tr: _Trace, v_func: np.ndarray) -> Non
     if function in ("pour", "scoop") or n == 0:
         return
     tool_part = world.geoms_of("tool", world.tool_model.interaction_part)
-    if function == "pound":
-        tgt = [g for gs in world.target_geoms.values() for g in gs if world.model.geom_bodyid[g] != 0]
-        tgt = tgt or world.geoms_of("target", world.target_model.interaction_part)
-    else:
-        tgt = world.geoms_of("target", world.target_model.interaction_part)
+    tgt = world.geoms_of("target", world.target_model.interaction_part)
     g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
     hit = (np.isin(g1, tool_part) & np.isin(g2, tgt)) | (np.isin(g2, tool_part) & np.isin(g1, tgt))
     touching = bool(hit.any())
