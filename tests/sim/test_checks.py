@@ -1,35 +1,14 @@
 """Physics checks: the oracle succeeds, and the same plan shifted, untilted or stopped short fails, for every
 function; a run is exactly repeatable. Scenes are written here as plain SimScene messages."""
 
-import numpy as np
 import pytest
+from sim_scenes import PAIRS, make_scene
 
-from mftool.geometry import se3, so3
 from mftool.log._generated.sim_scene_pb2 import SimScene
-from mftool.log.convert import pose
-from mftool.sim import assets, checks, oracle
+from mftool.sim import checks, oracle
 from mftool.sim.physics import PhysicsConfig
 
-PAIRS = {
-    "pour": ("mug", "bowl"),
-    "cut": ("knife", "cutting_board"),
-    "scoop": ("spoon", "tub"),
-    "brush": ("brush", "plate"),
-    "pound": ("hammer", "nail_block"),
-}
 FAST = PhysicsConfig(dt_s=0.004)
-
-
-def make_scene(function: str, yaw: float = 0.3) -> SimScene:
-    """A robot scene: the tool resting at (0.50, -0.12), the target at (0.55, 0.10), in base."""
-    scene = SimScene(frame_id="base", function=function, layout_seed=0, kind="scene")
-    for name, role, xy, a in zip(
-        PAIRS[function], ("tool", "target"), ((0.5, -0.12), (0.55, 0.1)), (yaw, 0.0), strict=True
-    ):
-        model = assets.build(name, 0)
-        T = se3.make(so3.exp(np.array([0.0, 0.0, a])), np.array([*xy, 0.0])) @ model.T_rest
-        scene.objects.add(name=name, shape_seed=0, role=role).pose.CopyFrom(pose(T))
-    return scene
 
 
 def run(function: str, plan: oracle.Plan, scene: SimScene, config: PhysicsConfig = FAST):

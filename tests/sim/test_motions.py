@@ -2,18 +2,11 @@
 
 import numpy as np
 import pytest
+from sim_scenes import PAIRS
 
 from mftool.geometry import se3, so3
 from mftool.sim import assets
 from mftool.sim.motions import FUNCTIONS, PHASES, function_motion, holding_rotation, min_jerk, tilt
-
-PAIRS = {
-    "pour": ("mug", "bowl"),
-    "cut": ("knife", "cutting_board"),
-    "scoop": ("spoon", "tub"),
-    "brush": ("brush", "plate"),
-    "pound": ("hammer", "nail_block"),
-}
 
 
 def _motion(function: str, *, human: bool, seed: int = 0, fps: float = 30.0):
