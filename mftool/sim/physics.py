@@ -24,7 +24,7 @@ from mftool.sim.assets import Geom, ObjectModel, build, physics_geoms
 from mftool.sim.motions import cavity
 
 #: Particle setup per function: (count, radius m, mass kg).
-PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (260, 0.004, 0.0006), "brush": (40, 0.003, 0.0003)}
+PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (260, 0.004, 0.0006), "brush": (30, 0.003, 0.0003)}
 #: Particle geometry and contact: pour particles are beads; scoop particles small cubes that heap like
 #: diced food; brush crumbs flat boxes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
@@ -188,7 +188,7 @@ def particle_start(
     n = n if config.particles is None else config.particles
     rng = np.random.default_rng(config.seed)
     if function == "brush":  # crumbs on a jittered grid in a disc around the interaction point
-        step = 2 * r + 0.003
+        step = 2 * r + 0.0015
         g = np.arange(-BRUSH_CRUMBS_RADIUS_M, BRUSH_CRUMBS_RADIUS_M + 1e-9, step)
         xy = np.array([(x, y) for x in g for y in g if np.hypot(x, y) <= BRUSH_CRUMBS_RADIUS_M])[:n]
         xy += rng.uniform(-0.0008, 0.0008, size=xy.shape)
