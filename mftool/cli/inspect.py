@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
@@ -116,12 +115,7 @@ def _run_export_json(args: argparse.Namespace) -> int:
         counts = export_json_file(args.log, args.output, args.topic, progress=progress)
         print(f"wrote {sum(counts.values())} messages to {args.output}", file=sys.stderr)
         return 0
-    try:
-        export_json(args.log, sys.stdout, args.topic, progress=progress)
-        sys.stdout.flush()
-    except BrokenPipeError:
-        # the reader stopped early (`| head`): not an error; silence the flush at exit.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    export_json(args.log, sys.stdout, args.topic, progress=progress)
     return 0
 
 

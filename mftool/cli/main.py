@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -35,7 +36,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        sys.stdout.flush()  # inside the try, so a closed pipe is caught below rather than at exit
+        return status
+    except BrokenPipeError:
+        # Whoever read stdout stopped early (`mftool export json LOG | head`): not an error.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except MftoolError as exc:
         print(f"mftool: error: {exc}", file=sys.stderr)
         return exc.exit_code
