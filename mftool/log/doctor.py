@@ -15,7 +15,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 from mcap_ros2.decoder import DecoderFactory as Ros2Decoders
 
 from mftool.errors import InputError
-from mftool.log.info import Progress, format_table, no_progress
+from mftool.log.info import Progress, format_fields, format_table, no_progress
 from mftool.log.reader import MAGIC, FooterInfo, read_footer, summary_crc
 from mftool.log.scan import Problem, Scan, scan_log
 
@@ -78,19 +78,14 @@ class DoctorReport:
             ("data CRC", self.data_crc),
             ("chunks", f"{self.chunks} ({self.damaged_chunks} damaged)"),
         ]
-        width = max(len(k) for k, _ in checks)
-        lines = [
-            f"{self.path} ({self.size_bytes} bytes)",
-            *(f"  {k.ljust(width)}  {v}" for k, v in checks),
-            "",
-        ]
+        lines = [f"{self.path} ({self.size_bytes} bytes)", format_fields(checks, indent="  "), ""]
         topics = sorted(set(self.messages) | set(self.expected_messages or {}) | set(self.lost_messages))
         expected = self.expected_messages or {}
         rows = [
             (
                 t,
                 self.messages.get(t, 0),
-                expected.get(t, "-") if self.expected_messages is not None else "-",
+                expected.get(t, 0) if self.expected_messages is not None else "-",
                 self.lost_messages.get(t, 0),
                 self.undecodable_messages.get(t, 0),
             )

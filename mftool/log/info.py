@@ -67,6 +67,12 @@ def format_table(headers: Sequence[str], rows: Iterable[Sequence[object]]) -> st
     return "\n".join(lines)
 
 
+def format_fields(pairs: Sequence[tuple[str, str]], *, indent: str = "") -> str:
+    """``name  value`` lines with the values aligned."""
+    width = max(len(k) for k, _ in pairs)
+    return "\n".join(f"{indent}{k.ljust(width)}  {v}" for k, v in pairs)
+
+
 @dataclass(frozen=True)
 class ChannelInfo:
     """One channel of a log; ``frame_id`` and ``units`` come from the channel's metadata."""
@@ -123,8 +129,7 @@ class LogInfo:
             ("time range", span),
             ("duration", f"{self.duration_s:.3f} s"),
         ]
-        width = max(len(k) for k, _ in head)
-        parts = ["\n".join(f"{k.ljust(width)}  {v}" for k, v in head), ""]
+        parts = [format_fields(head), ""]
         rows = [
             (c.topic, c.schema, c.encoding, c.message_count, c.frame_id or "-", c.units or "-")
             for c in self.channels

@@ -8,10 +8,10 @@ Offsets are bytes from the start of the file.
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -29,12 +29,14 @@ from mcap.records import (
     Schema,
     Statistics,
 )
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from mftool.log.info import Progress, no_progress
 from mftool.log.reader import CORRUPT_DATA_ERRORS, MAGIC, read_footer, summary_crc
 
+#: Called for every complete message with its Schema (None for schemaless channels) and Channel records.
+OnMessage = Callable[[Schema | None, Channel, Message], None]
 _RECORD_ERRORS = (McapError, ValueError, struct.error, EOFError, UnicodeDecodeError, *CORRUPT_DATA_ERRORS)
 
 
@@ -67,7 +69,6 @@ class Scan:
     header: bool = False
     data_end_offset: int | None = None
     data_end: DataEnd | None = None
-    footer_offset: int | None = None
     footer: Footer | None = None
     statistics: Statistics | None = None
 
@@ -159,7 +160,7 @@ def _cut_reason(peek: BinaryIO, offset: int, size: int, exc: BaseException | Non
     return f"unreadable record ({type(exc).__name__}: {exc}); the rest of the file is lost"
 
 
-def scan_log(path: Path, *, on_message: Any = None, progress: Progress = no_progress) -> Scan:
+def scan_log(path: Path, *, on_message: OnMessage | None = None, progress: Progress = no_progress) -> Scan:
     """Walk ``path`` once; ``on_message(schema, channel, message)`` is called for every complete message.
 
     Chunks whose CRC fails are skipped (their messages are counted as lost from the message indexes that
@@ -209,12 +210,12 @@ def _summary(path: Path) -> Summary | None:
 
 
 def _chunk_error(exc: BaseException) -> str:
-    if type(exc).__name__ == "CRCValidationError":
+    if isinstance(exc, CRCValidationError):
         return "CRC mismatch"
     return f"does not decompress: {type(exc).__name__}: {exc}"
 
 
-def _take(scan: Scan, offset: int, record: McapRecord, on_message: Any) -> None:
+def _take(scan: Scan, offset: int, record: McapRecord, on_message: OnMessage | None) -> None:
     if isinstance(record, Header):
         scan.header = offset == len(MAGIC)
     elif isinstance(record, Schema):
@@ -235,4 +236,4 @@ def _take(scan: Scan, offset: int, record: McapRecord, on_message: Any) -> None:
     elif isinstance(record, Statistics):
         scan.statistics = record
     elif isinstance(record, Footer):
-        scan.footer, scan.footer_offset = record, offset
+        scan.footer = record
