@@ -16,6 +16,7 @@ lie on the surface by construction; a spec point more than ``SNAP_TOLERANCE_M`` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +47,8 @@ class Part:
     ``size``: box (hx, hy, hz) half extents; cylinder/capsule (radius, half_length); sphere (radius,);
     tube (outer_radius, wall, half_height, has_bottom 0/1); ring (outer_radius, wall, half_height);
     mesh () with ``vertices`` (V, 3) and ``faces`` (F, 3) in the part frame. Cylinders, capsules, tubes and
-    rings run along the part's +z.
+    rings run along the part's +z. ``window`` (centre_deg, half_width_deg, z_lo, z_hi) cuts a hole through a
+    tube's or ring's wall (a spout's inlet).
     """
 
     name: str
@@ -56,6 +58,7 @@ class Part:
     rgb: tuple[float, float, float]
     vertices: np.ndarray | None = None
     faces: np.ndarray | None = None
+    window: shapes.Window | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,14 +238,25 @@ def _part(entry: Any, env: dict[str, float], spec_path: Path, where: str) -> Par
         raise ConfigError(f"{where}: unknown shape {shape!r}; use one of {', '.join(shapes.SHAPES)} or mesh")
     size = vector(entry.get("size"), shapes.SIZE_ARITY[shape], env, f"{where}.size")
     _check_size(shape, size, where)
-    return Part(str(entry["name"]), shape, size, T, rgb)
+    window = None
+    if "window" in entry:
+        window = vector(entry["window"], 4, env, f"{where}.window")
+        z_floor = -size[2] + size[1] if shape == "tube" and size[3] else -size[2]
+        if shape not in ("tube", "ring") or not (
+            0 < window[1] < 180 and z_floor < window[2] < window[3] < size[2]
+        ):
+            raise ConfigError(
+                f"{where}.window: only tubes and rings take a window [centre_deg, half_width_deg (0-180), z_lo, z_hi] "
+                f"with {z_floor:.4g} < z_lo < z_hi < {size[2]:.4g}, found {window}"
+            )
+    return Part(str(entry["name"]), shape, size, T, rgb, window=window)
 
 
 def _part_mesh(part: Part) -> shapes.Mesh:
     if part.shape == "mesh":
         assert part.vertices is not None and part.faces is not None
         return part.vertices, part.faces
-    return shapes.mesh(part.shape, part.size)
+    return shapes.mesh(part.shape, part.size, part.window)
 
 
 def render_mesh(model: ObjectModel) -> RenderMesh:
@@ -274,7 +288,7 @@ def physics_geoms(model: ObjectModel) -> list[Geom]:
             for piece in meshes.convex_pieces(*_part_mesh(part)):
                 geoms.append(Geom("mesh", (), part.T_obj_from_part, part.name, piece))
             continue
-        for shape, size, T_part_from_geom in shapes.compound(part.shape, part.size):
+        for shape, size, T_part_from_geom in shapes.compound(part.shape, part.size, part.window):
             geoms.append(Geom(shape, size, part.T_obj_from_part @ T_part_from_geom, part.name))
     return geoms
 
@@ -319,12 +333,6 @@ def _keypoint(entry: Any, parts: dict[str, Part], env: dict[str, float], where: 
     return snapped
 
 
-def _moved(part: Part, T: np.ndarray) -> Part:
-    return Part(
-        part.name, part.shape, part.size, T @ part.T_obj_from_part, part.rgb, part.vertices, part.faces
-    )
-
-
 def _field(doc: dict[str, Any], key: str, allowed: tuple[str, ...] | None, where: str) -> str:
     value = doc.get(key)
     if not isinstance(value, str) or (allowed is not None and value not in allowed):
@@ -364,7 +372,7 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
     lo, hi = v.min(axis=0), v.max(axis=0)
     origin = (lo + hi) / 2 if role == "tool" else np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
     shift = se3.make(np.eye(3), -origin)
-    parts = [_moved(p, shift) for p in parts]
+    parts = [dataclasses.replace(p, T_obj_from_part=shift @ p.T_obj_from_part) for p in parts]
     keypoints = {k: p - origin for k, p in keypoints.items()}
     if role == "tool":
         keypoints["center"] = np.zeros(3)

@@ -20,11 +20,17 @@ _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
 _BINOPS[ast.Pow] = operator.pow
 _UNOPS = {ast.USub: operator.neg, ast.UAdd: operator.pos}
 _FUNCS = {"min": min, "max": max, "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan}
-_FUNCS |= {"atan2": math.atan2, "radians": math.radians, "degrees": math.degrees}
+_FUNCS |= {
+    "asin": math.asin,
+    "acos": math.acos,
+    "atan2": math.atan2,
+    "radians": math.radians,
+    "degrees": math.degrees,
+}
 
 
 def evaluate(expr: Any, env: dict[str, float], where: str) -> float:
-    """A number, or an arithmetic expression (+ - * / **, min max sqrt sin cos tan atan2 radians degrees,
+    """A number, or an arithmetic expression (+ - * / **, min max sqrt sin cos tan asin acos atan2 radians degrees,
     pi) over the parameters in ``env``."""
     if isinstance(expr, bool) or not isinstance(expr, int | float | str):
         raise ConfigError(f"{where}: expected a number or an expression, found {expr!r}")

@@ -269,3 +269,39 @@ def test_cli_lists_25_tools_with_level_and_default_target(capsys):
     assert main(["sim", "tools", "--function", "pound"]) == 0
     text = capsys.readouterr().out
     assert "hammer" in text and "nail_block" in text and "mug" not in text
+
+
+def test_the_teapot_pours_through_its_spout_and_nowhere_else():
+    import open3d as o3d
+
+    model = assets.build("teapot")
+    spout = model.part("spout")
+    d = spout.T_obj_from_part[:3, 2]  # the spout's axis, rising toward +x
+    assert d[0] > 0.5 and d[2] > 0.5
+    # From inside the pot along the spout's axis the way is open, in the render mesh and in the physics
+    # compound; turned 90 degrees about the vertical, the same ray meets the body's wall.
+    start = se3.apply(spout.T_obj_from_part, [0.0, 0.0, -spout.size[2]]) - 0.03 * d
+    side = np.array([-d[1], d[0], d[2]])
+    mesh = assets.render_mesh(model)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(mesh.vertices.astype(np.float32)), o3d.core.Tensor(mesh.faces.astype(np.uint32))
+    )
+    t = scene.cast_rays(o3d.core.Tensor(np.array([[*start, *d], [*start, *side]], dtype=np.float32)))[
+        "t_hit"
+    ].numpy()
+    assert np.isinf(t[0]) and t[1] < 0.1
+    spec = mujoco.MjSpec()
+    kinds = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+    kinds |= {"capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}
+    for g in assets.physics_geoms(model):
+        pq = se3.to_pq(g.T_obj_from_geom)
+        spec.worldbody.add_geom(
+            type=kinds[g.shape], size=[*g.size, 0, 0][:3], pos=pq[:3], quat=[pq[6], *pq[3:6]]
+        )
+    m = spec.compile()
+    data = mujoco.MjData(m)
+    mujoco.mj_forward(m, data)
+    gid = np.zeros(1, np.int32)
+    assert mujoco.mj_ray(m, data, start, d, None, 1, -1, gid) == -1
+    assert 0 < mujoco.mj_ray(m, data, start, side, None, 1, -1, gid) < 0.1

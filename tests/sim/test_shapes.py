@@ -89,3 +89,31 @@ def test_compound_passes_solid_primitives_through():
     assert len(shapes.compound("ring", (0.04, 0.004, 0.05))) == shapes.segments(
         0.04, edge_m=0.012, lo=12, hi=32
     )
+
+
+def test_a_window_opens_the_wall_of_the_mesh_and_of_the_boxes():
+    import open3d as o3d
+
+    window = (90.0, 15.0, -0.01, 0.02)  # toward +y
+    v, f = shapes.tube_mesh(0.06, 0.004, 0.05, 1, window=window)
+    mesh = trimesh.Trimesh(v, f, process=True)
+    assert mesh.is_watertight and mesh.is_winding_consistent
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
+    rays = np.array(
+        [[0, 0, 0.005, 0, 1, 0], [0, 0, 0.005, 0, -1, 0], [0, 0, 0.03, 0, 1, 0]], dtype=np.float32
+    )
+    t = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+    assert (
+        np.isinf(t[0]) and t[1] == pytest.approx(0.056, abs=1e-4) and t[2] == pytest.approx(0.056, abs=1e-4)
+    )
+
+    geoms = shapes.shell_boxes(0.06, 0.004, 0.05, 1, window=window)
+    wall = np.array([[0.0, 0.058, 0.005], [0.0, -0.058, 0.005], [0.0, 0.058, 0.03], [0.0, 0.058, -0.02]])
+    assert _inside_any(wall, geoms).tolist() == [False, True, True, True]
+    # The physical hole is no wider than the rendered one.
+    side = 0.058 * np.array(
+        [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.005] for a in (70, 110)]
+    )
+    side[:, 2] = 0.005
+    assert _inside_any(side, geoms).all()
