@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
+
+
+def _wrap(text: str) -> str:
+    """Fill each paragraph of a --help description to 100 columns (the formatter keeps line breaks as given)."""
+    return "\n\n".join(textwrap.fill(p, 100) for p in text.split("\n\n"))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,9 +27,11 @@ def register_info(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "info",
         help="what a log holds: channels, counts, time range, schemas, provenance",
-        description="Describe an MCAP log: per channel the topic, schema, encoding, message count, frame_id and "
-        "units; the time range and duration; the schemas; the provenance record; file size and compression. "
-        "Every message is read once, so a damaged log is reported (then try `mftool doctor`).",
+        description=_wrap(
+            "Describe an MCAP log: per channel the topic, schema, encoding, message count, frame_id and "
+            "units; the time range and duration; the schemas; the provenance record; file size and compression. "
+            "Every message is read once, so a damaged log is reported (then try `mftool doctor`)."
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("log", metavar="LOG", help="the .mcap log to describe")
@@ -46,11 +54,13 @@ def register_diff(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "diff",
         help="compare two logs channel by channel, numbers within tolerances",
-        description="Compare log A with log B per channel: message counts, log time stamps, and every decoded "
-        "field (numbers within |a - b| <= atol + rtol * |b|, strings, bools and bytes exactly, repeated fields "
-        "by length then element-wise). Images are decoded and summarised (shape, dtype, max |pixel diff|, "
-        "fraction of pixels differing). Provenance and other metadata differences are listed but do NOT make "
-        "the logs unequal.\n\nExit status: 0 equal within tolerance, 1 different, 2 error.",
+        description=_wrap(
+            "Compare log A with log B per channel: message counts, log time stamps, and every decoded "
+            "field (numbers within |a - b| <= atol + rtol * |b|, strings, bools and bytes exactly, repeated fields "
+            "by length then element-wise). Images are decoded and summarised (shape, dtype, max |pixel diff|, "
+            "fraction of pixels differing). Provenance and other metadata differences are listed but do NOT make "
+            "the logs unequal.\n\nExit status: 0 equal within tolerance, 1 different, 2 error."
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("a", metavar="A", help="first .mcap log")
@@ -83,18 +93,20 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "export",
         help="decoded messages in another format (json)",
-        description="Export a log's decoded messages for scripts.",
+        description=_wrap("Export a log's decoded messages for scripts."),
         formatter_class=help_formatter,
     )
     formats = p.add_subparsers(dest="export_format", metavar="FORMAT", required=True)
     j = formats.add_parser(
         "json",
         help="JSON lines: one decoded message per line",
-        description='One JSON object per message, in log-time order: {"topic", "log_time_ns" (integer '
-        'nanoseconds), "schema", "message"}; "message" uses the proto field names and includes zero values. '
-        'Images are summarised as "image": {"width", "height", "encoding" or "format", "bytes"} and object '
-        'masks as "mask": {"bytes", "object_pixels"}, not dumped.\n\n'
-        "Example: mftool export json run.mcap --topic /extract/keypoints | jq .message.p_func",
+        description=_wrap(
+            'One JSON object per message, in log-time order: {"topic", "log_time_ns" (integer '
+            'nanoseconds), "schema", "message"}; "message" uses the proto field names and includes zero values. '
+            'Images are summarised as "image": {"width", "height", "encoding" or "format", "bytes"} and object '
+            'masks as "mask": {"bytes", "object_pixels"}, not dumped.\n\n'
+            "Example: mftool export json run.mcap --topic /extract/keypoints | jq .message.p_func"
+        ),
         formatter_class=help_formatter,
     )
     j.add_argument("log", metavar="LOG", help="the .mcap log to export")
@@ -123,12 +135,14 @@ def register_doctor(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "doctor",
         help="check a log for damage; --recover salvages its complete messages",
-        description="Check an MCAP log: magic bytes, header, footer and summary, the summary and data-section "
-        "CRCs, every chunk's CRC, message counts per channel against the statistics record, and that every "
-        "schema and message decodes; damaged records are listed with their byte offsets.\n\n"
-        "With --recover, copy every complete message (chunks whose CRC holds, up to any cut) into a new "
-        "valid log, keeping the metadata records that survived, and say what was recovered and lost.\n\n"
-        "Exit status: 0 healthy (or recovered), 1 damaged, 2 error.",
+        description=_wrap(
+            "Check an MCAP log: magic bytes, header, footer and summary, the summary and data-section "
+            "CRCs, every chunk's CRC, message counts per channel against the statistics record, and that every "
+            "schema and message decodes; damaged records are listed with their byte offsets.\n\n"
+            "With --recover, copy every complete message (chunks whose CRC holds, up to any cut) into a new "
+            "valid log, keeping the metadata records that survived, and say what was recovered and lost.\n\n"
+            "Exit status: 0 healthy (or recovered), 1 damaged, 2 error."
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("log", metavar="LOG", help="the .mcap log to check (never modified)")
@@ -166,8 +180,10 @@ def register_channels(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "channels",
         help="the channel registry: every topic, its message type, frame and units",
-        description="Print the channel registry (mftool/log/channels.py). --markdown prints docs/channels.md: "
-        "regenerate it with `mftool channels --markdown > docs/channels.md`.",
+        description=_wrap(
+            "Print the channel registry (mftool/log/channels.py). --markdown prints docs/channels.md: "
+            "regenerate it with `mftool channels --markdown > docs/channels.md`."
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument(
