@@ -1,0 +1,172 @@
+"""Simulator benchmark: RGB-D render time, physics check wall time, and the oracle sweep over all tools.
+
+1. ``mftool.sim.render.render`` of a scene's tool and target (table included) at 640x480 and 1280x720: best
+   of ``--repeat`` frames, in ms per frame (targets: 640x480 < 50 ms).
+2. ``mftool.sim.checks.check`` of the oracle plan for each function's demo tool on its default target
+   (layout seed 0), wall time in s, pinned to one core (target: pour < 3 s).
+3. ``--sweep``: for every tool of ``mftool sim tools`` and its default target, ``--layouts`` scene logs
+   (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and its negative controls (shifted
+   5 cm sideways, never tilted, stopped 5 cm short): a table of oracle successes and negative failures per
+   tool. Done means the oracle succeeds in >= 9 of 10 layouts for every tool and every negative fails.
+
+    .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
+    .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from tqdm import tqdm
+
+from mftool.log import convert
+from mftool.sim import assets, camera, checks, oracle
+from mftool.sim.physics import PhysicsConfig
+from mftool.sim.render import render
+from mftool.sim.scene import TABLE, SceneConfig, write_scene
+
+FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
+SIZES = ((640, 480), (1280, 720))
+
+
+def _one_core() -> None:
+    """Pin this process to one core, as the targets are stated for one core."""
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+
+def _report(function: str, scene_path: Path, plan: oracle.Plan, kind: str, dt_s: float):
+    scene, _ = oracle.read_scene(scene_path)
+    p = plan if kind == "oracle" else oracle.perturb(plan, kind)
+    grasp = oracle.grasp_message(p, 0)
+    traj = oracle.trajectory_message(p.t_s, p.T_base_from_ee, p.keyframes, "base", "end_effector", 0)
+    return checks.check(function, scene, grasp, traj, config=PhysicsConfig(dt_s=dt_s))
+
+
+def _scene(folder: Path, function: str, tool: str, target: str, seed: int) -> tuple[Path, oracle.Plan]:
+    path = folder / f"{tool}_{seed}.mcap"
+    write_scene(path, SceneConfig(function=function, tool=tool, target=target, layout_seed=seed))
+    return path, oracle.oracle_plan(oracle.read_scene(path)[0])
+
+
+def bench_render(repeat: int) -> dict[str, float]:
+    """Best ms per frame for each size, for the pour demo tool and its bowl placed by a scene layout."""
+    tool, target = assets.build("mug"), assets.build("bowl")
+    with tempfile.TemporaryDirectory() as tmp:
+        path, _ = _scene(Path(tmp), "pour", "mug", "bowl", 0)
+        scene, _ = oracle.read_scene(path)
+    poses = [convert.from_pose(o.pose) for o in scene.objects]
+    meshes = [(assets.render_mesh(tool), poses[0]), (assets.render_mesh(target), poses[1])]
+    out = {}
+    for w, h in SIZES:
+        K, T = camera.intrinsics(w, h), camera.scene_camera()
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            render(meshes, K, T, w, h, table=TABLE)
+            times.append(time.perf_counter() - t0)
+        out[f"render_{w}x{h}_ms"] = 1000 * min(times)
+    return out
+
+
+def bench_checks(dt_s: float) -> dict[str, float]:
+    """Wall time (s) of the oracle's check for each function's demo tool, on one core."""
+    demo = {e.function: e for e in assets.catalog() if e.role == "tool" and e.level == "demo"}
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for function in FUNCTIONS:
+            e = demo[function]
+            path, plan = _scene(Path(tmp), function, e.name, e.default_target, 0)
+            t0 = time.perf_counter()
+            report = _report(function, path, plan, "oracle", dt_s)
+            out[f"check_{function}_s"] = time.perf_counter() - t0
+            out[f"check_{function}_success"] = bool(report.success)
+    return out
+
+
+def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
+    function, tool, target, seed, kinds, dt_s = args
+    _one_core()
+    with tempfile.TemporaryDirectory() as tmp:
+        path, plan = _scene(Path(tmp), function, tool, target, seed)
+        reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
+    return {
+        "function": function,
+        "tool": tool,
+        "seed": seed,
+        **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
+    }
+
+
+def sweep(layouts: int, jobs: int, negatives: bool, dt_s: float, functions: tuple[str, ...]) -> list[dict]:
+    """Every tool x ``layouts`` layout seeds: the oracle and (optionally) its negative controls."""
+    kinds = ("oracle", *oracle.PERTURBATIONS) if negatives else ("oracle",)
+    tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
+    work = [(e.function, e.name, e.default_target, s, kinds, dt_s) for e in tools for s in range(layouts)]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(tqdm(pool.map(_trial, work), total=len(work), desc="sweep", file=sys.stderr))
+
+
+def sweep_table(trials: list[dict]) -> list[dict]:
+    """Per tool: oracle successes and, per negative control, failures, out of the layouts run."""
+    rows: dict[str, dict] = {}
+    for t in trials:
+        row = rows.setdefault(
+            t["tool"], {"function": t["function"], "tool": t["tool"], "layouts": 0, "oracle": 0}
+        )
+        row["layouts"] += 1
+        row["oracle"] += t["oracle"]["success"]
+        for kind in oracle.PERTURBATIONS:
+            if kind in t:
+                row[f"{kind}_failed"] = row.get(f"{kind}_failed", 0) + (not t[kind]["success"])
+    return list(rows.values())
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--repeat", type=int, default=5, help="render frames per size; the best counts")
+    parser.add_argument("--dt", type=float, default=0.002, help="physics time step (s)")
+    parser.add_argument("--sweep", action="store_true", help="run the oracle sweep over every tool")
+    parser.add_argument("--layouts", type=int, default=10, help="layout seeds per tool in the sweep")
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes for the sweep (one core each)")
+    parser.add_argument("--no-negatives", action="store_true", help="sweep the oracle only")
+    parser.add_argument("--function", choices=FUNCTIONS, action="append", help="sweep only these functions")
+    parser.add_argument("--json", action="store_true", help="print one JSON document")
+    args = parser.parse_args()
+    if args.sweep:
+        trials = sweep(
+            args.layouts, args.jobs, not args.no_negatives, args.dt, tuple(args.function or FUNCTIONS)
+        )
+        table = sweep_table(trials)
+        if args.json:
+            print(json.dumps({"table": table, "trials": trials}, indent=2))
+            return 0
+        kinds = [k for k in oracle.PERTURBATIONS if f"{k}_failed" in table[0]] if table else []
+        print(
+            f"{'function':<9} {'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>14}" for k in kinds)
+        )
+        for r in table:
+            cells = " ".join(f"{r[f'{k}_failed']:>11}/{r['layouts']:<2}" for k in kinds)
+            print(f"{r['function']:<9} {r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+        return 0
+    _one_core()
+    result = {**bench_render(args.repeat), **bench_checks(args.dt)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    for key, value in result.items():
+        print(f"{key:<26} {value:.3f}" if isinstance(value, float) else f"{key:<26} {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
