@@ -190,7 +190,7 @@ def register_samples(sub: argparse._SubParsersAction) -> None:
         "samples",
         help="regenerate the sample logs (F_demo.mcap, F_scene.mcap per function)",
         description="Write the sample logs of sample_logs/ into a folder, byte for byte: per function a demo "
-        "with the demo tool and a scene with a category variant, at 320x180 pixels and 8 fps.",
+        "with the demo tool and a scene with a category variant, at 320x180 pixels and 7 fps.",
         formatter_class=help_formatter,
     )
     p.add_argument("-o", "--output", required=True, help="output folder (must exist)")

@@ -19,11 +19,11 @@ AZURE_KINECT_720P = (1280, 720, 605.9, 605.7, 639.6, 366.5)
 #: The human-demo camera in the "table" world (table top z = 0, y away from the camera toward the
 #: demonstrator): 0.34 m above the table, 0.40 m in front of the workspace centre, about 40 degrees down.
 DEMO_EYE_M = (0.0, -0.34, 0.34)
-DEMO_LOOK_AT_M = (0.0, 0.06, 0.0)
+DEMO_LOOK_AT_M = (0.0, 0.10, 0.0)
 
-#: The robot-scene camera in the "base" frame: in front of the workspace (x in [0.35, 0.70] m), 0.62 m above
-#: the table, looking back toward the robot about 42 degrees down.
-SCENE_EYE_M = (1.20, 0.0, 0.62)
+#: The robot-scene camera in the "base" frame: in front of the workspace (x in [0.35, 0.70] m), 0.48 m above
+#: the table, looking back toward the robot about 48 degrees down.
+SCENE_EYE_M = (0.95, 0.0, 0.48)
 SCENE_LOOK_AT_M = (0.52, 0.0, 0.0)
 
 

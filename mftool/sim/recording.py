@@ -23,7 +23,7 @@ from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.sim_scene_pb2 import SimObject, SimScene
 from mftool.log._generated.task_pb2 import Task
 from mftool.log.writer import LogWriter
-from mftool.sim import noise
+from mftool.sim import assets, noise
 from mftool.sim.assets import ObjectModel
 from mftool.sim.render import Frame
 
@@ -177,3 +177,16 @@ def scene_message(
         )
     msg.camera_pose.CopyFrom(convert.pose(T_frame_from_cam))
     return msg
+
+
+def resolve_target(tool: str, target: str | None) -> str:
+    """``target``, or the built tool's default target when None; InputError when it has none."""
+    if target:
+        return target
+    model = assets.build(tool)
+    if model.role != "tool":
+        raise InputError(f"--tool {tool}: is a {model.role}, not a tool (see `mftool sim tools`)")
+    default = model.default_target
+    if not default:
+        raise InputError(f"--tool {tool}: has no default target; pass --target (see `mftool sim tools`)")
+    return default

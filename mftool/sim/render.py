@@ -27,7 +27,7 @@ DIFFUSE = 0.62
 _WOOD_RGB = np.array([0.78, 0.62, 0.45], dtype=np.float32)
 _EDGE_RGB = np.array([0.55, 0.42, 0.30], dtype=np.float32)
 _WALL_RGB = np.array([0.80, 0.79, 0.74], dtype=np.float32)
-_FLOOR_RGB = np.array([0.21, 0.21, 0.23], dtype=np.float32)
+_FLOOR_RGB = np.array([0.36, 0.35, 0.36], dtype=np.float32)
 _LIGHT = LIGHT_DIR.astype(np.float32)
 _GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
 _TEXTURE_M = 1.6  # side of the square table texture tile, metres
@@ -46,8 +46,8 @@ class MeshLike(Protocol):
 class Table:
     """A table slab whose top is the plane z = 0 of the world frame, in metres."""
 
-    x_range_m: tuple[float, float] = (-0.6, 0.6)
-    y_range_m: tuple[float, float] = (-0.45, 0.45)
+    x_range_m: tuple[float, float] = (-0.5, 0.5)
+    y_range_m: tuple[float, float] = (-0.36, 0.42)
     thickness_m: float = 0.03
 
 

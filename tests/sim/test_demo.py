@@ -1,0 +1,157 @@
+"""`mftool sim demo`: channels, keyframes, masks, hand keypoints, ground truth, determinism."""
+
+from __future__ import annotations
+
+import filecmp
+
+import numpy as np
+import pytest
+
+from mftool.cli.main import main
+from mftool.geometry import se3
+from mftool.log import convert
+from mftool.log.reader import LogReader
+from mftool.sim import assets, camera
+from mftool.sim.demo import DemoConfig, write_demo
+from mftool.sim.render import render
+
+SMALL = dict(fps=4.0, width=192, height=108)
+STAGE_FACING = {"/camera/color", "/camera/depth", "/camera/calibration", "/task", "/masks", "/hand/keypoints"}
+
+
+@pytest.fixture(scope="module")
+def demo_log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demo") / "pour.mcap"
+    write_demo(path, DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, **SMALL))
+    return path
+
+
+def _frame_count(reader: LogReader) -> int:
+    return reader.message_counts()["/camera/color"]
+
+
+def test_channels_and_keyframes(demo_log):
+    with LogReader(demo_log) as r:
+        counts = r.message_counts()
+        n = _frame_count(r)
+        plan = r.read("/gt/function_plan")[0].proto
+        task = r.read("/task")[0].proto
+        scene = r.read("/gt/scene")[0].proto
+    for topic in (
+        "/camera/depth",
+        "/camera/calibration",
+        "/gt/tool_pose",
+        "/gt/keypoints",
+        "/gt/function_frames",
+    ):
+        assert counts[topic] == n
+    assert counts["/masks"] == 2 and counts["/hand/keypoints"] >= n // 2
+    (step,) = plan.steps
+    assert 0 == step.t_0 < step.t_g < step.t_f < step.t_end < n
+    assert task.text == "use the mug to pour its contents into the bowl" and list(task.functions) == ["pour"]
+    assert scene.kind == "demo" and scene.frame_id == "camera"
+    assert [(o.name, o.role) for o in scene.objects] == [("mug", "tool"), ("bowl", "target")]
+
+
+def test_stage_facing_channels_carry_no_ground_truth(demo_log):
+    with LogReader(demo_log) as r:
+        topics = set(r.topics())
+        schemas = {
+            m.channel.topic: m.schema.name for m in r.iter_raw() if not m.channel.topic.startswith("/gt/")
+        }
+    assert topics - {t for t in topics if t.startswith("/gt/")} == STAGE_FACING
+    gt_types = {
+        "mftool.SimScene",
+        "mftool.FunctionalKeypoints",
+        "mftool.FunctionPlan",
+        "mftool.FunctionFrame",
+    }
+    assert not gt_types & set(schemas.values())
+
+
+def test_ground_truth_keypoints_follow_the_tool_pose(demo_log):
+    tool = assets.build("mug")
+    with LogReader(demo_log) as r:
+        poses = [convert.from_pose(m.proto.pose) for m in r.iter_messages("/gt/tool_pose")]
+        kps = list(r.iter_messages("/gt/keypoints"))
+    moved = np.linalg.norm(poses[-1][:3, 3] - poses[0][:3, 3]) + max(
+        np.linalg.norm(T[:3, 3] - poses[0][:3, 3]) for T in poses
+    )
+    assert moved > 0.05
+    for T, m in zip(poses, kps, strict=True):
+        p = se3.apply(se3.inverse(T), convert.from_vec3(m.proto.p_grasp))
+        assert np.allclose(p, tool.keypoints["grasp"], atol=1e-6)
+    assert assets.surface_distance(tool, tool.keypoints["function"][None])[0] < 0.002
+
+
+def test_back_projected_function_point_is_within_3_mm(tmp_path):
+    path = tmp_path / "fine.mcap"
+    write_demo(path, DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, fps=1.0))
+    with LogReader(path) as r:
+        K = convert.intrinsics(r.read("/camera/calibration")[0].proto)
+        depth = convert.depth_m(r.read("/camera/depth")[0].proto)
+        kp = r.read("/gt/keypoints")[0].proto
+    # p_func (on the mug's lip, facing the camera) seen through the depth of the pixels around it.
+    p = convert.from_vec3(kp.p_func)
+    u, v = np.round(camera.project(K, p)).astype(int)
+    window = [(uu, vv) for uu in range(u - 1, u + 2) for vv in range(v - 1, v + 2) if depth[vv, uu] > 0]
+    pts = camera.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
+    assert np.linalg.norm(pts - p, axis=1).min() < 0.003
+
+
+def test_masks_match_the_instance_buffer(demo_log):
+    tool, bowl = assets.build("mug"), assets.build("bowl")
+    with LogReader(demo_log) as r:
+        masks = {m.proto.role: m.proto for m in r.iter_messages("/masks")}
+        T_tool = convert.from_pose(r.read("/gt/tool_pose")[0].proto.pose)
+        T_target = convert.from_pose(r.read("/gt/target_pose")[0].proto.pose)
+    w, h = SMALL["width"], SMALL["height"]
+    frame = render(
+        [(assets.render_mesh(tool), T_tool), (assets.render_mesh(bowl), T_target)],
+        camera.intrinsics(w, h),
+        np.eye(4),
+        w,
+        h,
+    )
+    for index, role in ((0, "tool"), (1, "target")):
+        m = np.frombuffer(masks[role].mask, np.uint8).reshape(h, w).astype(bool)
+        truth = frame.instance == index
+        iou = (m & truth).sum() / (m | truth).sum()
+        assert iou > 0.5, role
+        assert "eroded" in masks[role].source or "dilated" in masks[role].source
+
+
+def test_hand_keypoints_are_noisy_joints_near_the_grasp(demo_log):
+    with LogReader(demo_log) as r:
+        hands = {m.proto.frame_index: m.proto for m in r.iter_messages("/hand/keypoints")}
+        plan = r.read("/gt/function_plan")[0].proto.steps[0]
+        kps = {m.proto.frame_index: m.proto for m in r.iter_messages("/gt/keypoints")}
+        K = convert.intrinsics(r.read("/camera/calibration")[0].proto)
+    hk = hands[plan.t_g]
+    joints = np.array([convert.from_vec3(j) for j in hk.joints])
+    assert joints.shape == (21, 3) and hk.handedness == "right" and len(hk.pixels) == 42
+    assert np.allclose(camera.project(K, joints), np.array(hk.pixels).reshape(21, 2), atol=1e-3)
+    p_grasp = convert.from_vec3(kps[plan.t_g].p_grasp)
+    assert np.linalg.norm(joints[[8, 12, 16]] - p_grasp, axis=1).min() < 0.06
+
+
+def test_demo_is_byte_identical_and_seeded(tmp_path):
+    cfg = DemoConfig(function="cut", tool="knife", target="cutting_board", fps=3.0, width=96, height=54)
+    write_demo(tmp_path / "a.mcap", cfg)
+    write_demo(tmp_path / "b.mcap", cfg)
+    assert filecmp.cmp(tmp_path / "a.mcap", tmp_path / "b.mcap", shallow=False)
+    other = DemoConfig(**{**cfg.__dict__, "seed": 1})
+    write_demo(tmp_path / "c.mcap", other)
+    assert not filecmp.cmp(tmp_path / "a.mcap", tmp_path / "c.mcap", shallow=False)
+
+
+def test_cli_demo_options_and_errors(tmp_path, capsys):
+    out = tmp_path / "d.mcap"
+    args = ["sim", "demo", "--function", "pound", "--tool", "hammer", "--fps", "2", "--size", "96x54"]
+    assert main([*args, "--no-hand-keypoints", "--second-hand", "-o", str(out)]) == 0
+    with LogReader(out) as r:
+        assert "/hand/keypoints" not in r.topics()
+        assert r.read("/task")[0].proto.target == "nail_block"
+    assert main(["sim", "demo", "--function", "pour", "--tool", "hammer", "-o", str(out)]) == 2
+    assert "hammer: is a pound tool" in capsys.readouterr().err
+    assert main([*args, "--size", "big", "-o", str(out)]) == 2

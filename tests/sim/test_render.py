@@ -1,0 +1,67 @@
+"""The ray-cast renderer: instance buffer, depth geometry, shading and determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mftool.geometry import se3
+from mftool.sim import assets, camera
+from mftool.sim.render import Table, render
+
+
+def _mug_frame(width: int = 320, height: int = 180):
+    mug = assets.build("mug")
+    mesh = assets.render_mesh(mug)
+    T_table_from_mug = se3.make(np.eye(3), [0.0, 0.05, 0.0]) @ mug.T_rest
+    K = camera.intrinsics(width, height)
+    frame = render([(mesh, T_table_from_mug)], K, camera.demo_camera(), width, height, table=Table())
+    return mug, T_table_from_mug, K, frame
+
+
+def test_intrinsics_scale_the_kinect_calibration():
+    K = camera.intrinsics(640, 360)
+    assert np.isclose(K[0, 0], 605.9 / 2) and np.isclose(K[1, 1], 605.7 / 2)
+    assert abs(K[0, 2] - 319.55) < 1e-9 and abs(K[1, 2] - 183.0) < 1e-9
+    # 4:3 crops rows about the centre: same focal length, principal point shifted by the crop.
+    K43 = camera.intrinsics(640, 480)
+    assert np.isclose(K43[0, 0], K[0, 0]) and np.isclose(K43[1, 2] - K[1, 2], 60.0)
+
+
+def test_look_at_gives_an_opencv_camera():
+    T = camera.look_at([0.0, -1.0, 0.0], [0.0, 0.0, 0.0])
+    assert np.allclose(T[:3, 2], [0, 1, 0])  # z forward
+    assert np.allclose(T[:3, 0], [1, 0, 0])  # x right
+    assert np.allclose(T[:3, 1], [0, 0, -1])  # y down
+
+
+def test_every_mug_pixel_back_projects_onto_the_mug_surface():
+    mug, T_table_from_mug, K, frame = _mug_frame()
+    v, u = np.nonzero(frame.instance == 0)
+    assert len(u) > 200
+    p_cam = camera.backproject(K, np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
+    T_mug_from_cam = se3.inverse(T_table_from_mug) @ camera.demo_camera()
+    dist = assets.surface_distance(mug, se3.apply(T_mug_from_cam, p_cam))
+    assert np.percentile(dist, 99) < 0.002
+
+
+def test_instance_buffer_background_and_table():
+    _, _, _, frame = _mug_frame()
+    assert set(np.unique(frame.instance)) == {-1, 0}
+    table = (frame.instance == -1) & (frame.depth_m > 0)
+    room = frame.depth_m == 0
+    assert table.mean() > 0.3 and room.mean() > 0.05
+    assert np.all(frame.cos_incidence[room] == 0) and np.all(frame.cos_incidence[~room] > 0)
+
+
+def test_shading_lights_faces_toward_the_light_and_casts_shadows():
+    _, _, _, frame = _mug_frame()
+    grey = frame.rgb.astype(float).mean(axis=2)
+    table = (frame.instance == -1) & (frame.depth_m > 0)
+    ratio = grey[table] / np.maximum(frame.albedo[table] * 255.0, 1.0)
+    # Lit table pixels are brighter than their albedo times the ambient share; shadowed ones are not.
+    assert ratio.max() > 0.9 and ratio.min() < 0.5
+
+
+def test_render_is_deterministic():
+    a, b = _mug_frame()[3], _mug_frame()[3]
+    assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_m, b.depth_m)

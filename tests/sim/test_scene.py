@@ -1,0 +1,120 @@
+"""`mftool sim scene`: placement in the workspace and the view, extrinsics, ground truth in base."""
+
+from __future__ import annotations
+
+import filecmp
+
+import numpy as np
+import pytest
+
+from mftool.cli.main import main
+from mftool.geometry import se3
+from mftool.log import convert
+from mftool.log.reader import LogReader
+from mftool.sim import assets, camera, scene
+from mftool.sim.scene import SceneConfig, write_scene
+
+
+@pytest.fixture(scope="module")
+def scene_log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scene") / "scoop.mcap"
+    write_scene(
+        path, SceneConfig(function="scoop", tool="ladle", target="tub", layout_seed=3, clean_depth=True)
+    )
+    return path
+
+
+def test_channels_and_extrinsics(scene_log):
+    with LogReader(scene_log) as r:
+        counts = r.message_counts()
+        ext = r.read("/camera/extrinsics")[0].proto
+        sim = r.read("/gt/scene")[0].proto
+    assert counts["/camera/color"] == counts["/camera/depth"] == 1 and counts["/masks"] == 2
+    assert ext.parent_frame_id == "base" and ext.child_frame_id == "camera"
+    assert np.allclose(convert.from_frame_transform(ext), camera.scene_camera(), atol=1e-9)
+    assert sim.kind == "scene" and sim.frame_id == "base" and sim.layout_seed == 3
+    assert np.allclose(convert.from_pose(sim.camera_pose), camera.scene_camera(), atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_placement_rests_apart_in_workspace_and_view(seed):
+    tool, target = assets.build("hand_broom"), assets.build("plate")
+    K, T_cam = camera.intrinsics(320, 180), camera.scene_camera()
+    T_tool, T_target = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, 320, 180)
+    feet = []
+    for model, T in ((tool, T_tool), (target, T_target)):
+        v = se3.apply(T, assets.render_mesh(model).vertices)
+        assert abs(v[:, 2].min()) < 1e-6  # resting on the table
+        offset, _ = scene.footprint(model)
+        T_place = T @ se3.inverse(model.T_rest)
+        centre = T_place[:2, :2] @ offset + T_place[:2, 3]
+        assert scene.WORKSPACE_X_M[0] <= centre[0] <= scene.WORKSPACE_X_M[1]
+        assert scene.WORKSPACE_Y_M[0] <= centre[1] <= scene.WORKSPACE_Y_M[1]
+        uv = camera.project(K, se3.apply(se3.inverse(T_cam), v))
+        assert uv.min() >= 0 and uv[:, 0].max() < 320 and uv[:, 1].max() < 180
+        feet.append((centre, np.linalg.norm(v[:, :2] - centre, axis=1).max()))
+    assert np.linalg.norm(feet[0][0] - feet[1][0]) > feet[0][1] + feet[1][1]
+
+
+def test_back_projected_function_point_is_within_3_mm(scene_log):
+    with LogReader(scene_log) as r:
+        K = convert.intrinsics(r.read("/camera/calibration")[0].proto)
+        depth = convert.depth_m(r.read("/camera/depth")[0].proto)
+        kp = r.read("/gt/keypoints")[0].proto
+        T_base_from_cam = convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
+    assert kp.frame_id == "base"
+    p = se3.apply(se3.inverse(T_base_from_cam), convert.from_vec3(kp.p_func))
+    u, v = np.round(camera.project(K, p)).astype(int)
+    window = [(uu, vv) for uu in range(u - 1, u + 2) for vv in range(v - 1, v + 2) if depth[vv, uu] > 0]
+    pts = camera.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
+    assert np.linalg.norm(pts - p, axis=1).min() < 0.003
+
+
+def test_noisy_scene_is_mostly_valid_on_objects_and_invalid_in_the_background(tmp_path):
+    path = tmp_path / "noisy.mcap"
+    write_scene(path, SceneConfig(function="pour", tool="bottle", target="bowl", layout_seed=1))
+    with LogReader(path) as r:
+        depth = convert.decode_image(r.read("/camera/depth")[0].proto)
+        masks = {
+            m.proto.role: np.frombuffer(m.proto.mask, np.uint8).reshape(depth.shape)
+            for m in r.iter_messages("/masks")
+        }
+    assert 0.3 < (depth == 0).mean() < 0.6
+    for role in ("tool", "target"):
+        assert (depth[masks[role] > 0] == 0).mean() < 0.1, role
+
+
+def test_scene_is_byte_identical_per_seed(tmp_path):
+    cfg = SceneConfig(function="cut", tool="cleaver", target="cutting_board", width=160, height=90)
+    write_scene(tmp_path / "a.mcap", cfg)
+    write_scene(tmp_path / "b.mcap", cfg)
+    write_scene(tmp_path / "c.mcap", SceneConfig(**{**cfg.__dict__, "layout_seed": 5}))
+    assert filecmp.cmp(tmp_path / "a.mcap", tmp_path / "b.mcap", shallow=False)
+    assert not filecmp.cmp(tmp_path / "a.mcap", tmp_path / "c.mcap", shallow=False)
+
+
+def test_cli_scene(tmp_path, capsys):
+    out = tmp_path / "s.mcap"
+    assert (
+        main(
+            [
+                "sim",
+                "scene",
+                "--function",
+                "brush",
+                "--tool",
+                "sponge",
+                "--layout-seed",
+                "2",
+                "--size",
+                "160x90",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    with LogReader(out) as r:
+        assert r.read("/task")[0].proto.text == "use the sponge to brush the crumbs off the plate"
+    assert main(["sim", "scene", "--function", "brush", "--tool", "plate", "-o", str(out)]) == 2
+    assert "is a target, not a tool" in capsys.readouterr().err
