@@ -22,7 +22,8 @@ from google.protobuf.message import Message as ProtoMessage
 
 from mftool.errors import InputError, LogError
 from mftool.log.convert import decode_image
-from mftool.log.info import IMAGE_SCHEMAS, Progress, format_table, no_progress
+from mftool.log.export import IMAGE_SCHEMAS, without_field
+from mftool.log.info import Progress, format_table, no_progress
 from mftool.log.reader import LogReader, Message
 
 _NUMBER_TYPES = {
@@ -52,8 +53,9 @@ class Tolerance:
         if not (self.atol >= 0 and self.rtol >= 0):
             raise InputError(f"tolerances must be >= 0, got atol={self.atol}, rtol={self.rtol}")
 
-    def close(self, a: float, b: float) -> bool:
-        return abs(a - b) <= self.atol + self.rtol * abs(b)
+    def allows(self, delta: float, b: float) -> bool:
+        """Whether ``delta = |a - b|`` is within tolerance of the reference value ``b``."""
+        return delta <= self.atol + self.rtol * abs(b)
 
 
 @dataclass
@@ -208,15 +210,16 @@ def _compare_value(fd: FieldDescriptor, a: Any, b: Any, path: str, tol: Toleranc
     if fd.type == FieldDescriptor.TYPE_MESSAGE:
         _compare_message(a, b, path, tol, out)
     elif fd.type in _NUMBER_TYPES:
-        delta = abs(float(a) - float(b))
-        if np.isnan(delta):
-            if not (np.isnan(float(a)) and np.isnan(float(b))):
+        # ints subtract exactly (a float would lose nanoseconds beyond 2**53); NaN equals only NaN
+        delta = abs(a - b)
+        if delta != delta:
+            if a == a or b == b:
                 out.max_abs = float("inf")
                 out.differ(path, f"{a!r} vs {b!r}")
             return
-        out.max_abs = max(out.max_abs, delta)
-        if not tol.close(float(a), float(b)):
-            out.differ(path, f"{a!r} vs {b!r} (|diff| {delta:.3g})")
+        out.max_abs = max(out.max_abs, float(delta))
+        if not tol.allows(delta, b):
+            out.differ(path, f"{a!r} vs {b!r} (|diff| {float(delta):.3g})")
     elif a != b:
         shown = f"{len(a)} vs {len(b)} bytes" if isinstance(a, bytes) else f"{a!r} vs {b!r}"
         out.differ(path, shown)
@@ -233,7 +236,7 @@ def _compare_message(a: ProtoMessage, b: ProtoMessage, path: str, tol: Tolerance
                 continue
             for key in sorted(va):
                 _compare_value(value_fd, va[key], vb[key], f"{name}[{key!r}]", tol, out)
-        elif _is_repeated(fd):
+        elif fd.is_repeated:
             if len(va) != len(vb):
                 out.differ(name, f"length {len(va)} vs {len(vb)}")
                 continue
@@ -241,18 +244,6 @@ def _compare_message(a: ProtoMessage, b: ProtoMessage, path: str, tol: Tolerance
                 _compare_value(fd, ea, eb, f"{name}[{i}]", tol, out)
         else:
             _compare_value(fd, va, vb, name, tol, out)
-
-
-def _is_repeated(fd: FieldDescriptor) -> bool:
-    # protobuf 7 dropped FieldDescriptor.label; is_repeated is its replacement.
-    return bool(fd.is_repeated)
-
-
-def _without_data(msg: ProtoMessage) -> ProtoMessage:
-    copy = type(msg)()
-    copy.CopyFrom(msg)
-    copy.ClearField("data")
-    return copy
 
 
 def _compare_pair(cd: ChannelDiff, index: int, a: Message, b: Message, tol: Tolerance) -> None:
@@ -271,7 +262,7 @@ def _compare_pair(cd: ChannelDiff, index: int, a: Message, b: Message, tol: Tole
         out.max_abs = cd.image.max_abs_pixel_diff
         if not images_equal:
             out.differ(f"[{index}].data", "decoded pixels differ (see the image summary)")
-        pa, pb = _without_data(pa), _without_data(pb)
+        pa, pb = without_field(pa, "data"), without_field(pb, "data")
     _compare_message(pa, pb, f"[{index}]", tol, out)
     cd.max_abs_diff = max(cd.max_abs_diff, out.max_abs)
     if out.path is not None:

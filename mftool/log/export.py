@@ -19,9 +19,11 @@ from google.protobuf.message import Message as ProtoMessage
 
 from mftool.errors import InputError
 from mftool.log.convert import decode_image
-from mftool.log.info import IMAGE_SCHEMAS, Progress, no_progress
+from mftool.log.info import Progress, no_progress
 from mftool.log.reader import LogReader, Message
 
+#: Schemas whose pixels are summarised (and in mftool diff decoded and compared) rather than dumped.
+IMAGE_SCHEMAS = ("foxglove.RawImage", "foxglove.CompressedImage")
 MASK_SCHEMA = "mftool.ObjectMask"
 
 
@@ -29,7 +31,8 @@ def _to_dict(proto: ProtoMessage) -> dict[str, Any]:
     return MessageToDict(proto, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
 
 
-def _without(proto: ProtoMessage, field_name: str) -> ProtoMessage:
+def without_field(proto: ProtoMessage, field_name: str) -> ProtoMessage:
+    """A copy of ``proto`` with ``field_name`` cleared (the pixels of an image, the bytes of a mask)."""
     copy = type(proto)()
     copy.CopyFrom(proto)
     copy.ClearField(field_name)
@@ -53,11 +56,11 @@ def image_summary(msg: Message) -> dict[str, Any]:
 def message_record(msg: Message) -> dict[str, Any]:
     """The JSON-ready record of one decoded message."""
     if msg.schema_name in IMAGE_SCHEMAS:
-        body = _to_dict(_without(msg.proto, "data"))
+        body = _to_dict(without_field(msg.proto, "data"))
         body.pop("data", None)
         body["image"] = image_summary(msg)
     elif msg.schema_name == MASK_SCHEMA:
-        body = _to_dict(_without(msg.proto, "mask"))
+        body = _to_dict(without_field(msg.proto, "mask"))
         mask = msg.proto.mask
         body["mask"] = {"bytes": len(mask), "object_pixels": len(mask) - mask.count(0)}
     else:

@@ -15,8 +15,6 @@ from mftool.log.writer import PROVENANCE
 T = TypeVar("T")
 #: A progress-bar wrapper, called as ``progress(items, desc=..., total=...)`` (mftool.cli._common.progress).
 Progress = Callable[..., Iterable[Any]]
-#: Schemas whose pixels are decoded and summarised rather than compared or printed field by field.
-IMAGE_SCHEMAS = ("foxglove.RawImage", "foxglove.CompressedImage")
 
 CHANNELS_DOC_INTRO = """\
 # Channels

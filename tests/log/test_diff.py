@@ -7,12 +7,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_samples import write_sample_log
 
 from mftool.cli.main import main
 from mftool.errors import InputError
 from mftool.log import convert
+from mftool.log._generated.common_pb2 import Vec3
 from mftool.log._generated.function_plan_pb2 import FunctionPlan
+from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
+from mftool.log._generated.task_pb2 import Task
 from mftool.log.diff import Tolerance, diff_logs
 from mftool.log.writer import LogWriter
 
@@ -113,3 +117,21 @@ def test_counts_log_times_and_repeated_fields(tmp_path: Path) -> None:
     assert (ch.count_a, ch.count_b) == (1, 2)
     assert ch.log_times_differing == 1 and ch.first_log_time_index == 0
     assert ch.first_path == "[0].steps" and "length 2 vs 3" in ch.first_detail
+
+
+def test_large_integers_compare_exactly(tmp_path: Path) -> None:
+    """2**60 and 2**60 + 1 are the same float64: integer fields must not go through float."""
+    for name, seconds in (("a", 2**60), ("b", 2**60 + 1)):
+        with LogWriter(tmp_path / f"{name}.mcap") as w:
+            w.write("/task", Task(text="pour", timestamp=Timestamp(seconds=seconds)), 0)
+    (ch,) = diff_logs(tmp_path / "a.mcap", tmp_path / "b.mcap").channels
+    assert not ch.equal and ch.first_path == "[0].timestamp.seconds" and ch.max_abs_diff == 1
+
+
+def test_nan_equals_only_nan(tmp_path: Path) -> None:
+    for name, x in (("a", float("nan")), ("b", float("nan")), ("c", 0.0)):
+        with LogWriter(tmp_path / f"{name}.mcap") as w:
+            w.write("/extract/keypoints", FunctionalKeypoints(p_func=Vec3(x=x)), 0)
+    assert diff_logs(tmp_path / "a.mcap", tmp_path / "b.mcap").equal
+    (ch,) = diff_logs(tmp_path / "a.mcap", tmp_path / "c.mcap").channels
+    assert not ch.equal and ch.first_path == "[0].p_func.x"
