@@ -3,37 +3,18 @@
 from __future__ import annotations
 
 import os
-import struct
-import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.opcode import Opcode
-from mcap.records import Channel, DataEnd, Message, Schema
+from mcap.records import Channel, Message, Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
 from mcap_ros2.decoder import DecoderFactory as Ros2Decoders
 
 from mftool.errors import InputError
 from mftool.log.info import Progress, format_fields, format_table, no_progress
-from mftool.log.reader import MAGIC, FooterInfo, read_footer, summary_crc
+from mftool.log.reader import MAGIC, FooterInfo, crc32_range, data_crc, read_footer, summary_crc
 from mftool.log.scan import Problem, Scan, scan_log
-
-_DATA_END_SIZE = 1 + 8 + 4  # opcode, record length, data_section_crc
-
-
-def _crc(path: Path, start: int, stop: int) -> int:
-    crc = 0
-    with path.open("rb") as f:
-        f.seek(start)
-        left = stop - start
-        while left > 0:
-            block = f.read(min(left, 1 << 20))
-            if not block:
-                break
-            crc = zlib.crc32(block, crc)
-            left -= len(block)
-    return crc
 
 
 @dataclass
@@ -191,25 +172,19 @@ def check_log(path: str | os.PathLike[str], *, progress: Progress = no_progress)
 
 
 def _check_data_crc(path: Path, scan: Scan, footer: FooterInfo | None, problems: list[Problem]) -> str:
-    at, data_end = scan.data_end_offset, scan.data_end
-    if data_end is None and footer is not None and footer.summary_start:
-        at = footer.summary_start - _DATA_END_SIZE  # the walk stopped early: DataEnd sits before the summary
-        with path.open("rb") as f:
-            f.seek(at)
-            head = f.read(_DATA_END_SIZE)
-        if head[:9] == struct.pack("<BQ", Opcode.DATA_END, 4):
-            data_end = DataEnd(struct.unpack("<I", head[9:])[0])
-    if data_end is None or at is None:
+    if footer is not None:
+        crcs = data_crc(path)
+    elif scan.data_end is not None and scan.data_end_offset is not None:  # cut inside the summary
+        crcs = scan.data_end.data_section_crc, crc32_range(path, 0, scan.data_end_offset)
+    else:
         return "missing (no DataEnd record)"
-    if data_end.data_section_crc == 0:
+    if crcs is None or crcs[0] == 0:
         return "not recorded"
-    actual = _crc(path, 0, at)
-    if actual != data_end.data_section_crc:
+    if crcs[0] != crcs[1]:
         problems.append(
             Problem(
-                f"data section CRC mismatch (recorded {data_end.data_section_crc:#010x}, "
-                f"computed {actual:#010x}): bytes before the summary are damaged",
-                at,
+                f"data section CRC mismatch (recorded {crcs[0]:#010x}, computed {crcs[1]:#010x}): "
+                "bytes before the summary are damaged"
             )
         )
         return "MISMATCH"

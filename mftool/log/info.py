@@ -8,8 +8,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from mftool.errors import LogError
 from mftool.log.channels import CHANNELS, markdown_table
-from mftool.log.reader import LogReader
+from mftool.log.reader import RECOVER_HINT, LogReader, data_crc
 from mftool.log.writer import PROVENANCE
 
 T = TypeVar("T")
@@ -191,6 +192,12 @@ def log_info(path: str | os.PathLike[str], *, progress: Progress = no_progress) 
                     frame_id=ch.metadata.get("frame_id", ""),
                     units=ch.metadata.get("units", ""),
                 )
+            )
+        crcs = data_crc(path)
+        if crcs is not None and crcs[0] != crcs[1]:
+            raise LogError(
+                path,
+                f"corrupt: data section CRC mismatch (damage outside the message data: a record header or index); {RECOVER_HINT}",
             )
         compression = sorted({ci.compression or "none" for ci in summary.chunk_indexes}) if summary else []
         return LogInfo(

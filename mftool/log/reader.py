@@ -34,6 +34,8 @@ CORRUPT_DATA_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, Run
 RECOVER_HINT = "run `mftool doctor --recover` to salvage the complete messages"
 #: The Footer record: opcode, record length, summary_start, summary_offset_start, summary_crc.
 _FOOTER = struct.Struct("<BQQQI")
+#: The DataEnd record: opcode, record length, data_section_crc.
+_DATA_END = struct.Struct("<BQI")
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,36 @@ def summary_crc(path: Path) -> tuple[int, int] | None:
         f.seek(start)
         # The CRC covers the summary and the footer up to (not including) its own summary_crc field.
         return footer.summary_crc, zlib.crc32(f.read(footer.offset + _FOOTER.size - 4 - start))
+
+
+def crc32_range(path: Path, start: int, stop: int) -> int:
+    """CRC32 of the bytes ``[start, stop)`` of ``path``, read in 1 MiB blocks."""
+    crc = 0
+    with path.open("rb") as f:
+        f.seek(start)
+        left = stop - start
+        while left > 0:
+            block = f.read(min(left, 1 << 20))
+            if not block:
+                break
+            crc = zlib.crc32(block, crc)
+            left -= len(block)
+    return crc
+
+
+def data_crc(path: Path) -> tuple[int, int] | None:
+    """(recorded, computed) CRC32 of the data section (everything before the DataEnd record, magic included);
+    None when the file has no footer, no DataEnd where the footer puts it, or records no CRC."""
+    footer = read_footer(path)
+    if footer is None:
+        return None
+    at = (footer.summary_start or footer.offset) - _DATA_END.size
+    with path.open("rb") as f:
+        f.seek(max(0, at))
+        opcode, length, recorded = _DATA_END.unpack(f.read(_DATA_END.size).ljust(_DATA_END.size, b"\0"))
+    if at < len(MAGIC) or opcode != Opcode.DATA_END or length != 4 or recorded == 0:
+        return None
+    return recorded, crc32_range(path, 0, at)
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:

@@ -6,9 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
-from mcap_samples import FRAME_NS, N_FRAMES
+from mcap_samples import FRAME_NS, N_FRAMES, chunk_spans
 
 from mftool.cli.main import main
+from mftool.errors import LogError
 from mftool.log.info import format_table, log_info
 
 
@@ -64,3 +65,15 @@ def test_format_table_aligns_columns() -> None:
     assert lines[0] == "a          long header"
     assert lines[1] == "---------  -----------"
     assert lines[3] == "x          22"
+
+
+def test_info_checks_the_data_section_crc(sample_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    """A damaged record length is invisible to the indexed reader (it seeks past it); the data CRC is not."""
+    path, _ = sample_log
+    first, _ = chunk_spans(path)
+    data = bytearray(path.read_bytes())
+    data[first.start + 1 + 6] ^= 0x01
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(LogError, match="data section CRC mismatch"):
+        log_info(bad)
