@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,8 +133,20 @@ def add_counts(*parts: dict[str, int]) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m mftool.cli.main ARGS`` in a fresh process, as a user's shell would."""
-    return subprocess.run(
-        [sys.executable, "-m", "mftool.cli.main", *args], capture_output=True, text=True, timeout=120
-    )
+def run_cli(*commands: Sequence[str]) -> list[subprocess.CompletedProcess[str]]:
+    """Run ``python -m mftool.cli.main ARGS`` for each command, side by side in fresh processes, as a user's
+    shell would; the results come back in order."""
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "mftool.cli.main", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for args in commands
+    ]
+    results = []
+    for args, proc in zip(commands, procs, strict=True):
+        out, err = proc.communicate(timeout=120)
+        results.append(subprocess.CompletedProcess(args, proc.returncode, out, err))
+    return results

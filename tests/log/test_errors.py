@@ -49,27 +49,27 @@ def test_damaged_logs_through_the_cli(
 ) -> None:
     path, _ = sample_log
     variants = _variants(path)
-    for name in CLI_CASES:
-        data = variants[name]
-        bad = tmp_path / f"{name}.mcap"
-        bad.write_bytes(data)
-        info = run_cli("info", str(bad))
+    bad = {name: tmp_path / f"{name}.mcap" for name in CLI_CASES}
+    for name, p in bad.items():
+        p.write_bytes(variants[name])
+    rec = tmp_path / "recovered.mcap"
+    *infos, recovery = run_cli(
+        *(["info", str(p)] for p in bad.values()),
+        ["doctor", "--recover", str(bad["bit-flip"]), "-o", str(rec), "--json"],
+    )
+    for name, info in zip(CLI_CASES, infos, strict=True):
         assert info.returncode == 2, name
         assert info.stdout == ""
-        assert info.stderr.startswith(f"mftool: error: {bad}: {EXPECTED[name]}"), info.stderr
+        assert info.stderr.startswith(f"mftool: error: {bad[name]}: {EXPECTED[name]}"), info.stderr
         assert info.stderr.count("\n") == 1 and "Traceback" not in info.stderr, info.stderr
-
         # doctor in-process (tests/log/test_doctor.py checks what it finds): exit 1, problems listed.
-        assert main(["doctor", str(bad), "--json"]) == 1, name
+        assert main(["doctor", str(bad[name]), "--json"]) == 1, name
         assert json.loads(capsys.readouterr().out)["problems"], name
-        assert bad.read_bytes() == data  # inputs are never modified
+        assert bad[name].read_bytes() == variants[name]  # inputs are never modified
 
-    rec = tmp_path / "recovered.mcap"
-    out = run_cli("doctor", "--recover", str(tmp_path / "bit-flip.mcap"), "-o", str(rec), "--json")
-    assert out.returncode == 0, out.stderr
-    report = json.loads(out.stdout)
-    assert report["recovered"] == chunk_spans(path)[1].counts
-    assert run_cli("doctor", str(rec)).returncode == 0
+    assert recovery.returncode == 0, recovery.stderr
+    assert json.loads(recovery.stdout)["recovered"] == chunk_spans(path)[1].counts
+    assert main(["doctor", str(rec)]) == 0
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
