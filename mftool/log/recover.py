@@ -56,7 +56,8 @@ def recover_log(
     Schema, Channel and Message records are re-emitted, including those inside chunks whose CRC holds; chunks
     that fail their CRC are skipped and their messages counted as lost (from the message indexes that follow
     them). The walk stops at the first cut or unreadable record. Metadata records that survived are kept; a log
-    without provenance gets one naming this recovery. Only protobuf channels are carried over.
+    without provenance gets one naming this recovery. Every encoding (protobuf, ROS 2 cdr, json...) is carried
+    over as it was; only channels without a schema record are skipped.
     """
     src, dst = Path(src), Path(dst)
     if not src.is_file():
@@ -70,18 +71,19 @@ def recover_log(
     with LogWriter(dst) as writer:
 
         def emit(schema: Schema | None, channel: Channel, message: Message) -> None:
-            if schema is None or schema.encoding != "protobuf" or channel.message_encoding != "protobuf":
-                skipped[channel.topic] = f"not a protobuf channel ({channel.message_encoding})"
+            if schema is None:
+                skipped[channel.topic] = "a channel without a schema record"
                 return
-            meta = dict(channel.metadata)
             writer.write_raw(
                 channel.topic,
                 schema.name,
                 schema.data,
-                meta,
+                dict(channel.metadata),
                 message.data,
                 message.log_time,
                 message.publish_time,
+                schema_encoding=schema.encoding,
+                message_encoding=channel.message_encoding,
             )
             recovered[channel.topic] = recovered.get(channel.topic, 0) + 1
 

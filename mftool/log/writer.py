@@ -94,17 +94,24 @@ class LogWriter:
         else:
             self.abort()
 
-    def _schema_id(self, name: str, data: bytes) -> int:
+    def _schema_id(self, name: str, data: bytes, encoding: str = "protobuf") -> int:
         if name not in self._schemas:
-            self._schemas[name] = self._writer.register_schema(name=name, encoding="protobuf", data=data)
+            self._schemas[name] = self._writer.register_schema(name=name, encoding=encoding, data=data)
         return self._schemas[name]
 
-    def _channel_id(self, topic: str, schema_name: str, schema_data: bytes, metadata: dict[str, str]) -> int:
+    def _channel_id(
+        self,
+        topic: str,
+        schema_name: str,
+        schema_data: bytes,
+        metadata: dict[str, str],
+        encodings: tuple[str, str] = ("protobuf", "protobuf"),
+    ) -> int:
         key = f"{topic}\0{schema_name}"
         if key not in self._channels:
-            schema_id = self._schema_id(schema_name, schema_data)
+            schema_id = self._schema_id(schema_name, schema_data, encodings[0])
             self._channels[key] = self._writer.register_channel(
-                topic=topic, message_encoding="protobuf", schema_id=schema_id, metadata=metadata
+                topic=topic, message_encoding=encodings[1], schema_id=schema_id, metadata=metadata
             )
         return self._channels[key]
 
@@ -136,9 +143,14 @@ class LogWriter:
         data: bytes,
         log_time_ns: int,
         publish_time_ns: int | None = None,
+        *,
+        schema_encoding: str = "protobuf",
+        message_encoding: str = "protobuf",
     ) -> None:
-        """Write already-encoded bytes (used to carry input channels through a stage unchanged)."""
-        channel_id = self._channel_id(topic, schema_name, schema_data, metadata)
+        """Write already-encoded bytes (used to carry input channels through a stage unchanged, and by
+        ``doctor --recover``, which passes other encodings such as ros2msg/cdr through as they were)."""
+        encodings = (schema_encoding, message_encoding)
+        channel_id = self._channel_id(topic, schema_name, schema_data, metadata, encodings)
         seq = self._sequence.get(channel_id, 0)
         self._sequence[channel_id] = seq + 1
         publish = log_time_ns if publish_time_ns is None else publish_time_ns

@@ -70,21 +70,31 @@ def test_recovery_is_deterministic(sample_log: tuple[Path, dict[str, int]], tmp_
     assert (tmp_path / "r1.mcap").read_bytes() == (tmp_path / "r2.mcap").read_bytes()
 
 
-def test_metadata_and_non_protobuf_channels(tmp_path: Path) -> None:
+def test_metadata_and_other_encodings(tmp_path: Path) -> None:
+    """A json channel and a ROS 2 channel come through with their encodings; a schemaless one is skipped."""
     src = tmp_path / "mixed.mcap"
     with src.open("wb") as f:
         w = Writer(f)
         w.start(profile="", library="test")
         json_schema = w.register_schema(name="note", encoding="jsonschema", data=b"{}")
-        json_channel = w.register_channel(topic="/notes", message_encoding="json", schema_id=json_schema)
-        w.add_message(json_channel, log_time=1, data=b'{"a": 1}', publish_time=1)
+        notes = w.register_channel(topic="/notes", message_encoding="json", schema_id=json_schema)
+        ros_schema = w.register_schema(name="std_msgs/String", encoding="ros2msg", data=b"string data")
+        chatter = w.register_channel(topic="/chatter", message_encoding="cdr", schema_id=ros_schema)
+        bare = w.register_channel(topic="/bare", message_encoding="json", schema_id=0)
+        w.add_message(notes, log_time=1, data=b'{"a": 1}', publish_time=1)
+        w.add_message(chatter, log_time=2, data=b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00", publish_time=2)
+        w.add_message(bare, log_time=3, data=b"{}", publish_time=3)
         w.add_metadata("calibration", {"camera": "kinect"})
         w.finish()
     out = recover_log(src, tmp_path / "rec.mcap")
-    assert out.recovered == {}
-    assert out.skipped_channels == {"/notes": "not a protobuf channel (json)"}
+    assert out.recovered == {"/chatter": 1, "/notes": 1}
+    assert out.skipped_channels == {"/bare": "a channel without a schema record"}
     assert out.metadata == ["calibration", "mftool.provenance"]
     with LogReader(tmp_path / "rec.mcap") as r:
+        raw = {m.channel.topic: m for m in r.iter_raw()}
         assert r.metadata()["calibration"] == {"camera": "kinect"}
         assert r.provenance()["stage"] == "doctor --recover"
         assert r.provenance()["inputs"] == {"mixed.mcap": file_sha256(src)}
+    assert (raw["/chatter"].channel.message_encoding, raw["/chatter"].schema.encoding) == ("cdr", "ros2msg")
+    assert raw["/chatter"].data.endswith(b"hi\x00") and raw["/notes"].channel.message_encoding == "json"
+    assert check_log(tmp_path / "rec.mcap").healthy
