@@ -197,7 +197,8 @@ def log_info(path: str | os.PathLike[str], *, progress: Progress = no_progress) 
         if crcs is not None and crcs[0] != crcs[1]:
             raise LogError(
                 path,
-                f"corrupt: data section CRC mismatch (damage outside the message data: a record header or index); {RECOVER_HINT}",
+                "corrupt: data section CRC mismatch (damage outside the message data: a record header or "
+                f"index); {RECOVER_HINT}",
             )
         compression = sorted({ci.compression or "none" for ci in summary.chunk_indexes}) if summary else []
         return LogInfo(
