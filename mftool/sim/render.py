@@ -21,8 +21,8 @@ from mftool.geometry import se3
 
 #: Direction toward the light in the world frame (unit), and the light's ambient / diffuse shares.
 LIGHT_DIR = np.array([0.35, -0.45, 1.0]) / np.linalg.norm([0.35, -0.45, 1.0])
-AMBIENT = 0.38
-DIFFUSE = 0.62
+AMBIENT = np.float32(0.38)
+DIFFUSE = np.float32(0.62)
 
 _WOOD_RGB = np.array([0.78, 0.62, 0.45], dtype=np.float32)
 _EDGE_RGB = np.array([0.55, 0.42, 0.30], dtype=np.float32)
@@ -94,30 +94,43 @@ def _table_mesh(table: Table) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True)
-class _Rays:
-    """Per-camera constants: rays (H * W, 6) float32 [origin, direction] with unit camera-z, the direction
-    lengths (H * W,) and the room colour (H * W, 3) seen where a ray hits nothing."""
+class _Camera:
+    """Per-camera constants: rays (H * W, 6) float32 [origin, direction] with unit camera-z, the
+    directions alone (H * W, 3), their lengths (H * W,), and the background albedo (H * W, 3): the wood of
+    the table top where a ray meets it, the room elsewhere (meshes are drawn over it)."""
 
     rays: np.ndarray
+    dirs: np.ndarray
     dir_len: np.ndarray
-    room_rgb: np.ndarray
+    background: np.ndarray
 
 
 @lru_cache(maxsize=4)
-def _rays(K_bytes: bytes, T_bytes: bytes, width: int, height: int) -> _Rays:
+def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Table | None) -> _Camera:
     K = np.frombuffer(K_bytes, dtype=np.float64).reshape(3, 3)
     T = np.frombuffer(T_bytes, dtype=np.float64).reshape(4, 4)
     rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
         o3d.core.Tensor(K.copy()), o3d.core.Tensor(T.copy()), width, height
     )
     r = rays.numpy().reshape(-1, 6)
-    dir_len = np.sqrt(np.einsum("ij,ij->i", r[:, 3:6], r[:, 3:6]))
-    up = r[:, 5] / dir_len
-    room = _WALL_RGB * (np.float32(0.85) + np.float32(0.15) * np.clip(up, 0, 1))[:, None]
-    room[up < -0.35] = _FLOOR_RGB
-    for a in (r, dir_len, room):
+    dirs = np.ascontiguousarray(r[:, 3:6])
+    dir_len = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
+    up = dirs[:, 2] / dir_len
+    bg = _WALL_RGB * (np.float32(0.85) + np.float32(0.15) * np.clip(up, 0, 1))[:, None]
+    bg[up < -0.35] = _FLOOR_RGB
+    if table is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = -r[:, 2] / dirs[:, 2]
+        xy = r[:, :2] + s[:, None] * dirs[:, :2]
+        (x0, x1), (y0, y1) = table.x_range_m, table.y_range_m
+        top = np.flatnonzero(
+            (s > 0) & (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+        )
+        ij = np.floor(xy[top] * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
+        bg[top] = _WOOD_RGB * _wood_texture()[ij[:, 1], ij[:, 0], None]
+    for a in (r, dirs, dir_len, bg):
         a.flags.writeable = False
-    return _Rays(r, dir_len, room)
+    return _Camera(r, dirs, dir_len, bg)
 
 
 def render(
@@ -140,24 +153,27 @@ def render(
         scene.add_triangles(o3d.core.Tensor(tv.astype(np.float32)), o3d.core.Tensor(tf))
     K = np.asarray(K, dtype=np.float64)
     T_cam_from_world = se3.inverse(T_world_from_cam)
-    cam = _rays(K.tobytes(), T_cam_from_world.tobytes(), width, height)
+    cam = _camera(K.tobytes(), T_cam_from_world.tobytes(), width, height, table)
     rays_np = cam.rays
     hit = scene.cast_rays(o3d.core.Tensor(rays_np))
     t = hit["t_hit"].numpy().reshape(-1)
     gid = hit["geometry_ids"].numpy().reshape(-1)
     prim = hit["primitive_ids"].numpy().reshape(-1)
     normals = hit["primitive_normals"].numpy().reshape(-1, 3)
-    dirs = rays_np[:, 3:6]
+    dirs = cam.dirs
     origin = rays_np[0, :3]
 
     hit_mask = np.isfinite(t)
     depth = np.where(hit_mask, t, np.float32(0.0))
+    # Misses have zero normals; face every hit normal toward the camera.
     facing = np.einsum("ij,ij->i", normals, dirs)
     cos_inc = np.abs(facing) / cam.dir_len
     normals *= np.where(facing > 0, np.float32(-1.0), np.float32(1.0))[:, None]
+    idx = np.flatnonzero(hit_mask)
+    points = origin + depth[idx, None] * dirs[idx]
 
-    # Albedo: the room where nothing is hit, per-face colours on the meshes, wood on the table top.
-    albedo_rgb = cam.room_rgb.copy()
+    # Albedo: the background (room, table top), per-face colours on the meshes, the table's edges.
+    albedo_rgb = cam.background.copy()
     n_meshes = len(meshes)
     on_mesh = hit_mask & (gid < n_meshes)
     if n_meshes:
@@ -166,21 +182,19 @@ def render(
         sel = np.flatnonzero(on_mesh)
         albedo_rgb[sel] = face_rgb[offsets[gid[sel]] + prim[sel]]
     if table is not None:
-        on_table = hit_mask & (gid == n_meshes)
-        top = np.flatnonzero(on_table & (normals[:, 2] > 0.9))
-        xy = origin[:2] + depth[top, None] * dirs[top, :2]
-        ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
-        albedo_rgb[top] = _WOOD_RGB * _wood_texture()[ij[:, 1], ij[:, 0], None]
-        albedo_rgb[on_table & (normals[:, 2] <= 0.9)] = _EDGE_RGB
+        albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
 
-    idx = np.flatnonzero(hit_mask)
-    n_hit = normals[idx]
-    points = origin + depth[idx, None] * dirs[idx] + 1e-3 * n_hit
-    shadow_rays = np.concatenate([points, np.broadcast_to(_LIGHT, points.shape)], 1)
-    lit = ~scene.test_occlusions(o3d.core.Tensor(shadow_rays.astype(np.float32))).numpy()
-    shade = np.ones(len(t), dtype=np.float32)
-    shade[idx] = AMBIENT + DIFFUSE * np.clip(n_hit @ _LIGHT, 0.0, 1.0) * lit
-    rgb = np.clip(albedo_rgb * (shade[:, None] * 255.0) + 0.5, 0, 255).astype(np.uint8)
+    # Lambert shading with hard shadows: a shadow ray from every hit point toward the light.
+    shadow_rays = np.empty((len(idx), 6), dtype=np.float32)
+    shadow_rays[:, :3] = points + np.float32(1e-3) * normals[idx]
+    shadow_rays[:, 3:] = _LIGHT
+    lit = np.zeros(len(t), dtype=np.float32)
+    lit[idx] = ~scene.test_occlusions(o3d.core.Tensor(shadow_rays)).numpy()
+    shade = AMBIENT + DIFFUSE * np.clip(np.einsum("ij,j->i", normals, _LIGHT), 0.0, 1.0) * lit
+    shade[~hit_mask] = 1.0
+    rgb = np.clip(albedo_rgb * (shade[:, None] * np.float32(255.0)) + np.float32(0.5), 0, 255).astype(
+        np.uint8
+    )
 
     instance = np.where(on_mesh, gid.astype(np.int64), -1).astype(np.int32)
     shape = (height, width)
