@@ -251,11 +251,12 @@ def _compare_pair(cd: ChannelDiff, index: int, a: Message, b: Message, tol: Tole
         cd.log_times_differing += 1
         if cd.first_log_time_index is None:
             cd.first_log_time_index = index
-    if a.schema_name != b.schema_name:
+    both_images = a.schema_name in IMAGE_SCHEMAS and b.schema_name in IMAGE_SCHEMAS
+    if a.schema_name != b.schema_name and not both_images:
         return
     out = _FieldDiff()
     pa, pb = a.proto, b.proto
-    if a.schema_name in IMAGE_SCHEMAS:
+    if both_images:  # a RawImage and a CompressedImage of the same frame compare by their pixels too
         if cd.image is None:
             cd.image = ImageDiff()
         images_equal = cd.image.add(decode_image(pa), decode_image(pb), tol)
@@ -263,7 +264,8 @@ def _compare_pair(cd: ChannelDiff, index: int, a: Message, b: Message, tol: Tole
         if not images_equal:
             out.differ(f"[{index}].data", "decoded pixels differ (see the image summary)")
         pa, pb = without_field(pa, "data"), without_field(pb, "data")
-    _compare_message(pa, pb, f"[{index}]", tol, out)
+    if a.schema_name == b.schema_name:
+        _compare_message(pa, pb, f"[{index}]", tol, out)
     cd.max_abs_diff = max(cd.max_abs_diff, out.max_abs)
     if out.path is not None:
         cd.messages_differing += 1

@@ -123,7 +123,7 @@ class LogInfo:
         head = [
             ("file", self.path),
             ("size", f"{self.size_bytes} bytes ({self.size_bytes / 2**20:.2f} MiB)"),
-            ("compression", ", ".join(self.compression) or "none"),
+            ("compression", ", ".join(self.compression) or "unknown (no chunk index)"),
             ("messages", str(self.message_count)),
             ("time range", span),
             ("duration", f"{self.duration_s:.3f} s"),

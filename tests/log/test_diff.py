@@ -135,3 +135,14 @@ def test_nan_equals_only_nan(tmp_path: Path) -> None:
     assert diff_logs(tmp_path / "a.mcap", tmp_path / "b.mcap").equal
     (ch,) = diff_logs(tmp_path / "a.mcap", tmp_path / "c.mcap").channels
     assert not ch.equal and ch.first_path == "[0].p_func.x"
+
+
+def test_raw_and_compressed_images_compare_by_pixels(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    frames = [rng.integers(0, 256, (6, 8, 3), dtype=np.uint8)]
+    _image_log(tmp_path / "raw.mcap", frames)
+    _image_log(tmp_path / "png.mcap", frames, "png")
+    (ch,) = diff_logs(tmp_path / "raw.mcap", tmp_path / "png.mcap").channels
+    assert (ch.schema_a, ch.schema_b) == ("foxglove.RawImage", "foxglove.CompressedImage")
+    assert not ch.equal  # the schemas differ...
+    assert ch.image.max_abs_pixel_diff == 0 and ch.messages_differing == 0  # ...but PNG is lossless
