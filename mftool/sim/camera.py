@@ -18,7 +18,7 @@ AZURE_KINECT_720P = (1280, 720, 605.9, 605.7, 639.6, 366.5)
 
 #: The human-demo camera in the "table" world (table top z = 0, y away from the camera toward the
 #: demonstrator): 0.34 m above the table, 0.40 m in front of the workspace centre, about 40 degrees down.
-DEMO_EYE_M = (0.0, -0.34, 0.34)
+DEMO_EYE_M = (0.0, -0.36, 0.33)
 DEMO_LOOK_AT_M = (0.0, 0.10, 0.0)
 
 #: The robot-scene camera in the "base" frame: in front of the workspace (x in [0.35, 0.70] m), 0.48 m above

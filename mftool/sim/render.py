@@ -46,7 +46,7 @@ class MeshLike(Protocol):
 class Table:
     """A table slab whose top is the plane z = 0 of the world frame, in metres."""
 
-    x_range_m: tuple[float, float] = (-0.5, 0.5)
+    x_range_m: tuple[float, float] = (-0.42, 0.42)
     y_range_m: tuple[float, float] = (-0.36, 0.42)
     thickness_m: float = 0.03
 
