@@ -33,8 +33,6 @@ def parse_size(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x360") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise InputError(f"--size {text!r}: width and height must lie in 16..4096 pixels")
     return w, h
 
 

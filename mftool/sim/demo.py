@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from tqdm import tqdm
 
+from mftool.errors import InputError
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
@@ -58,6 +59,11 @@ class DemoConfig:
     second_hand: bool = False
     jpeg_quality: int = 90
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.fps <= 120:
+            raise InputError(f"--fps {self.fps}: expected 0.5 to 120 frames per second")
+        recording.check_image_options(self.width, self.height, self.jpeg_quality)
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ _FINGERS = (
     (-0.010, (0.044, 0.028, 0.022), 0.0083),
     (-0.029, (0.035, 0.021, 0.019), 0.0075),
 )
-_THUMB = ((0.045, 0.033, 0.028), 0.0095)  # phalanx lengths (m), radius (m)
+_THUMB_RADIUS_M = 0.0095
 _FOREARM_M = 0.26
 
 
@@ -149,7 +149,7 @@ def hand_joints(radius_m: float, closure: float) -> np.ndarray:
         joints[5 + 4 * k : 9 + 4 * k] = _chain(start, z, x, lengths, bends)
     # The thumb leaves the palm near the wrist on the index side and closes round the far side of the rod
     # (-z), its tip meeting the index finger; open, it stands off beside the palm.
-    r_t = _THUMB[1]
+    r_t = _THUMB_RADIUS_M
     cmc = np.array([0.024, palm_y - 0.010, -_PALM_LENGTH_M + 0.020])
     tip_open = np.array([0.075, palm_y + 0.010, -0.030])
     tip_closed = np.array([0.040, -0.35 * (radius_m + r_t), -(radius_m + r_t)])
@@ -219,7 +219,7 @@ def pose_hand(
         base = joints[0] + 0.35 * (mcp - joints[0])
         pieces.append((_capsule(joints[0], mcp, 0.013), SKIN_RGB))
         pieces.append((_capsule(base, mcp, 0.012 + 0.002 * (k in (1, 2))), SKIN_RGB))
-    radii = [_THUMB[1]] + [r for _, _, r in _FINGERS]
+    radii = [_THUMB_RADIUS_M] + [r for _, _, r in _FINGERS]
     for k, r in enumerate(radii):
         pts = joints[1 + 4 * k : 5 + 4 * k]
         if k == 0:

@@ -49,6 +49,14 @@ def check_pair(function: str, tool: ObjectModel, target: ObjectModel) -> None:
         )
 
 
+def check_image_options(width: int, height: int, jpeg_quality: int) -> None:
+    """InputError for an image size outside 16..4096 pixels or a JPEG quality outside 1..100."""
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        raise InputError(f"--size {width}x{height}: width and height must lie in 16..4096 pixels")
+    if not 1 <= jpeg_quality <= 100:
+        raise InputError(f"--jpeg-quality {jpeg_quality}: expected 1 to 100")
+
+
 def task_text(function: str, tool: ObjectModel, target: ObjectModel) -> str:
     """The task l_H, e.g. "use the mug to pour its contents into the bowl"."""
     noun = tool.category.replace("_", " ")

@@ -45,6 +45,9 @@ class SceneConfig:
     jpeg_quality: int = 90
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
 
+    def __post_init__(self) -> None:
+        recording.check_image_options(self.width, self.height, self.jpeg_quality)
+
 
 def footprint(model: assets.ObjectModel) -> tuple[np.ndarray, float]:
     """Centre offset (2,) and radius (m) of the resting object's footprint, in the table plane."""

@@ -155,3 +155,6 @@ def test_cli_demo_options_and_errors(tmp_path, capsys):
     assert main(["sim", "demo", "--function", "pour", "--tool", "hammer", "-o", str(out)]) == 2
     assert "hammer: is a pound tool" in capsys.readouterr().err
     assert main([*args, "--size", "big", "-o", str(out)]) == 2
+    assert main([*args, "--fps", "0", "-o", str(out)]) == 2
+    assert main([*args, "--jpeg-quality", "0", "-o", str(out)]) == 2
+    assert "--jpeg-quality 0: expected 1 to 100" in capsys.readouterr().err
