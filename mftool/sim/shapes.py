@@ -218,7 +218,9 @@ def shell_boxes(
 
     Boxes that lie wholly inside ``window`` keep only their parts below z_lo and above z_hi, so the physical
     hole is never wider than the rendered one."""
-    n = segments(outer_radius, edge_m=0.012, lo=12, hi=32)
+    n = segments(outer_radius, edge_m=0.012, lo=12, hi=32) * (
+        1 if window is None else 3
+    )  # finer around a hole
     half_chord = outer_radius * math.tan(math.pi / n)
     narrowed = None if window is None else (window[0], window[1] - 180.0 / n, window[2], window[3])
     geoms = []

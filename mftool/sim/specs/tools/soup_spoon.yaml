@@ -7,8 +7,8 @@ category: spoon
 default_target: tub
 mass_kg: 0.05
 params:
-  r: [0.021, 0.024]
-  d: [0.016, 0.019]
+  r: [0.023, 0.026]
+  d: [0.019, 0.022]
   wall: 0.0025
   L: [0.070, 0.085]
   hw: 0.008

@@ -8,8 +8,8 @@ category: spoon
 default_target: tub
 mass_kg: 0.06
 params:
-  r: [0.024, 0.027]        # bowl radius
-  d: [0.012, 0.015]        # bowl depth
+  r: [0.026, 0.029]        # bowl radius
+  d: [0.016, 0.019]        # bowl depth
   wall: 0.0025
   L: [0.150, 0.170]        # handle length
   hw: 0.007                # handle half width

@@ -7,8 +7,8 @@ category: spoon
 default_target: tub
 mass_kg: 0.04
 params:
-  r: [0.018, 0.021]
-  d: [0.009, 0.011]
+  r: [0.020, 0.022]
+  d: [0.012, 0.014]
   wall: 0.002
   L: [0.115, 0.130]
   hw: 0.006

@@ -11,7 +11,7 @@ params:
   r: [0.056, 0.062]        # body radius
   h: [0.090, 0.105]        # body height
   wall: 0.0035
-  rs: [0.012, 0.0135]      # spout outer radius
+  rs: [0.015, 0.017]       # spout outer radius (wide enough for beads to flow)
   ws: 0.0025               # spout wall
   Ls: [0.075, 0.090]       # spout length
   rise: [32, 40]           # spout angle above horizontal (deg)
@@ -25,7 +25,7 @@ params:
   reach: [0.032, 0.038]
 parts:
   - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.92, 0.9, 0.84],
-     window: [0, "degrees(asin(0.8 * ri / r))", "zw - h / 2 - 0.8 * ri / c", "zw - h / 2 + 0.8 * ri / c"]}
+     window: [0, "degrees(asin(0.9 * ri / r))", "zw - h / 2 - 0.9 * ri / c", "zw - h / 2 + 0.9 * ri / c"]}
   - {name: spout, shape: ring, size: [rs, ws, "Ls / 2"], pos: ["r + (Ls / 2 - t0) * c", 0, "zw + (Ls / 2 - t0) * s"], rpy_deg: [0, "90 - rise", 0], rgb: [0.92, 0.9, 0.84]}
   - {name: lid, shape: cylinder, size: ["r - 0.002", lt], pos: [0, 0, "h + lt"], rgb: [0.92, 0.9, 0.84]}
   - {name: knob, shape: sphere, size: [0.009], pos: [0, 0, "h + 2 * lt + 0.006"], rgb: [0.3, 0.45, 0.7]}
