@@ -48,6 +48,8 @@ def load(path: Path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     v = np.asarray(mesh.vertices, dtype=np.float64) * scale
     if not np.isfinite(v).all():
         raise InputError(f"{path}: mesh has non-finite vertices")
+    if _hull(v) is None:
+        raise InputError(f"{path}: mesh is flat (all vertices in one plane); a part needs some volume")
     return v, np.asarray(mesh.faces, dtype=np.int32)
 
 

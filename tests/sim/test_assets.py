@@ -29,6 +29,7 @@ def test_catalog_has_five_tools_per_function_and_one_target_each():
         assert [t.function for t in targets.values()].count(fn) == 1
     for e in tools:
         assert targets[e.default_target].function == e.function, e.name
+    assert {e.name for e in entries} == set(NAMES)  # each file's `name` is its stem
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -305,3 +306,26 @@ def test_the_teapot_pours_through_its_spout_and_nowhere_else():
     gid = np.zeros(1, np.int32)
     assert mujoco.mj_ray(m, data, start, d, None, 1, -1, gid) == -1
     assert 0 < mujoco.mj_ray(m, data, start, side, None, 1, -1, gid) < 0.1
+
+
+def test_an_open_mesh_falls_back_to_one_convex_hull(tmp_path, monkeypatch):
+    from mftool.sim import meshes
+
+    monkeypatch.setenv("MFTOOL_CACHE_DIR", str(tmp_path))
+    v, f = shapes.cylinder_mesh(0.03, 0.05)
+    band = f[: 2 * shapes.segments(0.03)]  # the side only: a paper-thin sleeve with no inside to sample
+    pieces = meshes.convex_pieces(v, band)
+    assert len(pieces) == 1
+    np.testing.assert_allclose(np.ptp(pieces[0], axis=0), [0.06, 0.06, 0.1], atol=1e-9)
+
+
+def test_a_flat_or_missing_mesh_is_an_input_error(tmp_path):
+    import trimesh
+
+    from mftool.sim import meshes
+
+    trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], [[0, 1, 2]]).export(tmp_path / "sheet.ply")
+    with pytest.raises(InputError, match=r"sheet\.ply: mesh is flat"):
+        meshes.load(tmp_path / "sheet.ply")
+    with pytest.raises(InputError, match=r"none\.obj: no such mesh file"):
+        meshes.load(tmp_path / "none.obj")
