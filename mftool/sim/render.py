@@ -30,6 +30,8 @@ _WALL_RGB = np.array([0.80, 0.79, 0.74], dtype=np.float32)
 _FLOOR_RGB = np.array([0.36, 0.35, 0.36], dtype=np.float32)
 _LIGHT = LIGHT_DIR.astype(np.float32)
 _GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
+ROOM_FLOOR_M = -0.75
+ROOM_WALL_M = 2.5
 _TEXTURE_M = 1.6  # side of the square table texture tile, metres
 _TEXTURE_PX = 1024
 
@@ -117,7 +119,13 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
     dir_len = np.sqrt(np.einsum("ij,ij->i", dirs, dirs))
     up = dirs[:, 2] / dir_len
     bg = _WALL_RGB * (np.float32(0.85) + np.float32(0.15) * np.clip(up, 0, 1))[:, None]
-    bg[up < -0.35] = _FLOOR_RGB
+    # The floor, ROOM_FLOOR_M below the table, meets a wall ROOM_WALL_M ahead of the camera.
+    fwd = np.linalg.inv(T)[:3, 2] * [1.0, 1.0, 0.0]
+    fwd /= np.linalg.norm(fwd)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_floor = (ROOM_FLOOR_M - r[:, 2]) / dirs[:, 2]
+    ahead = (r[:, :3] - r[0, :3] + s_floor[:, None] * dirs) @ fwd
+    bg[(s_floor > 0) & (ahead < ROOM_WALL_M)] = _FLOOR_RGB
     if table is not None:
         with np.errstate(divide="ignore", invalid="ignore"):
             s = -r[:, 2] / dirs[:, 2]
