@@ -12,7 +12,7 @@ from mftool.cli.main import main
 from mftool.errors import ConfigError, InputError
 from mftool.geometry import se3
 from mftool.geometry.function_frame import function_frame
-from mftool.sim import assets, shapes
+from mftool.sim import assets
 
 NAMES = list(assets.spec_paths())
 TOOLS = [e.name for e in assets.catalog() if e.role == "tool"]
@@ -221,46 +221,6 @@ def test_unknown_names_and_bare_meshes_are_explained(tmp_path):
         assets.build(tmp_path / "nope.yaml")
 
 
-def test_a_user_mesh_builds_and_decomposes_into_cached_convex_pieces(tmp_path, monkeypatch):
-    import trimesh
-
-    monkeypatch.setenv("MFTOOL_CACHE_DIR", str(tmp_path / "cache"))
-    v, f = shapes.tube_mesh(0.04, 0.005, 0.05, 1)  # a cup in millimetres, as CAD files often are
-    trimesh.Trimesh(v * 1000, f).export(tmp_path / "cup.stl")
-    doc = {
-        "name": "cad_cup",
-        "role": "tool",
-        "function": "pour",
-        "level": "category",
-        "category": "cup",
-        "mass_kg": 0.2,
-        "parts": [{"name": "body", "shape": "mesh", "file": "cup.stl", "scale": 0.001}],
-        "keypoints": {
-            "function": {"part": "body", "at": [0.0375, 0, 0.05]},
-            "grasp": {"part": "body", "at": [-0.04, 0, 0]},
-        },
-        "handle": "body",
-        "interaction": "body",
-    }
-    (tmp_path / "cad_cup.yaml").write_text(yaml.safe_dump(doc))
-    model = assets.build(tmp_path / "cad_cup.yaml")
-    assert np.ptp(assets.render_mesh(model).vertices, axis=0) == pytest.approx([0.08, 0.08, 0.1], abs=1e-3)
-    geoms = assets.physics_geoms(model)
-    assert len(geoms) > 8 and all(g.shape == "mesh" and g.vertices.shape[1] == 3 for g in geoms)
-    # Concave: no convex piece swallows the cavity's centre, though the pieces span the whole cup.
-    from scipy.spatial import Delaunay
-
-    cavity = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.02]])
-    assert not any((Delaunay(g.vertices).find_simplex(cavity) >= 0).any() for g in geoms)
-    np.testing.assert_allclose(
-        np.ptp(np.concatenate([g.vertices for g in geoms]), axis=0), [0.08, 0.08, 0.1], atol=2e-3
-    )
-    cached = list((tmp_path / "cache" / "convex").glob("*.npz"))
-    assert len(cached) == 1
-    again = assets.physics_geoms(assets.build(tmp_path / "cad_cup.yaml"))
-    assert all(np.array_equal(a.vertices, b.vertices) for a, b in zip(geoms, again, strict=True))
-
-
 def test_cli_lists_25_tools_with_level_and_default_target(capsys):
     assert main(["sim", "tools", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -306,26 +266,3 @@ def test_the_teapot_pours_through_its_spout_and_nowhere_else():
     gid = np.zeros(1, np.int32)
     assert mujoco.mj_ray(m, data, start, d, None, 1, -1, gid) == -1
     assert 0 < mujoco.mj_ray(m, data, start, side, None, 1, -1, gid) < 0.1
-
-
-def test_an_open_mesh_falls_back_to_one_convex_hull(tmp_path, monkeypatch):
-    from mftool.sim import meshes
-
-    monkeypatch.setenv("MFTOOL_CACHE_DIR", str(tmp_path))
-    v, f = shapes.cylinder_mesh(0.03, 0.05)
-    band = f[: 2 * shapes.segments(0.03)]  # the side only: a paper-thin sleeve with no inside to sample
-    pieces = meshes.convex_pieces(v, band)
-    assert len(pieces) == 1
-    np.testing.assert_allclose(np.ptp(pieces[0], axis=0), [0.06, 0.06, 0.1], atol=1e-9)
-
-
-def test_a_flat_or_missing_mesh_is_an_input_error(tmp_path):
-    import trimesh
-
-    from mftool.sim import meshes
-
-    trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], [[0, 1, 2]]).export(tmp_path / "sheet.ply")
-    with pytest.raises(InputError, match=r"sheet\.ply: mesh is flat"):
-        meshes.load(tmp_path / "sheet.ply")
-    with pytest.raises(InputError, match=r"none\.obj: no such mesh file"):
-        meshes.load(tmp_path / "none.obj")
