@@ -193,8 +193,8 @@ def _function_keys(
         level = p_goal + h * 0.02
         for angle_deg in (-8.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0):
             R_cup = tilt(R_hold, np.deg2rad(angle_deg))
-            level[2] = max(p_goal[2] - 0.012 + st.lowest(R_cup), st.inside_height(R_cup, level, 0.004))
-            if level[2] - st.lowest(R_cup) <= p_goal[2]:
+            level[2] = max(p_goal[2] - 0.02 + st.lowest(R_cup), st.inside_height(R_cup, level, 0.004))
+            if level[2] - st.lowest(R_cup) <= p_goal[2] - 0.012:
                 break
         dip = level - h * 0.045
         dip[2] = max(p_goal[2] - 0.02 + st.lowest(R_dip), st.inside_height(R_dip, dip, 0.003))

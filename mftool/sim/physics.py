@@ -28,7 +28,7 @@ PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (260, 0.004, 0.0006), "brush
 #: Particle geometry and contact: pour particles are beads; scoop particles small cubes that heap like
 #: diced food; brush crumbs flat boxes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
-CONTACT = {"scoop": 'friction="1 0.005 0.0001"'}
+CONTACT = {"scoop": 'friction="1 0.005 0.0001" solref="0.01 1"'}
 SCOOP_HEAP_RADIUS_M = 0.06
 BRUSH_CRUMBS_RADIUS_M = 0.024
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
