@@ -9,7 +9,6 @@ p_center blue) where the log carries them; below it the depth, colourised (inval
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import cv2
@@ -117,13 +116,16 @@ def write_sheet(log: str | os.PathLike[str], out: str | os.PathLike[str], *, col
         depth = _colourise(convert.decode_image(depths[index])) if index < len(depths) else np.zeros_like(rgb)
         tiles.append(np.vstack([rgb, depth]))
     sheet = np.hstack(tiles)
-    ok, buf = cv2.imencode(".png", sheet[..., ::-1])
+    ok, buf = cv2.imencode(".png", sheet[..., ::-1], [cv2.IMWRITE_PNG_COMPRESSION, 9])
     if not ok:
         raise InputError(f"{out}: could not encode the PNG")
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{out.name}.", suffix=".tmp", dir=out.parent if str(out.parent) else "."
-    )
-    with os.fdopen(fd, "wb") as f:
-        f.write(buf.tobytes())
-    os.replace(tmp, out)
+    # Atomic: a temporary file beside the output (created with the usual umask permissions), then renamed.
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "xb") as f:
+            f.write(buf.tobytes())
+        os.replace(tmp, out)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"{out}: cannot write ({exc.strerror})") from None
     return out
