@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import textwrap
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter
 
@@ -106,10 +107,13 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo",
         help="write a simulated human demo log (RGB-D video, hand, task, ground truth)",
-        description="Render a human demonstration: the hand reaches, grasps the tool at its handle (t_g), "
-        "performs the function on the target (t_f), puts the tool back and lets go. Writes /camera/color, "
-        "/camera/depth, /camera/calibration, /task, /masks (frame 0), /hand/keypoints and ground truth on "
-        "/gt/... (camera frame).",
+        description=textwrap.fill(
+            "Render a human demonstration: the hand reaches, grasps the tool at its handle (t_g), "
+            "performs the function on the target (t_f), puts the tool back and lets go. Writes /camera/color, "
+            "/camera/depth, /camera/calibration, /task, /masks (frame 0), /hand/keypoints and ground truth on "
+            "/gt/... (camera frame).",
+            100,
+        ),
         formatter_class=help_formatter,
     )
     _add_object_options(p)
@@ -152,9 +156,12 @@ def register_scene(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "scene",
         help="write a simulated robot scene log (one RGB-D frame of a random layout, ground truth)",
-        description="Place the tool (resting) and the target at random in the robot workspace "
-        "(x 0.35-0.70 m, y -0.25-0.25 m in frame base) and the camera view, and write one RGB-D frame, "
-        "/camera/extrinsics, /task, /masks and ground truth on /gt/... (base frame).",
+        description=textwrap.fill(
+            "Place the tool (resting) and the target at random in the robot workspace "
+            "(x 0.35-0.70 m, y -0.25-0.25 m in frame base) and the camera view, and write one RGB-D frame, "
+            "/camera/extrinsics, /task, /masks and ground truth on /gt/... (base frame).",
+            100,
+        ),
         formatter_class=help_formatter,
     )
     _add_object_options(p)
@@ -189,8 +196,11 @@ def register_samples(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "samples",
         help="regenerate the sample logs (F_demo.mcap, F_scene.mcap per function)",
-        description="Write the sample logs of sample_logs/ into a folder, byte for byte: per function a demo "
-        "with the demo tool and a scene with a category variant, at 320x180 pixels and 7 fps.",
+        description=textwrap.fill(
+            "Write the sample logs of sample_logs/ into a folder, byte for byte: per function a demo "
+            "with the demo tool and a scene with a category variant, at 320x180 pixels and 7 fps.",
+            100,
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("-o", "--output", required=True, help="output folder (must exist)")
@@ -213,8 +223,11 @@ def register_sheet(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sheet",
         help="draw a contact sheet PNG of a log",
-        description="A grid of frames of a log (the ground-truth keyframes when present, else evenly spaced): "
-        "colour with frame-0 masks, hand skeleton and ground-truth keypoints, and colourised depth below.",
+        description=textwrap.fill(
+            "A grid of frames of a log (the ground-truth keyframes when present, else evenly spaced): "
+            "colour with frame-0 masks, hand skeleton and ground-truth keypoints, and colourised depth below.",
+            100,
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("log", help="input MCAP log")
