@@ -23,9 +23,10 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from mftool.errors import InputError, LogError
-from mftool.geometry import se3
+from mftool.geometry import se3, so3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log._generated.success_pb2 import Metric, SuccessReport
@@ -73,16 +74,18 @@ def ee_samples(traj: SE3Trajectory) -> tuple[np.ndarray, np.ndarray]:
     return t, np.array([from_pose(p.pose) for p in traj.points])
 
 
-def _pose_at(t_s: np.ndarray, T: np.ndarray, t: float) -> np.ndarray:
-    """Piecewise-geodesic interpolation of the samples at time ``t`` (held before the first and after
-    the last sample)."""
-    i = int(np.searchsorted(t_s, t, side="right")) - 1
-    if i < 0:
-        return T[0]
-    if i >= len(t_s) - 1:
-        return T[-1]
-    s = (t - t_s[i]) / (t_s[i + 1] - t_s[i])
-    return se3.interpolate(T[i], T[i + 1], s)
+def ee_path(t_s: np.ndarray, T: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples (times (N,), poses (N, 4, 4)) interpolated at ``times`` (M,): positions linearly,
+    rotations by slerp, held before the first and after the last sample. Returns positions (M, 3) and
+    MuJoCo quaternions [w, x, y, z] (M, 4)."""
+    tq = np.clip(times, t_s[0], t_s[-1])
+    pos = np.stack([np.interp(tq, t_s, T[:, i, 3]) for i in range(3)], axis=-1)
+    xyzw = (
+        Slerp(t_s, Rotation.from_matrix(T[:, :3, :3]))(tq).as_quat()
+        if len(t_s) > 1
+        else so3.to_quat(T[:1, :3, :3])
+    )
+    return pos, np.roll(np.broadcast_to(xyzw, (len(tq), 4)), 1, axis=-1)
 
 
 def _tilt_deg(T_base_from_tool: np.ndarray) -> float:
@@ -229,8 +232,9 @@ def check(
     dt = world.model.opt.timestep
     steps = int(np.ceil((t_s[-1] - t_s[0] + SETTLE_S) / dt))
     p_prev, v_prev = se3.apply(world.tool_pose(), f), np.zeros(3)
+    pos, quat = ee_path(t_s, T_ee, t_s[0] + dt * np.arange(1, steps + 1))
     for k in range(steps):
-        world.set_ee(_pose_at(t_s, T_ee, t_s[0] + (k + 1) * dt))
+        world.data.mocap_pos[world.mocap], world.data.mocap_quat[world.mocap] = pos[k], quat[k]
         world.step()
         _observe(world, function, tr, v_prev)  # the speed before this step: pre-impact
         p_func = se3.apply(world.tool_pose(), f)

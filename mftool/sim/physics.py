@@ -246,7 +246,7 @@ def build_world(
             f'<geom name="particle_{i}" {shape} mass="{m}" {contact}/></body>'
         )
     xml = f"""<mujoco model="mftool_check">
-<option timestep="{dt}" solver="CG" integrator="implicitfast" cone="pyramidal" iterations="50"/>
+<option timestep="{dt}" solver="CG" integrator="implicitfast" cone="pyramidal" iterations="50" tolerance="1e-6"/>
 <default><geom solref="{2 * dt:.6g} 1" friction="0.8 0.005 0.0001" condim="3"/></default>
 <asset>@ASSETS@</asset>
 <worldbody>
