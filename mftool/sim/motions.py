@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim.assets import ObjectModel, Part, render_mesh
 
@@ -225,13 +226,13 @@ def _function_keys(
             s.hold(0.1, "function")
         s.to(R_hold, p_goal + UP * 0.10, 0.6 * speed, "retreat")
     else:
-        raise ValueError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
+        raise ConfigError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
 
 
 def function_motion(
     function: str,
-    tool,
-    target,
+    tool: ObjectModel,
+    target: ObjectModel,
     T_world_from_tool0: np.ndarray,
     T_world_from_target: np.ndarray,
     *,
@@ -248,7 +249,7 @@ def function_motion(
     (a short grasp phase), with fixed timing, so the same inputs give the same motion.
     """
     if function not in FUNCTIONS:
-        raise ValueError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
+        raise ConfigError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
     T0 = np.asarray(T_world_from_tool0, dtype=float)
     f = np.asarray(tool.keypoints["function"], dtype=float)
     p_goal = se3.apply(np.asarray(T_world_from_target, dtype=float), target.keypoints["interaction"])

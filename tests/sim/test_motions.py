@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from sim_scenes import PAIRS
 
+from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim import assets
 from mftool.sim.motions import FUNCTIONS, PHASES, function_motion, holding_rotation, min_jerk, tilt
@@ -83,7 +84,7 @@ def test_robot_motion_is_repeatable_and_human_motion_varies_by_seed():
 
 def test_unknown_function_is_refused():
     tool, target = assets.build("mug", 0), assets.build("bowl", 0)
-    with pytest.raises(ValueError, match="unknown function"):
+    with pytest.raises(ConfigError, match="unknown function"):
         function_motion(
             "stir", tool, target, np.eye(4), np.eye(4), rng=np.random.default_rng(0), fps=30, human=False
         )
