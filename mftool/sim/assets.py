@@ -346,10 +346,13 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
 
     ``shape_seed`` draws the spec's dimension ranges; the same name and seed give the same model.
     """
+    if isinstance(shape_seed, bool) or not isinstance(shape_seed, int | np.integer) or shape_seed < 0:
+        raise InputError(f"shape seed must be a non-negative integer, found {shape_seed!r}")
     path = _resolve(name)
     doc = _load_yaml(path)
     where = str(path)
     role = _field(doc, "role", ("tool", "target"), where)
+    level = _field(doc, "level", ("demo", "instance", "category") if role == "tool" else ("target",), where)
     obj_name = str(doc.get("name", path.stem))
     env = draw_params(doc, obj_name, shape_seed, where)
     raw_parts = doc.get("parts")
@@ -394,7 +397,7 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
         name=obj_name,
         role=role,
         function=_field(doc, "function", FUNCTIONS, where),
-        level=_field(doc, "level", LEVELS, where),
+        level=level,
         category=_field(doc, "category", None, where),
         shape_seed=int(shape_seed),
         parts=tuple(parts),

@@ -203,6 +203,7 @@ def _user_spec(tmp_path: Path, **changes) -> Path:
         ({"handle": "lid"}, "`handle` must name one of the parts"),
         ({"parts": [{"name": "body", "shape": "cone", "size": [1]}]}, "unknown shape"),
         ({"function": "juggle"}, "`function` must be"),
+        ({"level": "target"}, "`level` must be a string \\(one of demo, instance, category\\)"),
     ],
 )
 def test_bad_specs_raise_config_errors_naming_the_file(tmp_path, changes, message):
@@ -219,6 +220,8 @@ def test_unknown_names_and_bare_meshes_are_explained(tmp_path):
         assets.build(tmp_path / "cup.obj")
     with pytest.raises(InputError, match="no such spec file"):
         assets.build(tmp_path / "nope.yaml")
+    with pytest.raises(InputError, match="shape seed must be a non-negative integer"):
+        assets.build("mug", -1)
 
 
 def test_cli_lists_25_tools_with_level_and_default_target(capsys):
