@@ -39,6 +39,8 @@ _FINGERS = (
 )
 _THUMB_RADIUS_M = 0.0095
 _FOREARM_M = 0.26
+_BONE_TEMPLATE_M = 0.008
+_LIMB_TEMPLATE_M = 0.014
 
 
 @dataclass(frozen=True)
@@ -161,18 +163,23 @@ def hand_joints(radius_m: float, closure: float) -> np.ndarray:
     return joints
 
 
-@lru_cache(maxsize=32)
-def _unit_capsule(radius: float) -> shapes.Mesh:
-    """A capsule of ``radius`` with a straight section of half length 1 m, to be stretched per bone."""
+@lru_cache(maxsize=2)
+def _template_capsule(radius: float) -> shapes.Mesh:
+    """A capsule of ``radius`` with a straight section of half length 1 m, to be stretched and scaled."""
     return shapes.capsule_mesh(radius, 1.0)
 
 
 def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> shapes.Mesh:
-    """A capsule of ``radius`` whose straight section runs from ``a`` (3,) to ``b`` (3,)."""
-    v, f = _unit_capsule(radius)
+    """A capsule of ``radius`` whose straight section runs from ``a`` (3,) to ``b`` (3,).
+
+    Low-poly on purpose: bones use a 16-sided template, arms and torso a 24-sided one, scaled to ``radius``
+    (the tessellation of a capsule of their own radius would cost the ray caster several times more)."""
+    r0 = _BONE_TEMPLATE_M if radius < 0.012 else _LIMB_TEMPLATE_M
+    v, f = _template_capsule(r0)
     half = max(np.linalg.norm(b - a) / 2, 1e-4)
-    v = v.copy()
-    v[:, 2] -= np.sign(v[:, 2]) * (1.0 - half)
+    scale = radius / r0
+    v = v * [scale, scale, 1.0]
+    v[:, 2] = np.sign(v[:, 2]) * (half + (np.abs(v[:, 2]) - 1.0) * scale)
     R = so3.from_two_vectors(np.array([0.0, 0.0, 1.0]), b - a) if np.linalg.norm(b - a) > 1e-9 else np.eye(3)
     return v @ R.T + (a + b) / 2, f
 

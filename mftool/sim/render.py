@@ -121,7 +121,7 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
     bg = _WALL_RGB * (np.float32(0.85) + np.float32(0.15) * np.clip(up, 0, 1))[:, None]
     # The floor, ROOM_FLOOR_M below the table, meets a wall ROOM_WALL_M ahead of the camera.
     fwd = np.linalg.inv(T)[:3, 2] * [1.0, 1.0, 0.0]
-    fwd /= np.linalg.norm(fwd)
+    fwd /= max(np.linalg.norm(fwd), 1e-9)  # a camera looking straight down sees only floor
     with np.errstate(divide="ignore", invalid="ignore"):
         s_floor = (ROOM_FLOOR_M - r[:, 2]) / dirs[:, 2]
     ahead = (r[:, :3] - r[0, :3] + s_floor[:, None] * dirs) @ fwd
