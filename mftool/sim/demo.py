@@ -226,8 +226,9 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
     torso = hand.torso_mesh(se3.make(np.eye(3), TORSO_M))
+    # The table's pose is ground truth: it goes on /gt/scene only, not into the provenance stages can read.
+    provenance = Provenance(stage="sim demo", params=_settings(config))
     settings = {**_settings(config), "T_camera_from_table": np.round(T_cam_from_world, 12).tolist()}
-    provenance = Provenance(stage="sim demo", params=settings)
 
     with LogWriter(path, provenance=provenance) as writer:
         writer.write("/task", recording.task_message(config.function, tool, target), 0)

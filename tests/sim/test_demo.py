@@ -59,6 +59,7 @@ def test_stage_facing_channels_carry_no_ground_truth(demo_log):
         schemas = {
             m.channel.topic: m.schema.name for m in r.iter_raw() if not m.channel.topic.startswith("/gt/")
         }
+        params = r.provenance()["params"]
     assert topics - {t for t in topics if t.startswith("/gt/")} == STAGE_FACING
     gt_types = {
         "mftool.SimScene",
@@ -67,6 +68,8 @@ def test_stage_facing_channels_carry_no_ground_truth(demo_log):
         "mftool.FunctionFrame",
     }
     assert not gt_types & set(schemas.values())
+    # The provenance holds the parameters, not ground truth such as the table's pose.
+    assert params["tool"] == "mug" and "T_camera_from_table" not in params
 
 
 def test_ground_truth_keypoints_follow_the_tool_pose(demo_log):
