@@ -2,8 +2,8 @@
 
 Shading is Lambert with an ambient term and hard shadows from one fixed light; each triangle has its own
 colour (``RenderMesh.face_rgb``). An optional table (a slab with its top at z = 0 of the world frame) carries a
-procedural wood texture; rays that hit nothing see a plain room (wall above the horizon, dark floor below)
-and have depth 0. Everything is deterministic: no randomness here (sensor noise lives in
+procedural wood texture; rays that hit nothing see a plain room (a grey floor ``ROOM_FLOOR_M`` below the
+table top, a wall ``ROOM_WALL_M`` ahead of the camera) and have depth 0, as beyond a depth camera's range. Everything is deterministic: no randomness here (sensor noise lives in
 :mod:`mftool.sim.noise`).
 """
 
@@ -30,6 +30,7 @@ _WALL_RGB = np.array([0.80, 0.79, 0.74], dtype=np.float32)
 _FLOOR_RGB = np.array([0.36, 0.35, 0.36], dtype=np.float32)
 _LIGHT = LIGHT_DIR.astype(np.float32)
 _GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
+#: The room seen where rays miss everything: floor height below the table top, wall distance ahead (m).
 ROOM_FLOOR_M = -0.75
 ROOM_WALL_M = 2.5
 _TEXTURE_M = 1.6  # side of the square table texture tile, metres
