@@ -125,7 +125,7 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
     fwd /= max(np.linalg.norm(fwd), 1e-9)  # a camera looking straight down sees only floor
     with np.errstate(divide="ignore", invalid="ignore"):
         s_floor = (ROOM_FLOOR_M - r[:, 2]) / dirs[:, 2]
-    ahead = (r[:, :3] - r[0, :3] + s_floor[:, None] * dirs) @ fwd
+    ahead = (s_floor[:, None] * dirs) @ fwd
     bg[(s_floor > 0) & (ahead < ROOM_WALL_M)] = _FLOOR_RGB
     if table is not None:
         with np.errstate(divide="ignore", invalid="ignore"):
