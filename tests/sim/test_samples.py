@@ -48,6 +48,14 @@ def test_contact_sheet_draws_keyframes_colour_and_depth(tmp_path):
     assert img[h:].std() > 10  # the depth row is not blank
 
 
+def test_contact_sheet_of_a_scene_draws_its_one_frame(tmp_path):
+    out = write_sheet(SAMPLE_DIR / "pour_scene.mcap", tmp_path / "scene.png")
+    img = cv2.imread(str(out))
+    with LogReader(SAMPLE_DIR / "pour_scene.mcap") as r:
+        cal = r.read("/camera/calibration")[0].proto
+    assert img.shape == (2 * cal.height, cal.width, 3)
+
+
 def test_contact_sheet_errors(tmp_path, capsys):
     assert main(["sim", "sheet", str(SAMPLE_DIR / "pour_scene.mcap"), "-o", str(tmp_path / "x.jpg")]) == 2
     assert "ending in .png" in capsys.readouterr().err
