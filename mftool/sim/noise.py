@@ -3,15 +3,16 @@
 Depth becomes 16UC1 millimetres (0 = invalid) with:
 
 - axial noise, std ``sigma_base_m + sigma_quad_m * z^2`` (z in metres; 1.2 mm at 0.5 m, 1.6 mm at 0.7 m on a
-  light surface), multiplied by up to ``1 + dark_sigma_gain`` on dark surfaces (6-7 mm on black cloth);
+  light surface), multiplied by up to ``1 + dark_sigma_gain`` on dark surfaces (4.5 mm at 0.5 m on black);
 - an edge band of ``edge_band_px`` pixels either side of depth discontinuities where pixels drop out
   (``edge_dropout``) or fly to a depth between the two sides (``flying_fraction``);
 - clustered dropout on surfaces darker than ``dark_albedo`` (up to ``dark_dropout`` for albedo 0), at grazing
   incidence, and rare random holes (``dropout``);
 - invalid pixels outside ``[min_range_m, max_range_m]`` and wherever nothing was hit (the room).
 
-On a rendered tabletop this leaves 40-50 % of pixels invalid, nearly all of them in the background, about 1 %
-on a light tool. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
+On the demo renders this leaves about 35 % of the pixels invalid and on the scene renders about 45 %, nearly
+all of them in the background (the room, the demonstrator's dark shirt); inside a light tool's mask 3-6 %
+(mostly its edge band), on a dark knife handle more. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
 ``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
 """
 
