@@ -178,9 +178,6 @@ def render(
     facing = np.einsum("ij,ij->i", normals, dirs)
     cos_inc = np.abs(facing) / cam.dir_len
     normals *= np.where(facing > 0, np.float32(-1.0), np.float32(1.0))[:, None]
-    idx = np.flatnonzero(hit_mask)
-    points = origin + depth[idx, None] * dirs[idx]
-
     # Albedo: the background (room, table top), per-face colours on the meshes, the table's edges.
     albedo_rgb = cam.background.copy()
     n_meshes = len(meshes)
@@ -193,14 +190,14 @@ def render(
     if table is not None:
         albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
 
-    # Lambert shading with hard shadows: a shadow ray from every hit point toward the light.
+    # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it.
+    lambert = np.clip(np.einsum("ij,j->i", normals, _LIGHT), 0.0, 1.0)
+    idx = np.flatnonzero(lambert > 0)
     shadow_rays = np.empty((len(idx), 6), dtype=np.float32)
-    shadow_rays[:, :3] = points + np.float32(1e-3) * normals[idx]
+    shadow_rays[:, :3] = origin + depth[idx, None] * dirs[idx] + np.float32(1e-3) * normals[idx]
     shadow_rays[:, 3:] = _LIGHT
-    lit = np.zeros(len(t), dtype=np.float32)
-    lit[idx] = ~scene.test_occlusions(o3d.core.Tensor(shadow_rays)).numpy()
-    shade = AMBIENT + DIFFUSE * np.clip(np.einsum("ij,j->i", normals, _LIGHT), 0.0, 1.0) * lit
-    shade[~hit_mask] = 1.0
+    lambert[idx] *= ~scene.test_occlusions(o3d.core.Tensor(shadow_rays)).numpy()
+    shade = np.where(hit_mask, AMBIENT + DIFFUSE * lambert, np.float32(1.0))
     rgb = np.clip(albedo_rgb * (shade[:, None] * np.float32(255.0)) + np.float32(0.5), 0, 255).astype(
         np.uint8
     )
