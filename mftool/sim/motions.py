@@ -19,7 +19,7 @@ import numpy as np
 
 from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
-from mftool.sim.assets import ObjectModel, Part, render_mesh
+from mftool.sim.assets import ObjectModel, Part, RenderMesh, render_mesh
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
@@ -128,6 +128,18 @@ def _sample(script: _Script, fps: float, f: np.ndarray) -> tuple[np.ndarray, np.
     return np.arange(len(ps)) / fps, T, phases, labels
 
 
+def _edge_samples(mesh: RenderMesh, step_m: float = 0.005) -> np.ndarray:
+    """Points (P, 3) along every edge of ``mesh`` at most ``step_m`` apart: long thin parts (a spoon's
+    handle) have vertices only at their ends, and clearance tests need points in between."""
+    v = mesh.vertices
+    edges = np.unique(np.sort(mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    a, b = v[edges[:, 0]], v[edges[:, 1]]
+    n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(int))
+    long = n > 1
+    extra = [a[i] + (b[i] - a[i]) * (np.arange(1, n[i])[:, None] / n[i]) for i in np.flatnonzero(long)]
+    return np.concatenate([v, *extra]) if extra else v
+
+
 def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float = 1.2) -> float:
     """A seeded factor for human-like variation (1.0 for the robot, which repeats exactly)."""
     return float(rng.uniform(lo, hi)) if human else 1.0
@@ -187,24 +199,20 @@ def _function_keys(
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
         s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
     elif function == "scoop":
-        # Tip down into the particles (filled up to the container's interaction point), push forward while
-        # rotating the bowl up (level, or as near level as the handle allows without touching the rim), lift
-        # straight out of the container and level the bowl above it.
-        R_dip = tilt(R_hold, np.deg2rad(35.0 * var["angle"]))
-        level = p_goal + h * 0.02
-        for angle_deg in (-8.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0):
-            R_cup = tilt(R_hold, np.deg2rad(angle_deg))
-            level[2] = max(p_goal[2] - 0.02 + st.lowest(R_cup), st.inside_height(R_cup, level, 0.004))
-            if level[2] - st.lowest(R_cup) <= p_goal[2] - 0.012:
+        # Like a shovel into a heap: the bowl as level as the handle allows while its lowest point runs
+        # within 12 mm of the container's floor (tipped forward when the handle would meet the rim), pushed
+        # through the heap, lifted straight out (particles rest on the bowl by friction), levelled above.
+        for angle_deg in (-10.0, -5.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0):
+            R_dig = tilt(R_hold, np.deg2rad(angle_deg))
+            start, end = p_goal - h * 0.01, p_goal + h * 0.035
+            start[2] = end[2] = max(st.inside_height(R_dig, p, 0.003) for p in (start, end))
+            if start[2] - st.lowest(R_dig) <= p_goal[2] - 0.012:
                 break
-        dip = level - h * 0.045
-        dip[2] = max(p_goal[2] - 0.02 + st.lowest(R_dip), st.inside_height(R_dip, dip, 0.003))
-        s.to(R_dip, dip + UP * 0.08, 1.0 * speed, "transport")
-        s.to(R_dip, dip, 0.7 * speed, "function", "t_f")
-        s.to(R_cup, level, 1.0 * speed, "function")
-        s.hold(0.3, "function")
-        s.to(R_cup, level + UP * max(0.03, st.rim_z - level[2] + 0.02), 1.0 * speed, "function")
-        s.to(tilt(R_hold, np.deg2rad(-8.0)), s.p + UP * 0.05, 0.8 * speed, "function")
+        s.to(R_dig, start + UP * 0.08, 1.0 * speed, "transport")
+        s.to(R_dig, start, 0.7 * speed, "function", "t_f")
+        s.to(R_dig, end, 1.2 * speed, "function")
+        s.to(R_dig, end + UP * max(0.03, st.rim_z - end[2] + 0.03), 1.2 * speed, "function")
+        s.to(tilt(R_hold, np.deg2rad(-5.0)), s.p + UP * 0.04, 0.8 * speed, "function")
         s.hold(0.5 * speed, "retreat")
     elif function == "brush":
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
@@ -265,7 +273,7 @@ def function_motion(
             float(se3.apply(T_cav, [0, 0, cav[2]])[2]),
             float(se3.apply(T_cav, [0, 0, cav[3]])[2]),
         )
-    st = _Setting(render_mesh(tool).vertices - f, p_goal, *cav_geom)
+    st = _Setting(_edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom)
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
 
