@@ -12,6 +12,7 @@ from mftool.cli.main import main
 from mftool.log.reader import LogReader
 from mftool.sim import samples
 from mftool.sim.contact_sheet import write_sheet
+from mftool.sim.scene import write_scene
 
 SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -33,8 +34,12 @@ def test_sample_logs_are_all_there_and_small():
 
 @pytest.mark.slow
 def test_samples_regenerate_byte_for_byte(tmp_path):
+    """The cut demo and every scene (a few seconds); `mftool sim samples -o sample_logs` after any change to
+    rendering, motions or specs keeps all ten in step."""
     assert main(["sim", "samples", "--function", "cut", "-o", str(tmp_path)]) == 0
-    for name in ("cut_demo.mcap", "cut_scene.mcap"):
+    for function in samples.FUNCTIONS:
+        write_scene(tmp_path / f"{function}_scene.mcap", samples.sample_configs(function)[1])
+    for name in ["cut_demo.mcap"] + [f"{f}_scene.mcap" for f in samples.FUNCTIONS]:
         assert filecmp.cmp(tmp_path / name, SAMPLE_DIR / name, shallow=False), name
 
 
