@@ -118,3 +118,16 @@ def test_cli_scene(tmp_path, capsys):
         assert r.read("/task")[0].proto.text == "use the sponge to brush the crumbs off the plate"
     assert main(["sim", "scene", "--function", "brush", "--tool", "plate", "-o", str(out)]) == 2
     assert "is a target, not a tool" in capsys.readouterr().err
+
+
+def test_a_user_spec_file_is_recorded_by_path_so_the_scene_rebuilds(tmp_path):
+    spec = tmp_path / "my_mug.yaml"
+    text = (assets.SPEC_DIR / "tools" / "mug.yaml").read_text()
+    spec.write_text(text.replace("name: mug\n", "name: my_mug\n"))
+    out = tmp_path / "s.mcap"
+    write_scene(out, SceneConfig(function="pour", tool=str(spec), target="bowl", width=160, height=90))
+    with LogReader(out) as r:
+        objects = r.read("/gt/scene")[0].proto.objects
+        assert r.read("/task")[0].proto.tool == "my_mug"
+    assert objects[0].name == str(spec)
+    assert assets.build(objects[0].name, objects[0].shape_seed).name == "my_mug"
