@@ -10,7 +10,7 @@ from mftool.sim import assets
 PAIRS = {
     "pour": ("mug", "bowl"),
     "cut": ("knife", "cutting_board"),
-    "scoop": ("spoon", "tub"),
+    "scoop": ("ladle", "tub"),
     "brush": ("brush", "plate"),
     "pound": ("hammer", "nail_block"),
 }
