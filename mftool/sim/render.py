@@ -99,13 +99,15 @@ def _table_mesh(table: Table) -> tuple[np.ndarray, np.ndarray]:
 @dataclass(frozen=True)
 class _Camera:
     """Per-camera constants: rays (H * W, 6) float32 [origin, direction] with unit camera-z, the
-    directions alone (H * W, 3), their lengths (H * W,), and the background albedo (H * W, 3): the wood of
-    the table top where a ray meets it, the room elsewhere (meshes are drawn over it)."""
+    directions alone (H * W, 3), their lengths (H * W,), the background albedo (H * W, 3): the wood of
+    the table top where a ray meets it, the room elsewhere (meshes are drawn over it), and where each ray
+    meets the table plane z = 0 (H * W, 2)."""
 
     rays: np.ndarray
     dirs: np.ndarray
     dir_len: np.ndarray
     background: np.ndarray
+    table_xy: np.ndarray
 
 
 @lru_cache(maxsize=4)
@@ -127,19 +129,27 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
         s_floor = (ROOM_FLOOR_M - r[:, 2]) / dirs[:, 2]
     ahead = (s_floor[:, None] * dirs) @ fwd
     bg[(s_floor > 0) & (ahead < ROOM_WALL_M)] = _FLOOR_RGB
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -r[:, 2] / dirs[:, 2]
+    xy = (r[:, :2] + s[:, None] * dirs[:, :2]).astype(np.float32)
     if table is not None:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = -r[:, 2] / dirs[:, 2]
-        xy = r[:, :2] + s[:, None] * dirs[:, :2]
         (x0, x1), (y0, y1) = table.x_range_m, table.y_range_m
         top = np.flatnonzero(
             (s > 0) & (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
         )
         ij = np.floor(xy[top] * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
         bg[top] = _WOOD_RGB * _wood_texture()[ij[:, 1], ij[:, 0], None]
-    for a in (r, dirs, dir_len, bg):
+    for a in (r, dirs, dir_len, bg, xy):
         a.flags.writeable = False
-    return _Camera(r, dirs, dir_len, bg)
+    return _Camera(r, dirs, dir_len, bg, xy)
+
+
+def _shadow_box(v_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (lo, hi) xy box on the table plane that holds the shadow of points ``v_world`` (V, 3): their
+    projection along the light direction onto z = 0, widened by 1 cm."""
+    z = np.maximum(v_world[:, 2], 0.0)
+    xy = v_world[:, :2] - z[:, None] * (_LIGHT[:2] / _LIGHT[2])
+    return xy.min(axis=0) - 0.01, xy.max(axis=0) + 0.01
 
 
 def render(
@@ -154,9 +164,11 @@ def render(
     """Ray-cast ``meshes`` (each a mesh and its pose T_world_from_obj (4, 4)) into a ``width`` x ``height``
     pinhole camera with intrinsics ``K`` (3, 3) at ``T_world_from_cam`` (4, 4, OpenCV axes)."""
     scene = o3d.t.geometry.RaycastingScene()
+    shadow_boxes = []
     for mesh, T in meshes:
         v = se3.apply(T, np.asarray(mesh.vertices, dtype=float)).astype(np.float32)
         scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+        shadow_boxes.append(_shadow_box(v))
     if table is not None:
         tv, tf = _table_mesh(table)
         scene.add_triangles(o3d.core.Tensor(tv.astype(np.float32)), o3d.core.Tensor(tf))
@@ -190,9 +202,18 @@ def render(
     if table is not None:
         albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
 
-    # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it.
+    # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it,
+    # except table-top points outside every mesh's shadow box (they are lit: nothing lies between).
     lambert = np.clip(np.einsum("ij,j->i", normals, _LIGHT), 0.0, 1.0)
-    idx = np.flatnonzero(lambert > 0)
+    facing_light = lambert > 0
+    if table is not None:
+        on_top = np.flatnonzero(facing_light & hit_mask & (gid == n_meshes) & (normals[:, 2] > 0.9))
+        xy = cam.table_xy[on_top]
+        shaded = np.zeros(len(on_top), dtype=bool)
+        for lo, hi in shadow_boxes:
+            shaded |= (xy[:, 0] >= lo[0]) & (xy[:, 0] <= hi[0]) & (xy[:, 1] >= lo[1]) & (xy[:, 1] <= hi[1])
+        facing_light[on_top[~shaded]] = False
+    idx = np.flatnonzero(facing_light)
     shadow_rays = np.empty((len(idx), 6), dtype=np.float32)
     shadow_rays[:, :3] = origin + depth[idx, None] * dirs[idx] + np.float32(1e-3) * normals[idx]
     shadow_rays[:, 3:] = _LIGHT
