@@ -134,6 +134,11 @@ def _judge(function: str, world: World, tr: _Trace, p0: np.ndarray) -> tuple[boo
         T, r_in, z0, z1 = cav
         q = se3.apply(se3.inverse(world.T_base_from_target @ T), p)
         inside = (np.hypot(q[:, 0], q[:, 1]) < r_in) & (q[:, 2] > z0 - 0.005) & (q[:, 2] < z1 + 0.01)
+        T_t, r_t, z0_t, z1_t = cavity(world.tool_model)
+        q = se3.apply(se3.inverse(world.tool_pose() @ T_t), p)  # still in the tool: not transferred
+        inside &= ~(
+            (np.hypot(q[:, 0], q[:, 1]) < r_t + 0.002) & (q[:, 2] > z0_t - 0.005) & (q[:, 2] < z1_t + 0.005)
+        )
         frac = float(inside.mean())
         ok = frac >= POUR_MIN_FRACTION
         reason = f"{inside.sum()} of {len(p)} particles ({frac:.0%}) ended in the {world.target_model.name}"

@@ -140,6 +140,18 @@ def _edge_samples(mesh: RenderMesh, step_m: float = 0.005) -> np.ndarray:
     return np.concatenate([v, *extra]) if extra else v
 
 
+def _dam_deg(tool: ObjectModel) -> float:
+    """Extra pouring tilt (degrees) for a tool whose opening is narrower than its cavity: four times the angle
+    of the shoulder between the cavity's wall and p_func (0 for a mug's rim, about 15 for a bottle)."""
+    cav = cavity(tool)
+    if cav is None:
+        return 0.0
+    T, r_in, _, z1 = cav
+    q = se3.apply(se3.inverse(T), tool.keypoints["function"])
+    dam = max(0.0, r_in - np.hypot(q[0], q[1]))
+    return float(4.0 * np.degrees(np.arctan2(dam, z1 - cav[2])))
+
+
 def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float = 1.2) -> float:
     """A seeded factor for human-like variation (1.0 for the robot, which repeats exactly)."""
     return float(rng.uniform(lo, hi)) if human else 1.0
@@ -158,6 +170,7 @@ class _Setting:
     r_in: float
     floor_z: float
     rim_z: float
+    tool_dam_deg: float = 0.0
 
     def lowest(self, R: np.ndarray) -> float:
         """How far the tool reaches below p_func (m) when rotated by R."""
@@ -180,14 +193,21 @@ def _function_keys(
     """Append the function's keyframes (transport end, function, retreat) to ``s``."""
     h, p_goal = R_hold[:, 0], st.p_goal
     if function == "pour":
-        # Lip over the bowl, tilt 90-120 degrees about the side axis, hold while it empties, tilt back.
+        # Lip over the bowl, high enough that the upright tool clears the rim; tilt about the side axis
+        # (105 degrees for a wide mouth, more for a narrow one: a bottle's shoulder dams the flow) while the
+        # lip comes down to 6 cm above the rim, as far as the tilted tool clears it; hold while it empties,
+        # tilt back.
+        R_pour = tilt(R_hold, np.deg2rad((105.0 + st.tool_dam_deg) * var["angle"]))
         p_pour = p_goal + UP * 0.06 * var["height"]
-        s.to(R_hold, p_pour + UP * 0.05, 1.0 * speed, "transport")
-        s.to(R_hold, p_pour, 0.5 * speed, "transport")
-        s.to(tilt(R_hold, np.deg2rad(105.0 * var["angle"])), p_pour, 1.0 * speed, "function", "t_f")
+        p_up = p_pour.copy()
+        p_up[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_hold))
+        p_pour[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_pour))
+        s.to(R_hold, p_up + UP * 0.05, 1.0 * speed, "transport")
+        s.to(R_hold, p_up, 0.5 * speed, "transport")
+        s.to(R_pour, p_pour, 1.0 * speed, "function", "t_f")
         s.hold(0.8 * speed, "function")
-        s.to(R_hold, p_pour, 0.8 * speed, "function")
-        s.to(R_hold, p_pour + UP * 0.10, 0.7 * speed, "retreat")
+        s.to(R_hold, p_up, 0.8 * speed, "function")
+        s.to(R_hold, p_up + UP * 0.10, 0.7 * speed, "retreat")
     elif function == "cut":
         # Edge down onto the block from above, press in a few millimetres, a short saw stroke, lift off.
         stroke = 0.03 * var["amplitude"]
@@ -273,7 +293,7 @@ def function_motion(
             float(se3.apply(T_cav, [0, 0, cav[2]])[2]),
             float(se3.apply(T_cav, [0, 0, cav[3]])[2]),
         )
-    st = _Setting(_edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom)
+    st = _Setting(_edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom, tool_dam_deg=_dam_deg(tool))
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
 
