@@ -4,11 +4,13 @@ A motion is a chain of keyframe poses joined by minimum-jerk segments. Each keyf
 rotation and the world position of its function point p_func; between keyframes p_func moves on a straight
 line and the rotation on the geodesic, both with the same minimum-jerk time law, so a tilt pivots about
 p_func (a mug pours over its lip, a knife saws along its edge). Keyframes are placed from the tool's
-keypoints and the target's "interaction" keypoint only, so the same script drives every tool of a function.
+keypoints and shape (how far it reaches below p_func, so it clears a container's rim) and the target's
+"interaction" keypoint, cavity and axes, so the same script drives every tool of a function.
 
-The holding orientation faces the tool's long axis (+x, handle toward the functional end) horizontally from
-the tool's start toward the target, with the tool's +z up. Each function then adds its own tilt about the
-tool's side axis (+y; a positive angle lowers the functional end).
+The holding orientation faces the tool's long axis (+x, handle toward the functional end) horizontally
+from the tool's start toward the target (for cut: across the target's long axis), with the tool's +z up.
+Each function then adds its own tilt about the tool's side axis (+y; a positive angle lowers the
+functional end).
 """
 
 from __future__ import annotations
@@ -304,7 +306,11 @@ def function_motion(
         s.hold(_jitter(rng, human, 0.3, 0.5), "grasp", "t_g")
     else:
         s.hold(0.3, "grasp", "t_g")
-    R_hold = holding_rotation(p_goal - p0)
+    heading = p_goal - p0
+    if function == "cut":  # slice across the target's long axis, from the tool's side
+        side = se3.rotate(T_world_from_target, target.axes[:, 2])
+        heading = side if side @ heading >= 0 else -side
+    R_hold = holding_rotation(heading)
     lift = UP * 0.12 * var["height"]
     s.to(R0, p0 + lift, 0.6 * speed, "transport")
     s.to(R_hold, p_goal + lift + UP * 0.06, 1.2 * speed, "transport")
