@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from mftool.errors import InputError, LogError
+from mftool.errors import ConfigError, InputError, LogError
 from mftool.geometry import se3, so3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
@@ -125,85 +125,106 @@ def _metric(name: str, value: float, unit: str) -> Metric:
     return Metric(name=name, value=float(value), unit=unit)
 
 
-def _judge(function: str, world: World, tr: _Trace, p0: np.ndarray) -> tuple[bool, str, list[Metric]]:
+Verdict = tuple[bool, str, list[Metric]]
+
+
+def _in_cavity(
+    model: assets.ObjectModel, T_base_from_obj: np.ndarray, p: np.ndarray, widen_m: float, above_rim_m: float
+) -> np.ndarray:
+    """(P,) True for points (P, 3) inside ``model``'s cavity, its radius widened by ``widen_m`` and up to
+    ``above_rim_m`` above its rim; all False for a model without one."""
+    cav = cavity(model)
+    if cav is None:
+        return np.zeros(len(p), bool)
+    T, r_in, z0, z1 = cav
+    q = se3.apply(se3.inverse(T_base_from_obj @ T), p)
+    return (
+        (np.hypot(q[:, 0], q[:, 1]) < r_in + widen_m) & (q[:, 2] > z0 - 0.005) & (q[:, 2] < z1 + above_rim_m)
+    )
+
+
+def _judge_pour(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
     p = world.particle_positions()
-    if function == "pour":
-        cav = cavity(world.target_model)
-        if cav is None or len(p) == 0:
-            return False, "the target has no container to pour into", []
-        T, r_in, z0, z1 = cav
-        q = se3.apply(se3.inverse(world.T_base_from_target @ T), p)
-        inside = (np.hypot(q[:, 0], q[:, 1]) < r_in) & (q[:, 2] > z0 - 0.005) & (q[:, 2] < z1 + 0.01)
-        T_t, r_t, z0_t, z1_t = cavity(world.tool_model)
-        q = se3.apply(se3.inverse(world.tool_pose() @ T_t), p)  # still in the tool: not transferred
-        inside &= ~(
-            (np.hypot(q[:, 0], q[:, 1]) < r_t + 0.002) & (q[:, 2] > z0_t - 0.005) & (q[:, 2] < z1_t + 0.005)
-        )
-        frac = float(inside.mean())
-        ok = frac >= POUR_MIN_FRACTION
-        reason = f"{inside.sum()} of {len(p)} particles ({frac:.0%}) ended in the {world.target_model.name}"
-        return (
-            ok,
-            reason,
-            [_metric("transferred_fraction", frac, "1"), _metric("transferred", inside.sum(), "count")],
-        )
-    if function == "scoop":
-        rim_z = float(se3.apply(world.T_base_from_target, world.target_model.keypoints["interaction"])[2])
-        q = se3.apply(se3.inverse(world.tool_pose()), p)
-        on_tool = assets.surface_distance(world.tool_model, q) < 0.012 if len(p) else np.zeros(0, bool)
-        held = on_tool & (p[:, 2] > rim_z + 0.01)
-        ok = int(held.sum()) >= SCOOP_MIN_PARTICLES
-        reason = f"the tool holds {held.sum()} particles above the container after lifting"
-        return (
-            ok,
-            reason,
-            [
-                _metric("held", held.sum(), "count"),
-                _metric("held_fraction", held.mean() if len(p) else 0, "1"),
-            ],
-        )
-    if function == "brush":
-        moved_m = np.hypot(*(p - p0)[:, :2].T) if len(p) else np.zeros(0)
-        frac = float((moved_m > BRUSH_MOVED_M).mean()) if len(p) else 0.0
-        ok = frac >= BRUSH_MIN_MOVED and tr.contact_s >= BRUSH_MIN_CONTACT_S and tr.from_above
-        reason = (
-            f"the bristles touched the surface for {tr.contact_s:.2f} s and moved {frac:.0%} of the crumbs"
-            f" more than {BRUSH_MOVED_M * 100:.0f} cm"
-        )
-        metrics = [
-            _metric("moved_fraction", frac, "1"),
-            _metric("median_displacement", float(np.median(moved_m)) if len(p) else 0.0, "m"),
-            _metric("surface_contact", tr.contact_s, "s"),
-        ]
-        return ok, reason, metrics
-    if function == "cut":
-        reason = (
-            "the blade touched the target from above, edge down"
-            if tr.from_above
-            else (
-                "the blade never touched the target"
-                if tr.contact_s == 0
-                else "the blade touched the target but not edge-down from above"
-            )
-        )
-        return (
-            tr.from_above,
-            reason,
-            [
-                _metric("blade_contact", tr.contact_s, "s"),
-                _metric("tilt_at_contact", tr.first_tilt_deg, "deg"),
-            ],
-        )
+    if cavity(world.target_model) is None or len(p) == 0:
+        return False, "the target has no container to pour into", []
+    inside = _in_cavity(world.target_model, world.T_base_from_target, p, 0.0, 0.01)
+    inside &= ~_in_cavity(world.tool_model, world.tool_pose(), p, 0.002, 0.005)  # still in the tool
+    frac = float(inside.mean())
+    reason = f"{inside.sum()} of {len(p)} particles ({frac:.0%}) ended in the {world.target_model.name}"
+    return (
+        frac >= POUR_MIN_FRACTION,
+        reason,
+        [_metric("transferred_fraction", frac, "1"), _metric("transferred", inside.sum(), "count")],
+    )
+
+
+def _judge_scoop(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
+    p = world.particle_positions()
+    cav = cavity(world.target_model)
+    rim = (
+        world.target_model.keypoints["interaction"] if cav is None else se3.apply(cav[0], [0.0, 0.0, cav[3]])
+    )
+    rim_z = float(se3.apply(world.T_base_from_target, rim)[2])
+    on_tool = assets.surface_distance(world.tool_model, se3.apply(se3.inverse(world.tool_pose()), p)) < 0.012
+    held = on_tool & (p[:, 2] > rim_z + 0.01)
+    reason = f"the tool holds {held.sum()} particles above the container after lifting"
+    metrics = [_metric("held", held.sum(), "count"), _metric("held_fraction", held.mean(), "1")]
+    return int(held.sum()) >= SCOOP_MIN_PARTICLES, reason, metrics
+
+
+def _judge_brush(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
+    moved_m = np.hypot(*(world.particle_positions() - p0)[:, :2].T)
+    frac = float((moved_m > BRUSH_MOVED_M).mean())
+    ok = frac >= BRUSH_MIN_MOVED and tr.contact_s >= BRUSH_MIN_CONTACT_S and tr.from_above
+    reason = (
+        f"the bristles touched the surface for {tr.contact_s:.2f} s and moved {frac:.0%} of the crumbs"
+        f" more than {BRUSH_MOVED_M * 100:.0f} cm"
+    )
+    metrics = [
+        _metric("moved_fraction", frac, "1"),
+        _metric("median_displacement", float(np.median(moved_m)), "m"),
+        _metric("surface_contact", tr.contact_s, "s"),
+    ]
+    return ok, reason, metrics
+
+
+def _judge_cut(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
+    if tr.from_above:
+        reason = "the blade touched the target from above, edge down"
+    elif tr.contact_s == 0:
+        reason = "the blade never touched the target"
+    else:
+        reason = "the blade touched the target but not edge-down from above"
+    metrics = [
+        _metric("blade_contact", tr.contact_s, "s"),
+        _metric("tilt_at_contact", tr.first_tilt_deg, "deg"),
+    ]
+    return tr.from_above, reason, metrics
+
+
+def _judge_pound(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
     depth = world.nail_depth_m()
     speed = max(tr.impacts, default=0.0)
     ok = speed >= POUND_MIN_SPEED_MPS and depth >= POUND_MIN_DEPTH_M
-    reason = f"{len(tr.impacts)} strikes on the nail head with the head's face (fastest {speed:.2f} m/s) drove it {depth * 1000:.1f} mm"
+    reason = (
+        f"{len(tr.impacts)} strikes on the nail head with the head's face (fastest {speed:.2f} m/s)"
+        f" drove it {depth * 1000:.1f} mm"
+    )
     metrics = [
         _metric("strikes", len(tr.impacts), "count"),
         _metric("impact_speed", speed, "m/s"),
         _metric("nail_displacement", depth, "m"),
     ]
     return ok, reason, metrics
+
+
+JUDGES = {
+    "pour": _judge_pour,
+    "cut": _judge_cut,
+    "scoop": _judge_scoop,
+    "brush": _judge_brush,
+    "pound": _judge_pound,
+}
 
 
 def check(
@@ -216,6 +237,8 @@ def check(
 ) -> SuccessReport:
     """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded at
     ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``. Deterministic."""
+    if function not in JUDGES:
+        raise ConfigError(f"/gt/scene: unknown function {function!r}; known: {', '.join(JUDGES)}")
     config = config or PhysicsConfig()
     tool, target, T_tool0, T_target = scene_layout(scene)
     t_s, T_ee = ee_samples(ee_traj)
@@ -244,7 +267,7 @@ def check(
         _observe(world, function, tr, v_prev)  # the speed before this step: pre-impact
         p_func = se3.apply(world.tool_pose(), f)
         p_prev, v_prev = p_func, (p_func - p_prev) / dt
-    ok, reason, metrics = _judge(function, world, tr, p0)
+    ok, reason, metrics = JUDGES[function](world, tr, p0)
     report.success = ok
     report.reason = reason[0].upper() + reason[1:] + "."
     report.metrics.extend([*metrics, _metric("grasp_offset", offset_m, "m")])
