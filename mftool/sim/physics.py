@@ -1,12 +1,13 @@
 """The MuJoCo world of a physics check: table, target, held tool, and the function's particles or nail.
 
 The target stands still on the table (its geoms are fixed to the world), except a pound target's nail,
-which sits on a vertical slide joint with a stiff spring that yields plastically (``springyield``), so a
-strike drives it in and a miss leaves it. The tool is a free body of realistic mass with gravity
-compensation, welded to a mocap body that follows the end effector; contacts therefore see the tool's
-real velocity. Particles are small free spheres: in the tool for pour, in the container for scoop,
-crumbs (small boxes) on the plate for brush. Settings follow the measured ones (CG solver,
-implicitfast, pyramidal cone, contact time constant 2 dt).
+which sits on a vertical slide joint with a stiff spring that yields plastically (``World.step`` moves the
+spring's rest position down when its force passes NAIL_YIELD_N), so a strike drives it in and a miss
+leaves it. The tool is a free body of realistic mass with gravity compensation, welded to a mocap body
+that follows the end effector; contacts therefore see the tool's real velocity. Particles: beads in the
+tool for pour, a heap of small cubes in the container for scoop, small cubes (crumbs) on the plate for
+brush. Settings follow the measured ones (CG solver, implicitfast, pyramidal cone, contact time constant
+2 dt).
 """
 
 from __future__ import annotations
