@@ -97,7 +97,10 @@ def _observe(world: World, function: str, tr: _Trace, v_func: np.ndarray) -> Non
     """Record this step's contacts between the tool's and the target's interaction parts."""
     d = world.data
     n = d.ncon
-    if function in ("pour", "scoop") or n == 0:
+    if function in ("pour", "scoop"):
+        return
+    if n == 0:
+        tr.apart_s += world.model.opt.timestep
         return
     tool_part = world.geoms_of("tool", world.tool_model.interaction_part)
     tgt = world.geoms_of("target", world.target_model.interaction_part)
