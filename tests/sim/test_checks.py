@@ -69,9 +69,9 @@ def test_pound_reports_impact_speed_and_nail_displacement():
     scene = make_scene("pound")
     report = run("pound", oracle.oracle_plan(scene), scene)
     m = metrics(report)
-    assert (
-        m["impact_speed"] >= checks.POUND_MIN_SPEED_MPS and m["nail_displacement"] >= checks.POUND_MIN_DEPTH_M
-    )
+    assert m["impact_speed"] >= checks.POUND_MIN_SPEED_MPS
+    assert m["nail_displacement"] >= checks.POUND_MIN_DEPTH_M
+    assert m["strikes"] == 3  # the motion strikes three times; each contact onset counts once
     short = metrics(run("pound", oracle.perturb(oracle.oracle_plan(scene), "short"), scene))
     assert short["nail_displacement"] == pytest.approx(0.0, abs=1e-4)  # a miss leaves the nail where it is
 
