@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
-# The main job on the bundled sample logs: inspect each log and write a rerun recording of it to out/.
+# The main job on the bundled sample logs (sample_logs/, made by `mftool sim samples`):
+#   for each function, describe the human demo and the robot scene, plan the scene with the simulator's
+#   scripted expert (the positive control, from ground truth), check that plan in MuJoCo physics, and write
+#   rerun recordings of the demo and of the checked plan to out/.
+# As the extract / transfer / align / plan stages land, they replace the expert plan here.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
 mkdir -p out
-for log in sample_logs/*.mcap; do
-  name="$(basename "$log" .mcap)"
-  mftool info "$log"
-  mftool view "$log" -o "out/$name.rrd"
+for fn in pour cut scoop brush pound; do
+  echo "== $fn"
+  mftool info "sample_logs/${fn}_demo.mcap" | head -n 3
+  mftool sim oracle "sample_logs/${fn}_scene.mcap" -o "out/${fn}_plan.mcap"
+  mftool sim check "sample_logs/${fn}_scene.mcap" "out/${fn}_plan.mcap" -o "out/${fn}_checked.mcap"
+  mftool view "sample_logs/${fn}_demo.mcap" -o "out/${fn}_demo.rrd" > /dev/null
+  mftool view "out/${fn}_checked.mcap" -o "out/${fn}_checked.rrd" > /dev/null
 done
-echo "rerun recordings in out/; open one with: .venv/bin/rerun out/<name>.rrd"
+echo "rerun recordings in out/; open one with: .venv/bin/rerun out/pour_demo.rrd"
