@@ -6,11 +6,12 @@ import argparse
 import sys
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
-from mftool.ingest import FolderConfig, ImportSummary, MaskSpec, RosbagConfig, import_folder, import_rosbag
-from mftool.ingest.folder import TIMESTAMP_UNITS
+
+if TYPE_CHECKING:
+    from mftool.ingest import ImportSummary
 
 FOLDER_HELP = """\
 Import an RGB-D image folder: colour (jpg/png) in color/, rgb/ or image/ beside 16-bit depth pngs in depth/,
@@ -81,7 +82,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     folder.add_argument(
         "--timestamp-unit",
-        choices=TIMESTAMP_UNITS,
         default="auto",
         help="unit of the time stamps: s, ns, or auto (decimal point = s, integers = ns; default)",
     )
@@ -126,6 +126,8 @@ def _report(summary: ImportSummary, as_json: bool) -> int:
 
 
 def _run_folder(args: argparse.Namespace) -> int:
+    from mftool.ingest import FolderConfig, MaskSpec, import_folder  # imported here: keeps start-up fast
+
     config = FolderConfig(
         color_dir=args.color_dir,
         depth_dir=args.depth_dir,
@@ -141,6 +143,8 @@ def _run_folder(args: argparse.Namespace) -> int:
 
 
 def _run_rosbag(args: argparse.Namespace) -> int:
+    from mftool.ingest import MaskSpec, RosbagConfig, import_rosbag
+
     config = RosbagConfig(
         color=args.color,
         depth=args.depth,

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter
-from mftool.viz import ViewConfig, view_log
 
 VIEW_HELP = """\
 Draw every kind the log holds (images, depth, masks, hands, keypoints, function frames, poses,
@@ -40,16 +39,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--axis-length",
         type=float,
-        default=ViewConfig.axis_length_m,
         metavar="M",
-        help="length of drawn pose and function-frame axes, in metres (default: %(default)s)",
+        help="length of drawn pose and function-frame axes, in metres (default: ViewConfig.axis_length_m, 5 cm)",
     )
     add_json_flag(p)
     p.set_defaults(func=run_view)
 
 
 def run_view(args: argparse.Namespace) -> int:
-    config = ViewConfig(out_path=args.output, spawn=args.spawn, axis_length_m=args.axis_length)
+    from mftool.viz import ViewConfig, view_log  # imported here: rerun is slow to import
+
+    axis = {} if args.axis_length is None else {"axis_length_m": args.axis_length}
+    config = ViewConfig(out_path=args.output, spawn=args.spawn, **axis)
     result = view_log(args.log, config)
     if args.json:
         emit_json(result.to_json())
