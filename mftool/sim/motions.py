@@ -151,7 +151,7 @@ def _dam_deg(tool: ObjectModel) -> float:
     T, r_in, _, z1 = cav
     q = se3.apply(se3.inverse(T), tool.keypoints["function"])
     dam = max(0.0, r_in - np.hypot(q[0], q[1]))
-    return float(4.0 * np.degrees(np.arctan2(dam, z1 - cav[2])))
+    return float(4.0 * np.degrees(np.arctan2(dam, max(q[2] - z1, 1e-3))))
 
 
 def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float = 1.2) -> float:
@@ -189,6 +189,16 @@ class _Setting:
         return float(max(z_in, z_out) + margin_m)
 
 
+def _scoop_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray) -> float:
+    """The smallest forward tilt of ``R_hold`` (degrees, in 5-degree steps, at most 45) at which the tool,
+    p_func at ``p`` (3,), reaches within 8 mm of the cavity's floor: its handle clears the rim."""
+    for angle_deg in np.arange(0.0, 45.0, 5.0):
+        R = tilt(R_hold, np.deg2rad(angle_deg))
+        if st.inside_height(R, p, 0.003) - st.lowest(R) <= st.floor_z + 0.008:
+            return float(angle_deg)
+    return 45.0
+
+
 def _function_keys(
     function: str, s: _Script, R_hold: np.ndarray, st: _Setting, var: dict[str, float], speed: float
 ) -> None:
@@ -221,19 +231,23 @@ def _function_keys(
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
         s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
     elif function == "scoop":
-        # Like a shovel into a heap: the bowl as level as the handle allows while its lowest point runs
-        # within 12 mm of the container's floor (tipped forward when the handle would meet the rim), pushed
-        # through the heap, lifted straight out (particles rest on the bowl by friction), levelled above.
-        for angle_deg in (-10.0, -5.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0):
-            R_dig = tilt(R_hold, np.deg2rad(angle_deg))
-            start, end = p_goal - h * 0.01, p_goal + h * 0.035
-            start[2] = end[2] = max(st.inside_height(R_dig, p, 0.003) for p in (start, end))
-            if start[2] - st.lowest(R_dig) <= p_goal[2] - 0.012:
-                break
-        s.to(R_dig, start + UP * 0.08, 1.0 * speed, "transport")
-        s.to(R_dig, start, 0.7 * speed, "function", "t_f")
-        s.to(R_dig, end, 1.2 * speed, "function")
-        s.to(R_dig, end + UP * max(0.03, st.rim_z - end[2] + 0.03), 1.2 * speed, "function")
+        # Down from above into the heap over its centre, the bowl as level as the handle allows (tipped
+        # forward only as far as the handle needs to clear the rim), its lowest point 3 mm above the floor;
+        # 3 cm forward through the heap (the tilt following the clearance); lifted straight out (what lies
+        # in the bowl stays there), levelled above the container.
+        back, front = p_goal - h * 0.015, p_goal + h * 0.015
+        a_in, a_out = _scoop_angle(st, R_hold, back), _scoop_angle(st, R_hold, front)
+        keys = []
+        for u in np.linspace(0.0, 1.0, 4):
+            R_dig = tilt(R_hold, np.deg2rad(a_in + u * (a_out - a_in)))
+            p = back + u * (front - back)
+            p[2] = st.inside_height(R_dig, p, 0.003)
+            keys.append((R_dig, p))
+        s.to(keys[0][0], keys[0][1] + UP * 0.08, 1.0 * speed, "transport")
+        s.to(*keys[0], 0.7 * speed, "function", "t_f")
+        for R_dig, p in keys[1:]:
+            s.to(R_dig, p, 0.4 * speed, "function")
+        s.to(s.R, s.p + UP * max(0.03, st.rim_z - s.p[2] + 0.03), 1.2 * speed, "function")
         s.to(tilt(R_hold, np.deg2rad(-5.0)), s.p + UP * 0.04, 0.8 * speed, "function")
         s.hold(0.5 * speed, "retreat")
     elif function == "brush":

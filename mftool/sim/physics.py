@@ -25,12 +25,14 @@ from mftool.sim.assets import Geom, ObjectModel, build, physics_geoms
 from mftool.sim.motions import cavity
 
 #: Particle setup per function: (count, radius m, mass kg).
-PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (260, 0.004, 0.0006), "brush": (30, 0.003, 0.0003)}
+PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (200, 0.0035, 0.0004), "brush": (30, 0.003, 0.0003)}
 #: Particle geometry and contact: pour particles are beads; scoop particles small cubes that heap like
 #: diced food; brush crumbs flat boxes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
-CONTACT = {"scoop": 'friction="1 0.005 0.0001" solref="0.01 1"'}
-SCOOP_HEAP_RADIUS_M = 0.06
+CONTACT = {"scoop": 'friction="1 0.005 0.0001"'}
+#: The scoop heap: a mound on the middle of the container's floor, this wide and this tall (m).
+SCOOP_HEAP_RADIUS_M = 0.025
+SCOOP_HEAP_HEIGHT_M = 0.042
 BRUSH_CRUMBS_RADIUS_M = 0.024
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'
@@ -200,9 +202,11 @@ def particle_start(
     if cav is None:
         return owner.role, np.zeros((0, 3)), r, m
     heap = None
-    if function == "scoop":  # a heap up to just above the interaction point (the motion scoops there)
-        height = target.keypoints["interaction"][2] - se3.apply(cav[0], [0.0, 0.0, cav[2]])[2] + 0.012
-        heap = (target.keypoints["interaction"], min(cav[1] - 0.005, SCOOP_HEAP_RADIUS_M), height)
+    if function == "scoop":  # a mound under the interaction point (the motion scoops there), clear of the
+        # wall: layers up to SCOOP_HEAP_HEIGHT_M, narrowing by a third to the top (a cone 3x as tall)
+        radius = min(cav[1] - 0.005, SCOOP_HEAP_RADIUS_M)
+        heap = (target.keypoints["interaction"], radius, 3.0 * SCOOP_HEAP_HEIGHT_M)
+        cav = (cav[0], cav[1], cav[2], cav[2] + SCOOP_HEAP_HEIGHT_M)
     return owner.role, _fill(cav, n, r, rng, heap), r, m
 
 

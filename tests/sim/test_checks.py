@@ -25,18 +25,12 @@ SHIFT_IN_WIDE_BOWL = pytest.mark.xfail(
     strict=True,
     reason="the bowl's inner radius (7-8 cm) exceeds the 5 cm shift: the stream still lands inside",
 )
-SHIFT_IN_WIDE_TUB = pytest.mark.xfail(
-    strict=True,
-    reason="the tub's inner radius (8-9 cm) exceeds the 5 cm shift: the ladle still reaches the heap",
-)
 
 
 def _marks(function: str, kind: str) -> list:
     marks = [pytest.mark.slow] if function == "scoop" else []
     if (function, kind) == ("pour", "shift"):
         marks.append(SHIFT_IN_WIDE_BOWL)
-    if (function, kind) == ("scoop", "shift"):
-        marks.append(SHIFT_IN_WIDE_TUB)
     return marks
 
 
