@@ -21,16 +21,8 @@ def metrics(report) -> dict[str, float]:
     return {m.name: m.value for m in report.metrics}
 
 
-SHIFT_IN_WIDE_BOWL = pytest.mark.xfail(
-    strict=True,
-    reason="the bowl's inner radius (7-8 cm) exceeds the 5 cm shift: the stream still lands inside",
-)
-
-
 def _marks(function: str, kind: str) -> list:
     marks = [pytest.mark.slow] if function == "scoop" else []
-    if (function, kind) == ("pour", "shift"):
-        marks.append(SHIFT_IN_WIDE_BOWL)
     return marks
 
 

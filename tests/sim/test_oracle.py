@@ -13,6 +13,7 @@ from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.sim import assets, oracle
+from mftool.sim.motions import cavity
 
 
 def write_scene_log(path, function: str):
@@ -54,6 +55,18 @@ def test_perturbations_change_the_plan_after_the_grasp_only(kind):
             - plan.T_base_from_ee[plan.keyframes["t_f"], :3, 3]
         )
         assert np.linalg.norm(d) == pytest.approx(oracle.SHIFT_M) and abs(d[2]) < 1e-12
+
+
+def test_pour_shift_is_sideways_across_the_stream_and_off_the_bowl():
+    scene = make_scene("pour")
+    plan = oracle.oracle_plan(scene)
+    t_f = plan.keyframes["t_f"]
+    d = oracle.perturb(plan, "shift").T_base_from_ee[t_f, :3, 3] - plan.T_base_from_ee[t_f, :3, 3]
+    R_tool = plan.T_base_from_ee[t_f, :3, :3] @ plan.T_tool_from_ee[:3, :3].T
+    pour = np.array([R_tool[0, 0], R_tool[1, 0], 0.0])  # the lip leads along the tool's +x
+    assert abs(d @ pour) < 1e-9 * np.linalg.norm(pour) and abs(d[2]) < 1e-12
+    _, r_in, _, _ = cavity(assets.build("bowl", scene.objects[1].shape_seed))
+    assert oracle.SHIFT_M > 0.9 * r_in  # the stream lands on or beyond the rim, not inside
 
 
 def test_unknown_perturbation_is_refused():
