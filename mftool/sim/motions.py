@@ -143,15 +143,16 @@ def _edge_samples(mesh: RenderMesh, step_m: float = 0.005) -> np.ndarray:
 
 
 def _dam_deg(tool: ObjectModel) -> float:
-    """Extra pouring tilt (degrees) for a tool whose opening is narrower than its cavity: four times the angle
-    of the shoulder between the cavity's wall and p_func (0 for a mug's rim, about 15 for a bottle)."""
+    """Extra pouring tilt (degrees) for a tool whose opening is narrower than its cavity: three times the angle
+    of the shoulder, from the top of the cavity's wall in to p_func (0 for a mug's rim or a spout beyond the
+    wall, 30-45 for a bottle's neck), so that the shoulder slopes down to the mouth."""
     cav = cavity(tool)
     if cav is None:
         return 0.0
     T, r_in, _, z1 = cav
     q = se3.apply(se3.inverse(T), tool.keypoints["function"])
     dam = max(0.0, r_in - np.hypot(q[0], q[1]))
-    return float(4.0 * np.degrees(np.arctan2(dam, max(q[2] - z1, 1e-3))))
+    return float(3.0 * np.degrees(np.arctan2(dam, max(q[2] - z1, 1e-3))))
 
 
 def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float = 1.2) -> float:
@@ -207,10 +208,10 @@ def _function_keys(
     if function == "pour":
         # Lip over the bowl, high enough that the upright tool clears the rim; tilt about the side axis
         # (105 degrees for a wide mouth, more for a narrow one: a bottle's shoulder dams the flow) while the
-        # lip comes down to 6 cm above the rim, as far as the tilted tool clears it; hold while it empties,
-        # tilt back.
+        # lip comes down to 3 cm above the rim (a short drop: few particles bounce out of the bowl), as far
+        # as the tilted tool clears it; hold while it empties, tilt back.
         R_pour = tilt(R_hold, np.deg2rad((105.0 + st.tool_dam_deg) * var["angle"]))
-        p_pour = p_goal + UP * 0.06 * var["height"]
+        p_pour = p_goal + UP * 0.03 * var["height"]
         p_up = p_pour.copy()
         p_up[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_hold))
         p_pour[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_pour))

@@ -7,7 +7,15 @@ from sim_scenes import PAIRS
 from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim import assets
-from mftool.sim.motions import FUNCTIONS, PHASES, function_motion, holding_rotation, min_jerk, tilt
+from mftool.sim.motions import (
+    FUNCTIONS,
+    PHASES,
+    cavity,
+    function_motion,
+    holding_rotation,
+    min_jerk,
+    tilt,
+)
 
 
 def _motion(function: str, *, human: bool, seed: int = 0, fps: float = 30.0):
@@ -61,7 +69,22 @@ def test_pour_tilts_about_the_lip_over_the_bowl():
     assert np.degrees(np.arccos(T[2, 2])) > 90  # the mouth faces down
     lip = se3.apply(T, tool.keypoints["function"])
     centre = se3.apply(T_target, target.keypoints["interaction"])
-    assert np.hypot(*(lip - centre)[:2]) < 0.01 and 0.03 < lip[2] - centre[2] < 0.1
+    assert np.hypot(*(lip - centre)[:2]) < 0.01 and 0.02 < lip[2] - centre[2] < 0.1
+
+
+def test_bottle_tilts_until_its_shoulder_slopes_down_to_the_mouth():
+    tool, target = assets.build("bottle", 0), assets.build("bowl", 0)
+    T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
+    m = function_motion(
+        "pour", tool, target, tool.T_rest, T_target, rng=np.random.default_rng(0), fps=30.0, human=False
+    )
+    T = m.T_world_from_tool[m.keyframes["t_f"]]
+    T_cav, r_in, _, z1 = cavity(tool)
+    corner = se3.apply(T @ T_cav, [r_in, 0.0, z1])  # where the body's wall meets the shoulder, lip side
+    neck = tool.part(tool.interaction_part)  # a ring: the shoulder ends at its inner bottom edge
+    r_neck, wall, half = neck.size
+    mouth = se3.apply(T @ neck.T_obj_from_part, [r_neck - wall, 0.0, -half])
+    assert mouth[2] < corner[2] - 0.004  # beads in that corner roll out over the shoulder, none stay dammed
 
 
 def test_pound_strikes_the_nail_head_fast():
