@@ -26,13 +26,14 @@ from mftool.sim.motions import cavity
 
 #: Particle setup per function: (count, radius m, mass kg).
 PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (200, 0.0035, 0.0004), "brush": (30, 0.003, 0.0003)}
-#: Particle geometry and contact: pour particles are beads; scoop particles small cubes that heap like
-#: diced food; brush crumbs flat boxes that slide rather than roll.
+#: Particle geometry and contact: pour particles are beads; scoop particles 7 mm cubes that heap like
+#: diced food (friction 0.5: a bowl pushed into the mound sinks in rather than jamming); brush crumbs
+#: flat boxes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
-CONTACT = {"scoop": 'friction="1 0.005 0.0001"'}
+CONTACT = {"scoop": 'friction="0.5 0.005 0.0001"'}
 #: The scoop heap: a mound on the middle of the container's floor, this wide and this tall (m).
-SCOOP_HEAP_RADIUS_M = 0.025
-SCOOP_HEAP_HEIGHT_M = 0.042
+SCOOP_HEAP_RADIUS_M = 0.04
+SCOOP_HEAP_HEIGHT_M = 0.038
 BRUSH_CRUMBS_RADIUS_M = 0.024
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'

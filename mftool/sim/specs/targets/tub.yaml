@@ -1,6 +1,8 @@
-# A shallow round dish of diced food (beans, cubes) to scoop from: 2.6-3.2 cm deep inside, like a serving
-# dish or a deep plate, so a spoon reaches its floor with the handle clearing the rim. The heap sits on
-# the middle of the floor (mftool.sim.physics.SCOOP_HEAP_RADIUS_M), leaving a bare ring around it.
+# A shallow round dish of diced food (small cubes) to scoop from: 3.4-3.8 cm deep inside and 13-14 cm
+# across, like a small serving dish, so a spoon reaches its floor with the handle clearing the rim once it
+# tips forward a little. The food lies in a mound on the middle of the floor
+# (mftool.sim.physics.SCOOP_HEAP_*), leaving a bare ring around it, and a tool shifted 5 cm sideways
+# meets the rim.
 name: tub
 role: target
 function: scoop
@@ -8,8 +10,8 @@ level: target
 category: tub
 mass_kg: 0.4
 params:
-  r: [0.070, 0.076]
-  h: [0.030, 0.036]
+  r: [0.068, 0.072]
+  h: [0.038, 0.042]
   wall: 0.004
 parts:
   - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.35, 0.6, 0.75]}
