@@ -111,3 +111,22 @@ def test_unknown_function_is_refused():
         function_motion(
             "stir", tool, target, np.eye(4), np.eye(4), rng=np.random.default_rng(0), fps=30, human=False
         )
+
+
+SCOOP_TOOLS = [e.name for e in assets.catalog() if e.role == "tool" and e.function == "scoop"]
+
+
+@pytest.mark.parametrize("name", SCOOP_TOOLS)
+def test_scoop_reaches_the_dish_floor_with_the_handle_over_the_rim(name):
+    tool, target = assets.build(name, 0), assets.build("tub", 0)
+    T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
+    T_tool0 = se3.make(np.eye(3), np.array([0.45, -0.15, 0.0])) @ tool.T_rest
+    m = function_motion(
+        "scoop", tool, target, T_tool0, T_target, rng=np.random.default_rng(0), fps=30.0, human=False
+    )
+    T_cav, r_in, z0, z1 = cavity(target)
+    T = m.T_world_from_tool[m.keyframes["t_f"]]
+    q = se3.apply(se3.inverse(T_target @ T_cav) @ T, assets.render_mesh(tool).vertices)
+    assert z0 < q[:, 2].min() < z0 + 0.008  # the bowl's lowest point just above the floor
+    outside = np.hypot(q[:, 0], q[:, 1]) > r_in
+    assert outside.any() and q[outside, 2].min() > z1  # the handle crosses the rim above it
