@@ -12,7 +12,7 @@ ground truth is written in the camera frame.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from tqdm import tqdm
@@ -25,7 +25,6 @@ from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, camera, hand, recording
 from mftool.sim.motions import function_motion, min_jerk
-from mftool.sim.noise import DepthNoise
 from mftool.sim.render import Table, render
 
 #: Shoulders and hips of the seated demonstrator in the table frame (m).
@@ -43,27 +42,18 @@ KEYPOINT_JITTER_STD_M = 0.004
 
 
 @dataclass(frozen=True)
-class DemoConfig:
-    """Everything that determines a demo log (recorded in its provenance and /gt/scene settings)."""
+class DemoConfig(recording.RecordingConfig):
+    """Everything that determines a demo log: the shared recording options plus timing and hands."""
 
-    function: str
-    tool: str
-    target: str
     seed: int = 0
-    shape_seed: int = 0
     fps: float = 15.0
-    width: int = 640
-    height: int = 360
-    clean_depth: bool = False
     hand_keypoints: bool = True
     second_hand: bool = False
-    jpeg_quality: int = 90
-    depth_noise: DepthNoise = field(default_factory=DepthNoise)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not 0.5 <= self.fps <= 120:
             raise InputError(f"--fps {self.fps}: expected 0.5 to 120 frames per second")
-        recording.check_image_options(self.width, self.height, self.jpeg_quality)
 
 
 @dataclass(frozen=True)

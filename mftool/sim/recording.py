@@ -8,6 +8,7 @@ mask eroded or dilated by 1-2 pixels, seeded); the task text goes on /task; grou
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -34,6 +35,24 @@ _PHRASES = {
     "brush": "brush the crumbs off the {target}",
     "pound": "pound the nail into the {target}",
 }
+
+
+@dataclass(frozen=True)
+class RecordingConfig:
+    """What every simulated recording is determined by (recorded in its provenance and /gt/scene settings)."""
+
+    function: str
+    tool: str
+    target: str
+    shape_seed: int = 0
+    width: int = 640
+    height: int = 360
+    clean_depth: bool = False
+    jpeg_quality: int = 90
+    depth_noise: noise.DepthNoise = field(default_factory=noise.DepthNoise)
+
+    def __post_init__(self) -> None:
+        check_image_options(self.width, self.height, self.jpeg_quality)
 
 
 def check_pair(function: str, tool: ObjectModel, target: ObjectModel) -> None:
@@ -154,8 +173,8 @@ def write_ground_truth_frame(
     writer.write("/gt/keypoints", kp, t_ns)
     pi = function_frame(p_func, p_grasp, p_center)
     ff = FunctionFrame(timestamp=stamp, frame_id=frame_id, frame_index=index)
-    for field, value in (("origin", pi.origin), ("v", pi.v), ("u", pi.u), ("n", pi.n)):
-        getattr(ff, field).CopyFrom(convert.vec3(value))
+    for name, value in (("origin", pi.origin), ("v", pi.v), ("u", pi.u), ("n", pi.n)):
+        getattr(ff, name).CopyFrom(convert.vec3(value))
     writer.write("/gt/function_frames", ff, t_ns)
 
 

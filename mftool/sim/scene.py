@@ -10,7 +10,7 @@ and written to /camera/extrinsics; ground truth (/gt/...) is in the base frame.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, camera, recording
-from mftool.sim.noise import DepthNoise
 from mftool.sim.render import Table, render
 
 WORKSPACE_X_M = (0.35, 0.70)
@@ -31,22 +30,10 @@ MAX_TRIES = 500
 
 
 @dataclass(frozen=True)
-class SceneConfig:
-    """Everything that determines a scene log (recorded in its provenance and /gt/scene settings)."""
+class SceneConfig(recording.RecordingConfig):
+    """Everything that determines a scene log: the shared recording options plus the layout seed."""
 
-    function: str
-    tool: str
-    target: str
     layout_seed: int = 0
-    shape_seed: int = 0
-    width: int = 640
-    height: int = 360
-    clean_depth: bool = False
-    jpeg_quality: int = 90
-    depth_noise: DepthNoise = field(default_factory=DepthNoise)
-
-    def __post_init__(self) -> None:
-        recording.check_image_options(self.width, self.height, self.jpeg_quality)
 
 
 def footprint(model: assets.ObjectModel) -> tuple[np.ndarray, float]:
