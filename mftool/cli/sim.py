@@ -103,6 +103,23 @@ def _add_camera_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, help="output MCAP log (.mcap)")
 
 
+def _recording_options(args: argparse.Namespace) -> dict:
+    """The RecordingConfig fields that `sim demo` and `sim scene` share, from their common options."""
+    from mftool.sim import camera, recording
+
+    w, h = camera.parse_size(args.size)
+    return {
+        "function": args.function,
+        "tool": args.tool,
+        "target": recording.resolve_target(args.tool, args.target),
+        "shape_seed": args.shape_seed,
+        "width": w,
+        "height": h,
+        "clean_depth": args.clean_depth,
+        "jpeg_quality": args.jpeg_quality,
+    }
+
+
 def register_demo(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo",
@@ -130,22 +147,14 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
 def _run_demo(args: argparse.Namespace) -> int:
     import sys
 
-    from mftool.sim import camera, demo, recording
+    from mftool.sim import demo
 
-    w, h = camera.parse_size(args.size)
     config = demo.DemoConfig(
-        function=args.function,
-        tool=args.tool,
-        target=recording.resolve_target(args.tool, args.target),
+        **_recording_options(args),
         seed=args.seed,
-        shape_seed=args.shape_seed,
         fps=args.fps,
-        width=w,
-        height=h,
-        clean_depth=args.clean_depth,
         hand_keypoints=not args.no_hand_keypoints,
         second_hand=args.second_hand,
-        jpeg_quality=args.jpeg_quality,
     )
     demo.write_demo(args.output, config, progress=sys.stderr.isatty())
     print(f"wrote {args.output}")
@@ -173,20 +182,9 @@ def register_scene(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_scene(args: argparse.Namespace) -> int:
-    from mftool.sim import camera, recording, scene
+    from mftool.sim import scene
 
-    w, h = camera.parse_size(args.size)
-    config = scene.SceneConfig(
-        function=args.function,
-        tool=args.tool,
-        target=recording.resolve_target(args.tool, args.target),
-        layout_seed=args.layout_seed,
-        shape_seed=args.shape_seed,
-        width=w,
-        height=h,
-        clean_depth=args.clean_depth,
-        jpeg_quality=args.jpeg_quality,
-    )
+    config = scene.SceneConfig(**_recording_options(args), layout_seed=args.layout_seed)
     scene.write_scene(args.output, config)
     print(f"wrote {args.output}")
     return 0
