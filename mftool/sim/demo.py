@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import asdict, dataclass
 
+import mujoco
 import numpy as np
 from tqdm import tqdm
 
@@ -23,7 +24,7 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, camera, hand, recording
+from mftool.sim import assets, camera, checks, hand, physics, recording, shapes
 from mftool.sim.motions import function_motion, min_jerk
 from mftool.sim.render import Table, render
 
@@ -39,21 +40,34 @@ WITHDRAW_S = 0.9
 #: Estimator-like noise on /hand/keypoints: a per-frame offset and per-joint jitter (std, m).
 KEYPOINT_OFFSET_STD_M = 0.003
 KEYPOINT_JITTER_STD_M = 0.004
+#: Particles (pour, scoop, brush) are moved by MuJoCo at this time step, after settling this long with the
+#: tool at rest. Colours: pour beads are roasted coffee beans (dark brown against the light bowl), scoop
+#: beans brown, brush crumbs the beige of bread; each particle's shade varies a little.
+PARTICLE_DT_S = 0.004
+PARTICLE_SETTLE_S = 0.5
+#: Particles slower than this (MuJoCo's sleep_tolerance) fall asleep until something touches them: a resting
+#: heap then costs nothing (scoop demo physics 14 s -> 6.5 s; at the default 1e-3 the heap never sleeps).
+PARTICLE_SLEEP_TOLERANCE = 0.01
+PARTICLE_RGB = {"pour": (74, 46, 28), "scoop": (132, 80, 44), "brush": (222, 196, 150)}
 
 
 @dataclass(frozen=True)
 class DemoConfig(recording.RecordingConfig):
-    """Everything that determines a demo log: the shared recording options plus timing and hands."""
+    """Everything that determines a demo log: the shared recording options plus timing and hands;
+    ``particles`` overrides the function's particle count (None: ``physics.PARTICLES``)."""
 
     seed: int = 0
     fps: float = 15.0
     hand_keypoints: bool = True
     second_hand: bool = False
+    particles: int | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not 0.5 <= self.fps <= 120:
             raise InputError(f"--fps {self.fps}: expected 0.5 to 120 frames per second")
+        if self.particles is not None and self.particles < 0:
+            raise InputError(f"particles {self.particles}: expected a count >= 0")
 
 
 @dataclass(frozen=True)
@@ -127,6 +141,70 @@ def _hand_track(
     )
     poses[r + n_open + 1 :] = tail[: n_frames - r - n_open - 1]
     return _HandTrack(poses, closure)
+
+
+@dataclass(frozen=True)
+class _ParticleTrack:
+    """Particles seen in every frame: centres (N, P, 3) and rotations (N, P, 3, 3) in the world, one
+    template mesh in the particle frame, and each particle's colour (P, 3) uint8."""
+
+    positions: np.ndarray
+    rotations: np.ndarray
+    template: shapes.Mesh
+    rgb: np.ndarray
+
+    def mesh(self, i: int) -> assets.RenderMesh:
+        """All particles of frame ``i`` as one mesh in world coordinates (identity pose)."""
+        v, f = self.template
+        verts = np.einsum("pij,vj->pvi", self.rotations[i], v) + self.positions[i][:, None]
+        faces = f[None] + len(v) * np.arange(len(verts))[:, None, None]
+        face_rgb = np.repeat(self.rgb, len(f), axis=0)
+        return assets.RenderMesh(
+            verts.reshape(-1, 3), faces.reshape(-1, 3), face_rgb, np.zeros(len(face_rgb), dtype=np.int32)
+        )
+
+
+def _particle_track(
+    function: str,
+    tool: assets.ObjectModel,
+    target: assets.ObjectModel,
+    T_tool: np.ndarray,
+    T_target: np.ndarray,
+    fps: float,
+    count: int | None,
+) -> _ParticleTrack | None:
+    """The function's particles (``count`` of them, None: its default) moved by MuJoCo as the tool follows
+    its poses ``T_tool`` (N, 4, 4), one per frame at ``fps`` (the tool is its own end effector); None for
+    functions without particles."""
+    if function not in physics.PARTICLES:
+        return None
+    config = physics.PhysicsConfig(dt_s=PARTICLE_DT_S, particles=count)
+    world = physics.build_world(function, tool, target, T_tool[0], T_target, T_tool[0], config)
+    world.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+    world.model.opt.sleep_tolerance = PARTICLE_SLEEP_TOLERANCE
+    t_frames = np.arange(len(T_tool)) / fps
+    n_settle = round(PARTICLE_SETTLE_S / PARTICLE_DT_S)
+    k_frames = n_settle + np.round(t_frames / PARTICLE_DT_S).astype(int)
+    pos, quat = checks.ee_path(t_frames, T_tool, (np.arange(1, k_frames[-1] + 1) - n_settle) * PARTICLE_DT_S)
+    bodies, d = world.particle_bodies, world.data
+    if len(bodies) == 0:  # a user tool or target without a cavity to hold them
+        return None
+    positions = np.empty((len(T_tool), len(bodies), 3))
+    rotations = np.empty((len(T_tool), len(bodies), 3, 3))
+    k = 0
+    for i, k_i in enumerate(k_frames):
+        while k < k_i:
+            d.mocap_pos[world.mocap], d.mocap_quat[world.mocap] = pos[k], quat[k]
+            world.step()
+            k += 1
+        positions[i], rotations[i] = d.xpos[bodies], d.xmat[bodies].reshape(-1, 3, 3)
+    g = world.particle_geoms[0]
+    size = world.model.geom_size[g]
+    boxes = world.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+    template = shapes.box_mesh(*size) if boxes else shapes.sphere_mesh(size[0])
+    shade = 0.85 + 0.3 * ((np.arange(len(bodies)) * 0.618034) % 1.0)
+    rgb = np.clip(np.outer(shade, PARTICLE_RGB[function]), 0, 255).astype(np.uint8)
+    return _ParticleTrack(positions, rotations, template, rgb)
 
 
 def _release_index(T_tool: np.ndarray, t_f: int) -> int:
@@ -216,9 +294,12 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
     torso = hand.torso_mesh(se3.make(np.eye(3), TORSO_M))
+    particles = _particle_track(config.function, tool, target, T_tool, T_target, config.fps, config.particles)
     # The table's pose is ground truth: it goes on /gt/scene only, not into the provenance stages can read.
     provenance = Provenance(stage="sim demo", params=_settings(config))
     settings = {**_settings(config), "T_camera_from_table": np.round(T_cam_from_world, 12).tolist()}
+    if particles is not None:
+        settings["particles"] = particles.positions.shape[1]
 
     with LogWriter(path, provenance=provenance) as writer:
         writer.write("/task", recording.task_message(config.function, tool, target), 0)
@@ -250,6 +331,8 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
             ]
             meshes = [(tool_mesh, T_tool[i]), (target_mesh, T_target), (torso, np.eye(4))]
             meshes += [(p.mesh, np.eye(4)) for p in posed]
+            if particles is not None:  # after the tool (0) and target (1) that /masks are cut from
+                meshes.append((particles.mesh(i), np.eye(4)))
             frame = render(meshes, K, T_world_from_cam, config.width, config.height, table=Table())
             recording.write_rgbd(
                 writer,

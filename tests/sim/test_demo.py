@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import filecmp
+import json
 
+import cv2
 import numpy as np
 import pytest
 
@@ -22,7 +24,9 @@ STAGE_FACING = {"/camera/color", "/camera/depth", "/camera/calibration", "/task"
 @pytest.fixture(scope="module")
 def demo_log(tmp_path_factory):
     path = tmp_path_factory.mktemp("demo") / "pour.mcap"
-    write_demo(path, DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, **SMALL))
+    write_demo(
+        path, DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, particles=10, **SMALL)
+    )
     return path
 
 
@@ -89,7 +93,8 @@ def test_ground_truth_keypoints_follow_the_tool_pose(demo_log):
 
 def test_back_projected_function_point_is_within_3_mm(tmp_path):
     path = tmp_path / "fine.mcap"
-    write_demo(path, DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, fps=1.0))
+    cfg = DemoConfig(function="pour", tool="mug", target="bowl", clean_depth=True, fps=1.0, particles=0)
+    write_demo(path, cfg)
     with LogReader(path) as r:
         K = convert.intrinsics(r.read("/camera/calibration")[0].proto)
         depth = convert.depth_m(r.read("/camera/depth")[0].proto)
@@ -138,8 +143,28 @@ def test_hand_keypoints_are_noisy_joints_near_the_grasp(demo_log):
     assert np.linalg.norm(joints[[8, 12, 16]] - p_grasp, axis=1).min() < 0.06
 
 
+def test_brush_demo_shows_crumbs_on_the_plate_that_the_brush_moves(tmp_path):
+    w, h = 320, 180  # crumbs are 6 mm: about 1.3 px here
+    path = tmp_path / "brush.mcap"
+    write_demo(path, DemoConfig(function="brush", tool="brush", target="plate", fps=2.0, width=w, height=h))
+    with LogReader(path) as r:
+        rgb = [convert.decode_image(m.proto).astype(int) for m in r.iter_messages("/camera/color")]
+        T_target = convert.from_pose(r.read("/gt/target_pose")[0].proto.pose)
+        settings = json.loads(r.read("/gt/scene")[0].proto.settings_json)
+    plate = render(
+        [(assets.render_mesh(assets.build("plate")), T_target)], camera.intrinsics(w, h), np.eye(4), w, h
+    )
+    inner = cv2.erode((plate.instance == 0).astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)
+    # The plate is neutral white; the beige crumbs are the only warm pixels on it.
+    first, last = ((im[..., 0] - im[..., 2] > 20) & inner for im in (rgb[0], rgb[-1]))
+    assert first.sum() > 30
+    assert (first & last).sum() < 0.5 * first.sum()  # swept away from where they lay
+    assert settings["particles"] == 30
+
+
 def test_demo_is_byte_identical_and_seeded(tmp_path):
-    cfg = DemoConfig(function="cut", tool="knife", target="cutting_board", fps=3.0, width=96, height=54)
+    # brush: the crumbs moved by MuJoCo are part of the log and must repeat too
+    cfg = DemoConfig(function="brush", tool="brush", target="plate", fps=3.0, width=96, height=54)
     write_demo(tmp_path / "a.mcap", cfg)
     write_demo(tmp_path / "b.mcap", cfg)
     assert filecmp.cmp(tmp_path / "a.mcap", tmp_path / "b.mcap", shallow=False)
