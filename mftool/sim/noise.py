@@ -8,11 +8,21 @@ Depth becomes 16UC1 millimetres (0 = invalid) with:
   (``edge_dropout``) or fly to a depth between the two sides (``flying_fraction``);
 - clustered dropout on surfaces darker than ``dark_albedo`` (up to ``dark_dropout`` for albedo 0), at grazing
   incidence, and rare random holes (``dropout``);
-- invalid pixels outside ``[min_range_m, max_range_m]`` and wherever nothing was hit (the room).
+- invalid pixels outside ``[min_range_m, max_range_m]`` and wherever nothing was hit (the room);
+- invalid pixels outside the depth camera's field of view once depth is registered to the colour image
+  (``fov_deg``; None: unlimited). The default is the Azure Kinect NFOV mode (k4arecorder's default), 75 x 65
+  degrees with its optical axis tilted ``fov_tilt_deg`` = 6 degrees down from the colour camera's (the
+  hardware specification), in the 1280x720 colour frame of about 93 x 61 degrees: the depth covers the
+  middle 73 % of the width and leaves a band about 5 degrees tall at the top, 34 % of the pixels in all (a
+  rectangle: the hexagonal corners of the real NFOV and the 3 cm baseline are left out). The range limits
+  stay WFOV's 0.25 m minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m
+  away).
 
-On the demo renders this leaves about 35 % of the pixels invalid and on the scene renders about 45 %, nearly
-all of them in the background (the room, the demonstrator's dark shirt); inside a light tool's mask 3-6 %
-(mostly its edge band), on a dark knife handle more. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
+Without the field of view, about 35 % of the demo pixels and 45 % of the scene pixels were invalid; with it,
+demos measure 47-48 % (45-49 % per frame) and scenes 48 % (5 functions, 640x360), nearly all in the background (the room, the
+image borders, the demonstrator's dark shirt), as on a real recording (40-50 %); inside a light tool's mask
+3-6 % (mostly its edge band), on a dark knife handle more, and the layouts keep tool and target inside the
+field of view. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
 ``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
 """
 
@@ -22,6 +32,8 @@ from dataclasses import asdict, dataclass
 
 import cv2
 import numpy as np
+
+from mftool.sim import camera
 
 
 @dataclass(frozen=True)
@@ -41,6 +53,8 @@ class DepthNoise:
     dropout: float = 0.003
     min_range_m: float = 0.25
     max_range_m: float = 2.2
+    fov_deg: tuple[float, float] | None = (75.0, 65.0)
+    fov_tilt_deg: float = 6.0
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -62,18 +76,39 @@ def _edge_band(depth_m: np.ndarray, jump_m: float, band_px: int) -> np.ndarray:
     return cv2.dilate(jump.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
 
 
+def in_depth_fov(
+    K: np.ndarray, shape: tuple[int, int], fov_deg: tuple[float, float], tilt_deg: float
+) -> np.ndarray:
+    """Pixels (H, W) bool of a colour image with intrinsics ``K`` (3, 3) whose rays a depth camera at the same
+    centre sees: field of view ``fov_deg`` (horizontal, vertical) degrees, optical axis tilted ``tilt_deg``
+    down (toward +v) from the colour camera's."""
+    h, w = shape
+    x = (np.arange(w) - K[0, 2]) / K[0, 0]
+    y = (np.arange(h) - K[1, 2]) / K[1, 1]
+    c, s = np.cos(np.radians(tilt_deg)), np.sin(np.radians(tilt_deg))
+    den = y * s + c  # each row's ray z in the depth camera (rays with colour z = 1)
+    tan_x, tan_y = np.tan(np.radians(np.asarray(fov_deg) / 2.0))
+    inside_y = np.abs((y * c - s) / den) <= tan_y
+    return (np.abs(x[None, :] / den[:, None]) <= tan_x) & inside_y[:, None]
+
+
 def noisy_depth(
     depth_m: np.ndarray,
     albedo: np.ndarray,
     cos_incidence: np.ndarray,
     rng: np.random.Generator,
     model: DepthNoise = DepthNoise(),
+    K: np.ndarray | None = None,
 ) -> np.ndarray:
     """A sensor-like depth image (H, W) uint16 in millimetres (0 = invalid) from clean z-depth ``depth_m``
-    (H, W) metres (0 = no hit), surface ``albedo`` (H, W) in [0, 1] and ``cos_incidence`` (H, W)."""
+    (H, W) metres (0 = no hit), surface ``albedo`` (H, W) in [0, 1] and ``cos_incidence`` (H, W), registered
+    to a colour camera of intrinsics ``K`` (3, 3; None: the sim's camera.intrinsics at this size)."""
     z = depth_m.astype(np.float32)
     valid = (z >= model.min_range_m) & (z <= model.max_range_m)
     shape = z.shape
+    if model.fov_deg is not None:
+        K = camera.intrinsics(shape[1], shape[0]) if K is None else K
+        valid &= in_depth_fov(K, shape, model.fov_deg, model.fov_tilt_deg)
     darkness = np.clip(1.0 - albedo / model.dark_albedo, 0.0, 1.0)
     sigma = (model.sigma_base_m + model.sigma_quad_m * z * z) * (1.0 + model.dark_sigma_gain * darkness**2)
     out = z + sigma * rng.standard_normal(shape, dtype=np.float32)

@@ -149,6 +149,7 @@ def test_brush_demo_shows_crumbs_on_the_plate_that_the_brush_moves(tmp_path):
     write_demo(path, DemoConfig(function="brush", tool="brush", target="plate", fps=2.0, width=w, height=h))
     with LogReader(path) as r:
         rgb = [convert.decode_image(m.proto).astype(int) for m in r.iter_messages("/camera/color")]
+        invalid = [(convert.decode_image(m.proto) == 0).mean() for m in r.iter_messages("/camera/depth")]
         T_target = convert.from_pose(r.read("/gt/target_pose")[0].proto.pose)
         settings = json.loads(r.read("/gt/scene")[0].proto.settings_json)
     plate = render(
@@ -160,6 +161,7 @@ def test_brush_demo_shows_crumbs_on_the_plate_that_the_brush_moves(tmp_path):
     assert first.sum() > 30
     assert (first & last).sum() < 0.5 * first.sum()  # swept away from where they lay
     assert settings["particles"] == 30
+    assert 0.4 < np.mean(invalid) < 0.5  # as in a real recording: mostly the room and the image borders
 
 
 def test_demo_is_byte_identical_and_seeded(tmp_path):

@@ -79,7 +79,7 @@ def test_noisy_scene_is_mostly_valid_on_objects_and_invalid_in_the_background(tm
             m.proto.role: np.frombuffer(m.proto.mask, np.uint8).reshape(depth.shape)
             for m in r.iter_messages("/masks")
         }
-    assert 0.3 < (depth == 0).mean() < 0.6
+    assert 0.4 < (depth == 0).mean() < 0.5
     for role in ("tool", "target"):
         assert (depth[masks[role] > 0] == 0).mean() < 0.1, role
 
