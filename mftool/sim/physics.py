@@ -2,9 +2,10 @@
 
 The target stands still on the table (its geoms are fixed to the world), except a pound target's nail,
 which sits on a vertical slide joint with a stiff spring that yields plastically (``World.step`` moves the
-spring's rest position down when its force passes NAIL_YIELD_N), so a strike drives it in and a miss
-leaves it. The tool is a free body of realistic mass with gravity compensation, welded to a mocap body
-that follows the end effector; contacts therefore see the tool's real velocity. Particles: beads in the
+spring's rest position down when its force passes NAIL_YIELD_N, and to the deepest point reached once the
+strike is over), so a strike drives it in for good and a miss leaves it. The tool is a free body of
+realistic mass with gravity compensation, welded to a mocap body that follows the end effector; contacts
+therefore see the tool's real velocity. Particles: beads in the
 tool for pour, a heap of small cubes in the container for scoop, small cubes (crumbs) on the plate for
 brush. Settings follow the measured ones (CG solver, implicitfast, pyramidal cone, contact time constant
 2 dt).
@@ -68,6 +69,7 @@ class World:
     T_base_from_target: np.ndarray
     tool_model: ObjectModel
     target_model: ObjectModel
+    nail_driven_to: float = 0.0  # the nail joint's deepest yielded position (m, <= 0)
 
     def set_ee(self, T_base_from_ee: np.ndarray) -> None:
         """Move the mocap end effector to ``T_base_from_ee`` (4, 4)."""
@@ -76,12 +78,18 @@ class World:
 
     def step(self) -> None:
         """One time step. The nail yields plastically: when its spring would push back with more than
-        NAIL_YIELD_N, the spring's rest position follows it down, so a strike drives it in for good."""
+        NAIL_YIELD_N, the spring's rest position follows it down, and once it is released (moving up
+        again) the rest position drops to the deepest point the strike reached, so a strike drives it in
+        for good without springing back."""
         mujoco.mj_step(self.model, self.data)
         if self.nail_joint >= 0:
             adr = self.model.jnt_qposadr[self.nail_joint]
             q, rest = self.data.qpos[adr], self.model.qpos_spring[adr]
-            self.model.qpos_spring[adr] = min(rest, q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M)
+            if q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M < rest:
+                self.model.qpos_spring[adr] = q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M
+                self.nail_driven_to = min(self.nail_driven_to, float(q))
+            elif self.data.qvel[self.model.jnt_dofadr[self.nail_joint]] > 0:
+                self.model.qpos_spring[adr] = min(rest, self.nail_driven_to)
 
     def tool_pose(self) -> np.ndarray:
         """T_base_from_tool (4, 4) now."""

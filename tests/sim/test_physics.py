@@ -63,14 +63,14 @@ def test_nail_is_driven_in_by_force_and_stays():
         world.step()
     assert world.nail_depth_m() == pytest.approx(0.0, abs=1e-4)  # it does not creep under gravity
     dof = world.model.jnt_dofadr[world.nail_joint]
-    for _ in range(50):
-        world.data.qfrc_applied[dof] = -4 * physics.NAIL_YIELD_N
+    for _ in range(10):  # a blow: twice the yield force for a few steps
+        world.data.qfrc_applied[dof] = -2 * physics.NAIL_YIELD_N
         world.step()
     world.data.qfrc_applied[dof] = 0.0
     driven = world.nail_depth_m()
     for _ in range(100):
         world.step()
-    assert driven > 0.005 and world.nail_depth_m() > 0.8 * driven
+    assert 0.005 < driven < 0.05 and world.nail_depth_m() == pytest.approx(driven, abs=5e-4)  # no spring-back
     assert world.data.qpos[adr] < 0
 
 
