@@ -200,6 +200,68 @@ def _scoop_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray) -> float:
     return 45.0
 
 
+#: Shovel scoop: the bowl's forward tilt while it drags along the floor (its mouth faces the way it moves),
+#: how far short of the far wall the drag stops (m), the drag speed (m/s), and the tilt it is lifted out at
+#: (slightly tipped back, toward the handle, so what it holds stays in).
+SCOOP_DIG_DEG = 75.0
+SCOOP_FRONT_GAP_M = 0.01
+SCOOP_DRAG_MPS = 0.07
+SCOOP_LIFT_DEG = -5.0
+
+
+def _clear_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray, z: float, lo: float, hi: float) -> float:
+    """The smallest tilt (degrees, from ``lo`` below ``hi`` in 2.5-degree steps) at which the tool, p_func at
+    the horizontal position of ``p`` (3,) and height ``z``, clears the cavity; ``hi`` when none does."""
+    for angle_deg in np.arange(lo, hi, 2.5):
+        if st.inside_height(tilt(R_hold, np.deg2rad(angle_deg)), p, 0.003) <= z:
+            return float(angle_deg)
+    return hi
+
+
+def _scoop_path(st: _Setting, R_hold: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """The scoop's path through the heap as (R (3, 3), p_func (3,), duration s) keys; the first is t_f.
+
+    A tool that, tipped forward into a shovel, can drag at least a cavity radius along the floor (a spoon)
+    goes down beside the near wall with its lip 3 mm above the floor and drags to near the far wall: the
+    heap pours into its mouth. A tool too big for that (a ladle, a measuring scoop) is plunged into the
+    heap's middle, tipped only as far as its handle needs to clear the rim, and pushed 3 cm forward: the
+    heap falls into the cup as it sinks."""
+    h, p_goal = R_hold[:, 0], st.p_goal
+    R_dig = tilt(R_hold, np.deg2rad(SCOOP_DIG_DEG))
+    z_dig = st.floor_z + st.lowest(R_dig) + 0.003
+    offsets = np.arange(-st.r_in, st.r_in, 0.0025)
+    reach = [o for o in offsets if st.inside_height(R_dig, p_goal + h * o, 0.003) <= z_dig + 1e-6]
+    if reach and reach[-1] - reach[0] >= st.r_in:
+        back, front = reach[0], reach[-1] - SCOOP_FRONT_GAP_M
+        p_back, p_front = (p_goal + h * o + UP * (z_dig - p_goal[2]) for o in (back, front))
+        return [(R_dig, p_back, 0.6), (R_dig, p_front, (front - back) / SCOOP_DRAG_MPS)]
+    keys = []
+    for u in np.linspace(-1.0, 1.0, 4):
+        p = p_goal + h * 0.015 * u
+        R = tilt(R_hold, np.deg2rad(_scoop_angle(st, R_hold, p)))
+        p[2] = st.inside_height(R, p, 0.003)
+        keys.append((R, p, 0.7 if u < 0 else 0.4))
+    return keys
+
+
+def _scoop_keys(s: _Script, R_hold: np.ndarray, st: _Setting, speed: float) -> None:
+    """Append the scoop: down into the heap (t_f), through it (:func:`_scoop_path`), then tipped back toward
+    level while it rises, as far as the handle clears the rim at each height, and lifted out."""
+    path = _scoop_path(st, R_hold)
+    s.to(path[0][0], path[0][1] + UP * 0.06, 1.0 * speed, "transport")
+    for i, (R, p, dur_s) in enumerate(path):
+        s.to(R, p, dur_s * speed, "function", "t_f" if i == 0 else None)
+    p = s.p.copy()
+    R_lift = tilt(R_hold, np.deg2rad(SCOOP_LIFT_DEG))
+    a = float(np.degrees(so3.log(R_hold.T @ s.R)[1]))
+    top = max(st.rim_z + 0.02 + st.lowest(R_lift), p[2] + 0.03)
+    for z in np.linspace(p[2], top, 6)[1:]:
+        a = _clear_angle(st, R_hold, p, z, SCOOP_LIFT_DEG, a)
+        s.to(tilt(R_hold, np.deg2rad(a)), np.array([p[0], p[1], z]), 0.3 * speed, "function")
+    s.to(R_lift, s.p + UP * 0.04, 0.6 * speed, "function")
+    s.hold(0.5 * speed, "retreat")
+
+
 def _function_keys(
     function: str, s: _Script, R_hold: np.ndarray, st: _Setting, var: dict[str, float], speed: float
 ) -> None:
@@ -232,25 +294,7 @@ def _function_keys(
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
         s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
     elif function == "scoop":
-        # Down from above into the heap over its centre, the bowl as level as the handle allows (tipped
-        # forward only as far as the handle needs to clear the rim), its lowest point 3 mm above the floor;
-        # 3 cm forward through the heap (the tilt following the clearance); lifted straight out (what lies
-        # in the bowl stays there), levelled above the container.
-        back, front = p_goal - h * 0.015, p_goal + h * 0.015
-        a_in, a_out = _scoop_angle(st, R_hold, back), _scoop_angle(st, R_hold, front)
-        keys = []
-        for u in np.linspace(0.0, 1.0, 4):
-            R_dig = tilt(R_hold, np.deg2rad(a_in + u * (a_out - a_in)))
-            p = back + u * (front - back)
-            p[2] = st.inside_height(R_dig, p, 0.003)
-            keys.append((R_dig, p))
-        s.to(keys[0][0], keys[0][1] + UP * 0.08, 1.0 * speed, "transport")
-        s.to(*keys[0], 0.7 * speed, "function", "t_f")
-        for R_dig, p in keys[1:]:
-            s.to(R_dig, p, 0.4 * speed, "function")
-        s.to(s.R, s.p + UP * max(0.03, st.rim_z - s.p[2] + 0.03), 1.2 * speed, "function")
-        s.to(tilt(R_hold, np.deg2rad(-5.0)), s.p + UP * 0.04, 0.8 * speed, "function")
-        s.hold(0.5 * speed, "retreat")
+        _scoop_keys(s, R_hold, st, speed)
     elif function == "brush":
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
         stroke = 0.05 * var["amplitude"]

@@ -117,7 +117,7 @@ SCOOP_TOOLS = [e.name for e in assets.catalog() if e.role == "tool" and e.functi
 
 
 @pytest.mark.parametrize("name", SCOOP_TOOLS)
-def test_scoop_reaches_the_dish_floor_with_the_handle_over_the_rim(name):
+def test_scoop_reaches_the_dish_floor_clear_of_the_rim_then_drags_and_levels(name):
     tool, target = assets.build(name, 0), assets.build("tub", 0)
     T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
     T_tool0 = se3.make(np.eye(3), np.array([0.45, -0.15, 0.0])) @ tool.T_rest
@@ -129,4 +129,12 @@ def test_scoop_reaches_the_dish_floor_with_the_handle_over_the_rim(name):
     q = se3.apply(se3.inverse(T_target @ T_cav) @ T, assets.render_mesh(tool).vertices)
     assert z0 < q[:, 2].min() < z0 + 0.008  # the bowl's lowest point just above the floor
     outside = np.hypot(q[:, 0], q[:, 1]) > r_in
-    assert outside.any() and q[outside, 2].min() > z1  # the handle crosses the rim above it
+    assert not outside.any() or q[outside, 2].min() > z1  # nothing outside the wall is below the rim
+    assert q[:, 2].max() > z1  # the handle stands out of the dish
+    # Then it moves through the heap (a spoon drags along the floor, a cup is pushed 3 cm) and comes out
+    # levelled.
+    p_f = se3.apply(T, tool.keypoints["function"])
+    p_end = se3.apply(m.T_world_from_tool[-1], tool.keypoints["function"])
+    assert np.hypot(*(p_end - p_f)[:2]) > 0.029
+    assert np.degrees(np.arccos(m.T_world_from_tool[-1, 2, 2])) < 10.0
+
