@@ -66,7 +66,9 @@ class ObjectModel:
     """A built tool or target. ``keypoints`` are (3,) points in the object frame: tools "function",
     "grasp" (on the surface) and "center"; targets "interaction". ``axes`` (3, 3): long axis, up, side as
     columns. ``T_rest`` (4, 4) = T_table_from_obj for the object resting on the table at the origin.
-    ``params`` holds the dimensions the shape seed drew (metres, as named in the spec)."""
+    ``params`` holds the dimensions the shape seed drew (metres, as named in the spec).
+    ``grasp_approach`` (3,): the unit direction, in the object frame, along which a parallel gripper closes in
+    on the handle (its fingers close across the object's +y); (0, 0, -1), from above, unless the spec says."""
 
     name: str
     role: str
@@ -83,6 +85,7 @@ class ObjectModel:
     T_rest: np.ndarray
     default_target: str = ""
     params: dict[str, float] = field(default_factory=dict)
+    grasp_approach: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
 
     def part(self, name: str) -> Part:
         """The part called ``name``."""
@@ -379,6 +382,12 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
     keypoints = {k: p - origin for k, p in keypoints.items()}
     if role == "tool":
         keypoints["center"] = np.zeros(3)
+        u_g, v_f = keypoints["grasp"], keypoints["function"]  # p_center is the origin now
+        if np.linalg.norm(np.cross(u_g, v_f)) < 1e-9:
+            raise ConfigError(
+                f"{where}: p_func, p_grasp and the bounding-box centre are collinear, so the function frame"
+                " (normal n = u x v) is undefined; move p_grasp off the line"
+            )
 
     rest_rpy = vector(doc.get("rest_rpy_deg", [0, 0, 0]), 3, env, f"{where}.rest_rpy_deg")
     R_rest = Rotation.from_euler("xyz", rest_rpy, degrees=True).as_matrix()
@@ -390,6 +399,9 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
     for label, part_name in (("handle", handle), ("interaction", interaction)):
         if (role == "tool" or label == "interaction") and part_name not in by_name:
             raise ConfigError(f"{where}: `{label}` must name one of the parts, found {part_name!r}")
+    approach = vector(doc.get("grasp_approach", [0, 0, -1]), 3, env, f"{where}.grasp_approach")
+    if np.linalg.norm(approach) < 1e-9 or abs(approach[1]) > 1e-6 * np.linalg.norm(approach):
+        raise ConfigError(f"{where}: `grasp_approach` must be a non-zero direction with no y component")
     mass = evaluate(doc.get("mass_kg"), env, f"{where}.mass_kg") if "mass_kg" in doc else float("nan")
     if not mass > 0:
         raise ConfigError(f"{where}: `mass_kg` must be a positive number")
@@ -409,4 +421,5 @@ def build(name: str | Path, shape_seed: int = 0) -> ObjectModel:
         T_rest=T_rest,
         default_target=str(doc.get("default_target", "")),
         params=env,
+        grasp_approach=approach / np.linalg.norm(approach),
     )

@@ -8,7 +8,7 @@ The success conditions of the paper (appendix A), made measurable:
 - pound: the bottom of the tool head strikes the nail head (contact onset with the head's face down, at
   >= POUND_MIN_SPEED_MPS) and drives the nail in (>= POUND_MIN_DEPTH_M);
 - brush: the bristles slide along the target's surface and displace the crumbs (>= BRUSH_MIN_MOVED of them
-  by more than BRUSH_MOVED_M).
+  by more than BRUSH_MOVED_M, and less than BRUSH_FLUNG_M: a crumb thrown across the room was not brushed).
 
 The tool is held rigidly at the plan's grasp (``tool_from_ee``); the run is deterministic, so the same scene
 and plan give the same report.
@@ -43,8 +43,10 @@ POUR_MIN_FRACTION = 0.5
 SCOOP_MIN_PARTICLES = 3
 POUND_MIN_SPEED_MPS = 0.3
 POUND_MIN_DEPTH_M = 0.002
-BRUSH_MIN_MOVED = 0.3
+BRUSH_MIN_MOVED = 0.5
 BRUSH_MOVED_M = 0.01
+#: A crumb that ends further away than this was flung (squeezed under a face pressed onto it), not brushed.
+BRUSH_FLUNG_M = 0.5
 BRUSH_MIN_CONTACT_S = 0.2
 MAX_TILT_DEG = 35.0
 GRASP_TOLERANCE_M = 0.02
@@ -177,11 +179,11 @@ def _judge_scoop(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
 
 def _judge_brush(world: World, tr: _Trace, p0: np.ndarray) -> Verdict:
     moved_m = np.hypot(*(world.particle_positions() - p0)[:, :2].T)
-    frac = float((moved_m > BRUSH_MOVED_M).mean())
+    frac = float(((moved_m > BRUSH_MOVED_M) & (moved_m < BRUSH_FLUNG_M)).mean())
     ok = frac >= BRUSH_MIN_MOVED and tr.contact_s >= BRUSH_MIN_CONTACT_S and tr.from_above
     reason = (
         f"the bristles touched the surface for {tr.contact_s:.2f} s and moved {frac:.0%} of the crumbs"
-        f" more than {BRUSH_MOVED_M * 100:.0f} cm"
+        f" {BRUSH_MOVED_M * 100:.0f} to {BRUSH_FLUNG_M * 100:.0f} cm"
     )
     metrics = [
         _metric("moved_fraction", frac, "1"),

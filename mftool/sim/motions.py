@@ -175,6 +175,12 @@ class _Setting:
     rim_z: float
     tool_dam_deg: float = 0.0
 
+    def front(self) -> float:
+        """How far the tool's working face (what lies within 1 cm of its lowest point, held upright) reaches
+        ahead of p_func along the tool's +x (m)."""
+        low = self.verts[:, 2] < self.verts[:, 2].min() + 0.01
+        return float(max(0.0, self.verts[low, 0].max()))
+
     def lowest(self, R: np.ndarray) -> float:
         """How far the tool reaches below p_func (m) when rotated by R."""
         return float(-(self.verts @ R[2]).min())
@@ -190,20 +196,10 @@ class _Setting:
         return float(max(z_in, z_out) + margin_m)
 
 
-def _scoop_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray) -> float:
-    """The smallest forward tilt of ``R_hold`` (degrees, in 5-degree steps, at most 45) at which the tool,
-    p_func at ``p`` (3,), reaches within 8 mm of the cavity's floor: its handle clears the rim."""
-    for angle_deg in np.arange(0.0, 45.0, 5.0):
-        R = tilt(R_hold, np.deg2rad(angle_deg))
-        if st.inside_height(R, p, 0.003) - st.lowest(R) <= st.floor_z + 0.008:
-            return float(angle_deg)
-    return 45.0
-
-
-#: Shovel scoop: the bowl's forward tilt while it drags along the floor (its mouth faces the way it moves),
-#: how far short of the far wall the drag stops (m), the drag speed (m/s), and the tilt it is lifted out at
-#: (slightly tipped back, toward the handle, so what it holds stays in).
-SCOOP_DIG_DEG = 75.0
+#: The scoop: the bowl's forward tilt while it drags along the floor (on its side, its mouth facing the way
+#: it moves), how far short of the far wall the drag stops (m), the drag speed (m/s), and the tilt it is
+#: lifted out at (slightly tipped back, toward the handle, so what it holds stays in).
+SCOOP_DIG_DEG = 90.0
 SCOOP_FRONT_GAP_M = 0.01
 SCOOP_DRAG_MPS = 0.07
 SCOOP_LIFT_DEG = -5.0
@@ -218,42 +214,35 @@ def _clear_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray, z: float, lo: 
     return hi
 
 
-def _scoop_path(st: _Setting, R_hold: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """The scoop's path through the heap as (R (3, 3), p_func (3,), duration s) keys; the first is t_f.
-
-    A tool that, tipped forward into a shovel, can drag at least a cavity radius along the floor (a spoon)
-    goes down beside the near wall with its lip 3 mm above the floor and drags to near the far wall: the
-    heap pours into its mouth. A tool too big for that (a ladle, a measuring scoop) is plunged into the
-    heap's middle, tipped only as far as its handle needs to clear the rim, and pushed 3 cm forward: the
-    heap falls into the cup as it sinks."""
+def _scoop_drag(st: _Setting, R_hold: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the bowl drags through the heap, as a shovel: (R (3, 3), p_func at the start (3,) and at the end
+    (3,)). Tipped forward SCOOP_DIG_DEG, it goes down beside the near wall with its lip 3 mm above the floor
+    and drags to SCOOP_FRONT_GAP_M short of the far wall, so the heap pours into its mouth. A tool that does
+    not fit the cavity tipped so (a user's) drags from the middle, as low as it clears the rim."""
     h, p_goal = R_hold[:, 0], st.p_goal
     R_dig = tilt(R_hold, np.deg2rad(SCOOP_DIG_DEG))
     z_dig = st.floor_z + st.lowest(R_dig) + 0.003
     offsets = np.arange(-st.r_in, st.r_in, 0.0025)
     reach = [o for o in offsets if st.inside_height(R_dig, p_goal + h * o, 0.003) <= z_dig + 1e-6]
-    if reach and reach[-1] - reach[0] >= st.r_in:
-        back, front = reach[0], reach[-1] - SCOOP_FRONT_GAP_M
-        p_back, p_front = (p_goal + h * o + UP * (z_dig - p_goal[2]) for o in (back, front))
-        return [(R_dig, p_back, 0.6), (R_dig, p_front, (front - back) / SCOOP_DRAG_MPS)]
-    keys = []
-    for u in np.linspace(-1.0, 1.0, 4):
-        p = p_goal + h * 0.015 * u
-        R = tilt(R_hold, np.deg2rad(_scoop_angle(st, R_hold, p)))
-        p[2] = st.inside_height(R, p, 0.003)
-        keys.append((R, p, 0.7 if u < 0 else 0.4))
-    return keys
+    back, front = (reach[0], max(reach[0], reach[-1] - SCOOP_FRONT_GAP_M)) if reach else (0.0, 0.0)
+    z = max(z_dig, st.inside_height(R_dig, p_goal + h * back, 0.003))
+    p_back, p_front = (p_goal + h * o + UP * (z - p_goal[2]) for o in (back, front))
+    return R_dig, p_back, p_front
 
 
 def _scoop_keys(s: _Script, R_hold: np.ndarray, st: _Setting, speed: float) -> None:
-    """Append the scoop: down into the heap (t_f), through it (:func:`_scoop_path`), then tipped back toward
-    level while it rises, as far as the handle clears the rim at each height, and lifted out."""
-    path = _scoop_path(st, R_hold)
-    s.to(path[0][0], path[0][1] + UP * 0.06, 1.0 * speed, "transport")
-    for i, (R, p, dur_s) in enumerate(path):
-        s.to(R, p, dur_s * speed, "function", "t_f" if i == 0 else None)
+    """Append the scoop: down into the dish beside the heap (t_f), dragged through it
+    (:func:`_scoop_drag`), then tipped back toward level while it rises, as far as the handle clears the rim
+    at each height, and lifted out."""
+    R_dig, p_back, p_front = _scoop_drag(st, R_hold)
+    s.to(R_dig, p_back + UP * 0.06, 1.0 * speed, "transport")
+    s.to(R_dig, p_back, 0.6 * speed, "function", "t_f")
+    s.to(
+        R_dig, p_front, max(0.3, float(np.linalg.norm(p_front - p_back)) / SCOOP_DRAG_MPS) * speed, "function"
+    )
     p = s.p.copy()
     R_lift = tilt(R_hold, np.deg2rad(SCOOP_LIFT_DEG))
-    a = float(np.degrees(so3.log(R_hold.T @ s.R)[1]))
+    a = SCOOP_DIG_DEG
     top = max(st.rim_z + 0.02 + st.lowest(R_lift), p[2] + 0.03)
     for z in np.linspace(p[2], top, 6)[1:]:
         a = _clear_angle(st, R_hold, p, z, SCOOP_LIFT_DEG, a)
@@ -297,13 +286,15 @@ def _function_keys(
         _scoop_keys(s, R_hold, st, speed)
     elif function == "brush":
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
+        # The strokes are placed by the face's front edge: it is set down a stroke behind p_goal (a face set
+        # down on crumbs would crush them) and ends 1.2 strokes past it, so the crumbs stay on the plate.
         stroke = 0.05 * var["amplitude"]
-        start = p_goal - h * stroke
-        s.to(R_hold, start + UP * 0.06, 1.0 * speed, "transport")
-        s.to(R_hold, start - UP * 0.003, 0.5 * speed, "function", "t_f")
-        s.to(R_hold, p_goal + h * stroke * 0.6 - UP * 0.003, 0.6 * speed, "function")
-        s.to(R_hold, p_goal - h * stroke * 0.2 - UP * 0.003, 0.4 * speed, "function")
-        s.to(R_hold, p_goal + h * stroke * 1.4 - UP * 0.003, 0.7 * speed, "function")
+        press = h * st.front() + UP * 0.001
+        s.to(R_hold, p_goal - h * stroke - press + UP * 0.061, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal - h * stroke - press, 0.5 * speed, "function", "t_f")
+        s.to(R_hold, p_goal + h * stroke * 0.6 - press, 0.6 * speed, "function")
+        s.to(R_hold, p_goal - h * stroke * 0.2 - press, 0.4 * speed, "function")
+        s.to(R_hold, p_goal + h * stroke * 1.2 - press, 0.7 * speed, "function")
         s.to(R_hold, s.p + UP * 0.08, 0.6 * speed, "retreat")
     elif function == "pound":
         # Raise the head and strike the nail head with the striking face, three times, driving it in.

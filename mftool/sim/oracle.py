@@ -2,9 +2,9 @@
 
 It reads only /gt/scene, rebuilds the tool and the target from their names and shape seeds, runs the
 function's robot motion (mftool.sim.motions, ``human=False``) from the tool's pose, and holds the tool at
-its grasp point: the end effector approaches along the tool's -up axis (from above, as held), fingers
-closing across the handle along the tool's side axis, origin on the handle's centre line. Same scene, same
-plan, byte for byte.
+its grasp point: the end effector approaches along the tool's -up axis (from above, as held; a spec may
+name another approach, as the sponge does: from behind), fingers closing across the handle along the tool's
+side axis, origin on the handle's centre line. Same scene, same plan, byte for byte.
 
 ``perturb`` makes the negative controls used by tests and the sweep: the same plan shifted 5 cm sideways,
 never tilted, or stopping 5 cm short of the function keyframe.
@@ -54,8 +54,8 @@ class Plan:
 
 def grasp_hold(tool: ObjectModel) -> tuple[np.ndarray, float]:
     """T_tool_from_ee (4, 4) for a grasp at the tool's grasp point, and the handle width across the
-    fingers (m). EE +z (approach) = tool -z, EE +y (closing) = tool +y, origin on the handle's centre line
-    nearest p_grasp."""
+    fingers (m). EE +z (approach) = the tool's ``grasp_approach`` (-z, from above as held, unless its spec
+    says otherwise), EE +y (closing) = tool +y, origin on the handle's centre line nearest p_grasp."""
     part = tool.part(tool.handle_part)
     T = part.T_obj_from_part
     q = se3.apply(se3.inverse(T), tool.keypoints["grasp"])
@@ -71,7 +71,8 @@ def grasp_hold(tool: ObjectModel) -> tuple[np.ndarray, float]:
         half, centre = np.full(3, part.size[0] if part.size else 0.01), np.zeros(3)
     origin = se3.apply(T, centre)
     width = 2.0 * float(np.abs(T[1, :3]) @ half)
-    R = np.stack([np.cross([0.0, 1.0, 0.0], [0.0, 0.0, -1.0]), [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]], axis=-1)
+    z = tool.grasp_approach
+    R = np.stack([np.cross([0.0, 1.0, 0.0], z), [0.0, 1.0, 0.0], z], axis=-1)
     return se3.make(R, origin), width
 
 

@@ -29,13 +29,18 @@ from mftool.sim.motions import cavity
 PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (200, 0.0035, 0.0004), "brush": (30, 0.003, 0.0003)}
 #: Particle geometry and contact: pour particles are beads; scoop particles 7 mm cubes that heap like
 #: diced food (friction 0.5: a bowl pushed into the mound sinks in rather than jamming); brush crumbs
-#: flat boxes that slide rather than roll.
+#: 6 mm cubes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
 CONTACT = {"scoop": 'friction="0.5 0.005 0.0001"'}
 #: The scoop heap: a mound on the middle of the container's floor, this wide and this tall (m).
 SCOOP_HEAP_RADIUS_M = 0.04
 SCOOP_HEAP_HEIGHT_M = 0.038
 BRUSH_CRUMBS_RADIUS_M = 0.024
+#: Bristles and sponges are compliant: for these functions the tool's interaction part gets MuJoCo's default
+#: contact softness (time constant 20 ms) instead of 2 dt, so a crumb caught under the face is pressed into it
+#: rather than shot out at metres per second.
+SOFT_FUNCTIONS = ("brush",)
+SOFT_CONTACT = ' solref="0.02 1"'
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'
 TOOL_COLLISION = ' contype="3" conaffinity="3"'
@@ -145,11 +150,18 @@ class _Xml:
         self.names: list[tuple[str, str, str]] = []  # (geom name, role, part)
 
     def geoms(
-        self, geoms: list[Geom], role: str, T_body_from_obj: np.ndarray, mass_kg: float = 0.0, extra: str = ""
+        self,
+        geoms: list[Geom],
+        role: str,
+        T_body_from_obj: np.ndarray,
+        mass_kg: float = 0.0,
+        extra: str = "",
+        part_extra: dict[str, str] | None = None,
     ) -> str:
         vols = np.array([_geom_volume(g) for g in geoms])
         out = []
         for i, g in enumerate(geoms):
+            attrs = extra + (part_extra or {}).get(g.part, "")
             name = f"{role}_{len(self.names)}"
             self.names.append((name, role, g.part))
             T = T_body_from_obj @ g.T_obj_from_geom
@@ -159,7 +171,7 @@ class _Xml:
                 shape = f'type="mesh" mesh="m_{name}"'
             else:
                 shape = f'type="{g.shape}" size="{_fmt(g.size)}"'
-            out.append(f'<geom name="{name}" {shape} {_pose_attr(T)}{mass}{extra}/>')
+            out.append(f'<geom name="{name}" {shape} {_pose_attr(T)}{mass}{attrs}/>')
         return "\n".join(out)
 
 
@@ -249,6 +261,7 @@ def build_world(
             f'damping="30" range="-0.05 0.005" limited="true"/>'
             f"{x.geoms(moving, 'target', np.eye(4), 0.01, NAIL_COLLISION)}</body>"
         )
+    soft = {tool.interaction_part: SOFT_CONTACT} if function in SOFT_FUNCTIONS else {}
     owner, pts, r, m = particle_start(function, tool, target, config)
     T_owner = T_base_from_tool0 if owner == "tool" else T_base_from_target
     particles = []
@@ -270,7 +283,7 @@ def build_world(
 {nail_body}
 </body>
 <body name="tool" {_pose_attr(T_base_from_tool0)} gravcomp="1"><freejoint/>
-{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg, TOOL_COLLISION)}
+{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg, TOOL_COLLISION, soft)}
 </body>
 <body name="ee" mocap="true" {_pose_attr(T_base_from_ee0)}/>
 {"".join(particles)}

@@ -32,7 +32,7 @@ _PHRASES = {
     "pour": "pour its contents into the {target}",
     "cut": "cut the {target}",
     "scoop": "scoop the beans out of the {target}",
-    "brush": "brush the crumbs off the {target}",
+    "brush": "brush the crumbs across the {target}",
     "pound": "pound the nail into the {target}",
 }
 

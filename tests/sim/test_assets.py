@@ -204,6 +204,19 @@ def _user_spec(tmp_path: Path, **changes) -> Path:
         ({"parts": [{"name": "body", "shape": "cone", "size": [1]}]}, "unknown shape"),
         ({"function": "juggle"}, "`function` must be"),
         ({"level": "target"}, "`level` must be a string \\(one of demo, instance, category\\)"),
+        ({"grasp_approach": [0, 1, 0]}, "`grasp_approach` must be a non-zero direction with no y component"),
+        (
+            {
+                "parts": [{"name": "body", "shape": "cylinder", "size": [0.03, 0.05], "pos": [0, 0, 0.05]}],
+                "keypoints": {
+                    "function": {"part": "body", "at": [0, 0, 0.1]},
+                    "grasp": {"part": "body", "at": [0, 0, 0]},
+                },
+                "handle": "body",
+                "interaction": "body",
+            },
+            "collinear",
+        ),
     ],
 )
 def test_bad_specs_raise_config_errors_naming_the_file(tmp_path, changes, message):

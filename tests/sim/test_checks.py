@@ -45,6 +45,14 @@ def test_oracle_succeeds_and_negative_controls_fail(function, kind):
     assert report.success is (kind == "oracle"), report.reason
 
 
+@pytest.mark.slow
+def test_a_ladle_scoops_the_same_way_as_the_spoon():
+    scene = make_scene("scoop", tool="ladle")
+    report = run("scoop", oracle.oracle_plan(scene), scene)
+    assert report.success, report.reason
+    assert metrics(report)["held"] >= checks.SCOOP_MIN_PARTICLES
+
+
 def test_pour_reports_the_transferred_fraction():
     scene = make_scene("pour")
     m = metrics(run("pour", oracle.oracle_plan(scene), scene, PhysicsConfig(dt_s=0.004, particles=30)))

@@ -7,6 +7,7 @@ from sim_scenes import PAIRS
 from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim import assets
+from mftool.sim.checks import MAX_TILT_DEG
 from mftool.sim.motions import (
     FUNCTIONS,
     PHASES,
@@ -138,3 +139,20 @@ def test_scoop_reaches_the_dish_floor_clear_of_the_rim_then_drags_and_levels(nam
     assert np.hypot(*(p_end - p_f)[:2]) > 0.029
     assert np.degrees(np.arccos(m.T_world_from_tool[-1, 2, 2])) < 10.0
 
+
+TOOLS = [e for e in assets.catalog() if e.role == "tool"]
+
+
+@pytest.mark.parametrize("entry", TOOLS, ids=[e.name for e in TOOLS])
+def test_every_tool_is_turned_between_rest_and_use(entry):
+    """A plan never tilted from the rest pose is a real fault for every tool (the "untilted" control):
+    the tool's up axis turns by more than the checks' tilt limit during the motion."""
+    tool, target = assets.build(entry.name, 0), assets.build(entry.default_target, 0)
+    T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
+    T_tool0 = se3.make(np.eye(3), np.array([0.45, -0.15, 0.0])) @ tool.T_rest
+    m = function_motion(
+        entry.function, tool, target, T_tool0, T_target, rng=np.random.default_rng(0), fps=30.0, human=False
+    )
+    up0 = m.T_world_from_tool[0, :3, 2]
+    turned = np.degrees(np.arccos(np.clip(m.T_world_from_tool[:, :3, 2] @ up0, -1, 1))).max()
+    assert turned > MAX_TILT_DEG

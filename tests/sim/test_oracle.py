@@ -32,6 +32,16 @@ def test_grasp_holds_the_handle_from_above_fingers_across():
     assert 0.0 < width <= 2 * max(handle.size) + 1e-9
 
 
+def test_sponge_is_taken_from_behind_level_both_lying_turned_over_and_in_use():
+    sponge = assets.build("sponge", 0)
+    T_tool_from_ee, width = oracle.grasp_hold(sponge)
+    np.testing.assert_allclose(T_tool_from_ee[:3, 2], [1, 0, 0])  # from its back end
+    assert sponge.T_rest[2, 2] == pytest.approx(-1.0)  # it lies scouring side up
+    for R_tool in (sponge.T_rest[:3, :3], np.eye(3)):  # lying, and held face down
+        assert abs((R_tool @ T_tool_from_ee[:3, 2])[2]) < 1e-9  # a horizontal approach
+    assert width == pytest.approx(2 * sponge.params["sy"])
+
+
 def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
     scene = make_scene("cut")
     plan = oracle.oracle_plan(scene)

@@ -38,7 +38,7 @@ def test_channels_and_extrinsics(scene_log):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_placement_rests_apart_in_workspace_and_view(seed):
-    tool, target = assets.build("hand_broom"), assets.build("plate")
+    tool, target = assets.build("ladle"), assets.build("tub")
     K, T_cam = camera.intrinsics(320, 180), camera.scene_camera()
     T_tool, T_target = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, 320, 180)
     feet = []
@@ -115,7 +115,7 @@ def test_cli_scene(tmp_path, capsys):
         == 0
     )
     with LogReader(out) as r:
-        assert r.read("/task")[0].proto.text == "use the sponge to brush the crumbs off the plate"
+        assert r.read("/task")[0].proto.text == "use the sponge to brush the crumbs across the plate"
     assert main(["sim", "scene", "--function", "brush", "--tool", "plate", "-o", str(out)]) == 2
     assert "is a target, not a tool" in capsys.readouterr().err
 

@@ -6,6 +6,7 @@ level: demo
 category: brush
 default_target: plate
 mass_kg: 0.09
+rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
   L: [0.120, 0.140]        # handle length
   hw: 0.011

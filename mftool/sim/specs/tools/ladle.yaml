@@ -6,6 +6,7 @@ level: category
 category: ladle
 default_target: tub
 mass_kg: 0.16
+rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
   r: [0.038, 0.044]
   d: [0.032, 0.040]

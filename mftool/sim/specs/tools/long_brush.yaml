@@ -6,6 +6,7 @@ level: instance
 category: brush
 default_target: plate
 mass_kg: 0.08
+rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
   L: [0.200, 0.240]
   hr: 0.008

@@ -6,6 +6,7 @@ level: category
 category: scoop
 default_target: tub
 mass_kg: 0.07
+rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
   r: [0.028, 0.033]
   d: [0.040, 0.050]

@@ -6,6 +6,7 @@ level: instance
 category: brush
 default_target: plate
 mass_kg: 0.16
+rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
   L: [0.070, 0.085]
   hw: 0.013

@@ -1,4 +1,6 @@
-# A kitchen sponge: a yellow foam block with a green scouring layer underneath; no handle, held from the top.
+# A kitchen sponge: a foam block with a green scouring layer. It lies scour side up (as left to dry), so it
+# is turned over to be used; a gripper takes it from behind, fingers on its long sides, and the hand's palm
+# lies on its side.
 name: sponge
 role: tool
 function: brush
@@ -6,6 +8,8 @@ level: category
 category: sponge
 default_target: plate
 mass_kg: 0.02
+rest_rpy_deg: [180, 0, 0]
+grasp_approach: [1, 0, 0]
 params:
   sx: [0.045, 0.055]       # half extents
   sy: [0.030, 0.036]
@@ -16,6 +20,6 @@ parts:
   - {name: scour, shape: box, size: [sx, sy, gz], pos: [0, 0, "-gz"], rgb: [0.2, 0.55, 0.25]}
 keypoints:
   function: {part: scour, at: [0, 0, "-2 * gz"]}      # centre of the scouring face
-  grasp: {part: foam, at: ["-0.4 * sx", 0, "2 * fz"]}
+  grasp: {part: foam, at: ["-0.5 * sx", sy, fz]}      # on its side, half way to the back end
 handle: foam
 interaction: scour
