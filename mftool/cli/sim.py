@@ -140,6 +140,14 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
     p.add_argument("--no-hand-keypoints", action="store_true", help="leave /hand/keypoints out of the log")
     p.add_argument("--second-hand", action="store_true", help="add the left hand steadying the target")
+    p.add_argument(
+        "--particles",
+        type=int,
+        default=None,
+        metavar="N",
+        help="pour, scoop, brush: how many beads, beans or crumbs MuJoCo moves in the video (default: as the"
+        " physics check has them; 0 for none, which is faster)",
+    )
     _add_camera_options(p)
     p.set_defaults(func=_run_demo)
 
@@ -155,6 +163,7 @@ def _run_demo(args: argparse.Namespace) -> int:
         fps=args.fps,
         hand_keypoints=not args.no_hand_keypoints,
         second_hand=args.second_hand,
+        particles=args.particles,
     )
     demo.write_demo(args.output, config, progress=sys.stderr.isatty())
     print(f"wrote {args.output}")

@@ -67,7 +67,7 @@ class DemoConfig(recording.RecordingConfig):
         if not 0.5 <= self.fps <= 120:
             raise InputError(f"--fps {self.fps}: expected 0.5 to 120 frames per second")
         if self.particles is not None and self.particles < 0:
-            raise InputError(f"particles {self.particles}: expected a count >= 0")
+            raise InputError(f"--particles {self.particles}: expected a count >= 0")
 
 
 @dataclass(frozen=True)

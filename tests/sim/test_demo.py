@@ -188,3 +188,9 @@ def test_cli_demo_options_and_errors(tmp_path, capsys):
     assert main([*args, "--fps", "0", "-o", str(out)]) == 2
     assert main([*args, "--jpeg-quality", "0", "-o", str(out)]) == 2
     assert "--jpeg-quality 0: expected 1 to 100" in capsys.readouterr().err
+    assert main([*args, "--particles", "-1", "-o", str(out)]) == 2
+    assert "--particles -1: expected a count >= 0" in capsys.readouterr().err
+    brush = ["sim", "demo", "--function", "brush", "--tool", "brush", "--fps", "1", "--size", "96x54"]
+    assert main([*brush, "--particles", "5", "-o", str(out)]) == 0
+    with LogReader(out) as r:
+        assert json.loads(r.read("/gt/scene")[0].proto.settings_json)["particles"] == 5
