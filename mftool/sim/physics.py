@@ -32,8 +32,9 @@ PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (200, 0.0035, 0.0004), "brus
 #: 6 mm cubes that slide rather than roll.
 PARTICLE_SHAPE = {"scoop": 'type="box" size="{r} {r} {r}"', "brush": 'type="box" size="{r} {r} {r}"'}
 CONTACT = {"scoop": 'friction="0.5 0.005 0.0001"'}
-#: The scoop heap: a mound on the middle of the container's floor, this wide and this tall (m).
-SCOOP_HEAP_RADIUS_M = 0.04
+#: The scoop heap: a mound on the middle of the container's floor, this wide and this tall (m); narrow enough
+#: that a scoop 5 cm off to the side (a negative control) barely grazes it.
+SCOOP_HEAP_RADIUS_M = 0.035
 SCOOP_HEAP_HEIGHT_M = 0.038
 BRUSH_CRUMBS_RADIUS_M = 0.024
 #: Bristles and sponges are compliant: for these functions the tool's interaction part gets MuJoCo's default

@@ -1,4 +1,5 @@
-# A kitchen measuring scoop: a deep cylindrical cup with a straight horizontal handle at mid height.
+# A kitchen measuring scoop (about a quarter cup): a deep cylindrical cup with a straight horizontal handle at
+# mid height. Small enough to drag through the dish on its side.
 name: scoop
 role: tool
 function: scoop
@@ -8,8 +9,8 @@ default_target: tub
 mass_kg: 0.07
 rest_rpy_deg: [90, 0, 0]   # lies on its side
 params:
-  r: [0.028, 0.033]
-  d: [0.040, 0.050]
+  r: [0.025, 0.028]
+  d: [0.032, 0.038]
   wall: 0.0025
   L: [0.100, 0.120]
   hw: 0.008
