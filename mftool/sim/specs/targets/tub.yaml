@@ -1,6 +1,6 @@
 # A shallow round dish of diced food (small cubes) to scoop from: 3.4-3.8 cm deep inside and 13-14 cm
-# across, like a small serving dish, so a spoon reaches its floor with the handle clearing the rim once it
-# tips forward a little. The food lies in a mound on the middle of the floor
+# across, like a small serving dish, so a spoon tipped onto its side reaches its floor with the handle clear
+# of the rim. The food lies in a mound on the middle of the floor
 # (mftool.sim.physics.SCOOP_HEAP_*), leaving a bare ring around it, and a tool shifted 5 cm sideways
 # meets the rim.
 name: tub
