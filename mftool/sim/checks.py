@@ -40,7 +40,9 @@ from mftool.sim.oracle import carry, read_scene
 from mftool.sim.physics import PhysicsConfig, World, build_world, scene_layout
 
 POUR_MIN_FRACTION = 0.5
-SCOOP_MIN_PARTICLES = 3
+#: A spoonful: at least this many 7 mm cubes held in the tool after lifting (a scoop 5 cm off the heap grazes
+#: up to 3 of them; the expert holds 6 to 32 over all scoop tools and layouts).
+SCOOP_MIN_PARTICLES = 5
 POUND_MIN_SPEED_MPS = 0.3
 POUND_MIN_DEPTH_M = 0.002
 BRUSH_MIN_MOVED = 0.5
