@@ -175,20 +175,20 @@ def _particle_track(
 ) -> _ParticleTrack | None:
     """The function's particles (``count`` of them, None: its default) moved by MuJoCo as the tool follows
     its poses ``T_tool`` (N, 4, 4), one per frame at ``fps`` (the tool is its own end effector); None for
-    functions without particles."""
-    if function not in physics.PARTICLES:
+    functions without particles or with ``count`` 0."""
+    if function not in physics.PARTICLES or count == 0:
         return None
     config = physics.PhysicsConfig(dt_s=PARTICLE_DT_S, particles=count)
     world = physics.build_world(function, tool, target, T_tool[0], T_target, T_tool[0], config)
+    bodies, d = world.particle_bodies, world.data
+    if len(bodies) == 0:  # a user tool or target without a cavity to hold them
+        return None
     world.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     world.model.opt.sleep_tolerance = PARTICLE_SLEEP_TOLERANCE
     t_frames = np.arange(len(T_tool)) / fps
     n_settle = round(PARTICLE_SETTLE_S / PARTICLE_DT_S)
     k_frames = n_settle + np.round(t_frames / PARTICLE_DT_S).astype(int)
     pos, quat = checks.ee_path(t_frames, T_tool, (np.arange(1, k_frames[-1] + 1) - n_settle) * PARTICLE_DT_S)
-    bodies, d = world.particle_bodies, world.data
-    if len(bodies) == 0:  # a user tool or target without a cavity to hold them
-        return None
     positions = np.empty((len(T_tool), len(bodies), 3))
     rotations = np.empty((len(T_tool), len(bodies), 3, 3))
     k = 0

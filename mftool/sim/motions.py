@@ -289,12 +289,12 @@ def _function_keys(
         # The strokes are placed by the face's front edge: it is set down a stroke behind p_goal (a face set
         # down on crumbs would crush them) and ends 1.2 strokes past it, so the crumbs stay on the plate.
         stroke = 0.05 * var["amplitude"]
-        press = h * st.front() + UP * 0.001
-        s.to(R_hold, p_goal - h * stroke - press + UP * 0.061, 1.0 * speed, "transport")
-        s.to(R_hold, p_goal - h * stroke - press, 0.5 * speed, "function", "t_f")
-        s.to(R_hold, p_goal + h * stroke * 0.6 - press, 0.6 * speed, "function")
-        s.to(R_hold, p_goal - h * stroke * 0.2 - press, 0.4 * speed, "function")
-        s.to(R_hold, p_goal + h * stroke * 1.2 - press, 0.7 * speed, "function")
+        edge = h * st.front() + UP * 0.001  # the face's front edge, 1 mm into the surface, to p_func
+        s.to(R_hold, p_goal - h * stroke - edge + UP * 0.061, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal - h * stroke - edge, 0.5 * speed, "function", "t_f")
+        s.to(R_hold, p_goal + h * stroke * 0.6 - edge, 0.6 * speed, "function")
+        s.to(R_hold, p_goal - h * stroke * 0.2 - edge, 0.4 * speed, "function")
+        s.to(R_hold, p_goal + h * stroke * 1.2 - edge, 0.7 * speed, "function")
         s.to(R_hold, s.p + UP * 0.08, 0.6 * speed, "retreat")
     elif function == "pound":
         # Raise the head and strike the nail head with the striking face, three times, driving it in.

@@ -19,10 +19,10 @@ Depth becomes 16UC1 millimetres (0 = invalid) with:
   away).
 
 Without the field of view, about 35 % of the demo pixels and 45 % of the scene pixels were invalid; with it,
-demos measure 47-48 % (45-49 % per frame) and scenes 48 % (5 functions, 640x360), nearly all in the background (the room, the
-image borders, the demonstrator's dark shirt), as on a real recording (40-50 %); inside a light tool's mask
-3-6 % (mostly its edge band), on a dark knife handle more, and the layouts keep tool and target inside the
-field of view. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
+demos measure 47-48 % (45-49 % per frame) and scenes 48 % (5 functions, 640x360), nearly all in the
+background (the room, the image borders, the demonstrator's dark shirt), as on a real recording (40-50 %);
+inside a light tool's mask 3-6 % (mostly its edge band), on a dark knife handle more, and the layouts keep
+tool and target inside the field of view. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
 ``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
 """
 

@@ -5,10 +5,9 @@ which sits on a vertical slide joint with a stiff spring that yields plastically
 spring's rest position down when its force passes NAIL_YIELD_N, and to the deepest point reached once the
 strike is over), so a strike drives it in for good and a miss leaves it. The tool is a free body of
 realistic mass with gravity compensation, welded to a mocap body that follows the end effector; contacts
-therefore see the tool's real velocity. Particles: beads in the
-tool for pour, a heap of small cubes in the container for scoop, small cubes (crumbs) on the plate for
-brush. Settings follow the measured ones (CG solver, implicitfast, pyramidal cone, contact time constant
-2 dt).
+therefore see the tool's real velocity. Particles: beads in the tool for pour, a heap of small cubes in the
+container for scoop, small cubes (crumbs) on the plate for brush. Settings follow the measured ones (CG
+solver, implicitfast, pyramidal cone, contact time constant 2 dt).
 """
 
 from __future__ import annotations
@@ -37,11 +36,10 @@ CONTACT = {"scoop": 'friction="0.5 0.005 0.0001"'}
 SCOOP_HEAP_RADIUS_M = 0.035
 SCOOP_HEAP_HEIGHT_M = 0.038
 BRUSH_CRUMBS_RADIUS_M = 0.024
-#: Bristles and sponges are compliant: for these functions the tool's interaction part gets MuJoCo's default
+#: Contact of the tool's interaction part per function. Bristles and sponges are compliant: MuJoCo's default
 #: contact softness (time constant 20 ms) instead of 2 dt, so a crumb caught under the face is pressed into it
 #: rather than shot out at metres per second.
-SOFT_FUNCTIONS = ("brush",)
-SOFT_CONTACT = ' solref="0.02 1"'
+TOOL_CONTACT = {"brush": ' solref="0.02 1"'}
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'
 TOOL_COLLISION = ' contype="3" conaffinity="3"'
@@ -262,7 +260,7 @@ def build_world(
             f'damping="30" range="-0.05 0.005" limited="true"/>'
             f"{x.geoms(moving, 'target', np.eye(4), 0.01, NAIL_COLLISION)}</body>"
         )
-    soft = {tool.interaction_part: SOFT_CONTACT} if function in SOFT_FUNCTIONS else {}
+    soft = {tool.interaction_part: TOOL_CONTACT[function]} if function in TOOL_CONTACT else {}
     owner, pts, r, m = particle_start(function, tool, target, config)
     T_owner = T_base_from_tool0 if owner == "tool" else T_base_from_target
     particles = []
