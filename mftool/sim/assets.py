@@ -108,12 +108,15 @@ class CatalogEntry:
 @dataclass(frozen=True, eq=False)
 class RenderMesh:
     """vertices (V, 3) float64 in the object frame, faces (F, 3) int32, face_rgb (F, 3) uint8,
-    face_part (F,) int32 index into ``ObjectModel.parts``."""
+    face_part (F,) int32 index into ``ObjectModel.parts``, and ``face_ir`` (F,) float32: how much of a
+    time-of-flight camera's infrared each face returns, in [0, 1] (1 a matte light surface, 0 black or
+    mirror-like: no depth); None takes the visible albedo's grey level."""
 
     vertices: np.ndarray
     faces: np.ndarray
     face_rgb: np.ndarray
     face_part: np.ndarray
+    face_ir: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -109,7 +109,7 @@ def write_rgbd(
     if clean_depth:
         depth_mm = noise.clean_depth(frame.depth_m)
     else:
-        depth_mm = noise.noisy_depth(frame.depth_m, frame.albedo, frame.cos_incidence, rng, depth_noise, K)
+        depth_mm = noise.noisy_depth(frame.depth_m, frame.ir, frame.cos_incidence, rng, depth_noise, K)
     writer.write("/camera/color", convert.compressed_image(rgb, "jpeg", t_ns, quality=jpeg_quality), t_ns)
     writer.write("/camera/depth", convert.raw_image(depth_mm, "16UC1", t_ns), t_ns)
     writer.write("/camera/calibration", convert.calibration(K, w, h, t_ns), t_ns)

@@ -43,6 +43,7 @@ class MeshLike(Protocol):
     vertices: np.ndarray  # (V, 3) float, object frame
     faces: np.ndarray  # (F, 3) int
     face_rgb: np.ndarray  # (F, 3) uint8
+    face_ir: np.ndarray | None  # (F,) float32 infrared return in [0, 1]; None: the grey of face_rgb
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,9 @@ class Frame:
 
     ``rgb`` (H, W, 3) uint8; ``depth_m`` (H, W) float32 z-depth in metres, 0 where no surface was hit;
     ``instance`` (H, W) int32, -1 for background (table, room) else the index into the mesh list;
-    ``albedo`` (H, W) float32 surface brightness in [0, 1] before shading (dark surfaces return less IR);
+    ``albedo`` (H, W) float32 visible surface brightness in [0, 1] before shading;
+    ``ir`` (H, W) float32 the surface's infrared return in [0, 1] (what a time-of-flight camera sees: dark or
+    specular materials return little), 0 where nothing was hit;
     ``cos_incidence`` (H, W) float32 |cos| of the angle between the ray and the surface normal (0 = grazing).
     """
 
@@ -68,6 +71,7 @@ class Frame:
     depth_m: np.ndarray
     instance: np.ndarray
     albedo: np.ndarray
+    ir: np.ndarray
     cos_incidence: np.ndarray
 
 
@@ -201,6 +205,14 @@ def render(
         albedo_rgb[sel] = face_rgb[offsets[gid[sel]] + prim[sel]]
     if table is not None:
         albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
+    albedo = albedo_rgb @ _GREY
+    ir = np.where(hit_mask, albedo, np.float32(0.0))
+    if any(m.face_ir is not None for m, _ in meshes):  # meshes without face_ir keep their grey albedo
+        face_ir = np.concatenate(
+            [np.full(len(m.faces), np.nan, np.float32) if m.face_ir is None else m.face_ir for m, _ in meshes]
+        ).astype(np.float32)
+        ir_sel = face_ir[offsets[gid[sel]] + prim[sel]]
+        ir[sel] = np.where(np.isnan(ir_sel), ir[sel], ir_sel)
 
     # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it,
     # except table-top points outside every mesh's shadow box (they are lit: nothing lies between).
@@ -229,6 +241,7 @@ def render(
         rgb=rgb.reshape(*shape, 3),
         depth_m=depth.reshape(shape),
         instance=instance.reshape(shape),
-        albedo=(albedo_rgb @ _GREY).reshape(shape),
+        albedo=albedo.reshape(shape),
+        ir=ir.reshape(shape),
         cos_incidence=np.where(hit_mask, cos_inc, np.float32(0.0)).reshape(shape),
     )
