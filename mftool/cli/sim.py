@@ -83,13 +83,48 @@ def _add_object_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+_PRESETS_HEADING = "camera presets for --preset (--size, and in demos --fps, override theirs):"
+
+
+class _PresetsFormatter(argparse.RawDescriptionHelpFormatter):
+    """Help that lists the camera presets under the epilog ``_PRESETS_HEADING``, read from the simulator only
+    when help is shown (importing it takes most of a second, too long for every command line)."""
+
+    def add_text(self, text: str | None) -> None:
+        if text == _PRESETS_HEADING:
+            from mftool.sim import camera
+
+            rows = (
+                textwrap.fill(
+                    f"{p.name:<15} {p.width}x{p.height} px, {p.fps:g} fps, depth {p.depth_fov_deg[0]:g} x "
+                    f"{p.depth_fov_deg[1]:g} deg, {p.depth_min_range_m:g}-{p.depth_max_range_m:g} m: "
+                    f"{p.description}",
+                    100,
+                    initial_indent="  ",
+                    subsequent_indent=" " * 18,
+                )
+                for p in camera.PRESETS.values()
+            )
+            text = "\n".join((text, *rows))
+        super().add_text(text)
+
+
+def _presets_formatter(prog: str) -> argparse.HelpFormatter:
+    return _PresetsFormatter(prog, max_help_position=32)
+
+
 def _add_camera_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="a real camera's colour intrinsics, image size, frame rate and depth footprint (listed below; "
+        "default: kinect-nfov's camera at 640x360 and 15 fps)",
+    )
+    p.add_argument(
         "--size",
-        default="640x360",
         metavar="WxH",
-        help="image size in pixels (default 640x360); intrinsics are an Azure Kinect 1280x720 colour "
-        "camera's, scaled to the width",
+        help="image size in pixels (default: the preset's, else 640x360); the intrinsics scale with the "
+        "width and other aspect ratios crop or pad rows",
     )
     p.add_argument(
         "--clean-depth",
@@ -104,20 +139,25 @@ def _add_camera_options(p: argparse.ArgumentParser) -> None:
 
 
 def _recording_options(args: argparse.Namespace) -> dict:
-    """The RecordingConfig fields that `sim demo` and `sim scene` share, from their common options."""
+    """The RecordingConfig fields that `sim demo` and `sim scene` share, from their common options (the
+    size only when --size or --preset gives one)."""
     from mftool.sim import camera, recording
 
-    w, h = camera.parse_size(args.size)
-    return {
+    options = {
         "function": args.function,
         "tool": args.tool,
         "target": recording.resolve_target(args.tool, args.target),
         "shape_seed": args.shape_seed,
-        "width": w,
-        "height": h,
         "clean_depth": args.clean_depth,
         "jpeg_quality": args.jpeg_quality,
+        "preset": args.preset,
     }
+    if args.size:
+        options["width"], options["height"] = camera.parse_size(args.size)
+    elif args.preset:
+        preset = camera.preset(args.preset)
+        options["width"], options["height"] = preset.width, preset.height
+    return options
 
 
 def register_demo(sub: argparse._SubParsersAction) -> None:
@@ -131,13 +171,14 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
             "/gt/... (camera frame).",
             100,
         ),
-        formatter_class=help_formatter,
+        epilog=_PRESETS_HEADING,
+        formatter_class=_presets_formatter,
     )
     _add_object_options(p)
     p.add_argument(
         "--seed", type=int, default=0, help="seed of the layout, motion timing and sensor noise (default 0)"
     )
-    p.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
+    p.add_argument("--fps", type=float, help="frames per second (default: the preset's, else 15)")
     p.add_argument("--no-hand-keypoints", action="store_true", help="leave /hand/keypoints out of the log")
     p.add_argument("--second-hand", action="store_true", help="add the left hand steadying the target")
     p.add_argument(
@@ -155,12 +196,16 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
 def _run_demo(args: argparse.Namespace) -> int:
     import sys
 
-    from mftool.sim import demo
+    from mftool.sim import camera, demo
 
+    options = _recording_options(args)
+    if args.fps is not None:
+        options["fps"] = args.fps
+    elif args.preset:
+        options["fps"] = camera.preset(args.preset).fps
     config = demo.DemoConfig(
-        **_recording_options(args),
+        **options,
         seed=args.seed,
-        fps=args.fps,
         hand_keypoints=not args.no_hand_keypoints,
         second_hand=args.second_hand,
         particles=args.particles,
@@ -180,7 +225,8 @@ def register_scene(sub: argparse._SubParsersAction) -> None:
             "/camera/extrinsics, /task, /masks and ground truth on /gt/... (base frame).",
             100,
         ),
-        formatter_class=help_formatter,
+        epilog=_PRESETS_HEADING,
+        formatter_class=_presets_formatter,
     )
     _add_object_options(p)
     p.add_argument(

@@ -7,6 +7,7 @@ mask eroded or dilated by 1-2 pixels, seeded); the task text goes on /task; grou
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 
@@ -24,7 +25,7 @@ from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.sim_scene_pb2 import SimObject, SimScene
 from mftool.log._generated.task_pb2 import Task
 from mftool.log.writer import LogWriter
-from mftool.sim import assets, noise
+from mftool.sim import assets, camera, noise
 from mftool.sim.assets import ObjectModel
 from mftool.sim.render import Frame
 
@@ -39,7 +40,13 @@ _PHRASES = {
 
 @dataclass(frozen=True)
 class RecordingConfig:
-    """What every simulated recording is determined by (recorded in its provenance and /gt/scene settings)."""
+    """What every simulated recording is determined by (recorded in its provenance and /gt/scene settings).
+
+    ``preset`` names a :data:`mftool.sim.camera.PRESETS` camera: its colour intrinsics, scaled to ``width``,
+    and its depth footprint, which replaces the field of view, tilt and range of ``depth_noise`` (so the
+    recorded ``depth_noise`` is the one applied). None: the Azure Kinect 720p colour camera and
+    ``depth_noise`` as given (by default the NFOV footprint).
+    """
 
     function: str
     tool: str
@@ -50,9 +57,19 @@ class RecordingConfig:
     clean_depth: bool = False
     jpeg_quality: int = 90
     depth_noise: noise.DepthNoise = field(default_factory=noise.DepthNoise)
+    preset: str | None = None
 
     def __post_init__(self) -> None:
         check_image_options(self.width, self.height, self.jpeg_quality)
+        if self.preset is not None:
+            footprint = camera.preset(self.preset).depth_footprint()
+            object.__setattr__(self, "depth_noise", dataclasses.replace(self.depth_noise, **footprint))
+
+    def intrinsics(self) -> np.ndarray:
+        """K (3, 3) of the colour camera at ``width`` x ``height``."""
+        return camera.intrinsics(
+            self.width, self.height, None if self.preset is None else camera.preset(self.preset)
+        )
 
 
 def check_pair(function: str, tool: ObjectModel, target: ObjectModel) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import filecmp
 
 import numpy as np
@@ -11,7 +12,7 @@ from mftool.cli.main import main
 from mftool.geometry import se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
-from mftool.sim import assets, camera, scene
+from mftool.sim import assets, camera, noise, scene
 from mftool.sim.scene import SceneConfig, write_scene
 
 
@@ -71,17 +72,38 @@ def test_back_projected_function_point_is_within_3_mm(scene_log):
 
 
 def test_noisy_scene_is_mostly_valid_on_objects_and_invalid_in_the_background(tmp_path):
-    path = tmp_path / "noisy.mcap"
-    write_scene(path, SceneConfig(function="pour", tool="bottle", target="bowl", layout_seed=1))
-    with LogReader(path) as r:
+    config = SceneConfig(function="pour", tool="bottle", target="bowl", layout_seed=1)
+    write_scene(tmp_path / "noisy.mcap", config)
+    write_scene(tmp_path / "clean.mcap", dataclasses.replace(config, clean_depth=True))  # same layout
+    with LogReader(tmp_path / "noisy.mcap") as r:
         depth = convert.decode_image(r.read("/camera/depth")[0].proto)
         masks = {
             m.proto.role: np.frombuffer(m.proto.mask, np.uint8).reshape(depth.shape)
             for m in r.iter_messages("/masks")
         }
-    assert 0.4 < (depth == 0).mean() < 0.5
+    with LogReader(tmp_path / "clean.mcap") as r:
+        clean = convert.decode_image(r.read("/camera/depth")[0].proto)
+    d = config.depth_noise
+    in_footprint = noise.in_depth_fov(config.intrinsics(), depth.shape, d.fov_deg, d.fov_tilt_deg)
+    background = (clean == 0) | ~in_footprint  # the room, which has no geometry, and outside the footprint
+    assert 0.3 < background.mean() < 0.8 and np.all(depth[background] == 0)
+    assert (depth[~background] == 0).mean() < 0.05  # the table and objects: mostly their edge bands
     for role in ("tool", "target"):
         assert (depth[masks[role] > 0] == 0).mean() < 0.1, role
+
+
+@pytest.mark.parametrize("entry", [e for e in assets.catalog() if e.role == "tool"], ids=lambda e: e.name)
+def test_every_tool_and_its_target_are_placed_in_view_and_in_the_depth_footprint(entry):
+    tool, target = assets.build(entry.name), assets.build(entry.default_target)
+    K, T_cam = camera.intrinsics(640, 360), camera.scene_camera()
+    d = noise.DepthNoise()
+    in_footprint = noise.in_depth_fov(K, (360, 640), d.fov_deg, d.fov_tilt_deg)
+    for seed in range(10):
+        poses = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, 640, 360)
+        for model, T in zip((tool, target), poses, strict=True):
+            v = se3.apply(se3.inverse(T_cam) @ T, assets.render_mesh(model).vertices)
+            u, v = np.round(camera.project(K, v)).astype(int).T
+            assert in_footprint[v, u].all() and np.ptp(u) >= 10, (model.name, seed)
 
 
 def test_scene_is_byte_identical_per_seed(tmp_path):
