@@ -30,7 +30,9 @@ class CameraPreset:
     ``width`` x ``height`` px at ``fps`` frames per second is the recorder's own mode; ``fx, fy, cx, cy``
     (px) are the colour intrinsics at that size. The depth camera, registered to the colour image, sees
     ``depth_fov_deg`` (horizontal, vertical) degrees about an axis tilted ``depth_tilt_deg`` down from the
-    colour camera's, from ``depth_min_range_m`` to ``depth_max_range_m``.
+    colour camera's, from ``depth_min_range_m`` to ``depth_max_range_m``. A camera with a narrower view than
+    the Azure Kinect's stands ``standoff_m`` farther back (horizontally; same height and axis angle) in
+    demos and scenes, so that it frames the same table (:func:`demo_camera`, :func:`scene_camera`).
     """
 
     name: str
@@ -46,6 +48,7 @@ class CameraPreset:
     depth_min_range_m: float
     depth_max_range_m: float
     description: str
+    standoff_m: float = 0.0
 
     def depth_footprint(self) -> dict[str, object]:
         """The fields of a ``noise.DepthNoise`` that this preset sets: field of view, tilt and range."""
@@ -102,7 +105,8 @@ PRESETS = {
             depth_min_range_m=0.3,
             depth_max_range_m=3.0,
             description="RealSense D435-like colour camera and depth footprint (the depth noise stays the "
-            "time-of-flight model)",
+            "time-of-flight model); its 55 x 43 deg colour view stands 0.25 m farther back",
+            standoff_m=0.25,
         ),
     )
 }
@@ -181,14 +185,25 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0
     return se3.make(np.stack([x, np.cross(z, x), z], axis=-1), eye)
 
 
-def demo_camera() -> np.ndarray:
-    """T_table_from_cam (4, 4) of the fixed human-demo camera."""
-    return look_at(DEMO_EYE_M, DEMO_LOOK_AT_M)
+def _stood_back(eye_m: tuple, look_at_m: tuple, preset: CameraPreset | None) -> np.ndarray:
+    """look_at of ``eye_m`` (3,) and ``look_at_m`` (3,), both moved ``preset.standoff_m`` back, away from
+    where the camera looks (horizontally)."""
+    eye, target = np.asarray(eye_m, dtype=float), np.asarray(look_at_m, dtype=float)
+    if preset is not None:
+        back = (eye - target) * [1.0, 1.0, 0.0]
+        back *= preset.standoff_m / np.linalg.norm(back)
+        eye, target = eye + back, target + back
+    return look_at(eye, target)
 
 
-def scene_camera() -> np.ndarray:
-    """T_base_from_cam (4, 4) of the fixed robot-scene camera."""
-    return look_at(SCENE_EYE_M, SCENE_LOOK_AT_M)
+def demo_camera(preset: CameraPreset | None = None) -> np.ndarray:
+    """T_table_from_cam (4, 4) of the fixed human-demo camera (``preset``: the one that stands back)."""
+    return _stood_back(DEMO_EYE_M, DEMO_LOOK_AT_M, preset)
+
+
+def scene_camera(preset: CameraPreset | None = None) -> np.ndarray:
+    """T_base_from_cam (4, 4) of the fixed robot-scene camera (``preset``: the one that stands back)."""
+    return _stood_back(SCENE_EYE_M, SCENE_LOOK_AT_M, preset)
 
 
 def project(K: np.ndarray, p_cam: np.ndarray) -> np.ndarray:

@@ -290,7 +290,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
         hands.append((left, rim.radius_m, np.array(LEFT_SHOULDER_M), False))
 
     K = config.intrinsics()
-    T_world_from_cam = camera.demo_camera()
+    T_world_from_cam = camera.demo_camera(config.camera_preset())
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
     torso = hand.torso_mesh(se3.make(np.eye(3), TORSO_M))

@@ -43,9 +43,9 @@ class RecordingConfig:
     """What every simulated recording is determined by (recorded in its provenance and /gt/scene settings).
 
     ``preset`` names a :data:`mftool.sim.camera.PRESETS` camera: its colour intrinsics, scaled to ``width``,
-    and its depth footprint, which replaces the field of view, tilt and range of ``depth_noise`` (so the
-    recorded ``depth_noise`` is the one applied). None: the Azure Kinect 720p colour camera and
-    ``depth_noise`` as given (by default the NFOV footprint).
+    its standoff, and its depth footprint, which replaces the field of view, tilt and range of
+    ``depth_noise`` (so the recorded ``depth_noise`` is the one applied). None: the Azure Kinect 720p
+    colour camera and ``depth_noise`` as given (by default the NFOV footprint).
     """
 
     function: str
@@ -65,11 +65,13 @@ class RecordingConfig:
             footprint = camera.preset(self.preset).depth_footprint()
             object.__setattr__(self, "depth_noise", dataclasses.replace(self.depth_noise, **footprint))
 
+    def camera_preset(self) -> camera.CameraPreset | None:
+        """The preset named by ``preset`` (None without one)."""
+        return None if self.preset is None else camera.preset(self.preset)
+
     def intrinsics(self) -> np.ndarray:
         """K (3, 3) of the colour camera at ``width`` x ``height``."""
-        return camera.intrinsics(
-            self.width, self.height, None if self.preset is None else camera.preset(self.preset)
-        )
+        return camera.intrinsics(self.width, self.height, self.camera_preset())
 
 
 def check_pair(function: str, tool: ObjectModel, target: ObjectModel) -> None:

@@ -101,7 +101,7 @@ def write_scene(path: str | os.PathLike[str], config: SceneConfig) -> None:
         np.random.default_rng(s) for s in np.random.SeedSequence(config.layout_seed).spawn(3)
     )
     K = config.intrinsics()
-    T_base_from_cam = camera.scene_camera()
+    T_base_from_cam = camera.scene_camera(config.camera_preset())
     T_tool, T_target = place(tool, target, layout_rng, K, T_base_from_cam, config.width, config.height)
     settings = asdict(config)
     settings["kind"] = "scene"

@@ -81,29 +81,40 @@ def _height_and_angle(T_world_from_cam: np.ndarray) -> tuple[float, float]:
     return float(T_world_from_cam[2, 3]), float(np.degrees(np.arccos(-axis[2])))
 
 
-@pytest.mark.parametrize("T", [camera.demo_camera(), camera.scene_camera()], ids=["demo", "scene"])
-def test_cameras_stand_like_the_real_one_043_m_up_67_degrees_from_the_normal(T):
+@pytest.mark.parametrize("preset", [None, "realsense-480p"])
+@pytest.mark.parametrize("place", [camera.demo_camera, camera.scene_camera], ids=["demo", "scene"])
+def test_cameras_stand_like_the_real_one_043_m_up_67_degrees_from_the_normal(place, preset):
+    T = place(None if preset is None else camera.preset(preset))
     height_m, angle_deg = _height_and_angle(T)
     assert height_m == pytest.approx(0.43, abs=0.005) and angle_deg == pytest.approx(67.0, abs=1.0)
     np.testing.assert_allclose(T[:3, 0] @ [0, 0, 1], 0.0, atol=1e-12)  # level: no roll
+    back_m = np.linalg.norm((T[:3, 3] - place()[:3, 3])[:2])
+    assert back_m == pytest.approx(0.0 if preset is None else 0.25)
 
 
-def test_demo_camera_sees_the_table_origin_0_55_to_0_65_m_away_in_the_depth_footprint():
-    K = camera.intrinsics(640, 360)
-    p = se3.apply(se3.inverse(camera.demo_camera()), np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.20]]))
-    assert 0.55 <= np.linalg.norm(p[0]) <= 0.65  # an object's middle on the table
-    inside = noise.in_depth_fov(K, (360, 640), (75.0, 65.0), 6.0)
-    for u, v in np.round(camera.project(K, p)).astype(int):  # ... and 15 cm above it
-        assert inside[v, u]
+@pytest.mark.parametrize("preset", [None, "realsense-480p"])
+def test_demo_camera_sees_the_table_origin_and_15_cm_above_it_in_the_depth_footprint(preset):
+    config = recording.RecordingConfig(**CONFIG, preset=preset)
+    K, d, shape = config.intrinsics(), config.depth_noise, (config.height, config.width)
+    T_cam_from_table = se3.inverse(camera.demo_camera(config.camera_preset()))
+    p = se3.apply(T_cam_from_table, np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.20]]))
+    if preset is None:
+        assert 0.55 <= np.linalg.norm(p[0]) <= 0.65  # an object's middle on the table, as in the real one
+    inside = noise.in_depth_fov(K, shape, d.fov_deg, d.fov_tilt_deg)
+    for u, v in np.round(camera.project(K, p)).astype(int):
+        assert 0.15 * shape[0] < v < 0.85 * shape[0] and inside[v, u]
 
 
-def test_scene_camera_sees_the_whole_workspace_farther_than_the_demo_camera():
-    K = camera.intrinsics(640, 360)
+@pytest.mark.parametrize("preset", [None, "realsense-480p"])
+def test_scene_camera_sees_the_whole_workspace_farther_than_the_demo_camera(preset):
+    config = recording.RecordingConfig(**CONFIG, preset=preset)
+    K, (w, h) = config.intrinsics(), (config.width, config.height)
     corners = np.array([[x, y, 0.0] for x in scene.WORKSPACE_X_M for y in scene.WORKSPACE_Y_M])
-    p = se3.apply(se3.inverse(camera.scene_camera()), corners)
+    p = se3.apply(se3.inverse(camera.scene_camera(config.camera_preset())), corners)
     uv = camera.project(K, p)
-    assert np.all(uv > 40) and np.all(uv[:, 0] < 600) and np.all(uv[:, 1] < 320)
-    assert np.linalg.norm(p, axis=1).min() > 0.55 and np.linalg.norm(p, axis=1).max() < 1.05
+    assert np.all(uv > 0.1 * w) and np.all(uv[:, 0] < 0.9 * w) and np.all(uv[:, 1] < 0.9 * h)
+    d_demo = np.linalg.norm(se3.apply(se3.inverse(camera.demo_camera(config.camera_preset())), [0, 0, 0]))
+    assert np.linalg.norm(p, axis=1).min() > d_demo - 0.1 and np.linalg.norm(p, axis=1).max() < d_demo + 0.5
 
 
 def test_cli_scene_preset_sets_size_intrinsics_and_records_the_footprint(tmp_path):

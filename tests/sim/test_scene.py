@@ -92,14 +92,17 @@ def test_noisy_scene_is_mostly_valid_on_objects_and_invalid_in_the_background(tm
         assert (depth[masks[role] > 0] == 0).mean() < 0.1, role
 
 
+@pytest.mark.parametrize("preset", [None, "realsense-480p"])
 @pytest.mark.parametrize("entry", [e for e in assets.catalog() if e.role == "tool"], ids=lambda e: e.name)
-def test_every_tool_and_its_target_are_placed_in_view_and_in_the_depth_footprint(entry):
+def test_every_tool_and_its_target_are_placed_in_view_and_in_the_depth_footprint(entry, preset):
     tool, target = assets.build(entry.name), assets.build(entry.default_target)
-    K, T_cam = camera.intrinsics(640, 360), camera.scene_camera()
-    d = noise.DepthNoise()
-    in_footprint = noise.in_depth_fov(K, (360, 640), d.fov_deg, d.fov_tilt_deg)
+    w, h = (640, 360) if preset is None else (640, 480)
+    config = SceneConfig(entry.function, entry.name, entry.default_target, width=w, height=h, preset=preset)
+    K, T_cam = config.intrinsics(), camera.scene_camera(config.camera_preset())
+    d = config.depth_noise
+    in_footprint = noise.in_depth_fov(K, (h, w), d.fov_deg, d.fov_tilt_deg)
     for seed in range(10):
-        poses = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, 640, 360)
+        poses = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, w, h)
         for model, T in zip((tool, target), poses, strict=True):
             v = se3.apply(se3.inverse(T_cam) @ T, assets.render_mesh(model).vertices)
             u, v = np.round(camera.project(K, v)).astype(int).T
