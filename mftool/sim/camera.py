@@ -105,7 +105,7 @@ PRESETS = {
             depth_min_range_m=0.3,
             depth_max_range_m=3.0,
             description="RealSense D435-like colour camera and depth footprint (the depth noise stays the "
-            "time-of-flight model); its 55 x 43 deg colour view stands 0.25 m farther back",
+            "time-of-flight model); it stands farther back than the Kinect for its narrower colour view",
             standoff_m=0.25,
         ),
     )
@@ -119,15 +119,15 @@ REAL_AXIS_FROM_NORMAL_DEG = 67.0
 _AXIS_REACH_M = REAL_HEIGHT_M * math.tan(math.radians(REAL_AXIS_FROM_NORMAL_DEG))
 
 #: The human-demo camera in the "table" world (table top z = 0, y away from the camera toward the
-#: demonstrator), standing as the real one: objects about the table origin are 0.6-0.7 m away (the real
-#: tool: 0.63 m) in the lower half of the image. Nearer, a cutting board's front edge would leave the
-#: bottom of the image (at 0.47 m back it stays 2-4 px inside at 640x360).
+#: demonstrator), at the real camera's height and angle: objects about the table origin are 0.6-0.7 m away
+#: (the real tool: 0.63 m) in the lower half of the image. Nearer, a cutting board's front edge would leave
+#: the bottom of the image (0.47 m back from the origin it stays 2-4 px inside at 640x360).
 DEMO_EYE_M = (0.0, -0.47, REAL_HEIGHT_M)
 DEMO_LOOK_AT_M = (0.0, -0.47 + _AXIS_REACH_M, 0.0)
 
-#: The robot-scene camera in the "base" frame, standing as the real one beyond the far end of the workspace
-#: (x in [0.35, 0.70] m) and looking back toward the robot: the workspace lies in the lower half of the
-#: image, 0.6-1.0 m away.
+#: The robot-scene camera in the "base" frame, at the real camera's height and angle beyond the far end of
+#: the workspace (x in [0.35, 0.70] m), looking back toward the robot: the workspace lies in the lower half
+#: of the image, 0.6-1.0 m away.
 SCENE_EYE_M = (1.15, 0.0, REAL_HEIGHT_M)
 SCENE_LOOK_AT_M = (1.15 - _AXIS_REACH_M, 0.0, 0.0)
 

@@ -7,9 +7,8 @@ mask eroded or dilated by 1-2 pixels, seeded); the task text goes on /task; grou
 
 from __future__ import annotations
 
-import dataclasses
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -63,7 +62,7 @@ class RecordingConfig:
         check_image_options(self.width, self.height, self.jpeg_quality)
         if self.preset is not None:
             footprint = camera.preset(self.preset).depth_footprint()
-            object.__setattr__(self, "depth_noise", dataclasses.replace(self.depth_noise, **footprint))
+            object.__setattr__(self, "depth_noise", replace(self.depth_noise, **footprint))
 
     def camera_preset(self) -> camera.CameraPreset | None:
         """The preset named by ``preset`` (None without one)."""
