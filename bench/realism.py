@@ -82,7 +82,7 @@ REAL = {
     "table holes (patch)": Real(
         0.0, 0.0, "%", atol=0.1
     ),  # notes: "Every table pixel is valid in every frame"
-    "table holes (all of it in range)": Real(0.0, 0.0, "%", atol=0.5),  # notes, as above
+    "table holes (all of it in range)": Real(0.0, 0.0, "%", atol=0.1),  # notes, as above
     "whole-image invalid": Real(42.0, 46.0, "%"),  # notes: "42-46 % of depth pixels are 0 per frame"
     "fastest tool speed": Real(0.11, 0.11, "m/s"),  # issue table and notes
     "max tilt": Real(66.0, 66.0, "deg"),  # issue table and notes

@@ -24,7 +24,7 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, camera, checks, hand, physics, recording, shapes
+from mftool.sim import assets, camera, checks, hand, noise, physics, recording, shapes
 from mftool.sim.motions import function_motion, min_jerk
 from mftool.sim.render import Table, render
 
@@ -323,6 +323,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
             "/gt/function_plan", FunctionPlan(timestamp=convert.stamp(0), steps=[step], source="sim"), 0
         )
         frames = tqdm(range(n), desc="sim demo", unit="frame", disable=not progress, leave=False)
+        sensor = noise.DepthSensor(config.depth_noise, noise_rng)
         for i in frames:
             t_ns = round(i * 1e9 / config.fps)
             posed = [
@@ -341,7 +342,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
                 t_ns,
                 noise_rng,
                 clean_depth=config.clean_depth,
-                depth_noise=config.depth_noise,
+                sensor=sensor,
                 jpeg_quality=config.jpeg_quality,
             )
             if i == 0:

@@ -1,56 +1,73 @@
-"""Sensor noise for simulated RGB-D frames, modelled on an Azure Kinect tabletop recording.
+"""Sensor noise for simulated RGB-D frames, modelled on an Azure Kinect (time-of-flight) tabletop recording.
 
-Depth becomes 16UC1 millimetres (0 = invalid) with:
+Depth becomes 16UC1 millimetres (0 = invalid), quantised to 1 mm, with what a time-of-flight camera registered
+to a colour camera shows. Everything follows the return signal ``ir * cos_incidence * (ref_range_m / z)^2``
+(the material's infrared return, Lambert's cosine and the fall-off with range; 1 for a matte light surface
+facing the camera at ``ref_range_m``), not the RGB colour:
 
-- axial noise, std ``sigma_base_m + sigma_quad_m * z^2`` (z in metres; 1.2 mm at 0.5 m, 1.6 mm at 0.7 m on a
-  light surface), multiplied by up to ``1 + dark_sigma_gain`` on dark surfaces (4.5 mm at 0.5 m on black);
-- an edge band of ``edge_band_px`` pixels either side of depth discontinuities where pixels drop out
-  (``edge_dropout``) or fly to a depth between the two sides (``flying_fraction``);
-- clustered dropout on surfaces darker than ``dark_albedo`` (up to ``dark_dropout`` for albedo 0), at grazing
-  incidence, and rare random holes (``dropout``);
+- smooth noise, as from a coarser time-of-flight grid upsampled into the colour image: Gaussian cells
+  ``cell_deg`` apart, blurred over 0.8 cell and bilinearly upsampled, redrawn every frame, of std
+  ``sigma_m * signal^-sigma_exponent`` (so it grows with range as about z^1.4 and on dark or oblique surfaces);
+- a slow drift of the whole image, an Ornstein-Uhlenbeck process of std ``drift_std_m`` and time constant
+  ``drift_time_s`` carried by :class:`DepthSensor` across a recording's frames (exact for any frame interval,
+  so its statistics do not depend on the frame rate);
+- clustered dropout where the signal is weak (below ``weak_signal``: black or specular materials, grazing
+  incidence, long range) and none on a well-lit surface: no random holes;
+- a dropout ring just outside near objects: within ``edge_band_deg`` of a depth jump larger than
+  ``edge_jump_m`` pixels fly to a depth between the two sides (``flying_fraction``), and those on the far
+  side drop out (``edge_dropout``, clustered); the near side (the object) keeps its depth;
+- an occlusion shadow beside near objects: the depth camera sits ``baseline_m`` to the colour camera's left
+  (-x), so background it cannot see next to a nearer surface (on the +u side) has no depth. An effective
+  baseline, tuned: with the Azure Kinect's 32 mm the ring outside a lifted tool lost 30-45 % (real: 12.5 %);
 - invalid pixels outside ``[min_range_m, max_range_m]`` and wherever nothing was hit (the room);
 - invalid pixels outside the depth camera's field of view once depth is registered to the colour image
   (``fov_deg``; None: unlimited). The default is the Azure Kinect NFOV mode (k4arecorder's default), 75 x 65
   degrees with its optical axis tilted ``fov_tilt_deg`` = 6 degrees down from the colour camera's (the
   hardware specification), in the 1280x720 colour frame of about 93 x 61 degrees: the depth covers the
   middle 73 % of the width and leaves a band about 5 degrees tall at the top, 34 % of the pixels in all (a
-  rectangle: the hexagonal corners of the real NFOV and the 3 cm baseline are left out). The range limits
-  stay WFOV's 0.25 m minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m
-  away).
+  rectangle: the hexagonal corners of the real NFOV are left out). The range limits stay WFOV's 0.25 m
+  minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m away).
 
-Without the field of view, about 35 % of the demo pixels and 45 % of the scene pixels were invalid; with it,
-demos measure 47-48 % (45-49 % per frame) and scenes 48 % (5 functions, 640x360), nearly all in the
-background (the room, the image borders, the demonstrator's dark shirt), as on a real recording (40-50 %);
-inside a light tool's mask 3-6 % (mostly its edge band), on a dark knife handle more, and the layouts keep
-tool and target inside the field of view. Colour gets a slight optical blur and per-pixel read noise. All draws come from the
-``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
+Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md): on a light table (IR return 0.62, the
+sim's wood) at 0.54 m seen 67 degrees from its normal (signal 0.2) the per-frame plane residual is 1.7 mm with
+a neighbour correlation of about 0.95 at 1280x720, the whole patch drifts 1.5-2 mm (range 5-7 mm) over 54
+frames at 7.5 fps and the per-pixel temporal std is about 2.4 mm; no table pixel drops out. A dark cloth of IR
+return 0.1 gives about 6 mm and 20 % holes (real: 6-7 mm, 19 %), a mirror-like surface (0) no depth; a light
+tool's face keeps all its pixels, its outline loses the ring just outside (real: 12.5 % of a 5 px ring, 0.1 %
+inside the mask eroded 3 px; measured on the demo mug seen from 0.43 m and 67 degrees: 8-17 % per frame,
+12.5 % pooled). Colour gets a slight optical blur and per-pixel read noise. All draws come from
+the ``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
+from scipy.special import ndtr, ndtri
 
 from mftool.sim import camera
 
 
 @dataclass(frozen=True)
 class DepthNoise:
-    """Parameters of the depth noise model (units in the names; probabilities in [0, 1])."""
+    """Parameters of the depth noise model (units in the names; probabilities in [0, 1]; the signal is
+    ``ir * cos_incidence * (ref_range_m / z)^2``)."""
 
-    sigma_base_m: float = 0.0008
-    sigma_quad_m: float = 0.0016
-    dark_sigma_gain: float = 3.5
+    sigma_m: float = 0.00055
+    sigma_exponent: float = 0.7
+    ref_range_m: float = 0.5
+    cell_deg: float = 0.35
+    drift_std_m: float = 0.0024
+    drift_time_s: float = 2.5
+    weak_signal: float = 0.06
+    baseline_m: float = 0.005
     edge_jump_m: float = 0.015
-    edge_band_px: int = 3
-    edge_dropout: float = 0.10
-    flying_fraction: float = 0.06
-    dark_albedo: float = 0.45
-    dark_dropout: float = 0.8
-    grazing_cos: float = 0.12
-    dropout: float = 0.003
+    edge_band_deg: float = 0.2
+    edge_dropout: float = 0.2
+    flying_fraction: float = 0.08
     min_range_m: float = 0.25
     max_range_m: float = 2.2
     fov_deg: tuple[float, float] | None = (75.0, 65.0)
@@ -60,11 +77,44 @@ class DepthNoise:
         return asdict(self)
 
 
-def _clustered(rng: np.random.Generator, shape: tuple[int, int], cell_px: int = 6) -> np.ndarray:
-    """Uniform-like values (H, W) in [0, 1] that are correlated over about ``cell_px`` pixels."""
+class DepthSensor:
+    """One depth camera through one recording: the model, the generator its draws come from, and the
+    drift of the whole image (m), advanced with each frame's time. Make one per recording."""
+
+    def __init__(self, model: DepthNoise, rng: np.random.Generator) -> None:
+        self.model = model
+        self._rng = rng
+        self._drift_m = model.drift_std_m * float(rng.standard_normal())
+        self._t_s: float | None = None
+
+    def depth(
+        self,
+        depth_m: np.ndarray,
+        ir: np.ndarray,
+        cos_incidence: np.ndarray,
+        t_s: float,
+        K: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The frame at time ``t_s`` (s, increasing): :func:`noisy_depth` offset by the drift then."""
+        if self._t_s is not None:
+            decay = np.exp(-(t_s - self._t_s) / self.model.drift_time_s)
+            kick = self.model.drift_std_m * np.sqrt(1.0 - decay * decay) * float(self._rng.standard_normal())
+            self._drift_m = decay * self._drift_m + kick
+        self._t_s = t_s
+        return noisy_depth(depth_m, ir, cos_incidence, self._rng, self.model, K, offset_m=self._drift_m)
+
+
+def _smooth_normal(rng: np.random.Generator, shape: tuple[int, int], cell_px: float) -> np.ndarray:
+    """A unit-variance Gaussian field (H, W) float32 correlated over about ``cell_px`` pixels: Gaussian cells
+    blurred over 0.8 cell and bilinearly upsampled."""
     h, w = shape
-    low = rng.random((h // cell_px + 2, w // cell_px + 2)).astype(np.float32)
-    return cv2.resize(low, (w, h), interpolation=cv2.INTER_LINEAR)
+    low = rng.standard_normal((int(h / cell_px) + 3, int(w / cell_px) + 3), dtype=np.float32)
+    low = cv2.GaussianBlur(low, (0, 0), 0.8)
+    field = cv2.resize(
+        low, (round(low.shape[1] * cell_px), round(low.shape[0] * cell_px)), interpolation=cv2.INTER_LINEAR
+    )
+    field = field[:h, :w]
+    return field / np.float32(field.std() + 1e-12)
 
 
 def _edge_band(depth_m: np.ndarray, jump_m: float, band_px: int) -> np.ndarray:
@@ -72,8 +122,23 @@ def _edge_band(depth_m: np.ndarray, jump_m: float, band_px: int) -> np.ndarray:
     big = np.where(depth_m > 0, depth_m, np.float32(10.0))
     kernel = np.ones((3, 3), np.uint8)
     jump = (cv2.dilate(big, kernel) - cv2.erode(big, kernel)) > jump_m
+    if band_px == 0:
+        return jump
     k = 2 * band_px + 1
     return cv2.dilate(jump.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+
+
+def occluded(depth_m: np.ndarray, disparity_px_m: float) -> np.ndarray:
+    """Pixels (H, W) bool that a depth camera ``disparity_px_m`` / fx metres to the colour camera's left
+    cannot see, as a nearer surface to their left (-u) hides them: pixel u at disparity d(u) = b fx / z is
+    hidden when some j < u has d(j) - d(u) > u - j, i.e. when max over j < u of d(j) + j exceeds d(u) + u."""
+    hit = depth_m > 0
+    reach = np.divide(np.float32(disparity_px_m), depth_m, out=np.zeros(depth_m.shape, np.float32), where=hit)
+    reach += np.arange(depth_m.shape[1], dtype=np.float32)
+    before = np.empty_like(reach)
+    before[:, 0] = -1.0
+    np.maximum.accumulate(reach[:, :-1], axis=1, out=before[:, 1:])
+    return (before > reach + np.float32(0.5)) & hit
 
 
 def in_depth_fov(
@@ -81,7 +146,15 @@ def in_depth_fov(
 ) -> np.ndarray:
     """Pixels (H, W) bool of a colour image with intrinsics ``K`` (3, 3) whose rays a depth camera at the same
     centre sees: field of view ``fov_deg`` (horizontal, vertical) degrees, optical axis tilted ``tilt_deg``
-    down (toward +v) from the colour camera's."""
+    down (toward +v) from the colour camera's. Read-only (cached: it is the same for every frame)."""
+    return _in_depth_fov(np.asarray(K, float).tobytes(), tuple(shape), tuple(fov_deg), float(tilt_deg))
+
+
+@lru_cache(maxsize=4)
+def _in_depth_fov(
+    K_bytes: bytes, shape: tuple[int, int], fov_deg: tuple[float, float], tilt_deg: float
+) -> np.ndarray:
+    K = np.frombuffer(K_bytes).reshape(3, 3)
     h, w = shape
     x = (np.arange(w) - K[0, 2]) / K[0, 0]
     y = (np.arange(h) - K[1, 2]) / K[1, 1]
@@ -89,43 +162,60 @@ def in_depth_fov(
     den = y * s + c  # each row's ray z in the depth camera (rays with colour z = 1)
     tan_x, tan_y = np.tan(np.radians(np.asarray(fov_deg) / 2.0))
     inside_y = np.abs((y * c - s) / den) <= tan_y
-    return (np.abs(x[None, :] / den[:, None]) <= tan_x) & inside_y[:, None]
+    seen = (np.abs(x[None, :] / den[:, None]) <= tan_x) & inside_y[:, None]
+    seen.flags.writeable = False
+    return seen
+
+
+def signal(depth_m: np.ndarray, ir: np.ndarray, cos_incidence: np.ndarray, ref_range_m: float) -> np.ndarray:
+    """The time-of-flight return (H, W) float32 relative to a matte light surface facing the camera at
+    ``ref_range_m``: ``ir * cos_incidence * (ref_range_m / z)^2`` (0 where nothing was hit)."""
+    z = np.maximum(depth_m, np.float32(1e-3))
+    return (ir * cos_incidence * (np.float32(ref_range_m) / z) ** 2).astype(np.float32)
 
 
 def noisy_depth(
     depth_m: np.ndarray,
-    albedo: np.ndarray,
+    ir: np.ndarray,
     cos_incidence: np.ndarray,
     rng: np.random.Generator,
     model: DepthNoise = DepthNoise(),
     K: np.ndarray | None = None,
+    *,
+    offset_m: float = 0.0,
 ) -> np.ndarray:
     """A sensor-like depth image (H, W) uint16 in millimetres (0 = invalid) from clean z-depth ``depth_m``
-    (H, W) metres (0 = no hit), surface ``albedo`` (H, W) in [0, 1] and ``cos_incidence`` (H, W), registered
-    to a colour camera of intrinsics ``K`` (3, 3; None: the sim's camera.intrinsics at this size)."""
+    (H, W) metres (0 = no hit), the surface's infrared return ``ir`` (H, W) in [0, 1] and ``cos_incidence``
+    (H, W), registered to a colour camera of intrinsics ``K`` (3, 3; None: the sim's camera.intrinsics at this
+    size); ``offset_m`` shifts the whole image (the drift of :class:`DepthSensor`)."""
     z = depth_m.astype(np.float32)
-    valid = (z >= model.min_range_m) & (z <= model.max_range_m)
     shape = z.shape
+    K = camera.intrinsics(shape[1], shape[0]) if K is None else K
+    px_per_deg = float(K[0, 0]) * np.tan(np.radians(1.0))
+    valid = (z >= model.min_range_m) & (z <= model.max_range_m)
     if model.fov_deg is not None:
-        K = camera.intrinsics(shape[1], shape[0]) if K is None else K
         valid &= in_depth_fov(K, shape, model.fov_deg, model.fov_tilt_deg)
-    darkness = np.clip(1.0 - albedo / model.dark_albedo, 0.0, 1.0)
-    sigma = (model.sigma_base_m + model.sigma_quad_m * z * z) * (1.0 + model.dark_sigma_gain * darkness**2)
-    out = z + sigma * rng.standard_normal(shape, dtype=np.float32)
+    s = signal(z, ir, cos_incidence, model.ref_range_m)
+    sigma = np.float32(model.sigma_m) * np.maximum(s, np.float32(0.01)) ** np.float32(-model.sigma_exponent)
+    cell_px = max(1.0, model.cell_deg * px_per_deg)
+    out = z + np.float32(offset_m) + sigma * _smooth_normal(rng, shape, cell_px)
 
-    band = _edge_band(z, model.edge_jump_m, model.edge_band_px) & valid
-    u = rng.random(shape, dtype=np.float32)
-    kernel = np.ones((2 * model.edge_band_px + 1,) * 2, np.uint8)
+    band_px = max(1, round(model.edge_band_deg * px_per_deg))
+    band = _edge_band(z, model.edge_jump_m, band_px) & valid
+    kernel = np.ones((2 * band_px + 1,) * 2, np.uint8)
     near = cv2.erode(np.where(valid, z, np.float32(10.0)), kernel)
     far = cv2.dilate(z, kernel)
-    flying = band & (u < model.flying_fraction)
-    mix = rng.random(shape, dtype=np.float32)
-    out = np.where(flying, near + mix * (far - near), out)
+    flying = band & (rng.random(shape, dtype=np.float32) < model.flying_fraction)
+    out = np.where(flying, near + rng.random(shape, dtype=np.float32) * (far - near), out)
+    behind = band & ~flying & (z > near + np.float32(model.edge_jump_m))  # the far side of an edge
 
-    drop = band & (u >= model.flying_fraction) & (u < model.flying_fraction + model.edge_dropout)
-    drop |= _clustered(rng, shape) < model.dark_dropout * darkness**2
-    drop |= (cos_incidence < model.grazing_cos) & (rng.random(shape, dtype=np.float32) < 0.5)
-    drop |= rng.random(shape, dtype=np.float32) < model.dropout
+    # Holes come in clusters of a cell or so: one smooth Gaussian field against each pixel's normal quantile.
+    clustered = _smooth_normal(rng, shape, cell_px)
+    drop = behind & (clustered < np.float32(ndtri(model.edge_dropout)))
+    weak = np.flatnonzero(s < model.weak_signal)
+    p_weak = (1.0 - s.ravel()[weak] / np.float32(model.weak_signal)) ** 2
+    drop.ravel()[weak[ndtr(clustered.ravel()[weak]) < p_weak]] = True
+    drop |= occluded(z, model.baseline_m * float(K[0, 0]))
     keep = valid & ~drop
     return np.where(keep, np.clip(np.round(out * 1000.0), 1, 65535), 0).astype(np.uint16)
 

@@ -100,16 +100,17 @@ def write_rgbd(
     rng: np.random.Generator,
     *,
     clean_depth: bool,
-    depth_noise: noise.DepthNoise,
+    sensor: noise.DepthSensor,
     jpeg_quality: int,
 ) -> np.ndarray:
-    """Write one frame's colour, depth and calibration at ``t_ns``; returns the depth written (H, W) mm."""
+    """Write one frame's colour (noise from ``rng``), depth (from the recording's ``sensor``) and calibration
+    at ``t_ns``; returns the depth written (H, W) mm."""
     h, w = frame.depth_m.shape
     rgb = noise.noisy_color(frame.rgb, rng)
     if clean_depth:
         depth_mm = noise.clean_depth(frame.depth_m)
     else:
-        depth_mm = noise.noisy_depth(frame.depth_m, frame.ir, frame.cos_incidence, rng, depth_noise, K)
+        depth_mm = sensor.depth(frame.depth_m, frame.ir, frame.cos_incidence, t_ns * 1e-9, K)
     writer.write("/camera/color", convert.compressed_image(rgb, "jpeg", t_ns, quality=jpeg_quality), t_ns)
     writer.write("/camera/depth", convert.raw_image(depth_mm, "16UC1", t_ns), t_ns)
     writer.write("/camera/calibration", convert.calibration(K, w, h, t_ns), t_ns)

@@ -18,7 +18,7 @@ from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, camera, recording
+from mftool.sim import assets, camera, noise, recording
 from mftool.sim.render import Table, render
 
 WORKSPACE_X_M = (0.35, 0.70)
@@ -128,7 +128,7 @@ def write_scene(path: str | os.PathLike[str], config: SceneConfig) -> None:
             0,
             noise_rng,
             clean_depth=config.clean_depth,
-            depth_noise=config.depth_noise,
+            sensor=noise.DepthSensor(config.depth_noise, noise_rng),
             jpeg_quality=config.jpeg_quality,
         )
         recording.write_masks(writer, frame.instance, mask_rng)
