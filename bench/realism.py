@@ -15,7 +15,8 @@ table patch) are those of the real 1280x720 recording, scaled with the image wid
   tool's visible outline (pixels where something was hit), over all frames;
 - the table: a 100 px square of the table top seen in every frame, nearest 0.54 m: plane-fit residual, the
   correlation of horizontally and vertically neighbouring residuals, per-pixel temporal std, the patch mean's
-  std and range over the video, holes; and the whole image's invalid share;
+  std and range over the video, holes; holes on all the table in range and view, 8 px or more from anything
+  standing on it; and the whole image's invalid share;
 - motion from /gt/tool_pose, hand cover at the grasp keyframe (/gt/function_plan t_g), camera from /gt/scene;
 - the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist.
 
@@ -322,21 +323,17 @@ def camera_figures(video: Video) -> dict[str, float]:
 
 
 def hand_detector(log: Path, venv: Path) -> tuple[float | None, str]:
-    """The MediaPipe hand detection rate (%) of ``log`` by bench/hands.py in ``venv``, or None and why not."""
-    script, export = ROOT / "bench" / "hands.py", ROOT / "bench" / "hand_frames.py"
-    python = venv / "bin" / "python"
-    if not (script.exists() and export.exists() and python.exists()):
-        return (
-            None,
-            f"n/a: needs bench/hands.py and a MediaPipe venv at {venv} (bench/mediapipe_venv.sh {venv})",
-        )
-    with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run([sys.executable, str(export), str(log), tmp], check=True, stdout=subprocess.DEVNULL)
-        out = subprocess.run(
-            [str(python), str(script), tmp, "--json"], check=True, capture_output=True, text=True
-        )
-    doc = json.loads(out.stdout)
-    return 100.0 * float(doc["rate"]), "bench/hands.py"
+    """The MediaPipe rate (%) at which bench/hands.py in ``venv`` finds the right hand of ``log`` in the
+    frames where it is fully in view, or None and how to get it."""
+    script, python = ROOT / "bench" / "hands.py", venv / "bin" / "python"
+    if not (script.exists() and python.exists()):
+        return None, f"n/a: needs bench/hands.py and a MediaPipe venv (bench/mediapipe_venv.sh {venv})"
+    cmd = [str(python), str(script), str(log), "--json", "--mftool-python", sys.executable]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    rate = json.loads(out.stdout)["overall"]["right"]["rate"]
+    return (
+        (None, "n/a: the hand is never fully in view") if rate is None else (100.0 * rate, "bench/hands.py")
+    )
 
 
 def measure(video: Video) -> dict[str, float | None]:
@@ -345,15 +342,18 @@ def measure(video: Video) -> dict[str, float | None]:
     erode_px, ring_px, side_px = (max(1, round(x * scale)) for x in (3, 5, 100))
     objects = {o.role: assets.build(o.name, o.shape_seed) for o in video.scene.objects}
     tool_mm = np.stack([alone_mm(objects["tool"], T, video.K, (h, w)) for T in video.T_tool])
-    target_mm = {}
+    targets: dict[bytes, np.ndarray] = {}  # the target rests: one render per distinct pose
     for T in video.T_target:
-        target_mm.setdefault(T.tobytes(), None)
-    for key in target_mm:
-        target_mm[key] = alone_mm(objects["target"], np.frombuffer(key).reshape(4, 4), video.K, (h, w))
-    target_mm = np.stack([target_mm[T.tobytes()] for T in video.T_target])
+        if T.tobytes() not in targets:
+            targets[T.tobytes()] = alone_mm(objects["target"], T, video.K, (h, w))
+    target_mm = np.stack([targets[T.tobytes()] for T in video.T_target])
     clean = video.clean_mm.astype(np.int32)
-    near = lambda a: (a > 0) & (np.abs(a.astype(np.int32) - clean) <= 2)  # noqa: E731
-    tool_vis, target_vis = near(tool_mm), near(target_mm)
+
+    def shown(alone: np.ndarray) -> np.ndarray:
+        """Where an object rendered alone is what the clean depth shows (within 2 mm)."""
+        return (alone > 0) & (np.abs(alone.astype(np.int32) - clean) <= 2)
+
+    tool_vis, target_vis = shown(tool_mm), shown(target_mm)
     holes = video.depth_mm == 0
 
     def pooled(masks: np.ndarray) -> float:
@@ -368,12 +368,13 @@ def measure(video: Video) -> dict[str, float | None]:
 
     plane = table_plane_mm(video, (h, w))
     on_table = (plane > 0) & (np.abs(clean - plane[None]) <= 2)
-    model = noise.DepthNoise(**{**video.settings["depth_noise"], "fov_deg": None})
-    fov = video.settings["depth_noise"]["fov_deg"]
-    seen = noise.in_depth_fov(video.K, (h, w), fov, model.fov_tilt_deg) if fov else np.ones((h, w), bool)
-    in_range = (plane >= 1000 * model.min_range_m) & (plane <= 1000 * model.max_range_m) & seen
-    always = on_table.all(0) & in_range
-    always = cv2.erode(always.astype(np.uint8), _disk(max(1, round(8 * scale)))) > 0
+    sensor = video.settings["depth_noise"]  # the DepthNoise the demo was written with
+    fov = sensor["fov_deg"]
+    seen = noise.in_depth_fov(video.K, (h, w), fov, sensor["fov_tilt_deg"]) if fov else np.ones((h, w), bool)
+    in_range = (plane >= 1000 * sensor["min_range_m"]) & (plane <= 1000 * sensor["max_range_m"]) & seen
+    margin = _disk(max(1, round(8 * scale)))  # flat table only: away from object edges and their rings
+    flat = np.stack([cv2.erode(m.astype(np.uint8), margin) > 0 for m in on_table]) & in_range[None]
+    always = flat.all(0)
     rows, cols = table_patch(always, plane, side_px, 540.0)
     found, kept, lost = track(video, tool_vis)
     out: dict[str, float | None] = {
@@ -387,7 +388,7 @@ def measure(video: Video) -> dict[str, float | None]:
         "holes in a 5 px ring outside the tool": pooled(ring & (clean > 0)),
         "target holes (mask eroded 3 px)": pooled(target_inner),
         **table_figures(video.depth_mm[:, rows, cols]),
-        "table holes (all of it in range)": pooled(on_table & in_range[None]),
+        "table holes (all of it in range)": pooled(flat),
         "whole-image invalid": _pct(holes),
         **motion_figures(video),
         "grasp frame share": video.t_g / n,
@@ -464,7 +465,12 @@ def main() -> None:
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--particles", type=int, default=0, help="particles in the demo (default 0: faster)")
-    parser.add_argument("--mediapipe-venv", type=Path, default=ROOT / ".venv-mediapipe")
+    parser.add_argument(
+        "--mediapipe-venv",
+        type=Path,
+        default=ROOT / ".venv-mediapipe",
+        help="venv with MediaPipe for bench/hands.py (default .venv-mediapipe at the repository root)",
+    )
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument(
         "extra", nargs="*", help="after --: more `mftool sim demo` options, e.g. -- --second-hand"

@@ -196,28 +196,30 @@ def noisy_depth(
     if model.fov_deg is not None:
         valid &= in_depth_fov(K, shape, model.fov_deg, model.fov_tilt_deg)
     s = signal(z, ir, cos_incidence, model.ref_range_m)
-    sigma = np.float32(model.sigma_m) * np.maximum(s, np.float32(0.01)) ** np.float32(-model.sigma_exponent)
+    sigma = cv2.pow(np.maximum(s, np.float32(0.01)), -model.sigma_exponent) * np.float32(model.sigma_m)
     cell_px = max(1.0, model.cell_deg * px_per_deg)
     out = z + np.float32(offset_m) + sigma * _smooth_normal(rng, shape, cell_px)
 
+    # The edge band: a few pixels fly between the two sides, the far side drops out (clustered, below).
     band_px = max(1, round(model.edge_band_deg * px_per_deg))
-    band = _edge_band(z, model.edge_jump_m, band_px) & valid
     kernel = np.ones((2 * band_px + 1,) * 2, np.uint8)
-    near = cv2.erode(np.where(valid, z, np.float32(10.0)), kernel)
-    far = cv2.dilate(z, kernel)
-    flying = band & (rng.random(shape, dtype=np.float32) < model.flying_fraction)
-    out = np.where(flying, near + rng.random(shape, dtype=np.float32) * (far - near), out)
-    behind = band & ~flying & (z > near + np.float32(model.edge_jump_m))  # the far side of an edge
+    band = np.flatnonzero(_edge_band(z, model.edge_jump_m, band_px) & valid)
+    near = cv2.erode(np.where(valid, z, np.float32(10.0)), kernel).ravel()[band]
+    far = cv2.dilate(z, kernel).ravel()[band]
+    fly = rng.random(len(band), dtype=np.float32) < model.flying_fraction
+    out.ravel()[band[fly]] = near[fly] + rng.random(int(fly.sum()), dtype=np.float32) * (far - near)[fly]
+    behind = band[~fly & (z.ravel()[band] > near + np.float32(model.edge_jump_m))]
 
     # Holes come in clusters of a cell or so: one smooth Gaussian field against each pixel's normal quantile.
-    clustered = _smooth_normal(rng, shape, cell_px)
-    drop = behind & (clustered < np.float32(ndtri(model.edge_dropout)))
-    weak = np.flatnonzero(s < model.weak_signal)
+    clustered = _smooth_normal(rng, shape, cell_px).ravel()
+    drop = occluded(z, model.baseline_m * float(K[0, 0]))
+    drop.ravel()[behind[clustered[behind] < ndtri(model.edge_dropout)]] = True
+    weak = np.flatnonzero(valid & (s < model.weak_signal))
     p_weak = (1.0 - s.ravel()[weak] / np.float32(model.weak_signal)) ** 2
-    drop.ravel()[weak[ndtr(clustered.ravel()[weak]) < p_weak]] = True
-    drop |= occluded(z, model.baseline_m * float(K[0, 0]))
-    keep = valid & ~drop
-    return np.where(keep, np.clip(np.round(out * 1000.0), 1, 65535), 0).astype(np.uint16)
+    drop.ravel()[weak[ndtr(clustered[weak]) < p_weak]] = True
+    mm = np.clip(np.rint(out * np.float32(1000.0)), 1, 65535).astype(np.uint16)
+    mm[drop | ~valid] = 0
+    return mm
 
 
 def clean_depth(depth_m: np.ndarray) -> np.ndarray:
