@@ -56,18 +56,18 @@ class DepthNoise:
     """Parameters of the depth noise model (units in the names; probabilities in [0, 1]; the signal is
     ``ir * cos_incidence * (ref_range_m / z)^2``)."""
 
-    sigma_m: float = 0.00055
-    sigma_exponent: float = 0.7
-    ref_range_m: float = 0.5
-    cell_deg: float = 0.35
-    drift_std_m: float = 0.0024
-    drift_time_s: float = 2.5
-    weak_signal: float = 0.06
-    baseline_m: float = 0.005
-    edge_jump_m: float = 0.015
-    edge_band_deg: float = 0.2
-    edge_dropout: float = 0.2
-    flying_fraction: float = 0.08
+    sigma_m: float = 0.0007  # smooth noise std at signal 1 (1.7 mm at the real table patch's signal of 0.4)
+    sigma_exponent: float = 0.7  # std grows as signal^-0.7 (a dark cloth of IR 0.1: 6 mm)
+    ref_range_m: float = 0.5  # range at which a matte light surface facing the camera has signal 1
+    cell_deg: float = 0.35  # pitch of the coarse grid the smooth noise and the hole clusters come from
+    drift_std_m: float = 0.0024  # std of the whole image's drift
+    drift_time_s: float = 2.5  # its time constant
+    weak_signal: float = 0.06  # below it holes appear, (1 - signal / weak_signal)^2 of the pixels
+    baseline_m: float = 0.005  # effective depth-colour baseline of the occlusion shadow
+    edge_jump_m: float = 0.015  # a depth jump larger than this is an edge
+    edge_band_deg: float = 0.2  # width of the band either side of an edge
+    edge_dropout: float = 0.3  # share of the band's far side that drops out
+    flying_fraction: float = 0.08  # share of the band that flies between the two sides
     min_range_m: float = 0.25
     max_range_m: float = 2.2
     fov_deg: tuple[float, float] | None = (75.0, 65.0)
@@ -122,8 +122,6 @@ def _edge_band(depth_m: np.ndarray, jump_m: float, band_px: int) -> np.ndarray:
     big = np.where(depth_m > 0, depth_m, np.float32(10.0))
     kernel = np.ones((3, 3), np.uint8)
     jump = (cv2.dilate(big, kernel) - cv2.erode(big, kernel)) > jump_m
-    if band_px == 0:
-        return jump
     k = 2 * band_px + 1
     return cv2.dilate(jump.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
 

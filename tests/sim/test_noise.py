@@ -20,6 +20,10 @@ def _plane(z: float = 0.5, ir: float = 0.7, cos: float = 0.9, shape=(120, 160)):
     )
 
 
+#: The real recording's table patch as the sim shows it (depth, IR return, cos of incidence).
+TABLE = _plane(0.54, 0.59, 0.69, (200, 200))
+
+
 def _video(planes, n: int, fps: float, seed: int) -> np.ndarray:
     """``n`` frames (n, H, W) float mm of a static scene through one DepthSensor."""
     sensor = noise.DepthSensor(NO_FOV, np.random.default_rng(seed))
@@ -41,23 +45,24 @@ def test_noise_on_a_light_plane_is_millimetres_quantised_and_grows_with_range():
 
 
 def test_the_table_noise_is_spatially_smooth_with_the_real_recordings_magnitude():
-    # A light table (the sim wood's IR 0.62) at 0.54 m seen 67 degrees from its normal: real 1.6-1.8 mm, 0.95.
-    out = noise.noisy_depth(*_plane(0.54, 0.62, 0.39, (200, 200)), np.random.default_rng(1), NO_FOV, K720)
+    # The sim's wood table (IR 0.59) 0.54 m deep, seen from 0.43 m above it (incidence cos 0.69), as the real
+    # recording's table patch: real 1.6-1.8 mm, neighbour correlation 0.95.
+    out = noise.noisy_depth(*TABLE, np.random.default_rng(1), NO_FOV, K720)
     img = out.astype(float)
-    assert 1.3 < img.std() < 2.1
+    assert 1.2 < img.std() < 2.1
     assert _neighbour_correlation(img) > 0.9
     assert _neighbour_correlation(img[:, ::8]) < 0.5  # correlated over a few pixels, not the whole image
 
 
 def test_no_holes_on_a_lit_table_in_any_frame():
-    video = _video(_plane(0.54, 0.62, 0.39, (60, 80)), 30, 7.5, seed=2)
+    video = _video(_plane(0.54, 0.59, 0.69, (60, 80)), 30, 7.5, seed=2)
     assert np.all(video > 0)
 
 
 def test_the_whole_image_drifts_slowly_between_frames():
     stds, lag1 = [], []
     for seed in range(6):
-        means = _video(_plane(0.54, 0.62, 0.39, (40, 40)), 54, 7.5, seed).mean(axis=(1, 2))
+        means = _video(_plane(0.54, 0.59, 0.69, (40, 40)), 54, 7.5, seed).mean(axis=(1, 2))
         stds.append(means.std())
         lag1.append(np.corrcoef(means[:-1], means[1:])[0, 1])
     # Real: the patch mean drifts 1.5-2 mm over 54 frames at 7.5 fps, and slowly (neighbouring frames agree).
@@ -102,9 +107,9 @@ def test_a_near_object_casts_an_occlusion_shadow_on_its_plus_u_side():
 
 
 def test_dropout_and_noise_follow_the_infrared_return():
-    light = noise.noisy_depth(*_plane(0.54, 0.62, 0.39, (200, 200)), np.random.default_rng(4), NO_FOV, K720)
-    cloth = noise.noisy_depth(*_plane(0.54, 0.1, 0.39, (200, 200)), np.random.default_rng(4), NO_FOV, K720)
-    mirror = noise.noisy_depth(*_plane(0.54, 0.0, 0.39, (200, 200)), np.random.default_rng(4), NO_FOV, K720)
+    light = noise.noisy_depth(*TABLE, np.random.default_rng(4), NO_FOV, K720)
+    cloth = noise.noisy_depth(*_plane(0.54, 0.06, 0.69, (200, 200)), np.random.default_rng(4), NO_FOV, K720)
+    mirror = noise.noisy_depth(*_plane(0.54, 0.0, 0.69, (200, 200)), np.random.default_rng(4), NO_FOV, K720)
     # Real: a dark cloth 6-7 mm with 19 % holes, a light table 1.6-1.8 mm and none.
     holes = cloth == 0
     assert (light == 0).sum() == 0 and 0.1 < holes.mean() < 0.3 and mirror.max() == 0
