@@ -28,15 +28,17 @@ facing the camera at ``ref_range_m``), not the RGB colour:
   rectangle: the hexagonal corners of the real NFOV are left out). The range limits stay WFOV's 0.25 m
   minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m away).
 
-Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md): on a light table (IR return 0.62, the
-sim's wood) at 0.54 m seen 67 degrees from its normal (signal 0.2) the per-frame plane residual is 1.7 mm with
-a neighbour correlation of about 0.95 at 1280x720, the whole patch drifts 1.5-2 mm (range 5-7 mm) over 54
-frames at 7.5 fps and the per-pixel temporal std is about 2.4 mm; no table pixel drops out. A dark cloth of IR
-return 0.1 gives about 6 mm and 20 % holes (real: 6-7 mm, 19 %), a mirror-like surface (0) no depth; a light
-tool's face keeps all its pixels, its outline loses the ring just outside (real: 12.5 % of a 5 px ring, 0.1 %
-inside the mask eroded 3 px; measured on the demo mug seen from 0.43 m and 67 degrees: 8-17 % per frame,
-12.5 % pooled). Colour gets a slight optical blur and per-pixel read noise. All draws come from
-the ``numpy.random.Generator`` passed in, so a seeded generator gives identical frames.
+Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md) with ``bench/realism.py``, the demo camera
+placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table (IR 0.59)
+0.54 m deep (incidence cos 0.69, signal 0.35) the per-frame plane residual is 1.65 mm (real 1.6-1.8) with a
+neighbour correlation of 0.945 at 1280x720 (real 0.95), the per-pixel temporal std 2.2 mm (2.2-2.6) and the
+whole patch drifts 1.5 mm std, 6.6 mm range over the video (1.5-2, 5-7); no table pixel drops out (none).
+The 5 px ring just outside the mug loses 11.5 % (12.5 %); inside the mug's mask eroded 3 px 0.5 % drop out
+(0.1 %), on the far side of its rim and handle and where its red (IR 0.4) is seen at a grazing angle. A dark
+cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror-like surface (IR 0) no depth.
+
+Colour gets a slight optical blur and per-pixel read noise. All draws come from the ``numpy.random.Generator``
+passed in (a :class:`DepthSensor` keeps its own), so a seeded generator gives identical frames.
 """
 
 from __future__ import annotations
@@ -56,8 +58,8 @@ class DepthNoise:
     """Parameters of the depth noise model (units in the names; probabilities in [0, 1]; the signal is
     ``ir * cos_incidence * (ref_range_m / z)^2``)."""
 
-    sigma_m: float = 0.0007  # smooth noise std at signal 1 (1.7 mm at the real table patch's signal of 0.4)
-    sigma_exponent: float = 0.7  # std grows as signal^-0.7 (a dark cloth of IR 0.1: 6 mm)
+    sigma_m: float = 0.0007  # smooth noise std at signal 1 (1.65 mm on the real table patch's 0.35)
+    sigma_exponent: float = 0.7  # std grows as signal^-0.7 (a dark cloth of IR 0.06: 7 mm)
     ref_range_m: float = 0.5  # range at which a matte light surface facing the camera has signal 1
     cell_deg: float = 0.35  # pitch of the coarse grid the smooth noise and the hole clusters come from
     drift_std_m: float = 0.0024  # std of the whole image's drift
