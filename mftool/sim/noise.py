@@ -38,7 +38,8 @@ The 5 px ring just outside the mug loses 11.5 % (12.5 %); inside the mug's mask 
 cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror-like surface (IR 0) no depth.
 
 Colour gets a slight optical blur and per-pixel read noise. All draws come from the ``numpy.random.Generator``
-passed in (a :class:`DepthSensor` draws from the one it was made with), so a seeded generator gives identical frames.
+passed in (a :class:`DepthSensor` draws from the one it was made with), so a seeded generator gives identical
+frames.
 """
 
 from __future__ import annotations
