@@ -1,16 +1,16 @@
 """Realism benchmark: a simulated demo measured like the real Azure Kinect pour recording of issue 7.
 
-Writes ``mftool sim demo`` twice into a temporary folder, once as asked and once with ``--clean-depth`` (a demo
-is deterministic, so both show the same frames), renders the tool and the target alone at their /gt poses
-(their full silhouettes; a pixel shows the tool where the tool-only depth meets the clean depth) and prints one
-row per figure of the issue's side-by-side table: the real recording's figure, the demo's, their ratio (to the
+Writes ``mftool sim demo`` twice into a temporary folder, as asked and with ``--clean-depth`` (a demo is
+deterministic, so both show the same frames), renders the tool and the target alone at their /gt poses (their
+full silhouettes; a pixel shows the tool where the tool-only depth meets the clean depth) and prints one row
+per figure of the issue's side-by-side table: the real recording's figure, the demo's, their ratio (to the
 middle of the real range) and whether the demo is within 30 % (inside the real range widened by 30 % either
 side, or within an absolute slack for figures near zero). Pixel sizes (the 3 px erosion, the 5 px ring, the
 table patch) are those of the real 1280x720 recording, scaled with the image width.
 
 - tracker: Shi-Tomasi corners in frame 0's /masks tool mask, pyramidal Lucas-Kanade with a forward-backward
-  check, lifted by depth and filtered by a RANSAC Kabsch fit to frame 0; a point counts while the tracker keeps
-  it and it stays on the tool's visible pixels; "lost" is the first frame with fewer than 10 points;
+  check, lifted by depth and filtered by a RANSAC Kabsch fit to frame 0; a point counts while the tracker
+  keeps it and it stays on the tool's visible pixels; "lost" is the first frame with fewer than 10 points;
 - depth holes inside the tool and the target (visible mask eroded 3 px), in the 5 px ring just outside the
   tool's visible outline (pixels where something was hit), over all frames;
 - the table: a 100 px square of the table top seen in every frame, nearest 0.54 m: plane-fit residual, the
@@ -18,7 +18,8 @@ table patch) are those of the real 1280x720 recording, scaled with the image wid
   std and range over the video, holes; holes on all the table in range and view, 8 px or more from anything
   standing on it; and the whole image's invalid share;
 - motion from /gt/tool_pose, hand cover at the grasp keyframe (/gt/function_plan t_g), camera from /gt/scene;
-- the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist.
+- the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist: the share of the
+  frames with the right hand fully in view in which MediaPipe finds it (the real 52 of 54 is of all frames).
 
     .venv/bin/python bench/realism.py [--function pour] [--tool mug] [--size 1280x720] [--fps 7.5] [--seed 0]
         [--particles 0] [--mediapipe-venv .venv-mediapipe] [--json] [-- EXTRA `sim demo` OPTIONS]
@@ -272,7 +273,7 @@ def table_patch(always: np.ndarray, plane_mm: np.ndarray, side_px: int, z_mm: fl
 
 
 def table_figures(d: np.ndarray) -> dict[str, float]:
-    """Plane residual, neighbour correlation, temporal std, drift of a depth patch (N, S, S) mm (0 invalid)."""
+    """Plane residual, neighbour correlation, temporal std, drift of a depth patch (N, S, S) mm, 0 invalid."""
     n, s, _ = d.shape
     v, u = np.mgrid[0:s, 0:s].astype(float)
     A = np.stack([u.ravel(), v.ravel(), np.ones(s * s)], 1)

@@ -7,7 +7,7 @@ facing the camera at ``ref_range_m``), not the RGB colour:
 
 - smooth noise, as from a coarser time-of-flight grid upsampled into the colour image: Gaussian cells
   ``cell_deg`` apart, blurred over 0.8 cell and bilinearly upsampled, redrawn every frame, of std
-  ``sigma_m * signal^-sigma_exponent`` (so it grows with range as about z^1.4 and on dark or oblique surfaces);
+  ``sigma_m * signal^-sigma_exponent`` (it grows with range as about z^1.4, and on dark or oblique surfaces);
 - a slow drift of the whole image, an Ornstein-Uhlenbeck process of std ``drift_std_m`` and time constant
   ``drift_time_s`` carried by :class:`DepthSensor` across a recording's frames (exact for any frame interval,
   so its statistics do not depend on the frame rate);
@@ -28,8 +28,8 @@ facing the camera at ``ref_range_m``), not the RGB colour:
   rectangle: the hexagonal corners of the real NFOV are left out). The range limits stay WFOV's 0.25 m
   minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m away).
 
-Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md) with ``bench/realism.py``, the demo camera
-placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table (IR 0.59)
+Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md) with ``bench/realism.py``, the demo
+camera placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table (IR 0.59)
 0.54 m deep (incidence cos 0.69, signal 0.35) the per-frame plane residual is 1.65 mm (real 1.6-1.8) with a
 neighbour correlation of 0.945 at 1280x720 (real 0.95), the per-pixel temporal std 2.2 mm (2.2-2.6) and the
 whole patch drifts 1.5 mm std, 6.6 mm range over the video (1.5-2, 5-7); no table pixel drops out (none).

@@ -1,4 +1,4 @@
-"""The depth noise model: smooth range- and IR-dependent noise, drift, edge ring, shadows, range and field of view."""
+"""The depth noise model: smooth range- and IR-dependent noise, drift, edge ring, shadow, range, field of view."""
 
 from __future__ import annotations
 
