@@ -29,13 +29,13 @@ facing the camera at ``ref_range_m``), not the RGB colour:
   minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m away).
 
 Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md) with ``bench/realism.py``, the demo
-camera placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table (IR 0.59)
-0.54 m deep (incidence cos 0.69, signal 0.35) the per-frame plane residual is 1.65 mm (real 1.6-1.8) with a
-neighbour correlation of 0.945 at 1280x720 (real 0.95), the per-pixel temporal std 2.2 mm (2.2-2.6) and the
-whole patch drifts 1.5 mm std, 6.6 mm range over the video (1.5-2, 5-7); no table pixel drops out (none).
-The 5 px ring just outside the mug loses 11.5 % (12.5 %); inside the mug's mask eroded 3 px 0.5 % drop out
-(0.1 %), on the far side of its rim and handle and where its red (IR 0.4) is seen at a grazing angle. A dark
-cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror-like surface (IR 0) no depth.
+camera placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table
+(IR 0.59) 0.54 m deep (incidence cos 0.69, signal 0.35) the per-frame plane residual is 1.65 mm (real
+1.6-1.8) with a neighbour correlation of 0.945 at 1280x720 (real 0.95), the per-pixel temporal std 2.2 mm
+(2.2-2.6) and the whole patch drifts 1.5 mm std, 6.6 mm range over the video (1.5-2, 5-7); no table pixel
+drops out (none). The 5 px ring just outside the mug loses 11.5 % (12.5 %); inside the mug's mask eroded
+3 px 0.5 % drop out (0.1 %), on the far side of its rim and handle and where its red (IR 0.4) is seen at a
+grazing angle. A dark cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror (IR 0) no depth.
 
 Colour gets a slight optical blur and per-pixel read noise. All draws come from the ``numpy.random.Generator``
 passed in (a :class:`DepthSensor` draws from the one it was made with), so a seeded generator gives identical

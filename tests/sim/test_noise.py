@@ -1,4 +1,4 @@
-"""The depth noise model: smooth range- and IR-dependent noise, drift, edge ring, shadow, range, field of view."""
+"""The depth noise model: smooth range- and IR-dependent noise, drift, edge ring, shadow, range and view."""
 
 from __future__ import annotations
 
