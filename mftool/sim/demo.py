@@ -1,12 +1,15 @@
 """`mftool sim demo`: a simulated human demonstration, shaped like a real RGB-D recording.
 
-A demonstrator sits behind the table facing the fixed camera. The tool rests on the table to the
-demonstrator's right (the camera's left) and the target to its left. The right hand reaches from beside the
-torso, closes on the handle at t_g, the tool follows the scripted human motion of
-:func:`mftool.sim.motions.function_motion` (transport, function at t_f, back to its start), then the hand
-opens and withdraws. With ``second_hand`` the left hand holds the target's rim from the approach to the
-release. The world is the "table" frame (table top z = 0, y from the camera toward the demonstrator); all
-ground truth is written in the camera frame.
+The demonstrator stands at the left side of the table (as seen by the camera), facing across it (+x), as in
+the real recording. The tool rests on the table nearest them, turned so that the right hand takes its
+handle with the forearm pointing back toward the right shoulder, and the target lies beyond it. The right
+hand reaches from its rest at the table's edge, closes on the handle at t_g (a hook through a mug's loop, a
+fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
+motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
+t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
+then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim from
+the approach to the release. The world is the "table" frame (table top z = 0, y from the camera toward the
+far side of the table); all ground truth is written in the camera frame.
 """
 
 from __future__ import annotations
@@ -25,16 +28,23 @@ from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, camera, checks, hand, physics, recording, shapes
-from mftool.sim.motions import function_motion, min_jerk
+from mftool.sim.motions import function_motion, human_pace, min_jerk
 from mftool.sim.render import Table, render
 
-#: Shoulders and hips of the seated demonstrator in the table frame (m).
-RIGHT_SHOULDER_M = (-0.19, 0.60, 0.36)
-LEFT_SHOULDER_M = (0.19, 0.60, 0.36)
-TORSO_M = (0.0, 0.62, -0.20)
-#: Where a resting hand waits, relative to its shoulder (m), and how far a hand backs off before closing.
-HOME_OFFSET_M = (0.06, -0.22, -0.30)
+#: The demonstrator stands at the camera's left of the table facing +x: the middle of their hips in the table
+#: frame (m), moved by up to DEMONSTRATOR_JITTER_M per seed. In the body frame (x to their right, y forward,
+#: z up; :func:`mftool.sim.hand.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's
+#: edge in front of the body (m).
+DEMONSTRATOR_M = (-0.50, 0.10, -0.16)
+DEMONSTRATOR_JITTER_M = 0.03
+RIGHT_SHOULDER_M = (0.19, 0.0, 0.56)
+LEFT_SHOULDER_M = (-0.19, 0.0, 0.56)
+RIGHT_HOME_M = (0.02, 0.26, 0.24)
+LEFT_HOME_M = (-0.10, 0.24, 0.21)
+#: How far a hand backs off before closing (m).
 PREGRASP_M = 0.06
+#: The share of demos in which the left hand steadies the target (``DemoConfig.second_hand`` None).
+SECOND_HAND_SHARE = 0.3
 RELEASE_S = 0.3
 WITHDRAW_S = 0.9
 #: Estimator-like noise on /hand/keypoints: a per-frame offset and per-joint jitter (std, m).
@@ -54,12 +64,14 @@ PARTICLE_RGB = {"pour": (74, 46, 28), "scoop": (132, 80, 44), "brush": (222, 196
 @dataclass(frozen=True)
 class DemoConfig(recording.RecordingConfig):
     """Everything that determines a demo log: the shared recording options plus timing and hands;
-    ``particles`` overrides the function's particle count (None: ``physics.PARTICLES``)."""
+    ``second_hand`` True/False forces the left hand steadying the target on or off (None: drawn from the
+    seed, in SECOND_HAND_SHARE of demos); ``particles`` overrides the function's particle count (None:
+    ``physics.PARTICLES``)."""
 
     seed: int = 0
     fps: float = 15.0
     hand_keypoints: bool = True
-    second_hand: bool = False
+    second_hand: bool | None = None
     particles: int | None = None
 
     def __post_init__(self) -> None:
@@ -78,22 +90,55 @@ class _HandTrack:
     closure: np.ndarray
 
 
+def _body_pose(rng: np.random.Generator) -> np.ndarray:
+    """T_table_from_body (4, 4): the demonstrator at DEMONSTRATOR_M, moved a little, facing +x."""
+    shift = np.zeros(3)
+    shift[:2] = rng.uniform(-DEMONSTRATOR_JITTER_M, DEMONSTRATOR_JITTER_M, 2)
+    p = np.array(DEMONSTRATOR_M) + shift
+    return se3.make(so3.exp(np.array([0.0, 0.0, -np.pi / 2])), p)
+
+
+def _forearm_yaw(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
+    """The heading (rad) of the holding forearm, which leaves the wrist along the grip's -z, for the tool
+    at rotation ``R_table_from_tool`` (3, 3)."""
+    d = -(R_table_from_tool @ grip.T_obj_from_grip[:3, 2])
+    return float(np.arctan2(d[1], d[0]))
+
+
+def _yaw_toward(p: np.ndarray, shoulder: np.ndarray) -> float:
+    """The heading (rad) from ``p`` (2,) or (3,) to ``shoulder`` (3,) in the table plane."""
+    d = np.asarray(shoulder)[:2] - np.asarray(p)[:2]
+    return float(np.arctan2(d[1], d[0]))
+
+
 def _layout(
-    tool: assets.ObjectModel, target: assets.ObjectModel, rng: np.random.Generator
+    tool: assets.ObjectModel,
+    target: assets.ObjectModel,
+    grip: hand.Grip,
+    shoulder: np.ndarray,
+    rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """T_table_from_tool0 and T_table_from_target (4, 4): tool right of the target, facing it, apart by
-    their footprints plus a gap."""
-    tool_v = se3.apply(tool.T_rest, assets.render_mesh(tool).vertices)
+    """T_table_from_tool0 and T_table_from_target (4, 4): the target near the middle of the table, the tool
+    on the demonstrator's side of it (-x), turned so that the right hand holding it at ``grip`` points its
+    forearm back to the right ``shoulder`` (3,), give or take 10 degrees, and as near the target as leaves
+    a 2-4 cm gap between the tool and the target's footprint."""
     target_v = se3.apply(target.T_rest, assets.render_mesh(target).vertices)
-    tool_half = float(np.max(np.linalg.norm(tool_v[:, :2] - tool_v[:, :2].mean(0), axis=1)))
     target_half = float(np.max(np.linalg.norm(target_v[:, :2], axis=1)))
-    gap = tool_half + target_half + rng.uniform(0.03, 0.06)
-    centre = np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.01, 0.05)])
-    p_target = centre + np.array([0.45 * gap, rng.uniform(-0.02, 0.04)])
-    p_tool = centre - np.array([0.55 * gap, rng.uniform(-0.04, 0.02)])
-    x_rest = tool.T_rest[:3, 0]
-    heading = np.arctan2(*(p_target - p_tool)[::-1]) - np.arctan2(x_rest[1], x_rest[0])
-    yaw = heading + np.deg2rad(rng.normal(0.0, 8.0))
+    p_target = np.array([rng.uniform(0.02, 0.08), rng.uniform(0.0, 0.07)])
+    side = np.array([-1.0, rng.uniform(-0.3, 0.2)])
+    side /= np.linalg.norm(side)
+    clear = target_half + rng.uniform(0.02, 0.04)
+    noise = np.deg2rad(rng.normal(0.0, 10.0))
+    tool_v = se3.apply(tool.T_rest, assets.render_mesh(tool).vertices)[:, :2]
+    p_tool = p_target + side * clear
+    for _ in range(2):  # the yaw faces the shoulder from where the tool ends up
+        yaw = _yaw_toward(p_tool, shoulder) - _forearm_yaw(tool.T_rest[:3, :3], grip) + noise
+        v = tool_v @ so3.exp(np.array([0.0, 0.0, yaw]))[:2, :2].T
+        # The nearest distance along ``side`` at which every vertex clears the target's footprint.
+        along, across = v @ side, v @ np.array([-side[1], side[0]])
+        inside = np.abs(across) < clear
+        reach = np.sqrt(np.maximum(clear**2 - across[inside] ** 2, 0.0)) - along[inside]
+        p_tool = p_target + side * max(float(reach.max(initial=0.0)), clear)
     T_tool = se3.make(so3.exp(np.array([0.0, 0.0, yaw])), [*p_tool, 0.0]) @ tool.T_rest
     T_target = se3.make(so3.exp(np.array([0.0, 0.0, rng.uniform(-0.5, 0.5)])), [*p_target, 0.0])
     return T_tool, T_target @ target.T_rest
@@ -108,19 +153,23 @@ def _blend(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.ndarray:
 
 def _hand_track(
     T_grip: np.ndarray,
-    shoulder: np.ndarray,
+    grip: hand.Grip,
+    home: np.ndarray,
     *,
     reach: tuple[int, int],
     hold: tuple[int, int],
     n_frames: int,
     fps: float,
 ) -> _HandTrack:
-    """A hand that waits at home, reaches during frames ``reach`` = (start, grasp start), closes by
-    ``hold[0]``, follows the grip poses ``T_grip`` (N, 4, 4) until ``hold[1]``, then opens and withdraws."""
-    T_home = se3.make(T_grip[hold[0], :3, :3], np.asarray(shoulder) + HOME_OFFSET_M)
+    """A hand that waits at ``home`` (3,), reaches during frames ``reach`` = (start, grasp start), closes by
+    ``hold[0]``, follows the grip poses ``T_grip`` (N, 4, 4) until ``hold[1]``, then opens and withdraws.
+    It closes in from PREGRASP_M away: off the palm for a power grip, back along the forearm for a hook
+    (its fingers slide into the loop)."""
+    T_home = se3.make(T_grip[hold[0], :3, :3], np.asarray(home, dtype=float))
+    axis, sign = (1, 1.0) if grip.style == "power" else (2, -1.0)
 
     def pre(T: np.ndarray) -> np.ndarray:
-        return se3.make(T[:3, :3], T[:3, 3] + PREGRASP_M * T[:3, 1] + [0.0, 0.0, 0.04])
+        return se3.make(T[:3, :3], T[:3, 3] + sign * PREGRASP_M * T[:3, axis] + [0.0, 0.0, 0.04])
 
     poses = np.repeat(T_home[None], n_frames, axis=0)
     closure = np.full(n_frames, 0.1)
@@ -141,6 +190,101 @@ def _hand_track(
     )
     poses[r + n_open + 1 :] = tail[: n_frames - r - n_open - 1]
     return _HandTrack(poses, closure)
+
+
+@dataclass(frozen=True)
+class _Hand:
+    """One hand of the demo: its track, the grip it closes to, its shoulder (3,) and which hand it is."""
+
+    track: _HandTrack
+    grip: hand.Grip
+    shoulder: np.ndarray
+    right: bool
+
+    def pose(self, i: int) -> hand.HandPose:
+        """The hand posed at frame ``i``."""
+        return hand.pose_hand(
+            self.track.T_world_from_grip[i],
+            self.grip.radius_m,
+            self.track.closure[i],
+            self.shoulder,
+            right=self.right,
+            style=self.grip.style,
+            span_m=self.grip.span_m,
+        )
+
+
+@dataclass(frozen=True)
+class DemoPlan:
+    """What a demo shows, before rendering: the tool and target, the tool's pose per frame ``T_tool``
+    (N, 4, 4) and the target's ``T_target`` (4, 4) in the table frame, the keyframes (t_0, t_g, t_f and
+    t_end = the release), the hands, and the demonstrator's body pose ``T_body`` (4, 4)."""
+
+    tool: assets.ObjectModel
+    target: assets.ObjectModel
+    T_tool: np.ndarray
+    T_target: np.ndarray
+    keyframes: dict[str, int]
+    hands: tuple[_Hand, ...]
+    T_body: np.ndarray
+
+
+def plan_demo(config: DemoConfig) -> DemoPlan:
+    """The layout, motion and hands of ``config``'s demo (seeded by ``config.seed``)."""
+    tool = assets.build(config.tool, config.shape_seed)
+    target = assets.build(config.target, config.shape_seed)
+    recording.check_pair(config.function, tool, target)
+    layout_rng, motion_rng, _, _, _, person_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(6)
+    )
+    T_body = _body_pose(person_rng)
+    right_shoulder, left_shoulder = (
+        se3.apply(T_body, np.array(p)) for p in (RIGHT_SHOULDER_M, LEFT_SHOULDER_M)
+    )
+    grip = hand.tool_grip(tool)
+    T_tool0, T_target = _layout(tool, target, grip, right_shoulder, layout_rng)
+    # In use the tool faces the way that keeps the forearm pointing back to the shoulder (a mug is poured by
+    # rolling the wrist); the pace runs from careful (seed 0, like the real demo) to brisk, spread evenly
+    # over the seeds by the golden ratio.
+    p_goal = se3.apply(T_target, target.keypoints["interaction"])
+    yaw = _yaw_toward(p_goal, right_shoulder) - _forearm_yaw(np.eye(3), grip)
+    motion = function_motion(
+        config.function,
+        tool,
+        target,
+        T_tool0,
+        T_target,
+        rng=motion_rng,
+        fps=config.fps,
+        human=True,
+        pace=human_pace((config.seed * 0.6180339887) % 1.0),
+        heading=np.array([np.cos(yaw), np.sin(yaw), 0.0]),
+    )
+    kf = motion.keyframes
+    t_release = _release_index(motion.T_world_from_tool, kf["t_f"])
+    n_extra = max(1, round((RELEASE_S + WITHDRAW_S) * config.fps) - (len(motion.t_s) - 1 - t_release))
+    T_tool = np.concatenate([motion.T_world_from_tool, np.repeat(motion.T_world_from_tool[-1:], n_extra, 0)])
+    n = len(T_tool)
+    timing = dict(
+        reach=(motion.phase.index("approach"), motion.phase.index("grasp")),
+        hold=(kf["t_g"], t_release),
+        n_frames=n,
+        fps=config.fps,
+    )
+    home = se3.apply(T_body, np.array(RIGHT_HOME_M))
+    hands = [
+        _Hand(_hand_track(T_tool @ grip.T_obj_from_grip, grip, home, **timing), grip, right_shoulder, True)
+    ]
+    second = config.second_hand
+    if second is None:
+        second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
+    if second:
+        rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, left_shoulder)
+        T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
+        home = se3.apply(T_body, np.array(LEFT_HOME_M))
+        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False))
+    keyframes = {"t_0": 0, "t_g": kf["t_g"], "t_f": kf["t_f"], "t_end": t_release}
+    return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body)
 
 
 @dataclass(frozen=True)
@@ -250,50 +394,18 @@ def _hand_message(
 
 def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bool = False) -> None:
     """Render and write the demo log of ``config`` to ``path`` (atomic; byte-identical for equal configs)."""
-    tool = assets.build(config.tool, config.shape_seed)
-    target = assets.build(config.target, config.shape_seed)
-    recording.check_pair(config.function, tool, target)
-    layout_rng, motion_rng, noise_rng, mask_rng, kp_rng = (
+    plan = plan_demo(config)
+    tool, target, T_tool, T_target, kf = plan.tool, plan.target, plan.T_tool, plan.T_target, plan.keyframes
+    n = len(T_tool)
+    _, _, noise_rng, mask_rng, kp_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(5)
     )
-    T_tool0, T_target = _layout(tool, target, layout_rng)
-    motion = function_motion(
-        config.function, tool, target, T_tool0, T_target, rng=motion_rng, fps=config.fps, human=True
-    )
-    kf = motion.keyframes
-    t_release = _release_index(motion.T_world_from_tool, kf["t_f"])
-    n_extra = max(1, round((RELEASE_S + WITHDRAW_S) * config.fps) - (len(motion.t_s) - 1 - t_release))
-    T_tool = np.concatenate([motion.T_world_from_tool, np.repeat(motion.T_world_from_tool[-1:], n_extra, 0)])
-    n = len(T_tool)
-    reach = (motion.phase.index("approach"), motion.phase.index("grasp"))
-    grip = hand.tool_grip(tool)
-    right = _hand_track(
-        T_tool @ grip.T_obj_from_grip,
-        np.array(RIGHT_SHOULDER_M),
-        reach=reach,
-        hold=(kf["t_g"], t_release),
-        n_frames=n,
-        fps=config.fps,
-    )
-    hands = [(right, grip.radius_m, np.array(RIGHT_SHOULDER_M), True)]
-    if config.second_hand:
-        rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, np.array(LEFT_SHOULDER_M))
-        T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
-        left = _hand_track(
-            T_rim,
-            np.array(LEFT_SHOULDER_M),
-            reach=reach,
-            hold=(kf["t_g"], t_release),
-            n_frames=n,
-            fps=config.fps,
-        )
-        hands.append((left, rim.radius_m, np.array(LEFT_SHOULDER_M), False))
 
     K = camera.intrinsics(config.width, config.height)
     T_world_from_cam = camera.demo_camera()
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
-    torso = hand.torso_mesh(se3.make(np.eye(3), TORSO_M))
+    torso = hand.torso_mesh(plan.T_body)
     particles = _particle_track(config.function, tool, target, T_tool, T_target, config.fps, config.particles)
     # The table's pose is ground truth: it goes on /gt/scene only, not into the provenance stages can read.
     provenance = Provenance(stage="sim demo", params=_settings(config))
@@ -317,7 +429,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
         )
         writer.write("/gt/scene", scene, 0)
         step = FunctionStep(
-            function=config.function, t_0=0, t_g=kf["t_g"], t_f=kf["t_f"], t_end=t_release, confidence=1.0
+            function=config.function, t_0=0, t_g=kf["t_g"], t_f=kf["t_f"], t_end=kf["t_end"], confidence=1.0
         )
         writer.write(
             "/gt/function_plan", FunctionPlan(timestamp=convert.stamp(0), steps=[step], source="sim"), 0
@@ -325,10 +437,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
         frames = tqdm(range(n), desc="sim demo", unit="frame", disable=not progress, leave=False)
         for i in frames:
             t_ns = round(i * 1e9 / config.fps)
-            posed = [
-                hand.pose_hand(track.T_world_from_grip[i], radius, track.closure[i], shoulder, right=is_right)
-                for track, radius, shoulder, is_right in hands
-            ]
+            posed = [h.pose(i) for h in plan.hands]
             meshes = [(tool_mesh, T_tool[i]), (target_mesh, T_target), (torso, np.eye(4))]
             meshes += [(p.mesh, np.eye(4)) for p in posed]
             if particles is not None:  # after the tool (0) and target (1) that /masks are cut from
@@ -347,7 +456,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
             if i == 0:
                 recording.write_masks(writer, frame.instance, mask_rng, t_ns)
             if config.hand_keypoints:
-                for p, (_, _, _, is_right) in zip(posed, hands, strict=True):
+                for p, h in zip(posed, plan.hands, strict=True):
                     msg = _hand_message(
                         p.joints,
                         T_cam_from_world,
@@ -356,7 +465,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
                         kp_rng,
                         i,
                         t_ns,
-                        "right" if is_right else "left",
+                        "right" if h.right else "left",
                     )
                     if msg is not None:
                         writer.write("/hand/keypoints", msg, t_ns)

@@ -5,6 +5,12 @@ The hand is posed in a *grip frame* G: origin on the axis of the gripped rod (th
 the fingers leave the palm before they curl round the rod. The forearm leaves the wrist along -z. A right
 hand keeps the index finger toward +x; a left hand is the mirror image (x -> -x).
 
+Grip styles, chosen from the handle's shape (:func:`tool_grip`): "power", the fist round a straight handle
+(knife, hammer, brush); "hook2" / "hook1", a mug's or teapot's loop handle as people hold it: two (or, in a
+small loop, one) fingers hooked through the loop round the bar, the others curled under the loop, the thumb
+on top of the handle; here +y points from the bar into the loop (toward the body), so the fingers pass
+through the loop and the palm stays outside the body.
+
 Joints follow MANO order: wrist, thumb 1-4 (CMC, MCP, IP, tip), then index, middle, ring and pinky 1-4
 (MCP, PIP, DIP, tip). Sizes are those of an adult hand (palm 9.5 cm long, middle finger 10 cm).
 """
@@ -43,12 +49,20 @@ _BONE_TEMPLATE_M = 0.008
 _LIMB_TEMPLATE_M = 0.014
 
 
+GRIP_STYLES = ("power", "hook1", "hook2")
+#: A finger's width as it passes through a loop handle (m): the loop's clear length fits this many.
+_HOOK_FINGER_M = 0.018
+
+
 @dataclass(frozen=True)
 class Grip:
-    """Where a hand holds an object: ``T_obj_from_grip`` (4, 4) and the rod radius ``radius_m``."""
+    """Where a hand holds an object: ``T_obj_from_grip`` (4, 4), the rod radius ``radius_m``, the grip
+    ``style`` (GRIP_STYLES) and, for a hook grip, the loop's clear length along the bar ``span_m``."""
 
     T_obj_from_grip: np.ndarray
     radius_m: float
+    style: str = "power"
+    span_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -78,9 +92,29 @@ def _axis_and_centre(part, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return axis, axis * float(axis @ p)
 
 
+def _loop_span(tool: ObjectModel, part, c: np.ndarray, a: np.ndarray) -> float:
+    """The clear length (m) of a loop handle's bar: a rod beside the tool's container (a bottomed tube),
+    outside its wall, with ``c`` (3,) its axis point and ``a`` (3,) its direction in the object frame; 0 when
+    the handle is not such a bar (a straight handle, or no container)."""
+    tubes = [p for p in tool.parts if p.shape == "tube" and p.size[3] > 0.5]
+    if part.shape not in ("capsule", "cylinder", "box") or not tubes:
+        return 0.0
+    body = max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2])
+    q = se3.apply(se3.inverse(body.T_obj_from_part), c)
+    if np.hypot(q[0], q[1]) < body.size[0] or abs(se3.rotate(body.T_obj_from_part, [0, 0, 1]) @ a) < 0.7:
+        return 0.0
+    if part.shape == "box":
+        length, thick = 2 * max(part.size), 2 * min(part.size)
+    else:
+        length, thick = 2 * part.size[1] + 2 * part.size[0], 2 * part.size[0]
+    return max(0.0, length - 2 * thick)
+
+
 def tool_grip(tool: ObjectModel) -> Grip:
-    """The power grip on ``tool``'s handle at p_grasp: rod axis from the handle part's shape, the palm on
-    the side of the handle where p_grasp lies, the index finger toward p_func."""
+    """The grip on ``tool``'s handle at p_grasp: rod axis from the handle part's shape, the index finger
+    toward p_func. A loop handle (a bar beside a container) is hooked: +y from the bar toward the container,
+    "hook2" when its clear length fits two fingers, else "hook1"; any other handle gets the power grip with
+    the palm on the side of the handle where p_grasp lies."""
     part = tool.part(tool.handle_part)
     T_obj_from_part = part.T_obj_from_part
     p_grasp = tool.keypoints["grasp"]
@@ -98,7 +132,12 @@ def tool_grip(tool: ObjectModel) -> Grip:
         radial = np.array([0.0, 0.0, 1.0]) - a * a[2]
         radius = 0.01
     d = radial / np.linalg.norm(radial)
-    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), radius)
+    span = _loop_span(tool, part, c, a)
+    style = "power"
+    if span > 0:
+        d = -d  # toward the container: the fingers go through the loop
+        style = "hook2" if span >= 2 * _HOOK_FINGER_M else "hook1"
+    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), radius, style, span)
 
 
 def rim_grip(T_world_from_obj: np.ndarray, vertices: np.ndarray, toward_world: np.ndarray) -> Grip:
@@ -130,31 +169,72 @@ def _chain(start: np.ndarray, direction: np.ndarray, bend_axis: np.ndarray, leng
     return np.array(pts)
 
 
-def hand_joints(radius_m: float, closure: float) -> np.ndarray:
+def _hook_layout(radius_m: float, style: str, span_m: float) -> tuple[list[float], list[bool]]:
+    """Per finger (index to pinky): the MCP's offset along the bar (m) and whether it passes through the
+    loop. The hooked fingers share the loop's clear length about its middle; the others curl under the
+    loop's bottom, clear of the bar's stub (``radius_m`` thick), a knuckle apart (19 mm)."""
+    n_in = 2 if style == "hook2" else 1
+    pitch = 0.019
+    offsets = [(n_in - 1) / 2 * pitch - k * pitch for k in range(n_in)]
+    below = -span_m / 2 - 2 * radius_m - 0.008
+    offsets += [below - k * pitch for k in range(4 - n_in)]
+    return offsets, [k < n_in for k in range(4)]
+
+
+def _hook_bends(lengths, R: float, wraps: bool, c: float) -> tuple[list[float], float]:
+    """A hook grip finger's bends (3,) at closure ``c`` and the z (m, in the grip frame) its MCP starts at.
+    Hooked (``wraps``): the proximal phalanx runs nearly straight through the loop past the bar's inner side
+    (it starts its own length back, so the PIP lies just beyond the bar), the middle phalanx turns round the
+    bar's far side, the distal curls back onto its outside. Otherwise a loose fist."""
+    target = (0.1, np.pi / 2 - 0.1, 1.5) if wraps else (1.3, 1.6, 1.1)
+    bends = [0.15 + (t - 0.15) * c for t in target]
+    return bends, R - lengths[0] * float(np.cos(target[0]))
+
+
+def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: float = 0.0) -> np.ndarray:
     """The 21 joints (21, 3) of a right hand in the grip frame around a rod of ``radius_m``; ``closure`` in
-    [0, 1] goes from a relaxed open hand to fingers wrapped round the rod."""
+    [0, 1] goes from a relaxed open hand to the grip of ``style`` (GRIP_STYLES): "power" wraps every finger
+    round the rod and closes the thumb on its far side; a hook passes the fingers through the loop (of clear
+    length ``span_m``) round the bar, curls the others under the loop, and lays the thumb on top of the
+    handle."""
     c = float(np.clip(closure, 0.0, 1.0))
     x, _, z = np.eye(3)
     joints = np.zeros((21, 3))
+    hook = style != "power"
+    if hook:
+        offsets, through = _hook_layout(radius_m, style, span_m)
+    else:
+        offsets, through = [f[0] for f in _FINGERS], [True] * 4
+    shift = float(np.mean(offsets)) - float(np.mean([f[0] for f in _FINGERS]))
     palm_y = radius_m + _PALM_THICKNESS_M / 2
-    joints[0] = [0.0, palm_y + 0.004, -_PALM_LENGTH_M]
-    for k, (offset, lengths, r_f) in enumerate(_FINGERS):
+    z0 = 0.0  # where the knuckles lie along the fingers' direction
+    for k, ((_, lengths, r_f), offset, wraps) in enumerate(zip(_FINGERS, offsets, through, strict=True)):
         R = radius_m + r_f
-        wrap = [
-            lengths[0] / (2 * R),
-            (lengths[0] + lengths[1]) / (2 * R),
-            (lengths[1] + lengths[2]) / (2 * R),
-        ]
-        bends = [min(0.15 + (w - 0.15) * c, lim) for w, lim in zip(wrap, (1.4, 1.7, 1.2), strict=True)]
-        start = np.array([offset, radius_m + r_f, 0.0])
+        if hook:
+            bends, z0 = (
+                _hook_bends(lengths, R, wraps, c) if wraps else (_hook_bends(lengths, R, False, c)[0], z0)
+            )
+        else:
+            wrap = [
+                lengths[0] / (2 * R),
+                (lengths[0] + lengths[1]) / (2 * R),
+                (lengths[1] + lengths[2]) / (2 * R),
+            ]
+            bends = [min(0.15 + (w - 0.15) * c, lim) for w, lim in zip(wrap, (1.4, 1.7, 1.2), strict=True)]
         # Turning about +x bends the finger from +z toward -y: round the rod.
-        joints[5 + 4 * k : 9 + 4 * k] = _chain(start, z, x, lengths, bends)
-    # The thumb leaves the palm near the wrist on the index side and closes round the far side of the rod
-    # (-z), its tip meeting the index finger; open, it stands off beside the palm.
+        joints[5 + 4 * k : 9 + 4 * k] = _chain(np.array([offset, R, z0]), z, x, lengths, bends)
+    # A hooked hand's palm leans out of the loop: the wrist sits beside the bar, not inside the loop.
+    joints[0] = [shift, radius_m if hook else palm_y + 0.004, z0 - _PALM_LENGTH_M]
+    # The thumb leaves the palm near the wrist on the index side. Power: it closes round the far side of the
+    # rod (-z), its tip meeting the index finger. Hook: its tip rests on top of the handle, above the loop.
+    # Open, it stands off beside the palm.
     r_t = _THUMB_RADIUS_M
-    cmc = np.array([0.024, palm_y - 0.010, -_PALM_LENGTH_M + 0.020])
-    tip_open = np.array([0.075, palm_y + 0.010, -0.030])
-    tip_closed = np.array([0.040, -0.35 * (radius_m + r_t), -(radius_m + r_t)])
+    cmc = np.array([0.024 + shift, palm_y - 0.010, z0 - _PALM_LENGTH_M + 0.020])
+    tip_open = np.array([0.075 + shift, palm_y + 0.010, z0 - 0.030])
+    if hook:
+        tip_closed = np.array([span_m / 2 + 2 * radius_m + r_t, -0.002, 0.0])
+    else:
+        tip_closed = np.array([0.040, -0.35 * (radius_m + r_t), -(radius_m + r_t)])
     tip = tip_open + c * (tip_closed - tip_open)
     bulge = np.array([0.018, 0.012, 0.0])
     for j, s_ in enumerate((0.40, 0.72), start=2):
@@ -209,10 +289,12 @@ def pose_hand(
     shoulder_world: np.ndarray,
     *,
     right: bool = True,
+    style: str = "power",
+    span_m: float = 0.0,
 ) -> HandPose:
     """Pose a hand at ``T_world_from_grip`` (4, 4) around a rod of ``radius_m`` with ``closure`` in [0, 1];
     the forearm runs from the wrist to an elbow 26 cm back, the upper arm on to ``shoulder_world`` (3,)."""
-    joints_g = hand_joints(radius_m, closure)
+    joints_g = hand_joints(radius_m, closure, style, span_m)
     if not right:
         joints_g = joints_g * np.array([-1.0, 1.0, 1.0])
     joints = se3.apply(T_world_from_grip, joints_g)

@@ -11,10 +11,16 @@ The holding orientation faces the tool's long axis (+x, handle toward the functi
 from the tool's start toward the target (for cut: across the target's long axis), with the tool's +z up.
 Each function then adds its own tilt about the tool's side axis (+y; a positive angle lowers the
 functional end).
+
+The robot path keeps fixed segment durations. A human demo is time-scaled instead: each segment lasts as
+long as a :class:`HumanPace` (peak tool speed, peak rotation rate, drawn per demo from careful to brisk
+human ranges) needs for its distance and rotation, pauses are scaled by the pace, and the clearances above
+targets are those of a person (a few centimetres, not a robot's safety margins).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +32,30 @@ from mftool.sim.assets import ObjectModel, Part, RenderMesh, render_mesh
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
 UP = np.array([0.0, 0.0, 1.0])
+
+#: Human demos: the ranges a demo's pace is drawn from, careful (briskness 0) to brisk (1): the peak speed of
+#: the tool (m/s) and its peak rotation rate (deg/s) on a move, and a factor on pauses. A careful real demo
+#: (Azure Kinect pour) peaked at 0.11 m/s and tilted at up to 35 deg/s.
+HUMAN_SPEED_MPS = (0.14, 0.35)
+HUMAN_TURN_DPS = (42.0, 90.0)
+HUMAN_HOLD = (1.0, 0.6)
+#: Once the work is done (tilting back, carrying back, setting down) a person moves this much faster; a tool
+#: carried to or from the target turns this much faster than the pace's rate (which is a pour's tilt rate):
+#: a wrist turns a knife picked up flat onto its edge in about a second.
+HUMAN_RETURN_FACTOR = 1.6
+HUMAN_CARRY_TURN_FACTOR = 2.0
+#: A human move lasts at least this long (s); each move's limits are the pace's times a factor drawn in
+#: HUMAN_MOVE_SPREAD, so moves within a demo vary a little and never exceed the pace.
+HUMAN_MIN_MOVE_S = 0.3
+HUMAN_MOVE_SPREAD = (0.85, 1.0)
+#: The peak speed of a min-jerk move is this many times its mean speed.
+MIN_JERK_PEAK = 1.875
+#: Human clearances above a target are the robot's times this (a person lifts a few centimetres), and how
+#: much of a lift-and-carry move the lift leads by (see _Key.rise).
+HUMAN_CLEARANCE = 0.35
+HUMAN_RISE = 0.25
+#: The pour's tilt for a human demo (degrees, for a wide mouth): see :func:`function_motion`.
+HUMAN_POUR_DEG = (95.0, 105.0)
 
 
 @dataclass(frozen=True)
@@ -43,23 +73,68 @@ class Motion:
 
 
 @dataclass(frozen=True)
+class HumanPace:
+    """How briskly a person moves a tool: the peak speed of any point of the tool (m/s) and the peak rate
+    of its rotation (deg/s) on a move, and a factor on pauses (1: careful)."""
+
+    speed_mps: float
+    turn_dps: float
+    hold: float
+
+
+def human_pace(briskness: float) -> HumanPace:
+    """The pace at ``briskness`` in [0, 1]: 0 a careful demo like the real one, 1 a brisk one (each limit
+    interpolated in its HUMAN_* range)."""
+    b = float(np.clip(briskness, 0.0, 1.0))
+    v, w, h = (lo + b * (hi - lo) for lo, hi in (HUMAN_SPEED_MPS, HUMAN_TURN_DPS, HUMAN_HOLD))
+    return HumanPace(v, w, h)
+
+
+@dataclass(frozen=True)
 class _Key:
-    """The pose reached at the end of a segment: tool rotation R (3, 3) and p_func in the world (3,)."""
+    """The pose reached at the end of a segment: tool rotation R (3, 3) and p_func in the world (3,).
+    ``rise`` blends a vertical move with the rest as a person does: > 0, the height changes over the first
+    1 - rise of the segment and the rest (horizontal, rotation) over its last 1 - rise (lift, then carry);
+    < 0, the rest first and the height last (carry, then set down); 0, all together."""
 
     R: np.ndarray
     p: np.ndarray
     dur_s: float
     phase: str
     label: str | None = None
+    rise: float = 0.0
+
+
+def _segment(R_prev: np.ndarray, p_prev: np.ndarray, key: _Key, tau: np.ndarray):
+    """Rotations (n, 3, 3) and p_func (n, 3) along the segment from (R_prev, p_prev) to ``key`` at the
+    times ``tau`` (n,) in [0, 1], on the minimum-jerk law (see _Key.rise)."""
+    w = so3.log(R_prev.T @ key.R)
+    if key.rise == 0.0:
+        s = min_jerk(tau)
+        return [R_prev @ so3.exp(si * w) for si in s], [p_prev + si * (key.p - p_prev) for si in s]
+    lead = 1.0 - abs(key.rise)
+    first, last = min_jerk(tau / lead), min_jerk((tau - abs(key.rise)) / lead)
+    s_z, s = (first, last) if key.rise > 0 else (last, first)
+    d = key.p - p_prev
+    ps = [
+        p_prev + si * np.array([d[0], d[1], 0.0]) + zi * np.array([0.0, 0.0, d[2]])
+        for si, zi in zip(s, s_z, strict=True)
+    ]
+    return [R_prev @ so3.exp(si * w) for si in s], ps
 
 
 @dataclass
 class _Script:
-    """Keyframes in order, starting from the tool's start pose."""
+    """Keyframes in order, starting from the tool's start pose. With a ``pace`` (a human demo) the durations
+    given are replaced by time-scaled ones (:meth:`to`), the speed limit holding for p_func and for the
+    tool's centre (its frame origin, at -``f`` from p_func in the tool frame)."""
 
     R0: np.ndarray
     p0: np.ndarray
     keys: list[_Key] = field(default_factory=list)
+    pace: HumanPace | None = None
+    f: np.ndarray | None = None
+    rng: np.random.Generator | None = None
 
     @property
     def R(self) -> np.ndarray:
@@ -69,11 +144,56 @@ class _Script:
     def p(self) -> np.ndarray:
         return self.keys[-1].p if self.keys else self.p0
 
-    def to(self, R: np.ndarray, p: np.ndarray, dur_s: float, phase: str, label: str | None = None) -> None:
-        self.keys.append(_Key(np.asarray(R, dtype=float), np.asarray(p, dtype=float), dur_s, phase, label))
+    def to(
+        self,
+        R: np.ndarray,
+        p: np.ndarray,
+        dur_s: float,
+        phase: str,
+        label: str | None = None,
+        *,
+        paced: bool = True,
+        min_s: float = 0.0,
+        rise: float = 0.0,
+        pause: bool = False,
+        back: bool | None = None,
+    ) -> None:
+        """Append a move to (R (3, 3), p (3,)) lasting ``dur_s``; in a paced script a ``paced`` move lasts
+        as long as the pace needs (at least ``min_s``; a move ``back`` after the work, by default one in the
+        retreat phase, HUMAN_RETURN_FACTOR faster) and a pause ``dur_s`` times the pace's hold factor."""
+        key = _Key(np.asarray(R, dtype=float), np.asarray(p, dtype=float), dur_s, phase, label, rise)
+        if self.pace is not None and paced:
+            still = np.allclose(key.p, self.p, atol=1e-9) and np.allclose(key.R, self.R, atol=1e-9)
+            if still and not pause:  # already there (a human path joins two robot keys): no stop
+                if label is None:
+                    return
+                key = dataclasses.replace(key, dur_s=0.0)
+            else:
+                factor = HUMAN_RETURN_FACTOR if (phase == "retreat" if back is None else back) else 1.0
+                turn = HUMAN_CARRY_TURN_FACTOR if phase in ("transport", "retreat") else 1.0
+                key = dataclasses.replace(key, dur_s=self._paced_s(key, min_s, factor, turn))
+        self.keys.append(key)
+
+    def _paced_s(self, key: _Key, min_s: float, factor: float, turn_factor: float) -> float:
+        """The duration (s) of a human move to ``key``: the shortest at which p_func and the tool's centre
+        stay under the pace's speed and the rotation under its rate (each limit scaled by a factor drawn in
+        HUMAN_MOVE_SPREAD), at least HUMAN_MIN_MOVE_S and ``min_s``; a pause lasts its given duration times
+        the pace's hold factor; ``factor`` multiplies both limits, ``turn_factor`` the rotation's too."""
+        if np.allclose(key.p, self.p, atol=1e-9) and np.allclose(key.R, self.R, atol=1e-9):
+            return key.dur_s * self.pace.hold
+        tau = np.linspace(0.0, 1.0, 201)
+        Rs, ps = (np.array(x) for x in _segment(self.R, self.p, key, tau))
+        centre = ps - np.einsum("nij,j->ni", Rs, self.f)
+        step = max(np.linalg.norm(np.diff(x, axis=0), axis=1).max() for x in (ps, centre)) * 200
+        turn = np.linalg.norm(so3.log(np.einsum("nji,njk->nik", Rs[:-1], Rs[1:])), axis=-1).max() * 200
+        v, w = (self.rng.uniform(*HUMAN_MOVE_SPREAD) for _ in range(2))
+        v_mps = factor * v * self.pace.speed_mps
+        w_rps = factor * turn_factor * w * np.deg2rad(self.pace.turn_dps)
+        need = max(step / v_mps, turn / w_rps)
+        return float(max(HUMAN_MIN_MOVE_S, min_s, need))
 
     def hold(self, dur_s: float, phase: str, label: str | None = None) -> None:
-        self.to(self.R, self.p, dur_s, phase, label)
+        self.to(self.R, self.p, dur_s, phase, label, pause=True)
 
 
 def _container(model: ObjectModel) -> Part | None:
@@ -117,11 +237,10 @@ def _sample(script: _Script, fps: float, f: np.ndarray) -> tuple[np.ndarray, np.
     R_prev, p_prev = script.R0, script.p0
     for key in script.keys:
         n = max(1, round(key.dur_s * fps))
-        w = so3.log(R_prev.T @ key.R)
-        for s in min_jerk(np.arange(1, n + 1) / n):
-            Rs.append(R_prev @ so3.exp(s * w))
-            ps.append(p_prev + s * (key.p - p_prev))
-            phases.append(key.phase)
+        R_seg, p_seg = _segment(R_prev, p_prev, key, np.arange(1, n + 1) / n)
+        Rs += R_seg
+        ps += p_seg
+        phases += [key.phase] * n
         if key.label is not None:
             labels[key.label] = len(ps) - 1
         R_prev, p_prev = key.R, key.p
@@ -230,81 +349,91 @@ def _scoop_drag(st: _Setting, R_hold: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return R_dig, p_back, p_front
 
 
-def _scoop_keys(s: _Script, R_hold: np.ndarray, st: _Setting, speed: float) -> None:
+def _scoop_keys(s: _Script, R_hold: np.ndarray, st: _Setting, speed: float, clear: float) -> None:
     """Append the scoop: down into the dish beside the heap (t_f), dragged through it
     (:func:`_scoop_drag`), then tipped back toward level while it rises, as far as the handle clears the rim
-    at each height, and lifted out."""
+    at each height, and lifted out (``clear`` scales the heights above the rim)."""
     R_dig, p_back, p_front = _scoop_drag(st, R_hold)
-    s.to(R_dig, p_back + UP * 0.06, 1.0 * speed, "transport")
+    s.to(R_dig, p_back + UP * 0.06 * clear, 1.0 * speed, "transport")
     s.to(R_dig, p_back, 0.6 * speed, "function", "t_f")
-    s.to(
-        R_dig, p_front, max(0.3, float(np.linalg.norm(p_front - p_back)) / SCOOP_DRAG_MPS) * speed, "function"
-    )
+    drag_s = max(0.3, float(np.linalg.norm(p_front - p_back)) / SCOOP_DRAG_MPS)
+    s.to(R_dig, p_front, drag_s * speed, "function", min_s=drag_s)
     p = s.p.copy()
     R_lift = tilt(R_hold, np.deg2rad(SCOOP_LIFT_DEG))
     a = SCOOP_DIG_DEG
-    top = max(st.rim_z + 0.02 + st.lowest(R_lift), p[2] + 0.03)
+    top = max(st.rim_z + 0.02 * clear + st.lowest(R_lift), p[2] + 0.03)
     for z in np.linspace(p[2], top, 6)[1:]:
         a = _clear_angle(st, R_hold, p, z, SCOOP_LIFT_DEG, a)
         s.to(tilt(R_hold, np.deg2rad(a)), np.array([p[0], p[1], z]), 0.3 * speed, "function")
-    s.to(R_lift, s.p + UP * 0.04, 0.6 * speed, "function")
+    s.to(R_lift, s.p + UP * 0.04 * clear, 0.6 * speed, "function")
     s.hold(0.5 * speed, "retreat")
 
 
 def _function_keys(
-    function: str, s: _Script, R_hold: np.ndarray, st: _Setting, var: dict[str, float], speed: float
+    function: str,
+    s: _Script,
+    R_hold: np.ndarray,
+    st: _Setting,
+    var: dict[str, float],
+    speed: float,
+    clear: float = 1.0,
 ) -> None:
-    """Append the function's keyframes (transport end, function, retreat) to ``s``."""
+    """Append the function's keyframes (transport end, function, retreat) to ``s``; ``clear`` scales the
+    heights the tool keeps above the target on its way in and out (1 for the robot)."""
     h, p_goal = R_hold[:, 0], st.p_goal
     if function == "pour":
         # Lip over the bowl, high enough that the upright tool clears the rim; tilt about the side axis
         # (105 degrees for a wide mouth, more for a narrow one: a bottle's shoulder dams the flow) while the
         # lip comes down to 3 cm above the rim (a short drop: few particles bounce out of the bowl), as far
         # as the tilted tool clears it; hold while it empties, tilt back.
-        R_pour = tilt(R_hold, np.deg2rad((105.0 + st.tool_dam_deg) * var["angle"]))
+        R_pour = tilt(
+            R_hold, np.deg2rad(var.get("pour_deg", 105.0 * var["angle"]) + st.tool_dam_deg * var["angle"])
+        )
         p_pour = p_goal + UP * 0.03 * var["height"]
         p_up = p_pour.copy()
         p_up[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_hold))
         p_pour[2] = max(p_pour[2], st.rim_z + 0.01 + st.lowest(R_pour))
-        s.to(R_hold, p_up + UP * 0.05, 1.0 * speed, "transport")
+        s.to(R_hold, p_up + UP * 0.05 * clear, 1.0 * speed, "transport")
         s.to(R_hold, p_up, 0.5 * speed, "transport")
         s.to(R_pour, p_pour, 1.0 * speed, "function", "t_f")
         s.hold(0.8 * speed, "function")
-        s.to(R_hold, p_up, 0.8 * speed, "function")
-        s.to(R_hold, p_up + UP * 0.10, 0.7 * speed, "retreat")
+        s.to(R_hold, p_up, 0.8 * speed, "function", back=True)
+        s.to(R_hold, p_up + UP * 0.10 * clear, 0.7 * speed, "retreat")
     elif function == "cut":
         # Edge down onto the block from above, press in a few millimetres, a short saw stroke, lift off.
         stroke = 0.03 * var["amplitude"]
-        s.to(R_hold, p_goal + UP * 0.08, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal + UP * 0.08 * clear, 1.0 * speed, "transport")
         s.to(R_hold, p_goal + UP * 0.01, 0.6 * speed, "transport")
         s.to(R_hold, p_goal - UP * 0.004, 0.4 * speed, "function", "t_f")
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
         s.to(R_hold, s.p - 2 * h * stroke, 0.6 * speed, "function")
         s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
-        s.to(R_hold, s.p + UP * 0.10, 0.7 * speed, "retreat")
+        s.to(R_hold, s.p + UP * 0.10 * clear, 0.7 * speed, "retreat")
     elif function == "scoop":
-        _scoop_keys(s, R_hold, st, speed)
+        _scoop_keys(s, R_hold, st, speed, clear)
     elif function == "brush":
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
         # The strokes are placed by the face's front edge: it is set down a stroke behind p_goal (a face set
         # down on crumbs would crush them) and ends 1.2 strokes past it, so the crumbs stay on the plate.
         stroke = 0.05 * var["amplitude"]
         edge = h * st.front() + UP * 0.001  # the face's front edge, 1 mm into the surface, to p_func
-        s.to(R_hold, p_goal - h * stroke - edge + UP * 0.061, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal - h * stroke - edge + UP * (0.001 + 0.06 * clear), 1.0 * speed, "transport")
         s.to(R_hold, p_goal - h * stroke - edge, 0.5 * speed, "function", "t_f")
         s.to(R_hold, p_goal + h * stroke * 0.6 - edge, 0.6 * speed, "function")
         s.to(R_hold, p_goal - h * stroke * 0.2 - edge, 0.4 * speed, "function")
         s.to(R_hold, p_goal + h * stroke * 1.2 - edge, 0.7 * speed, "function")
-        s.to(R_hold, s.p + UP * 0.08, 0.6 * speed, "retreat")
+        s.to(R_hold, s.p + UP * 0.08 * clear, 0.6 * speed, "retreat")
     elif function == "pound":
-        # Raise the head and strike the nail head with the striking face, three times, driving it in.
+        # Raise the head and strike the nail head with the striking face, three times, driving it in (a
+        # strike is as fast for a person as for the robot: it is not paced).
         R_up = tilt(R_hold, -np.deg2rad(30.0 * var["angle"]))
-        s.to(R_hold, p_goal + UP * 0.08, 1.0 * speed, "transport")
+        s.to(R_hold, p_goal + UP * 0.08 * clear, 1.0 * speed, "transport")
         for i in range(3):
             s.to(R_up, p_goal + UP * 0.12 * var["height"], 0.35 * speed, "function")
-            s.to(R_hold, p_goal - UP * (0.01 + 0.006 * i), 0.12, "function", "t_f" if i == 0 else None)
+            p_hit = p_goal - UP * (0.01 + 0.006 * i)
+            s.to(R_hold, p_hit, 0.12, "function", "t_f" if i == 0 else None, paced=False)
             s.hold(0.1, "function")
-        s.to(R_hold, p_goal + UP * 0.10, 0.6 * speed, "retreat")
+        s.to(R_hold, p_goal + UP * 0.10 * clear, 0.6 * speed, "retreat")
     else:
         raise ConfigError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
 
@@ -319,14 +448,22 @@ def function_motion(
     rng: np.random.Generator,
     fps: float,
     human: bool,
+    pace: HumanPace | None = None,
+    heading: np.ndarray | None = None,
 ) -> Motion:
     """The tool's motion for ``function`` on ``target``, sampled at ``fps`` frames per second.
 
     ``tool`` and ``target`` are mftool.sim.assets.ObjectModel; poses are (4, 4) in the world frame (table top
     z = 0). ``human=True`` gives demo timing: the tool rests while a hand reaches and grasps it (phases rest,
     approach, grasp), then transport, function, retreat back to its start pose; timing, heights, angles and
-    stroke lengths vary with ``rng``. ``human=False`` gives the oracle's robot path: it starts at the grasp
-    (a short grasp phase), with fixed timing, so the same inputs give the same motion.
+    stroke lengths vary with ``rng``; the tool's +x faces the horizontal ``heading`` (3,) while in use
+    (None: from its start toward the target; cut takes the sign of the target's side axis nearest it),
+    each move is time-scaled to ``pace`` (None: drawn from ``rng``), the tool
+    lifted just clear of the target, and a pour tilts by HUMAN_POUR_DEG: past level, unlike the real
+    recording's 66 degrees, as a person tips a mug that holds only a layer at its bottom (the simulated
+    beads stay in below 90 degrees: at 85 one of 80 reached the bowl, at 95 78 did).
+    ``human=False`` gives the oracle's robot path: it starts at the grasp (a short grasp phase), with fixed
+    timing, so the same inputs give the same motion.
     """
     if function not in FUNCTIONS:
         raise ConfigError(f"unknown function {function!r}; known: {', '.join(FUNCTIONS)}")
@@ -351,24 +488,35 @@ def function_motion(
 
     s = _Script(R0, p0)
     if human:
+        var["pour_deg"] = float(rng.uniform(*HUMAN_POUR_DEG))
+        s.pace = human_pace(float(rng.uniform())) if pace is None else pace
+        s.f, s.rng = f, rng
         s.hold(_jitter(rng, human, 0.3, 0.6), "rest")
         s.hold(_jitter(rng, human, 0.9, 1.4), "approach")
         s.hold(_jitter(rng, human, 0.3, 0.5), "grasp", "t_g")
     else:
         s.hold(0.3, "grasp", "t_g")
-    heading = p_goal - p0
+    heading = p_goal - p0 if heading is None else np.asarray(heading, dtype=float)
     if function == "cut":  # slice across the target's long axis, from the tool's side
         side = se3.rotate(T_world_from_target, target.axes[:, 2])
         heading = side if side @ heading >= 0 else -side
     R_hold = holding_rotation(heading)
-    lift = UP * 0.12 * var["height"]
-    s.to(R0, p0 + lift, 0.6 * speed, "transport")
-    s.to(R_hold, p_goal + lift + UP * 0.06, 1.2 * speed, "transport")
-    _function_keys(function, s, R_hold, st, var, speed)
     if human:
-        s.to(R0, p0 + lift, 1.2 * speed, "retreat")
-        s.to(R0, p0, 0.6 * speed, "retreat")
-        s.hold(_jitter(rng, human, 0.4, 0.8), "retreat")
+        # Lift and carry in one blended move to just above the function's first keyframe, clear of the
+        # target's rim; at the end carry back and set down in one.
+        dry = _Script(R_hold, p_goal)
+        _function_keys(function, dry, R_hold, st, var, speed, HUMAN_CLEARANCE)
+        first = dry.keys[0]
+        z = max(first.p[2], st.rim_z + 0.015 + st.lowest(first.R))
+        s.to(first.R, np.array([first.p[0], first.p[1], z]), 1.0, "transport", rise=HUMAN_RISE)
+        _function_keys(function, s, R_hold, st, var, speed, HUMAN_CLEARANCE)
+        s.to(R0, p0, 1.2, "retreat", rise=-HUMAN_RISE)
+        s.hold(_jitter(rng, human, 0.2, 0.4), "retreat")
+    else:
+        lift = UP * 0.12 * var["height"]
+        s.to(R0, p0 + lift, 0.6 * speed, "transport")
+        s.to(R_hold, p_goal + lift + UP * 0.06, 1.2 * speed, "transport")
+        _function_keys(function, s, R_hold, st, var, speed)
 
     t_s, T, phases, labels = _sample(s, fps, f)
     keyframes = {"t_0": 0, "t_g": labels["t_g"], "t_f": labels["t_f"], "t_end": len(t_s) - 1}

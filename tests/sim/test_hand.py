@@ -27,8 +27,10 @@ def test_grip_sits_on_the_handle_axis_under_p_grasp(name):
     T = grip.T_obj_from_grip
     assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
     p_grasp_g = se3.apply(se3.inverse(T), tool.keypoints["grasp"])
-    # p_grasp lies on the palm side (+y of the grip) at the rod radius.
-    assert np.isclose(p_grasp_g[1], grip.radius_m, atol=1e-6) and abs(p_grasp_g[2]) < 1e-6
+    # p_grasp lies at the rod radius on the palm side (+y of the grip; a hook's +y points into the loop,
+    # p_grasp is on the bar's outside).
+    side = 1.0 if grip.style == "power" else -1.0
+    assert np.isclose(p_grasp_g[1], side * grip.radius_m, atol=1e-6) and abs(p_grasp_g[2]) < 1e-6
     # The index finger side (+x) points toward the function point.
     assert T[:3, 0] @ (tool.keypoints["function"] - tool.keypoints["grasp"]) > 0
     # The rod axis lies inside the handle part.
@@ -75,3 +77,23 @@ def test_rim_grip_holds_the_edge_facing_the_shoulder():
     assert c[1] > 0.05  # on the side toward the shoulder (+y)
     # The forearm leaves along -z of the grip: toward the shoulder.
     assert -grip.T_obj_from_grip[1, 2] > 0.9
+
+
+@pytest.mark.parametrize("name", ["mug", "mug_squat", "mug_tall", "teapot"])
+def test_a_loop_handle_is_hooked_by_fingers_through_the_loop_with_the_thumb_on_top(name):
+    tool = assets.build(name)
+    grip = hand.tool_grip(tool)
+    assert grip.style == ("hook1" if name == "mug_squat" else "hook2")
+    joints = se3.apply(grip.T_obj_from_grip, hand.hand_joints(grip.radius_m, 1.0, grip.style, grip.span_m))
+    body = tool.part("body")
+    q = se3.apply(se3.inverse(body.T_obj_from_part), joints)
+    r_out = body.size[0]
+    # No joint inside the body's wall (the thumb of the old wrap closed through it).
+    assert np.all((np.hypot(q[:, 0], q[:, 1]) > r_out + 0.004) | (q[:, 2] > body.size[2]))
+    # The hooked fingers' middle joints lie between the bar and the body, within the loop's height.
+    n_in = 1 if grip.style == "hook1" else 2
+    g = hand.hand_joints(grip.radius_m, 1.0, grip.style, grip.span_m)
+    pip = g[[6 + 4 * k for k in range(n_in)]]
+    assert np.all(np.abs(pip[:, 0]) < grip.span_m / 2) and np.all(pip[:, 1] > 0)
+    # The thumb's tip rests on top of the handle, above the loop.
+    assert g[4, 0] > grip.span_m / 2 + grip.radius_m
