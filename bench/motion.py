@@ -74,6 +74,7 @@ def figures(function: str, seed: int, T_world_from_cam: np.ndarray, size=(640, 3
         "image_mps": float(image_speed[:upto].max()),
         "tilt_deg": float(tilt.max()),
         "tilt_dps": float((np.abs(np.diff(tilt)) * FPS).max()),
+        "work_dps": float((np.abs(np.diff(tilt[:upto])) * FPS).max()),
         "frames": len(T),
         "duration_s": len(T) / FPS,
         "t_g": g,
@@ -95,10 +96,10 @@ def main() -> None:
         "m/s: the tool centre's peak speed over the whole demo, up to t_f, and up to t_f in the image (as the"
     )
     print(
-        "real figure was measured); tilt (deg) and its rate (deg/s); hidden: the tool's pixels the hands hide at t_g"
+        "real figure was measured); tilt (deg) and its rate (deg/s; over the demo and up to t_f); hidden: the tool's pixels the hands hide at t_g"
     )
     print(
-        f"{'function':8} {'seed':>4} {'m/s':>5} {'to t_f':>6} {'image':>5} {'tilt':>5} {'deg/s':>5} {'s':>5}"
+        f"{'function':8} {'seed':>4} {'m/s':>5} {'to t_f':>6} {'image':>5} {'tilt':>5} {'deg/s':>5} {'to t_f':>6} {'s':>5}"
         f" {'frames':>6} {'t_g':>4} {'hands':>5} {'hidden':>6} {'hand in view':>12}"
     )
     for function in args.functions:
@@ -106,7 +107,7 @@ def main() -> None:
             r = figures(function, seed, T_cam)
             print(
                 f"{function:8} {seed:4d} {r['speed_mps']:5.2f} {r['work_mps']:6.2f} {r['image_mps']:5.2f}"
-                f" {r['tilt_deg']:5.0f} {r['tilt_dps']:5.0f}"
+                f" {r['tilt_deg']:5.0f} {r['tilt_dps']:5.0f} {r['work_dps']:6.0f}"
                 f" {r['duration_s']:5.1f} {r['frames']:6d} {r['t_g']:4d} {r['hands']:5d} {r['hidden']:6.1%}"
                 f" {r['hand_in_view']:12.0%}"
             )

@@ -1,7 +1,9 @@
 """`mftool sim demo`: a simulated human demonstration, shaped like a real RGB-D recording.
 
-The demonstrator stands at the left side of the table (as seen by the camera), facing across it (+x), as in
-the real recording. The tool rests on the table nearest them, turned so that the right hand takes its
+The demonstrator stands at a side of the table, facing across it, on the side from which their right hand's
+grip leaves the tool in view: at the left (as seen by the camera) for a mug's loop handle, as in the real
+recording (the hand hooks the loop behind the mug), at the right for a straight handle (a fist round it
+from the left would hold the handle toward the camera, the hand in front of the tool). The tool rests on the table nearest them, turned so that the right hand takes its
 handle with the forearm pointing back toward the right shoulder, and the target lies beyond it. The right
 hand reaches from its rest at the table's edge, closes on the handle at t_g (a hook through a mug's loop, a
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
@@ -14,6 +16,7 @@ far side of the table); all ground truth is written in the camera frame.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import asdict, dataclass
 
@@ -31,16 +34,17 @@ from mftool.sim import assets, camera, checks, hand, physics, recording, shapes
 from mftool.sim.motions import function_motion, human_pace, min_jerk
 from mftool.sim.render import Table, render
 
-#: The demonstrator stands at the camera's left of the table facing +x: the middle of their hips in the table
-#: frame (m), moved by up to DEMONSTRATOR_JITTER_M per seed. In the body frame (x to their right, y forward,
-#: z up; :func:`mftool.sim.hand.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's
-#: edge in front of the body (m).
+#: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
+#: frame (m; x = -0.50 at the camera's left, facing +x, or mirrored, +0.50 facing -x), moved by up to
+#: DEMONSTRATOR_JITTER_M per seed. In the body frame (x to their right, y forward, z up;
+#: :func:`mftool.sim.hand.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's edge
+#: in front of the body (m).
 DEMONSTRATOR_M = (-0.50, 0.10, -0.16)
 DEMONSTRATOR_JITTER_M = 0.03
 RIGHT_SHOULDER_M = (0.19, 0.0, 0.56)
 LEFT_SHOULDER_M = (-0.19, 0.0, 0.56)
 RIGHT_HOME_M = (0.02, 0.26, 0.24)
-LEFT_HOME_M = (-0.10, 0.24, 0.21)
+LEFT_HOME_M = (-0.22, 0.20, 0.21)
 #: How far a hand backs off before closing (m).
 PREGRASP_M = 0.06
 #: The share of demos in which the left hand steadies the target (``DemoConfig.second_hand`` None).
@@ -90,12 +94,12 @@ class _HandTrack:
     closure: np.ndarray
 
 
-def _body_pose(rng: np.random.Generator) -> np.ndarray:
-    """T_table_from_body (4, 4): the demonstrator at DEMONSTRATOR_M, moved a little, facing +x."""
-    shift = np.zeros(3)
-    shift[:2] = rng.uniform(-DEMONSTRATOR_JITTER_M, DEMONSTRATOR_JITTER_M, 2)
-    p = np.array(DEMONSTRATOR_M) + shift
-    return se3.make(so3.exp(np.array([0.0, 0.0, -np.pi / 2])), p)
+def _body_pose(rng: np.random.Generator, side: float) -> np.ndarray:
+    """T_table_from_body (4, 4): the demonstrator at DEMONSTRATOR_M (``side`` -1, the camera's left, facing
+    +x) or its mirror image (``side`` +1, facing -x), moved a little."""
+    p = np.array(DEMONSTRATOR_M) * [-side, 1.0, 1.0]
+    p[:2] += rng.uniform(-DEMONSTRATOR_JITTER_M, DEMONSTRATOR_JITTER_M, 2)
+    return se3.make(so3.exp(np.array([0.0, 0.0, side * np.pi / 2])), p)
 
 
 def _forearm_yaw(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
@@ -103,6 +107,35 @@ def _forearm_yaw(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
     at rotation ``R_table_from_tool`` (3, 3)."""
     d = -(R_table_from_tool @ grip.T_obj_from_grip[:3, 2])
     return float(np.arctan2(d[1], d[0]))
+
+
+def _palm_up_roll(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
+    """The roll (rad) about a power grip's rod that turns its palm side (+y) most nearly up with the tool at
+    rotation ``R_table_from_tool`` (3, 3): a hand takes a knife lying flat from above, palm down, forearm
+    level (0 for a hook, which holds its loop as it is)."""
+    if grip.style != "power":
+        return 0.0
+    up = (R_table_from_tool @ grip.T_obj_from_grip[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
+    return float(np.arctan2(up[2], up[1]))
+
+
+def _rolled(grip: hand.Grip, roll_rad: float) -> hand.Grip:
+    """``grip`` turned by ``roll_rad`` about its rod (+x)."""
+    T = grip.T_obj_from_grip @ se3.make(so3.exp(np.array([roll_rad, 0.0, 0.0])), np.zeros(3))
+    return dataclasses.replace(grip, T_obj_from_grip=T)
+
+
+def _grip_track(T_tool: np.ndarray, grip: hand.Grip, carried: int) -> np.ndarray:
+    """T_world_from_grip (N, 4, 4) of the hand on a tool at poses ``T_tool`` (N, 4, 4): palm up
+    (:func:`_palm_up_roll`) while the tool rests, rolling to ``grip`` as the tool turns to the pose it is
+    carried in (frame ``carried``), and back as it returns: the fingers roll the handle as a wrist turns a
+    knife from flat onto its edge."""
+    R0 = T_tool[0, :3, :3]
+    full = float(np.linalg.norm(so3.log(R0.T @ T_tool[carried, :3, :3])))
+    turned = np.array([np.linalg.norm(so3.log(R0.T @ T[:3, :3])) for T in T_tool])
+    w = np.clip(1.0 - turned / full, 0.0, 1.0) if full > 1e-3 else np.ones(len(T_tool))
+    roll = _palm_up_roll(R0, grip)
+    return np.array([T @ _rolled(grip, roll * wi).T_obj_from_grip for T, wi in zip(T_tool, w, strict=True)])
 
 
 def _yaw_toward(p: np.ndarray, shoulder: np.ndarray) -> float:
@@ -116,29 +149,31 @@ def _layout(
     target: assets.ObjectModel,
     grip: hand.Grip,
     shoulder: np.ndarray,
+    side: float,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray]:
     """T_table_from_tool0 and T_table_from_target (4, 4): the target near the middle of the table, the tool
-    on the demonstrator's side of it (-x), turned so that the right hand holding it at ``grip`` points its
+    on the demonstrator's ``side`` of it (-1: -x, +1: +x), turned so that the right hand holding it at ``grip`` points its
     forearm back to the right ``shoulder`` (3,), give or take 10 degrees, and as near the target as leaves
     a 2-4 cm gap between the tool and the target's footprint."""
     target_v = se3.apply(target.T_rest, assets.render_mesh(target).vertices)
     target_half = float(np.max(np.linalg.norm(target_v[:, :2], axis=1)))
-    p_target = np.array([rng.uniform(0.02, 0.08), rng.uniform(0.0, 0.07)])
-    side = np.array([-1.0, rng.uniform(-0.3, 0.2)])
-    side /= np.linalg.norm(side)
+    p_target = np.array([-side * rng.uniform(0.02, 0.08), rng.uniform(0.03, 0.09)])
+    away = np.array([side, rng.uniform(-0.3, 0.2)])
+    away /= np.linalg.norm(away)
     clear = target_half + rng.uniform(0.02, 0.04)
     noise = np.deg2rad(rng.normal(0.0, 10.0))
     tool_v = se3.apply(tool.T_rest, assets.render_mesh(tool).vertices)[:, :2]
-    p_tool = p_target + side * clear
+    p_tool = p_target + away * clear
     for _ in range(2):  # the yaw faces the shoulder from where the tool ends up
-        yaw = _yaw_toward(p_tool, shoulder) - _forearm_yaw(tool.T_rest[:3, :3], grip) + noise
+        at_rest = _rolled(grip, _palm_up_roll(tool.T_rest[:3, :3], grip))
+        yaw = _yaw_toward(p_tool, shoulder) - _forearm_yaw(tool.T_rest[:3, :3], at_rest) + noise
         v = tool_v @ so3.exp(np.array([0.0, 0.0, yaw]))[:2, :2].T
-        # The nearest distance along ``side`` at which every vertex clears the target's footprint.
-        along, across = v @ side, v @ np.array([-side[1], side[0]])
+        # The nearest distance along ``away`` at which every vertex clears the target's footprint.
+        along, across = v @ away, v @ np.array([-away[1], away[0]])
         inside = np.abs(across) < clear
         reach = np.sqrt(np.maximum(clear**2 - across[inside] ** 2, 0.0)) - along[inside]
-        p_tool = p_target + side * max(float(reach.max(initial=0.0)), clear)
+        p_tool = p_target + away * max(float(reach.max(initial=0.0)), clear)
     T_tool = se3.make(so3.exp(np.array([0.0, 0.0, yaw])), [*p_tool, 0.0]) @ tool.T_rest
     T_target = se3.make(so3.exp(np.array([0.0, 0.0, rng.uniform(-0.5, 0.5)])), [*p_target, 0.0])
     return T_tool, T_target @ target.T_rest
@@ -237,12 +272,13 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     layout_rng, motion_rng, _, _, _, person_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(6)
     )
-    T_body = _body_pose(person_rng)
+    grip = hand.tool_grip(tool)
+    side = -1.0 if grip.style != "power" else 1.0
+    T_body = _body_pose(person_rng, side)
     right_shoulder, left_shoulder = (
         se3.apply(T_body, np.array(p)) for p in (RIGHT_SHOULDER_M, LEFT_SHOULDER_M)
     )
-    grip = hand.tool_grip(tool)
-    T_tool0, T_target = _layout(tool, target, grip, right_shoulder, layout_rng)
+    T_tool0, T_target = _layout(tool, target, grip, right_shoulder, side, layout_rng)
     # In use the tool faces the way that keeps the forearm pointing back to the shoulder (a mug is poured by
     # rolling the wrist); the pace runs from careful (seed 0, like the real demo) to brisk, spread evenly
     # over the seeds by the golden ratio.
@@ -272,9 +308,9 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         fps=config.fps,
     )
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
-    hands = [
-        _Hand(_hand_track(T_tool @ grip.T_obj_from_grip, grip, home, **timing), grip, right_shoulder, True)
-    ]
+    carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
+    T_grip = _grip_track(T_tool, grip, carried)
+    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True)]
     second = config.second_hand
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)

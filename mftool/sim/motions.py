@@ -42,7 +42,7 @@ HUMAN_HOLD = (1.0, 0.6)
 #: Once the work is done (tilting back, carrying back, setting down) a person moves this much faster; a tool
 #: carried to or from the target turns this much faster than the pace's rate (which is a pour's tilt rate):
 #: a wrist turns a knife picked up flat onto its edge in about a second.
-HUMAN_RETURN_FACTOR = 1.6
+HUMAN_RETURN_FACTOR = 2.0
 HUMAN_CARRY_TURN_FACTOR = 2.0
 #: A human move lasts at least this long (s); each move's limits are the pace's times a factor drawn in
 #: HUMAN_MOVE_SPREAD, so moves within a demo vary a little and never exceed the pace.
