@@ -14,7 +14,7 @@ from mftool.geometry import se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.sim import assets, camera
-from mftool.sim.demo import DemoConfig, write_demo
+from mftool.sim.demo import DemoConfig, plan_demo, write_demo
 from mftool.sim.render import render
 
 SMALL = dict(fps=4.0, width=192, height=108)
@@ -194,3 +194,51 @@ def test_cli_demo_options_and_errors(tmp_path, capsys):
     assert main([*brush, "--particles", "5", "-o", str(out)]) == 0
     with LogReader(out) as r:
         assert json.loads(r.read("/gt/scene")[0].proto.settings_json)["particles"] == 5
+
+
+def _plan(function: str, tool: str, **kw):
+    target = next(e.default_target for e in assets.catalog() if e.name == tool)
+    return plan_demo(DemoConfig(function=function, tool=tool, target=target, fps=7.5, particles=0, **kw))
+
+
+def test_the_second_hand_steadies_the_target_in_some_demos_unless_forced():
+    drawn = [len(_plan("cut", "knife", seed=s).hands) for s in range(12)]
+    assert set(drawn) == {1, 2} and 2 <= drawn.count(2) <= 7  # about SECOND_HAND_SHARE of 12
+    for seed in (0, 1, 2):
+        assert len(_plan("cut", "knife", seed=seed, second_hand=True).hands) == 2
+        assert len(_plan("cut", "knife", seed=seed, second_hand=False).hands) == 1
+    left = _plan("cut", "knife", seed=0, second_hand=True).hands[1]
+    assert not left.right and left.track.closure.max() == 1.0
+
+
+@pytest.mark.parametrize(("function", "tool", "side"), [("pour", "mug", -1), ("cut", "knife", 1)])
+def test_the_demonstrator_stands_at_a_side_and_reaches_in_from_there(function, tool, side):
+    plan = _plan(function, tool, seed=0)
+    hips = plan.T_body[:3, 3]
+    assert np.sign(hips[0]) == side and abs(hips[0]) > 0.4  # beside the table, not behind it
+    right = plan.hands[0]
+    p_tool0 = plan.T_tool[0, :3, 3]
+    target = plan.T_target[:3, 3]
+    # The tool lies between the demonstrator and the target; the hand waits on their side of the target.
+    assert side * (p_tool0[0] - target[0]) > 0.05
+    assert side * (hips[0] - right.track.T_world_from_grip[0, 0, 3]) > 0.1
+    assert side * (right.track.T_world_from_grip[0, 0, 3] - target[0]) > 0.1
+    # The forearm at the grasp runs back toward the shoulder (within 45 degrees, in the table plane).
+    g = plan.keyframes["t_g"]
+    pose = right.pose(g)
+    forearm, to_shoulder = (pose.elbow - pose.joints[0])[:2], (right.shoulder - pose.joints[0])[:2]
+    cos = forearm @ to_shoulder / np.linalg.norm(forearm) / np.linalg.norm(to_shoulder)
+    assert cos > np.cos(np.deg2rad(45))
+
+
+def test_seed_0_is_a_careful_demo_like_the_real_recording():
+    plan = _plan("pour", "mug", seed=0)
+    T, kf = plan.T_tool, plan.keyframes
+    speed = np.linalg.norm(np.diff(T[: kf["t_f"] + 1, :3, 3], axis=0), axis=1) * 7.5
+    tilt = np.degrees(np.arccos(np.clip(T[: kf["t_f"] + 1, 2, 2], -1, 1)))
+    assert 0.08 < speed.max() < 0.16  # real: 0.11 m/s
+    assert 25 < (np.abs(np.diff(tilt)) * 7.5).max() < 50  # real: 35 deg/s
+    assert 13 <= kf["t_g"] <= 19  # real: frame 16 of 54
+    assert len(T) / 7.5 < 18.0
+    brisk = _plan("pour", "mug", seed=3)  # briskness (3 * 0.618) % 1 = 0.85
+    assert len(brisk.T_tool) < 0.75 * len(T)

@@ -10,10 +10,16 @@ from mftool.sim import assets
 from mftool.sim.checks import MAX_TILT_DEG
 from mftool.sim.motions import (
     FUNCTIONS,
+    HUMAN_HOLD,
+    HUMAN_POUR_DEG,
+    HUMAN_RETURN_FACTOR,
+    HUMAN_SPEED_MPS,
+    HUMAN_TURN_DPS,
     PHASES,
     cavity,
     function_motion,
     holding_rotation,
+    human_pace,
     min_jerk,
     tilt,
 )
@@ -156,3 +162,70 @@ def test_every_tool_is_turned_between_rest_and_use(entry):
     up0 = m.T_world_from_tool[0, :3, 2]
     turned = np.degrees(np.arccos(np.clip(m.T_world_from_tool[:, :3, 2] @ up0, -1, 1))).max()
     assert turned > MAX_TILT_DEG
+
+
+def test_human_pace_spans_careful_to_brisk():
+    careful, brisk = human_pace(0.0), human_pace(1.0)
+    assert (careful.speed_mps, careful.turn_dps, careful.hold) == (
+        HUMAN_SPEED_MPS[0],
+        HUMAN_TURN_DPS[0],
+        HUMAN_HOLD[0],
+    )
+    assert (brisk.speed_mps, brisk.turn_dps) == (HUMAN_SPEED_MPS[1], HUMAN_TURN_DPS[1])
+    mid = human_pace(0.5)
+    assert careful.speed_mps < mid.speed_mps < brisk.speed_mps and careful.hold > mid.hold > brisk.hold
+
+
+def _human(function: str, briskness: float, fps: float = 60.0):
+    tool, target = (assets.build(n, 0) for n in PAIRS[function])
+    T_tool0 = se3.make(np.eye(3), np.array([0.40, 0.0, 0.0])) @ tool.T_rest
+    T_target = se3.make(np.eye(3), np.array([0.58, 0.05, 0.0])) @ target.T_rest
+    pace = human_pace(briskness)
+    m = function_motion(
+        function,
+        tool,
+        target,
+        T_tool0,
+        T_target,
+        rng=np.random.default_rng(3),
+        fps=fps,
+        human=True,
+        pace=pace,
+    )
+    return m, tool, pace
+
+
+@pytest.mark.parametrize("function", FUNCTIONS)
+def test_human_moves_keep_to_their_pace(function):
+    for briskness in (0.0, 1.0):
+        m, _, pace = _human(function, briskness)
+        T = m.T_world_from_tool
+        centre = T[:, :3, 3]
+        speed = np.linalg.norm(np.diff(centre, axis=0), axis=1) * 60.0
+        turn = np.linalg.norm(so3.log(np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])), axis=-1)
+        k = m.keyframes
+        if function != "pound":  # a hammer's strike is not paced
+            # Up to the function, as fast as the pace; after it (tilting back, carrying back) at most
+            # HUMAN_RETURN_FACTOR faster.
+            assert speed[: k["t_f"]].max() <= pace.speed_mps * 1.02
+            assert speed.max() <= pace.speed_mps * HUMAN_RETURN_FACTOR * 1.02
+            # At work (up to t_f: a pour's tilt) the tool turns at the pace's own rate.
+            working = np.array([ph == "function" for ph in m.phase[1:]])
+            working[k["t_f"] :] = False
+            if working.any():
+                assert np.degrees(turn[working].max()) * 60.0 <= pace.turn_dps * 1.02
+        assert 4.0 < m.t_s[-1] < 20.0
+
+
+@pytest.mark.parametrize("function", FUNCTIONS)
+def test_a_careful_demo_takes_longer_than_a_brisk_one(function):
+    careful, brisk = (_human(function, b, fps=15.0)[0] for b in (0.0, 1.0))
+    assert careful.t_s[-1] > 1.4 * brisk.t_s[-1]
+
+
+def test_a_human_pour_tips_past_level_and_the_robot_keeps_its_angle():
+    human = _human("pour", 0.0)[0]
+    tilt_deg = np.degrees(np.arccos(np.clip(human.T_world_from_tool[:, 2, 2], -1, 1)))
+    assert HUMAN_POUR_DEG[0] - 1 < tilt_deg.max() < HUMAN_POUR_DEG[1] * 1.1 + 1
+    robot = _motion("pour", human=False)[0]
+    assert np.degrees(np.arccos(robot.T_world_from_tool[robot.keyframes["t_f"], 2, 2])) > 100
