@@ -181,14 +181,18 @@ def _hook_layout(radius_m: float, style: str, span_m: float) -> tuple[list[float
     return offsets, [k < n_in for k in range(4)]
 
 
-def _hook_bends(lengths, R: float, wraps: bool, c: float) -> tuple[list[float], float]:
-    """A hook grip finger's bends (3,) at closure ``c`` and the z (m, in the grip frame) its MCP starts at.
-    Hooked (``wraps``): the proximal phalanx runs nearly straight through the loop past the bar's inner side
-    (it starts its own length back, so the PIP lies just beyond the bar), the middle phalanx turns round the
-    bar's far side, the distal curls back onto its outside. Otherwise a loose fist."""
-    target = (0.1, np.pi / 2 - 0.1, 1.5) if wraps else (1.3, 1.6, 1.1)
-    bends = [0.15 + (t - 0.15) * c for t in target]
-    return bends, R - lengths[0] * float(np.cos(target[0]))
+#: Hook grip bends (rad) at full closure. Through the loop: the proximal phalanx nearly straight past the
+#: bar's inner side, the middle one turned round the bar's far side, the distal curled back onto its outside.
+#: Under the loop: a loose fist.
+_HOOK_BENDS = (0.1, np.pi / 2 - 0.1, 1.5)
+_FIST_BENDS = (1.3, 1.6, 1.1)
+
+
+def _hook_knuckles_z(radius_m: float) -> float:
+    """Where a hook grip's knuckles lie along the fingers' direction (grip z, m): an index finger's proximal
+    phalanx back from the bar, so its PIP lies just beyond the bar's far side."""
+    _, lengths, r_f = _FINGERS[0]
+    return radius_m + r_f - lengths[0] * float(np.cos(_HOOK_BENDS[0]))
 
 
 def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: float = 0.0) -> np.ndarray:
@@ -207,13 +211,11 @@ def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: f
         offsets, through = [f[0] for f in _FINGERS], [True] * 4
     shift = float(np.mean(offsets)) - float(np.mean([f[0] for f in _FINGERS]))
     palm_y = radius_m + _PALM_THICKNESS_M / 2
-    z0 = 0.0  # where the knuckles lie along the fingers' direction
+    z0 = _hook_knuckles_z(radius_m) if hook else 0.0  # the knuckles along the fingers' direction
     for k, ((_, lengths, r_f), offset, wraps) in enumerate(zip(_FINGERS, offsets, through, strict=True)):
         R = radius_m + r_f
         if hook:
-            bends, z0 = (
-                _hook_bends(lengths, R, wraps, c) if wraps else (_hook_bends(lengths, R, False, c)[0], z0)
-            )
+            bends = [0.15 + (b - 0.15) * c for b in (_HOOK_BENDS if wraps else _FIST_BENDS)]
         else:
             wrap = [
                 lengths[0] / (2 * R),

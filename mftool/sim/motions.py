@@ -48,8 +48,6 @@ HUMAN_CARRY_TURN_FACTOR = 2.0
 #: HUMAN_MOVE_SPREAD, so moves within a demo vary a little and never exceed the pace.
 HUMAN_MIN_MOVE_S = 0.3
 HUMAN_MOVE_SPREAD = (0.85, 1.0)
-#: The peak speed of a min-jerk move is this many times its mean speed.
-MIN_JERK_PEAK = 1.875
 #: Human clearances above a target are the robot's times this (a person lifts a few centimetres), and how
 #: much of a lift-and-carry move the lift leads by (see _Key.rise).
 HUMAN_CLEARANCE = 0.35
@@ -74,8 +72,8 @@ class Motion:
 
 @dataclass(frozen=True)
 class HumanPace:
-    """How briskly a person moves a tool: the peak speed of any point of the tool (m/s) and the peak rate
-    of its rotation (deg/s) on a move, and a factor on pauses (1: careful)."""
+    """How briskly a person moves a tool: the peak speed (m/s) of its function point and of its centre and
+    the peak rate of its rotation (deg/s) on a move, and a factor on pauses (1: careful)."""
 
     speed_mps: float
     turn_dps: float
