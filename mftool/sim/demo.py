@@ -315,7 +315,10 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
     if second:
-        rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, left_shoulder)
+        # The left hand holds the target's rim on the far side of the table, toward the demonstrator, so its
+        # arm stays behind the tool rather than across it.
+        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3, left_shoulder[2]])
+        rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
         hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False))
