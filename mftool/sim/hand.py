@@ -294,8 +294,8 @@ def pose_hand(
     style: str = "power",
     span_m: float = 0.0,
 ) -> HandPose:
-    """Pose a hand at ``T_world_from_grip`` (4, 4) around a rod of ``radius_m`` with ``closure`` in [0, 1];
-    the forearm runs from the wrist to an elbow 26 cm back, the upper arm on to ``shoulder_world`` (3,)."""
+    """Pose a hand at ``T_world_from_grip`` (4, 4) around a rod of ``radius_m`` with ``closure`` in [0, 1]
+    in the grip ``style`` (GRIP_STYLES; a hook's loop is ``span_m`` long: :func:`hand_joints`); the forearm runs from the wrist to an elbow 26 cm back, the upper arm on to ``shoulder_world`` (3,)."""
     joints_g = hand_joints(radius_m, closure, style, span_m)
     if not right:
         joints_g = joints_g * np.array([-1.0, 1.0, 1.0])
