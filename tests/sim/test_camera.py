@@ -50,7 +50,7 @@ def test_a_preset_sets_the_configs_intrinsics_and_depth_footprint():
     )
     d = config.depth_noise
     assert (d.fov_deg, d.fov_tilt_deg, d.min_range_m, d.max_range_m) == ((87.0, 58.0), 0.0, 0.3, 3.0)
-    assert d.sigma_quad_m == noise.DepthNoise().sigma_quad_m  # the noise itself stays the model's
+    assert d.sigma_m == noise.DepthNoise().sigma_m  # the noise itself stays the model's
     default = recording.RecordingConfig(**CONFIG)
     assert default.depth_noise == noise.DepthNoise()
     np.testing.assert_array_equal(default.intrinsics(), camera.intrinsics(640, 360))
@@ -69,10 +69,12 @@ def test_kinect_720p_depth_covers_the_colour_frame_and_nfov_leaves_its_border():
         nfov = _valid_on_a_wall(recording.RecordingConfig(**CONFIG, width=320, height=180, **cfg), 1.0)
         assert not nfov[:, :30].any() and not nfov[:, -30:].any() and not nfov[:5].any()
         assert nfov[90:, 100:220].mean() > 0.99 and 0.6 < nfov.mean() < 0.72
-    # Out of range: WFOV 2x2-binned ends at 2.88 m, the RealSense-like footprint at 3 m.
+    # Out of range: WFOV 2x2-binned ends at 2.88 m, the RealSense-like footprint at 3 m (a light wall
+    # nearer than about 2 m returns signal enough everywhere; farther the ToF return fades into holes).
     assert not _valid_on_a_wall(recording.RecordingConfig(**CONFIG, preset="kinect-720p"), 2.9).any()
     realsense = recording.RecordingConfig(**CONFIG, width=320, height=240, preset="realsense-480p")
-    assert _valid_on_a_wall(realsense, 2.9).mean() > 0.99 and not _valid_on_a_wall(realsense, 0.29).any()
+    assert _valid_on_a_wall(realsense, 1.9).mean() > 0.99
+    assert not _valid_on_a_wall(realsense, 0.29).any() and not _valid_on_a_wall(realsense, 3.1).any()
 
 
 def _height_and_angle(T_world_from_cam: np.ndarray) -> tuple[float, float]:
