@@ -180,7 +180,13 @@ def register_demo(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--fps", type=float, help="frames per second (default: the preset's, else 15)")
     p.add_argument("--no-hand-keypoints", action="store_true", help="leave /hand/keypoints out of the log")
-    p.add_argument("--second-hand", action="store_true", help="add the left hand steadying the target")
+    p.add_argument(
+        "--second-hand",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the left hand steadies the target (--no-second-hand: never; default: drawn from --seed, in"
+        " about 30 %% of demos)",
+    )
     p.add_argument(
         "--particles",
         type=int,

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from mftool.cli.main import main
+from mftool.cli.main import build_parser, main
 from mftool.geometry import se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
@@ -182,6 +182,10 @@ def test_cli_demo_options_and_errors(tmp_path, capsys):
     with LogReader(out) as r:
         assert "/hand/keypoints" not in r.topics()
         assert r.read("/task")[0].proto.target == "nail_block"
+        assert json.loads(r.read("/gt/scene")[0].proto.settings_json)["second_hand"] is True
+    parser = build_parser()
+    for flag, want in (([], None), (["--second-hand"], True), (["--no-second-hand"], False)):
+        assert parser.parse_args([*args, *flag, "-o", str(out)]).second_hand is want
     assert main(["sim", "demo", "--function", "pour", "--tool", "hammer", "-o", str(out)]) == 2
     assert "hammer: is a pound tool" in capsys.readouterr().err
     assert main([*args, "--size", "big", "-o", str(out)]) == 2
