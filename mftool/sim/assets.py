@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from mftool.errors import ConfigError, InputError
 from mftool.geometry import se3
-from mftool.sim import shapes
+from mftool.sim import materials, shapes
 from mftool.sim.expressions import draw_params, evaluate, vector
 
 SPEC_DIR = Path(__file__).parent / "specs"
@@ -46,7 +47,7 @@ class Part:
 
     ``size``: box (hx, hy, hz) half extents; cylinder/capsule (radius, half_length); sphere (radius,);
     tube (outer_radius, wall, half_height, has_bottom 0/1); ring (outer_radius, wall, half_height);
-    mesh () with ``vertices`` (V, 3) and ``faces`` (F, 3) in the part frame. Cylinders, capsules, tubes and
+    ``material`` a name in :data:`mftool.sim.materials.MATERIALS`; mesh () with ``vertices`` (V, 3) and ``faces`` (F, 3) in the part frame. Cylinders, capsules, tubes and
     rings run along the part's +z. ``window`` (centre_deg, half_width_deg, z_lo, z_hi) cuts a hole through a
     tube's or ring's wall (a spout's inlet).
     """
@@ -59,6 +60,7 @@ class Part:
     vertices: np.ndarray | None = None
     faces: np.ndarray | None = None
     window: shapes.Window | None = None
+    material: str = materials.DEFAULT_MATERIAL
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,13 +112,16 @@ class RenderMesh:
     """vertices (V, 3) float64 in the object frame, faces (F, 3) int32, face_rgb (F, 3) uint8,
     face_part (F,) int32 index into ``ObjectModel.parts``, and ``face_ir`` (F,) float32: how much of a
     time-of-flight camera's infrared each face returns, in [0, 1] (1 a matte light surface, 0 black or
-    mirror-like: no depth); None takes the visible albedo's grey level."""
+    mirror-like: no depth); None takes the visible albedo's grey level. ``surfaces``: per part (indexed by
+    ``face_part``) the textured :class:`~mftool.sim.materials.Surface` the renderer samples per pixel, or
+    None for the plain ``face_rgb``."""
 
     vertices: np.ndarray
     faces: np.ndarray
     face_rgb: np.ndarray
     face_part: np.ndarray
     face_ir: np.ndarray | None = None
+    surfaces: tuple[materials.Surface | None, ...] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,13 +238,14 @@ def _part(entry: Any, env: dict[str, float], spec_path: Path, where: str) -> Par
     if not all(0.0 <= c <= 1.0 for c in rgb):
         raise ConfigError(f"{where}.rgb: components must lie in [0, 1], found {rgb}")
     T = _pose(entry, env, where)
+    material = materials.get(str(entry.get("material", materials.DEFAULT_MATERIAL)), f"{where}.material").name
     if shape == "mesh":
         from mftool.sim import meshes
 
         file = spec_path.parent / str(entry.get("file", ""))
         scale = evaluate(entry.get("scale", 1.0), env, f"{where}.scale")
         v, f = meshes.load(file, scale)
-        return Part(str(entry["name"]), "mesh", (), T, rgb, v, f)
+        return Part(str(entry["name"]), "mesh", (), T, rgb, v, f, material=material)
     if shape not in shapes.SHAPES:
         raise ConfigError(f"{where}: unknown shape {shape!r}; use one of {', '.join(shapes.SHAPES)} or mesh")
     size = vector(entry.get("size"), shapes.SIZE_ARITY[shape], env, f"{where}.size")
@@ -255,7 +261,7 @@ def _part(entry: Any, env: dict[str, float], spec_path: Path, where: str) -> Par
                 f"{where}.window: only tubes and rings take a window [centre_deg, half_width_deg (0-180), z_lo, z_hi] "
                 f"with {z_floor:.4g} < z_lo < z_hi < {size[2]:.4g}, found {window}"
             )
-    return Part(str(entry["name"]), shape, size, T, rgb, window=window)
+    return Part(str(entry["name"]), shape, size, T, rgb, window=window, material=material)
 
 
 def _part_mesh(part: Part) -> shapes.Mesh:
@@ -265,21 +271,37 @@ def _part_mesh(part: Part) -> shapes.Mesh:
     return shapes.mesh(part.shape, part.size, part.window)
 
 
+def surfaces(model: ObjectModel) -> tuple[materials.Surface, ...]:
+    """Each part's material drawn for the model's shape seed (colour and texture), in part order."""
+    seed = (model.shape_seed, zlib.crc32(model.name.encode()))
+    return tuple(
+        materials.surface(
+            materials.MATERIALS[p.material], p.rgb, p.shape, p.size, se3.inverse(p.T_obj_from_part), seed
+        )
+        for p in model.parts
+    )
+
+
 def render_mesh(model: ObjectModel) -> RenderMesh:
-    """One triangle mesh of all parts in the object frame, with per-face colour and part index."""
-    verts, faces, rgb, owner, offset = [], [], [], [], 0
-    for i, part in enumerate(model.parts):
+    """One triangle mesh of all parts in the object frame, with per-face colour (the part's seeded colour),
+    part index, infrared return and the parts' textured surfaces."""
+    verts, faces, rgb, ir, owner, offset = [], [], [], [], [], 0
+    surf = surfaces(model)
+    for i, (part, s) in enumerate(zip(model.parts, surf, strict=True)):
         v, f = _part_mesh(part)
         verts.append(se3.apply(part.T_obj_from_part, v))
         faces.append(f + offset)
         offset += len(v)
-        rgb.append(np.tile(np.round(np.array(part.rgb) * 255).astype(np.uint8), (len(f), 1)))
+        rgb.append(np.tile(np.round(s.rgb * 255).astype(np.uint8), (len(f), 1)))
+        ir.append(np.full(len(f), materials.face_ir(s.material, s.rgb), dtype=np.float32))
         owner.append(np.full(len(f), i, dtype=np.int32))
     return RenderMesh(
         np.concatenate(verts),
         np.concatenate(faces).astype(np.int32),
         np.concatenate(rgb),
         np.concatenate(owner),
+        np.concatenate(ir),
+        surf,
     )
 
 

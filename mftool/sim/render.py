@@ -23,16 +23,11 @@ import open3d as o3d
 
 from mftool.geometry import se3
 
-#: Direction toward the light in the world frame (unit), and the light's ambient / diffuse shares.
-LIGHT_DIR = np.array([0.35, -0.45, 1.0]) / np.linalg.norm([0.35, -0.45, 1.0])
-AMBIENT = np.float32(0.38)
-DIFFUSE = np.float32(0.62)
-
-_WOOD_RGB = np.array([0.78, 0.62, 0.45], dtype=np.float32)
+_WOOD_RGB = (0.78, 0.62, 0.45)
 _EDGE_RGB = np.array([0.55, 0.42, 0.30], dtype=np.float32)
 _WALL_RGB = np.array([0.80, 0.79, 0.74], dtype=np.float32)
 _FLOOR_RGB = np.array([0.36, 0.35, 0.36], dtype=np.float32)
-_LIGHT = LIGHT_DIR.astype(np.float32)
+_LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
 _GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
 #: The room seen where rays miss everything: floor height below the table top, wall distance ahead (m).
 ROOM_FLOOR_M = -0.75
@@ -51,15 +46,62 @@ class MeshLike(Protocol):
     faces: np.ndarray  # (F, 3) int
     face_rgb: np.ndarray  # (F, 3) uint8
     face_ir: np.ndarray | None  # (F,) float32 infrared return in [0, 1]; None: the grey of face_rgb
+    # Optional ``surfaces`` (per part, indexed by ``face_part``: mftool.sim.materials.Surface or None) and
+    # ``face_part`` (F,) texture a mesh per pixel; meshes without them show ``face_rgb``.
+
+
+TABLE_SURFACES = ("wood", "plain", "checked", "striped")
 
 
 @dataclass(frozen=True)
 class Table:
-    """A table slab whose top is the plane z = 0 of the world frame, in metres."""
+    """A table slab whose top is the plane z = 0 of the world frame, in metres, and what covers it:
+    ``surface`` one of ``TABLE_SURFACES`` (bare wood or a cloth), in colour ``rgb`` and, for checks and
+    stripes, ``rgb2``, repeating every ``period_m``; ``ir`` the top's infrared return (None: its grey)."""
 
     x_range_m: tuple[float, float] = (-0.42, 0.42)
     y_range_m: tuple[float, float] = (-0.36, 0.42)
     thickness_m: float = 0.03
+    surface: str = "wood"
+    rgb: tuple[float, float, float] = _WOOD_RGB
+    rgb2: tuple[float, float, float] = (0.95, 0.95, 0.92)
+    period_m: float = 0.05
+    ir: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.surface not in TABLE_SURFACES:
+            raise ValueError(f"table surface {self.surface!r}: expected one of {', '.join(TABLE_SURFACES)}")
+
+
+@dataclass(frozen=True)
+class Light:
+    """One distant light: ``direction`` toward it in the world frame (any length), the ``intensity`` of its
+    direct (Lambert) share and the ``ambient`` share, and a colour temperature in kelvin (6500 white, lower
+    warmer) that tints both."""
+
+    direction: tuple[float, float, float] = (0.35, -0.45, 1.0)
+    intensity: float = 0.62
+    ambient: float = 0.38
+    colour_temperature_k: float = 6500.0
+
+    def unit(self) -> np.ndarray:
+        """(3,) float32 unit direction toward the light."""
+        d = np.asarray(self.direction, dtype=np.float64)
+        return (d / np.linalg.norm(d)).astype(np.float32)
+
+    def tint(self) -> np.ndarray:
+        """(3,) float32 RGB gain of the colour temperature, 1 at 6500 K, luminance kept at 1."""
+        rgb = _blackbody_rgb(self.colour_temperature_k) / _blackbody_rgb(6500.0)
+        return (rgb / (rgb @ _LUMA)).astype(np.float32)
+
+
+def _blackbody_rgb(kelvin: float) -> np.ndarray:
+    """(3,) approximate sRGB of a black body at ``kelvin`` (Tanner Helland's fit, 1000-40000 K)."""
+    t = float(np.clip(kelvin, 1000.0, 40000.0)) / 100.0
+    r = 255.0 if t <= 66 else 329.698727446 * (t - 60) ** -0.1332047592
+    g = 99.4708025861 * np.log(t) - 161.1195681661 if t <= 66 else 288.1221695283 * (t - 60) ** -0.0755148492
+    b = 255.0 if t >= 66 else (0.0 if t <= 19 else 138.5177312231 * np.log(t - 10) - 305.0447927307)
+    return np.clip(np.array([r, g, b]), 1.0, 255.0)
 
 
 @dataclass(frozen=True)
@@ -169,12 +211,13 @@ class _Camera:
     """Per-camera constants: rays (H * W, 6) float32 [origin, direction] with unit camera-z, the
     directions alone (H * W, 3), their lengths (H * W,), the background albedo (H * W, 3): the wood of
     the table top where a ray meets it, the room elsewhere (meshes are drawn over it), and where each ray
-    meets the table plane z = 0 (H * W, 2)."""
+    meets the table plane z = 0 (H * W, 2); ``background_ir`` (H * W,) the infrared return there."""
 
     rays: np.ndarray
     dirs: np.ndarray
     dir_len: np.ndarray
     background: np.ndarray
+    background_ir: np.ndarray
     table_xy: np.ndarray
 
 
@@ -205,19 +248,105 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
         top = np.flatnonzero(
             (s > 0) & (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
         )
-        ij = np.floor(xy[top] * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
-        bg[top] = _WOOD_RGB * _wood_texture()[ij[:, 1], ij[:, 0], None]
-    for a in (r, dirs, dir_len, bg, xy):
+        bg[top] = _table_albedo(table, xy[top])
+    bg_ir = bg @ _GREY
+    if table is not None and table.ir is not None:
+        bg_ir[top] = table.ir
+    for a in (r, dirs, dir_len, bg, bg_ir, xy):
         a.flags.writeable = False
-    return _Camera(r, dirs, dir_len, bg, xy)
+    return _Camera(r, dirs, dir_len, bg, bg_ir, xy)
 
 
-def _shadow_box(v_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _table_albedo(table: Table, xy: np.ndarray) -> np.ndarray:
+    """(N, 3) float32 albedo of the table top at points ``xy`` (N, 2) of the plane z = 0: planked wood, or a
+    cloth's weave (a 1 mm thread pattern, soft creases) under its pattern."""
+    ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
+    grain = _wood_texture()[ij[:, 1], ij[:, 0], None]
+    rgb, rgb2 = np.array(table.rgb, np.float32), np.array(table.rgb2, np.float32)
+    if table.surface == "wood":
+        return rgb * grain
+    # Cloth: the wood tile's low-frequency part stands in for creases, a fine sine grid for the threads.
+    thread = np.sin(xy * np.float32(2 * np.pi / 0.001))
+    gain = (1 + np.float32(0.05) * thread[:, 0] * thread[:, 1] + np.float32(0.6) * (grain[:, 0] - 0.95))[
+        :, None
+    ]
+    phase = np.floor(xy / np.float32(table.period_m)).astype(np.int64) % 2
+    if table.surface == "plain":
+        share = np.ones(len(xy), np.float32)
+    elif table.surface == "striped":
+        share = phase[:, 1].astype(np.float32)
+    else:  # checked, as gingham: where the stripes of both directions cross the colour is full
+        share = (phase[:, 0] + phase[:, 1]).astype(np.float32) / 2
+    return (rgb2 + share[:, None] * (rgb - rgb2)) * gain
+
+
+def _shadow_box(v_world: np.ndarray, light_dir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The (lo, hi) xy box on the table plane that holds the shadow of points ``v_world`` (V, 3): their
-    projection along the light direction onto z = 0, widened by 1 cm."""
+    projection along the unit ``light_dir`` (3,) onto z = 0, widened by 1 cm."""
     z = np.maximum(v_world[:, 2], 0.0)
-    xy = v_world[:, :2] - z[:, None] * (_LIGHT[:2] / _LIGHT[2])
+    xy = v_world[:, :2] - z[:, None] * (light_dir[:2] / max(light_dir[2], 1e-3))
     return xy.min(axis=0) - 0.01, xy.max(axis=0) + 0.01
+
+
+@dataclass
+class _Surfaces:
+    """Per-pixel outputs of the mesh pass over the selected pixels: shading normals (N, 3), albedo (N, 3),
+    infrared return (N,), highlight strength (N,) and exponent (N,)."""
+
+    normal: np.ndarray
+    albedo: np.ndarray
+    ir: np.ndarray
+    specular: np.ndarray
+    shininess: np.ndarray
+
+
+def _shade_meshes(
+    meshes: list[tuple[MeshLike, np.ndarray]],
+    gid: np.ndarray,
+    prim: np.ndarray,
+    uv: np.ndarray,
+    p_world: np.ndarray,
+    flip: np.ndarray,
+) -> _Surfaces:
+    """The surface at N mesh hits: ``gid``, ``prim`` (N,) mesh and face, ``uv`` (N, 2) barycentric
+    coordinates, ``p_world`` (N, 3) hit points, ``flip`` (N,) +-1 turning normals toward the camera."""
+    n = len(gid)
+    out = _Surfaces(
+        np.empty((n, 3), np.float32),
+        np.empty((n, 3), np.float32),
+        np.empty(n, np.float32),
+        np.zeros(n, np.float32),
+        np.ones(n, np.float32),
+    )
+    order = np.argsort(gid, kind="stable")
+    bounds = np.searchsorted(gid[order], np.arange(len(meshes) + 1))
+    for m, (mesh, T) in enumerate(meshes):
+        px = order[bounds[m] : bounds[m + 1]]
+        if len(px) == 0:
+            continue
+        face = prim[px]
+        cn = _mesh_corner_normals(mesh)[face]  # (N, 3, 3)
+        w = uv[px]
+        n_obj = (1 - w[:, :1] - w[:, 1:]) * cn[:, 0] + w[:, :1] * cn[:, 1] + w[:, 1:] * cn[:, 2]
+        R = np.asarray(T[:3, :3], dtype=np.float32)
+        out.normal[px] = (n_obj @ R.T) * flip[px, None]
+        out.albedo[px] = np.asarray(mesh.face_rgb, dtype=np.float32)[face] / np.float32(255.0)
+        face_ir = getattr(mesh, "face_ir", None)
+        out.ir[px] = out.albedo[px] @ _GREY if face_ir is None else np.asarray(face_ir, np.float32)[face]
+        surfaces = getattr(mesh, "surfaces", None)
+        if surfaces is None:
+            continue
+        part = np.asarray(mesh.face_part)[face]
+        p_obj = (p_world[px] - np.asarray(T[:3, 3], dtype=np.float32)) @ R
+        for k in np.unique(part):
+            surf = surfaces[k]
+            if surf is None:
+                continue
+            q = np.flatnonzero(part == k)
+            out.albedo[px[q]] = surf.albedo(p_obj[q], n_obj[q])
+            out.specular[px[q]] = surf.material.specular
+            out.shininess[px[q]] = surf.material.shininess
+    return out
 
 
 def render(
@@ -228,15 +357,18 @@ def render(
     height: int,
     *,
     table: Table | None = None,
+    light: Light = Light(),
 ) -> Frame:
     """Ray-cast ``meshes`` (each a mesh and its pose T_world_from_obj (4, 4)) into a ``width`` x ``height``
-    pinhole camera with intrinsics ``K`` (3, 3) at ``T_world_from_cam`` (4, 4, OpenCV axes)."""
+    pinhole camera with intrinsics ``K`` (3, 3) at ``T_world_from_cam`` (4, 4, OpenCV axes), lit by
+    ``light``."""
+    light_dir, tint = light.unit(), light.tint()
     scene = o3d.t.geometry.RaycastingScene()
     shadow_boxes = []
     for mesh, T in meshes:
         v = se3.apply(T, np.asarray(mesh.vertices, dtype=float)).astype(np.float32)
         scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
-        shadow_boxes.append(_shadow_box(v))
+        shadow_boxes.append(_shadow_box(v, light_dir))
     if table is not None:
         tv, tf = _table_mesh(table)
         scene.add_triangles(o3d.core.Tensor(tv.astype(np.float32)), o3d.core.Tensor(tf))
@@ -249,7 +381,6 @@ def render(
     gid = hit["geometry_ids"].numpy().reshape(-1)
     prim = hit["primitive_ids"].numpy().reshape(-1)
     normals = hit["primitive_normals"].numpy().reshape(-1, 3)
-    uv = hit["primitive_uvs"].numpy().reshape(-1, 2)
     dirs = cam.dirs
     origin = rays_np[0, :3]
 
@@ -258,47 +389,34 @@ def render(
     n_meshes = len(meshes)
     on_mesh = hit_mask & (gid < n_meshes)
     sel = np.flatnonzero(on_mesh)
-    # Misses have zero normals; face every geometric normal toward the camera (shadow rays start off it),
-    # and shade with the corner normals blended by the hit's barycentric coordinates, turned the same way.
+    # Misses have zero normals; face every geometric normal toward the camera (shadow rays start off it).
     facing = np.einsum("ij,ij->i", normals, dirs)
     flip = np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
     normals *= flip[:, None]
-    shading = normals.copy()
-    if n_meshes:
-        order = sel[np.argsort(gid[sel], kind="stable")]
-        bounds = np.searchsorted(gid[order], np.arange(n_meshes + 1))
-        for m, (mesh, T) in enumerate(meshes):
-            px = order[bounds[m] : bounds[m + 1]]
-            if len(px) == 0:
-                continue
-            cn = _mesh_corner_normals(mesh)[prim[px]]  # (N, 3, 3)
-            w = uv[px]
-            n_obj = (1 - w[:, :1] - w[:, 1:]) * cn[:, 0] + w[:, :1] * cn[:, 1] + w[:, 1:] * cn[:, 2]
-            shading[px] = (n_obj @ np.asarray(T[:3, :3], dtype=np.float32).T) * flip[px, None]
-        # A blended normal may turn from the camera at a silhouette; keep those pixels geometric.
-        away = np.einsum("ij,ij->i", shading[sel], dirs[sel]) >= 0
-        shading[sel[away]] = normals[sel[away]]
-    cos_inc = np.abs(np.einsum("ij,ij->i", shading, dirs)) / cam.dir_len
-    # Albedo: the background (room, table top), per-face colours on the meshes, the table's edges.
+    # Background (room, table top) first; meshes then shade with corner normals blended by the hit's
+    # barycentric coordinates (written over the geometric ones) and take their textured albedo, infrared
+    # return and highlight.
     albedo_rgb = cam.background.copy()
+    ir = np.where(hit_mask, cam.background_ir, np.float32(0.0))
+    surf = None
     if n_meshes:
-        offsets = np.cumsum([0] + [len(m.faces) for m, _ in meshes[:-1]])
-        face_rgb = np.concatenate([np.asarray(m.face_rgb, dtype=np.float32) for m, _ in meshes]) / 255.0
-        albedo_rgb[sel] = face_rgb[offsets[gid[sel]] + prim[sel]]
+        uv = hit["primitive_uvs"].numpy().reshape(-1, 2)
+        p_world = origin + depth[sel, None] * dirs[sel]
+        surf = _shade_meshes(meshes, gid[sel], prim[sel], uv[sel], p_world, flip[sel])
+        # A blended normal may turn from the camera at a silhouette; keep those pixels geometric.
+        away = np.einsum("ij,ij->i", surf.normal, dirs[sel]) >= 0
+        surf.normal[away] = normals[sel[away]]
+        normals[sel], albedo_rgb[sel], ir[sel] = surf.normal, surf.albedo, surf.ir
     if table is not None:
-        albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
+        edge = np.flatnonzero(hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9))
+        albedo_rgb[edge] = _EDGE_RGB if table.surface == "wood" else np.float32(0.85) * np.array(table.rgb)
+        ir[edge] = albedo_rgb[edge] @ _GREY if table.ir is None else table.ir
+    cos_inc = np.abs(np.einsum("ij,ij->i", normals, dirs)) / cam.dir_len
     albedo = albedo_rgb @ _GREY
-    ir = np.where(hit_mask, albedo, np.float32(0.0))
-    if any(m.face_ir is not None for m, _ in meshes):  # meshes without face_ir keep their grey albedo
-        face_ir = np.concatenate(
-            [np.full(len(m.faces), np.nan, np.float32) if m.face_ir is None else m.face_ir for m, _ in meshes]
-        ).astype(np.float32)
-        ir_sel = face_ir[offsets[gid[sel]] + prim[sel]]
-        ir[sel] = np.where(np.isnan(ir_sel), ir[sel], ir_sel)
 
     # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it,
     # except table-top points outside every mesh's shadow box (they are lit: nothing lies between).
-    lambert = np.clip(np.einsum("ij,j->i", shading, _LIGHT), 0.0, 1.0)
+    lambert = np.maximum(normals @ light_dir, np.float32(0.0))
     facing_light = lambert > 0
     if table is not None:
         on_top = np.flatnonzero(facing_light & hit_mask & (gid == n_meshes) & (normals[:, 2] > 0.9))
@@ -310,12 +428,23 @@ def render(
     idx = np.flatnonzero(facing_light)
     shadow_rays = np.empty((len(idx), 6), dtype=np.float32)
     shadow_rays[:, :3] = origin + depth[idx, None] * dirs[idx] + np.float32(1e-3) * normals[idx]
-    shadow_rays[:, 3:] = _LIGHT
+    shadow_rays[:, 3:] = light_dir
     lambert[idx] *= ~scene.test_occlusions(o3d.core.Tensor(shadow_rays)).numpy()
-    shade = np.where(hit_mask, AMBIENT + DIFFUSE * lambert, np.float32(1.0))
-    rgb = np.clip(albedo_rgb * (shade[:, None] * np.float32(255.0)) + np.float32(0.5), 0, 255).astype(
-        np.uint8
+    shade = np.where(
+        hit_mask, np.float32(light.ambient) + np.float32(light.intensity) * lambert, np.float32(1.0)
     )
+    rgb = albedo_rgb
+    rgb *= shade[:, None] * (tint * np.float32(255.0))
+    if surf is not None:  # Blinn-Phong highlights where a lit mesh surface has a specular share
+        g = np.flatnonzero((surf.specular > 0) & (lambert[sel] > 0))
+        glossy = sel[g]
+        half = light_dir - dirs[glossy] / cam.dir_len[glossy, None]
+        half /= np.linalg.norm(half, axis=1, keepdims=True)
+        n_h = np.clip(np.einsum("ij,ij->i", normals[glossy], half), 0.0, 1.0)
+        gain = surf.specular[g] * n_h ** surf.shininess[g] * np.float32(light.intensity * 255.0)
+        rgb[glossy] += gain[:, None] * tint
+    rgb += np.float32(0.5)
+    rgb = np.minimum(rgb, np.float32(255.0), out=rgb).astype(np.uint8)
 
     instance = np.where(on_mesh, gid.astype(np.int64), -1).astype(np.int32)
     shape = (height, width)

@@ -11,7 +11,7 @@ params:
   h: [0.050, 0.058]
   wall: 0.004
 parts:
-  - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.93, 0.92, 0.86]}
+  - {name: body, shape: tube, material: printed_ceramic, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.93, 0.92, 0.86]}
 keypoints:
   interaction: {at: [0, 0, h]}     # bowl centre at rim height
 interaction: body

@@ -13,8 +13,8 @@ params:
   ky: [0.022, 0.030]
   kz: [0.018, 0.025]
 parts:
-  - {name: board, shape: box, size: [bx, by, bz], pos: [0, 0, bz], rgb: [0.72, 0.55, 0.35]}
-  - {name: block, shape: box, size: [kx, ky, kz], pos: [0, 0, "2 * bz + kz"], rgb: [0.95, 0.85, 0.45]}
+  - {name: board, shape: box, material: raw_wood, size: [bx, by, bz], pos: [0, 0, bz], rgb: [0.72, 0.55, 0.35]}
+  - {name: block, shape: box, material: sponge, size: [kx, ky, kz], pos: [0, 0, "2 * bz + kz"], rgb: [0.95, 0.85, 0.45]}
 keypoints:
   interaction: {part: block, at: [0, 0, "2 * bz + 2 * kz"]}   # centre of the block's top face
 interaction: block

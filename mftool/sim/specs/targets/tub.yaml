@@ -14,7 +14,7 @@ params:
   h: [0.038, 0.042]
   wall: 0.004
 parts:
-  - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.35, 0.6, 0.75]}
+  - {name: body, shape: tube, material: plastic, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.35, 0.6, 0.75]}
 keypoints:
   interaction: {at: [0, 0, "(h + wall) / 2"]}   # centre of the inside volume
 interaction: body

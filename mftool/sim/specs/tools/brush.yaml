@@ -17,9 +17,9 @@ params:
   tz: [0.008, 0.010]       # bristle half height
   inset: 0.002             # bristle pad inset from the block edge
 parts:
-  - {name: handle, shape: box, size: ["L / 2", hw, ht], pos: ["-bx - L / 2 + 0.01", 0, "bz + ht"], rgb: [0.62, 0.42, 0.22]}
-  - {name: block, shape: box, size: [bx, by, bz], pos: [0, 0, 0], rgb: [0.62, 0.42, 0.22]}
-  - {name: bristles, shape: box, size: ["bx - inset", "by - inset", tz], pos: [0, 0, "-bz - tz"], rgb: [0.95, 0.9, 0.75]}
+  - {name: handle, shape: box, material: painted_wood, size: ["L / 2", hw, ht], pos: ["-bx - L / 2 + 0.01", 0, "bz + ht"], rgb: [0.62, 0.42, 0.22]}
+  - {name: block, shape: box, material: painted_wood, size: [bx, by, bz], pos: [0, 0, 0], rgb: [0.62, 0.42, 0.22]}
+  - {name: bristles, shape: box, material: bristles, size: ["bx - inset", "by - inset", tz], pos: [0, 0, "-bz - tz"], rgb: [0.95, 0.9, 0.75]}
 keypoints:
   function: {part: bristles, at: [0, 0, "-bz - 2 * tz"]}    # centre of the bristle face
   grasp: {part: handle, at: ["-bx - 0.6 * L + 0.01", 0, "bz + 2 * ht"]}

@@ -16,9 +16,9 @@ params:
   bt: 0.0011
   bolster: 0.012
 parts:
-  - {name: handle, shape: box, size: ["hl / 2", hw, hh], pos: ["-hl / 2", 0, 0], rgb: [0.1, 0.1, 0.1]}
-  - {name: bolster, shape: box, size: ["bolster / 2", "hw * 0.6", "hh * 1.1"], pos: ["bolster / 2", 0, "-hh * 0.1"], rgb: [0.72, 0.72, 0.74]}
-  - {name: blade, shape: box, size: ["bl / 2", bt, "bh / 2"], pos: ["bolster + bl / 2", 0, "hh - bh / 2"], rgb: [0.84, 0.85, 0.88]}
+  - {name: handle, shape: box, material: black_plastic, size: ["hl / 2", hw, hh], pos: ["-hl / 2", 0, 0], rgb: [0.1, 0.1, 0.1]}
+  - {name: bolster, shape: box, material: brushed_steel, size: ["bolster / 2", "hw * 0.6", "hh * 1.1"], pos: ["bolster / 2", 0, "-hh * 0.1"], rgb: [0.72, 0.72, 0.74]}
+  - {name: blade, shape: box, material: brushed_steel, size: ["bl / 2", bt, "bh / 2"], pos: ["bolster + bl / 2", 0, "hh - bh / 2"], rgb: [0.84, 0.85, 0.88]}
 keypoints:
   function: {part: blade, at: ["bolster + bl / 2", 0, "hh - bh"]}
   grasp: {part: handle, at: ["-hl / 2", hw, 0]}

@@ -16,9 +16,9 @@ params:
   bt: 0.0009               # blade half thickness
   bolster: 0.008
 parts:
-  - {name: handle, shape: box, size: ["hl / 2", hw, hh], pos: ["-hl / 2", 0, 0], rgb: [0.18, 0.12, 0.08]}
-  - {name: bolster, shape: box, size: ["bolster / 2", "hw * 0.7", "hh * 0.9"], pos: ["bolster / 2", 0, 0], rgb: [0.7, 0.7, 0.72]}
-  - {name: blade, shape: box, size: ["bl / 2", bt, "bh / 2"], pos: ["bolster + bl / 2", 0, "hh - bh / 2"], rgb: [0.82, 0.83, 0.86]}
+  - {name: handle, shape: box, material: raw_wood, size: ["hl / 2", hw, hh], pos: ["-hl / 2", 0, 0], rgb: [0.18, 0.12, 0.08]}
+  - {name: bolster, shape: box, material: brushed_steel, size: ["bolster / 2", "hw * 0.7", "hh * 0.9"], pos: ["bolster / 2", 0, 0], rgb: [0.7, 0.7, 0.72]}
+  - {name: blade, shape: box, material: brushed_steel, size: ["bl / 2", bt, "bh / 2"], pos: ["bolster + bl / 2", 0, "hh - bh / 2"], rgb: [0.82, 0.83, 0.86]}
 keypoints:
   function: {part: blade, at: ["bolster + bl / 2", 0, "hh - bh"]}
   grasp: {part: handle, at: ["-hl / 2", 0, hh]}

@@ -20,9 +20,9 @@ params:
   c: "cos(radians(a))"
   s: "sin(radians(a))"
 parts:
-  - {name: cup, shape: tube, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.7, 0.71, 0.74]}
-  - {name: riser, shape: capsule, size: [hr, "rise / 2"], pos: [xs, 0, "d + rise / 2"], rgb: [0.7, 0.71, 0.74]}
-  - {name: handle, shape: capsule, size: [hr, "L / 2"], pos: ["xs - L / 2 * c", 0, "zs + L / 2 * s"], rpy_deg: [0, "a - 90", 0], rgb: [0.7, 0.71, 0.74]}
+  - {name: cup, shape: tube, material: brushed_steel, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.7, 0.71, 0.74]}
+  - {name: riser, shape: capsule, material: brushed_steel, size: [hr, "rise / 2"], pos: [xs, 0, "d + rise / 2"], rgb: [0.7, 0.71, 0.74]}
+  - {name: handle, shape: capsule, material: brushed_steel, size: [hr, "L / 2"], pos: ["xs - L / 2 * c", 0, "zs + L / 2 * s"], rpy_deg: [0, "a - 90", 0], rgb: [0.7, 0.71, 0.74]}
 keypoints:
   function: {part: cup, at: [0, 0, wall]}
   grasp: {part: handle, at: ["xs - 0.75 * L * c + hr * s", 0, "zs + 0.75 * L * s + hr * c"]}

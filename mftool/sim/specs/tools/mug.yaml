@@ -15,10 +15,10 @@ params:
   lo: "0.22 * h"           # handle stub heights
   hi: "0.78 * h"
 parts:
-  - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.78, 0.22, 0.2]}
-  - {name: handle_top, shape: capsule, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall / 2", 0, hi], rpy_deg: [0, 90, 0], rgb: [0.78, 0.22, 0.2]}
-  - {name: handle_bottom, shape: capsule, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall / 2", 0, lo], rpy_deg: [0, 90, 0], rgb: [0.78, 0.22, 0.2]}
-  - {name: handle, shape: capsule, size: [hr, "(hi - lo) / 2"], pos: ["-r - reach", 0, "h / 2"], rgb: [0.78, 0.22, 0.2]}
+  - {name: body, shape: tube, material: printed_ceramic, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.78, 0.22, 0.2]}
+  - {name: handle_top, shape: capsule, material: ceramic_glaze, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall / 2", 0, hi], rpy_deg: [0, 90, 0], rgb: [0.78, 0.22, 0.2]}
+  - {name: handle_bottom, shape: capsule, material: ceramic_glaze, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall / 2", 0, lo], rpy_deg: [0, 90, 0], rgb: [0.78, 0.22, 0.2]}
+  - {name: handle, shape: capsule, material: ceramic_glaze, size: [hr, "(hi - lo) / 2"], pos: ["-r - reach", 0, "h / 2"], rgb: [0.78, 0.22, 0.2]}
 keypoints:
   function: {part: body, at: ["r - wall / 2", 0, h]}
   grasp: {part: handle, at: ["-r - reach - hr", 0, "h / 2"]}

@@ -14,8 +14,8 @@ params:
   bh: [0.015, 0.019]
   bt: 0.0008
 parts:
-  - {name: handle, shape: capsule, size: [hr, "hl / 2 - hr"], pos: ["-hl / 2", 0, 0], rpy_deg: [0, 90, 0], rgb: [0.55, 0.32, 0.15]}
-  - {name: blade, shape: box, size: ["bl / 2", bt, "bh / 2"], pos: ["bl / 2 - 0.004", 0, "hr * 0.6 - bh / 2"], rgb: [0.82, 0.83, 0.86]}
+  - {name: handle, shape: capsule, material: raw_wood, size: [hr, "hl / 2 - hr"], pos: ["-hl / 2", 0, 0], rpy_deg: [0, 90, 0], rgb: [0.55, 0.32, 0.15]}
+  - {name: blade, shape: box, material: brushed_steel, size: ["bl / 2", bt, "bh / 2"], pos: ["bl / 2 - 0.004", 0, "hr * 0.6 - bh / 2"], rgb: [0.82, 0.83, 0.86]}
 keypoints:
   function: {part: blade, at: ["bl / 2 - 0.004", 0, "hr * 0.6 - bh"]}
   grasp: {part: handle, at: ["-hl / 2", 0, hr]}

@@ -26,9 +26,9 @@ params:
   xh: "-(2 * bl + 2 * fl + L / 2) * c"
   zh: "(2 * bl + 2 * fl + L / 2) * s + bt * c"
 parts:
-  - {name: bristles, shape: box, size: [bl, bw, bt], pos: [xb, 0, zb], rpy_deg: [0, a, 0], rgb: [0.93, 0.82, 0.55]}
-  - {name: ferrule, shape: box, size: [fl, "bw + 0.001", "bt + 0.002"], pos: [xf, 0, zf], rpy_deg: [0, a, 0], rgb: [0.75, 0.75, 0.78]}
-  - {name: handle, shape: capsule, size: [hr, "L / 2 - hr"], pos: [xh, 0, zh], rpy_deg: [0, "a - 90", 0], rgb: [0.55, 0.35, 0.2]}
+  - {name: bristles, shape: box, material: bristles, size: [bl, bw, bt], pos: [xb, 0, zb], rpy_deg: [0, a, 0], rgb: [0.93, 0.82, 0.55]}
+  - {name: ferrule, shape: box, material: brushed_steel, size: [fl, "bw + 0.001", "bt + 0.002"], pos: [xf, 0, zf], rpy_deg: [0, a, 0], rgb: [0.75, 0.75, 0.78]}
+  - {name: handle, shape: capsule, material: painted_wood, size: [hr, "L / 2 - hr"], pos: [xh, 0, zh], rpy_deg: [0, "a - 90", 0], rgb: [0.55, 0.35, 0.2]}
 keypoints:
   function: {part: bristles, at: ["-bt * s", 0, 0]}              # the tips' lower edge, at its middle
   grasp: {part: handle, at: ["xh + 0.1 * L * c + hr * s", 0, "zh - 0.1 * L * s + hr * c"]}

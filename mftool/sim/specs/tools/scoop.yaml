@@ -16,8 +16,8 @@ params:
   hw: 0.008
   ht: 0.004
 parts:
-  - {name: cup, shape: tube, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.95, 0.55, 0.15]}
-  - {name: handle, shape: box, size: ["L / 2", hw, ht], pos: ["-r - L / 2 + wall", 0, "0.6 * d"], rgb: [0.95, 0.55, 0.15]}
+  - {name: cup, shape: tube, material: plastic, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.95, 0.55, 0.15]}
+  - {name: handle, shape: box, material: plastic, size: ["L / 2", hw, ht], pos: ["-r - L / 2 + wall", 0, "0.6 * d"], rgb: [0.95, 0.55, 0.15]}
 keypoints:
   function: {part: cup, at: [0, 0, wall]}
   grasp: {part: handle, at: ["-r - 0.7 * L", 0, "0.6 * d + ht"]}

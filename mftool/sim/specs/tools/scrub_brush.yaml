@@ -17,9 +17,9 @@ params:
   tz: [0.011, 0.014]
   inset: 0.003
 parts:
-  - {name: handle, shape: box, size: ["L / 2", hw, ht], pos: ["-bx - L / 2 + 0.012", 0, "bz + ht"], rgb: [0.2, 0.45, 0.25]}
-  - {name: block, shape: box, size: [bx, by, bz], pos: [0, 0, 0], rgb: [0.2, 0.45, 0.25]}
-  - {name: bristles, shape: box, size: ["bx - inset", "by - inset", tz], pos: [0, 0, "-bz - tz"], rgb: [0.2, 0.2, 0.2]}
+  - {name: handle, shape: box, material: plastic, size: ["L / 2", hw, ht], pos: ["-bx - L / 2 + 0.012", 0, "bz + ht"], rgb: [0.2, 0.45, 0.25]}
+  - {name: block, shape: box, material: plastic, size: [bx, by, bz], pos: [0, 0, 0], rgb: [0.2, 0.45, 0.25]}
+  - {name: bristles, shape: box, material: bristles, size: ["bx - inset", "by - inset", tz], pos: [0, 0, "-bz - tz"], rgb: [0.2, 0.2, 0.2]}
 keypoints:
   function: {part: bristles, at: [0, 0, "-bz - 2 * tz"]}
   grasp: {part: handle, at: ["-bx - 0.6 * L + 0.012", 0, "bz + 2 * ht"]}

@@ -16,8 +16,8 @@ params:
   fz: [0.011, 0.015]       # foam half height
   gz: 0.003                # scouring layer half height
 parts:
-  - {name: foam, shape: box, size: [sx, sy, fz], pos: [0, 0, fz], rgb: [0.98, 0.85, 0.25]}
-  - {name: scour, shape: box, size: [sx, sy, gz], pos: [0, 0, "-gz"], rgb: [0.2, 0.55, 0.25]}
+  - {name: foam, shape: box, material: sponge, size: [sx, sy, fz], pos: [0, 0, fz], rgb: [0.98, 0.85, 0.25]}
+  - {name: scour, shape: box, material: sponge, size: [sx, sy, gz], pos: [0, 0, "-gz"], rgb: [0.2, 0.55, 0.25]}
 keypoints:
   function: {part: scour, at: [0, 0, "-2 * gz"]}      # centre of the scouring face
   grasp: {part: foam, at: ["-0.5 * sx", sy, fz]}      # on its side, half way to the back end

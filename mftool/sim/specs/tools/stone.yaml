@@ -13,9 +13,9 @@ params:
   rf: [0.027, 0.032]       # striking end radius
   gap: [0.040, 0.050]      # distance between the two centres
 parts:
-  - {name: face, shape: sphere, size: [rf], pos: [0, 0, 0], rgb: [0.5, 0.48, 0.45]}
-  - {name: waist, shape: capsule, size: ["0.85 * rf", "gap / 2"], pos: [0, 0, "gap / 2"], rgb: [0.5, 0.48, 0.45]}
-  - {name: grip, shape: sphere, size: [rg], pos: [0, 0, gap], rgb: [0.5, 0.48, 0.45]}
+  - {name: face, shape: sphere, material: stone, size: [rf], pos: [0, 0, 0], rgb: [0.5, 0.48, 0.45]}
+  - {name: waist, shape: capsule, material: stone, size: ["0.85 * rf", "gap / 2"], pos: [0, 0, "gap / 2"], rgb: [0.5, 0.48, 0.45]}
+  - {name: grip, shape: sphere, material: stone, size: [rg], pos: [0, 0, gap], rgb: [0.5, 0.48, 0.45]}
 keypoints:
   function: {part: face, at: [0, 0, "-rf"]}          # the bottom of the striking end
   grasp: {part: grip, at: ["-0.5 * rg", 0, "gap + 0.85 * rg"]}   # on the grip end, upper back

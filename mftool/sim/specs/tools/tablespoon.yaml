@@ -17,8 +17,8 @@ params:
   x0: "-r + 0.003"
   z0: "d - ht"
 parts:
-  - {name: bowl, shape: tube, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.75, 0.76, 0.8]}
-  - {name: handle, shape: box, size: ["L / 2", hw, ht], pos: ["x0 - L / 2 * cos(radians(a))", 0, "z0 + L / 2 * sin(radians(a))"], rpy_deg: [0, a, 0], rgb: [0.75, 0.76, 0.8]}
+  - {name: bowl, shape: tube, material: brushed_steel, size: [r, wall, "d / 2", 1], pos: [0, 0, "d / 2"], rgb: [0.75, 0.76, 0.8]}
+  - {name: handle, shape: box, material: brushed_steel, size: ["L / 2", hw, ht], pos: ["x0 - L / 2 * cos(radians(a))", 0, "z0 + L / 2 * sin(radians(a))"], rpy_deg: [0, a, 0], rgb: [0.75, 0.76, 0.8]}
 keypoints:
   function: {part: bowl, at: [0, 0, wall]}
   grasp: {part: handle, at: ["x0 - 0.7 * L * cos(radians(a)) + ht * sin(radians(a))", 0, "z0 + 0.7 * L * sin(radians(a)) + ht * cos(radians(a))"]}

@@ -24,14 +24,14 @@ params:
   hr: 0.0065               # handle bar radius
   reach: [0.032, 0.038]
 parts:
-  - {name: body, shape: tube, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.92, 0.9, 0.84],
+  - {name: body, shape: tube, material: printed_ceramic, size: [r, wall, "h / 2", 1], pos: [0, 0, "h / 2"], rgb: [0.92, 0.9, 0.84],
      window: [0, "degrees(asin(0.9 * ri / r))", "zw - h / 2 - 0.9 * ri / c", "zw - h / 2 + 0.9 * ri / c"]}
-  - {name: spout, shape: ring, size: [rs, ws, "Ls / 2"], pos: ["r + (Ls / 2 - t0) * c", 0, "zw + (Ls / 2 - t0) * s"], rpy_deg: [0, "90 - rise", 0], rgb: [0.92, 0.9, 0.84]}
-  - {name: lid, shape: cylinder, size: ["r - 0.002", lt], pos: [0, 0, "h + lt"], rgb: [0.92, 0.9, 0.84]}
-  - {name: knob, shape: sphere, size: [0.009], pos: [0, 0, "h + 2 * lt + 0.006"], rgb: [0.3, 0.45, 0.7]}
-  - {name: handle_top, shape: capsule, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall", 0, "0.8 * h"], rpy_deg: [0, 90, 0], rgb: [0.92, 0.9, 0.84]}
-  - {name: handle_bottom, shape: capsule, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall", 0, "0.25 * h"], rpy_deg: [0, 90, 0], rgb: [0.92, 0.9, 0.84]}
-  - {name: handle, shape: capsule, size: [hr, "0.275 * h"], pos: ["-r - reach", 0, "0.525 * h"], rgb: [0.92, 0.9, 0.84]}
+  - {name: spout, shape: ring, material: ceramic_glaze, size: [rs, ws, "Ls / 2"], pos: ["r + (Ls / 2 - t0) * c", 0, "zw + (Ls / 2 - t0) * s"], rpy_deg: [0, "90 - rise", 0], rgb: [0.92, 0.9, 0.84]}
+  - {name: lid, shape: cylinder, material: ceramic_glaze, size: ["r - 0.002", lt], pos: [0, 0, "h + lt"], rgb: [0.92, 0.9, 0.84]}
+  - {name: knob, shape: sphere, material: ceramic_glaze, size: [0.009], pos: [0, 0, "h + 2 * lt + 0.006"], rgb: [0.3, 0.45, 0.7]}
+  - {name: handle_top, shape: capsule, material: ceramic_glaze, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall", 0, "0.8 * h"], rpy_deg: [0, 90, 0], rgb: [0.92, 0.9, 0.84]}
+  - {name: handle_bottom, shape: capsule, material: ceramic_glaze, size: [hr, "reach / 2"], pos: ["-r - reach / 2 + wall", 0, "0.25 * h"], rpy_deg: [0, 90, 0], rgb: [0.92, 0.9, 0.84]}
+  - {name: handle, shape: capsule, material: ceramic_glaze, size: [hr, "0.275 * h"], pos: ["-r - reach", 0, "0.525 * h"], rgb: [0.92, 0.9, 0.84]}
 keypoints:
   # The spout tip's lower lip, where the stream leaves when the pot tilts toward +x.
   function: {part: spout, at: ["r + (Ls - t0) * c + (rs - ws / 2) * s", 0, "zw + (Ls - t0) * s - (rs - ws / 2) * c"]}
