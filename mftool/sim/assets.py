@@ -273,21 +273,30 @@ def _part_mesh(part: Part) -> shapes.Mesh:
 
 def surfaces(model: ObjectModel) -> tuple[materials.Surface, ...]:
     """Each part's material drawn for the model's shape seed (colour and texture), in part order."""
-    seed = (model.shape_seed, zlib.crc32(model.name.encode()))
+    return _surfaces(model.parts, (model.shape_seed, zlib.crc32(model.name.encode())))
+
+
+def _surfaces(parts: tuple[Part, ...] | list[Part], seed: tuple[int, ...]) -> tuple[materials.Surface, ...]:
     return tuple(
         materials.surface(
             materials.MATERIALS[p.material], p.rgb, p.shape, p.size, se3.inverse(p.T_obj_from_part), seed
         )
-        for p in model.parts
+        for p in parts
     )
 
 
 def render_mesh(model: ObjectModel) -> RenderMesh:
     """One triangle mesh of all parts in the object frame, with per-face colour (the part's seeded colour),
     part index, infrared return and the parts' textured surfaces."""
+    return parts_mesh(model.parts, (model.shape_seed, zlib.crc32(model.name.encode())))
+
+
+def parts_mesh(parts: tuple[Part, ...] | list[Part], seed: tuple[int, ...]) -> RenderMesh:
+    """The render mesh of ``parts`` (placed in one object frame) with their materials drawn by ``seed``
+    (ints): what :func:`render_mesh` gives a model, and what render-only props are made of."""
     verts, faces, rgb, ir, owner, offset = [], [], [], [], [], 0
-    surf = surfaces(model)
-    for i, (part, s) in enumerate(zip(model.parts, surf, strict=True)):
+    surf = _surfaces(parts, seed)
+    for i, (part, s) in enumerate(zip(parts, surf, strict=True)):
         v, f = _part_mesh(part)
         verts.append(se3.apply(part.T_obj_from_part, v))
         faces.append(f + offset)

@@ -24,7 +24,7 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, camera, checks, hand, physics, recording, shapes
+from mftool.sim import assets, backdrop, camera, checks, hand, physics, recording, shapes
 from mftool.sim.motions import function_motion, min_jerk
 from mftool.sim.render import Table, render
 
@@ -295,6 +295,9 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
     torso = hand.torso_mesh(se3.make(np.eye(3), TORSO_M))
     particles = _particle_track(config.function, tool, target, T_tool, T_target, config.fps, config.particles)
+    arms_xy = [backdrop.sweep_xy(track.T_world_from_grip[:, :3, 3], sh) for track, _, sh, _ in hands]
+    avoid_xy = np.concatenate([T_tool[:, :2, 3], T_target[None, :2, 3], *arms_xy])
+    scenery = backdrop.backdrop(config.seed, Table(), (0.0, 1.0), avoid_xy=avoid_xy)
     # The table's pose is ground truth: it goes on /gt/scene only, not into the provenance stages can read.
     provenance = Provenance(stage="sim demo", params=_settings(config))
     settings = {**_settings(config), "T_camera_from_table": np.round(T_cam_from_world, 12).tolist()}
@@ -333,7 +336,10 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
             meshes += [(p.mesh, np.eye(4)) for p in posed]
             if particles is not None:  # after the tool (0) and target (1) that /masks are cut from
                 meshes.append((particles.mesh(i), np.eye(4)))
-            frame = render(meshes, K, T_world_from_cam, config.width, config.height, table=Table())
+            meshes += scenery.clutter  # render-only, after everything else
+            frame = render(
+                meshes, K, T_world_from_cam, config.width, config.height, table=scenery.table, light=scenery.light
+            )
             recording.write_rgbd(
                 writer,
                 frame,

@@ -306,12 +306,15 @@ class Surface:
             v = np.float32(h / 2) - p[:, 2] * np.float32(w / (2 * np.pi * self.radius_m))  # rows run down
         else:
             across = np.argmax(np.abs(n), axis=1)
-            # The long axis gives v unless the face looks along it; the remaining axis gives u.
+            # The long axis runs up the tile unless the face looks along it; the remaining axis runs to the
+            # right as seen from outside (so prints read the right way round on every face).
             a_v = np.where(across == self.long_axis, (self.long_axis + 1) % 3, self.long_axis)
             a_u = 3 - across - a_v
             rows = np.arange(len(p))
-            u = p[rows, a_u] * np.float32(PLANAR_PX_PER_M) + np.float32(w / 2)
-            v = p[rows, a_v] * np.float32(PLANAR_PX_PER_M) + np.float32(h / 2)
+            cyclic = np.where((a_v - a_u) % 3 == 1, np.float32(1.0), np.float32(-1.0))
+            right = cyclic * np.sign(n[rows, across]) * np.float32(PLANAR_PX_PER_M)
+            u = p[rows, a_u] * right + np.float32(w / 2)
+            v = np.float32(h / 2) - p[rows, a_v] * np.float32(PLANAR_PX_PER_M)
         out = _bilinear(self.tile, u, v)
         if self.material.pattern == "print" and self.radius_m > 0:
             inside = (p[:, 0] * n[:, 0] + p[:, 1] * n[:, 1]) < 0  # the inner wall is plain glaze

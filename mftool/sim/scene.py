@@ -18,7 +18,7 @@ from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, camera, recording
+from mftool.sim import assets, backdrop, camera, recording
 from mftool.sim.render import Table, render
 
 WORKSPACE_X_M = (0.35, 0.70)
@@ -106,7 +106,13 @@ def write_scene(path: str | os.PathLike[str], config: SceneConfig) -> None:
     settings = asdict(config)
     settings["kind"] = "scene"
     meshes = [(assets.render_mesh(tool), T_tool), (assets.render_mesh(target), T_target)]
-    frame = render(meshes, K, T_base_from_cam, config.width, config.height, table=TABLE)
+    # Render-only clutter outside the workspace and the robot base's corner, the room beyond the base.
+    keep_clear = ((WORKSPACE_X_M, WORKSPACE_Y_M), ((-0.2, 0.3), (-0.2, 0.2)))
+    scenery = backdrop.backdrop(config.layout_seed, TABLE, (-1.0, 0.0), keep_clear=keep_clear)
+    meshes += scenery.clutter
+    frame = render(
+        meshes, K, T_base_from_cam, config.width, config.height, table=scenery.table, light=scenery.light
+    )
 
     with LogWriter(path, provenance=Provenance(stage="sim scene", params=settings)) as writer:
         writer.write("/task", recording.task_message(config.function, tool, target), 0)
