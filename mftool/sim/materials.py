@@ -52,7 +52,7 @@ MATERIALS = {
         Material("painted_wood", "paint", ir=0.55, specular=0.12, shininess=25.0, ir_from_albedo=0.4),
         Material("raw_wood", "wood", ir=0.75, specular=0.03, contrast=0.14, hue_jitter_deg=8.0),
         Material(
-            "brushed_steel", "brushed", ir=0.1, specular=0.7, shininess=30.0, contrast=0.1, hue_jitter_deg=0
+            "brushed_steel", "brushed", ir=0.2, specular=0.7, shininess=30.0, contrast=0.1, hue_jitter_deg=0
         ),
         Material(
             "black_plastic", "speckle", ir=0.5, specular=0.25, shininess=40.0, contrast=0.25, hue_jitter_deg=0
@@ -323,15 +323,21 @@ class Surface:
 
 
 def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(N, C) samples of ``img`` (H, W, C) at texel coordinates ``u``, ``v`` (N,), wrapping at the edges."""
+    """(N, C) samples of ``img`` (H, W, C) float32 at texel coordinates ``u``, ``v`` (N,), bilinear and
+    wrapping at the edges (OpenCV's remap, its maps folded into rows of 1024: it takes under 32767 a side)."""
     h, w = img.shape[:2]
-    u0, v0 = np.floor(u), np.floor(v)
-    fu, fv = (u - u0)[:, None], (v - v0)[:, None]
-    x0, y0 = u0.astype(np.int64) % w, v0.astype(np.int64) % h
-    x1, y1 = (x0 + 1) % w, (y0 + 1) % h
-    top = img[y0, x0] * (1 - fu) + img[y0, x1] * fu
-    bottom = img[y1, x0] * (1 - fu) + img[y1, x1] * fu
-    return (top * (1 - fv) + bottom * fv).astype(np.float32)
+    n, cols = len(u), 1024
+    rows = max(1, -(-n // cols))
+    maps = np.zeros((2, rows * cols), np.float32)
+    maps[0, :n], maps[1, :n] = np.mod(u, w), np.mod(v, h)
+    out = cv2.remap(
+        img,
+        maps[0].reshape(rows, cols),
+        maps[1].reshape(rows, cols),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_WRAP,
+    )
+    return out.reshape(rows * cols, -1)[:n]
 
 
 def surface(

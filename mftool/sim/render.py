@@ -300,53 +300,122 @@ class _Surfaces:
     shininess: np.ndarray
 
 
+def _shade_mesh(
+    mesh: MeshLike, T: np.ndarray, face: np.ndarray, uv: np.ndarray, p_world: np.ndarray, flip: np.ndarray
+) -> _Surfaces:
+    """The surface of ``mesh`` at pose ``T`` (4, 4) at N hits on its faces ``face`` (N,), with barycentric
+    coordinates ``uv`` (N, 2), world points ``p_world`` (N, 3) and ``flip`` (N,) +-1 turning normals toward
+    the camera."""
+    n = len(face)
+    cn = _mesh_corner_normals(mesh)[face]  # (N, 3, 3)
+    n_obj = (1 - uv[:, :1] - uv[:, 1:]) * cn[:, 0] + uv[:, :1] * cn[:, 1] + uv[:, 1:] * cn[:, 2]
+    R = np.asarray(T[:3, :3], dtype=np.float32)
+    albedo = np.asarray(mesh.face_rgb)[face] * np.float32(1 / 255)
+    face_ir = getattr(mesh, "face_ir", None)
+    out = _Surfaces(
+        (n_obj @ R.T) * flip[:, None],
+        albedo,
+        albedo @ _GREY if face_ir is None else np.asarray(face_ir, np.float32)[face],
+        np.zeros(n, np.float32),
+        np.ones(n, np.float32),
+    )
+    surfaces = getattr(mesh, "surfaces", None)
+    if surfaces is None or n == 0:
+        return out
+    part = np.asarray(mesh.face_part)[face]
+    p_obj = (p_world - np.asarray(T[:3, 3], dtype=np.float32)) @ R
+    by_part = np.argsort(part, kind="stable")
+    keys, starts = np.unique(part[by_part], return_index=True)
+    for k, q in zip(keys, np.split(by_part, starts[1:]), strict=True):
+        surf = surfaces[k]
+        if surf is not None:
+            out.albedo[q] = surf.albedo(p_obj[q], n_obj[q])
+            out.specular[q] = surf.material.specular
+            out.shininess[q] = surf.material.shininess
+    return out
+
+
+#: Per mesh object, the last frame's surface at its pixels: (camera and pose key, pixels, faces, _Surfaces).
+_LAST_SHADE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _fields(s: _Surfaces) -> tuple[np.ndarray, ...]:
+    return s.normal, s.albedo, s.ir, s.specular, s.shininess
+
+
 def _shade_meshes(
     meshes: list[tuple[MeshLike, np.ndarray]],
+    pixel: np.ndarray,
     gid: np.ndarray,
     prim: np.ndarray,
     uv: np.ndarray,
     p_world: np.ndarray,
     flip: np.ndarray,
+    camera_key: bytes,
 ) -> _Surfaces:
-    """The surface at N mesh hits: ``gid``, ``prim`` (N,) mesh and face, ``uv`` (N, 2) barycentric
-    coordinates, ``p_world`` (N, 3) hit points, ``flip`` (N,) +-1 turning normals toward the camera."""
+    """The surface at N mesh hits: ``pixel`` (N,) increasing pixel indices, ``gid``, ``prim`` (N,) mesh and
+    face, the rest as :func:`_shade_mesh`. A mesh object seen again from the same camera at the same pose
+    (the target, clutter) reuses last frame's values wherever a pixel hits the same face again."""
     n = len(gid)
+    # Work in the order sorted by mesh, so that each mesh's pixels are one slice; unsort at the end.
+    order = np.argsort(gid, kind="stable")
+    bounds = np.searchsorted(gid[order], np.arange(len(meshes) + 1))
+    pixel, face_all, uv, p_world, flip = pixel[order], prim[order], uv[order], p_world[order], flip[order]
     out = _Surfaces(
         np.empty((n, 3), np.float32),
         np.empty((n, 3), np.float32),
         np.empty(n, np.float32),
-        np.zeros(n, np.float32),
-        np.ones(n, np.float32),
+        np.empty(n, np.float32),
+        np.empty(n, np.float32),
     )
-    order = np.argsort(gid, kind="stable")
-    bounds = np.searchsorted(gid[order], np.arange(len(meshes) + 1))
     for m, (mesh, T) in enumerate(meshes):
-        px = order[bounds[m] : bounds[m + 1]]
-        if len(px) == 0:
+        sl = slice(bounds[m], bounds[m + 1])
+        if sl.start == sl.stop:
             continue
-        face = prim[px]
-        cn = _mesh_corner_normals(mesh)[face]  # (N, 3, 3)
-        w = uv[px]
-        n_obj = (1 - w[:, :1] - w[:, 1:]) * cn[:, 0] + w[:, :1] * cn[:, 1] + w[:, 1:] * cn[:, 2]
-        R = np.asarray(T[:3, :3], dtype=np.float32)
-        out.normal[px] = (n_obj @ R.T) * flip[px, None]
-        out.albedo[px] = np.asarray(mesh.face_rgb, dtype=np.float32)[face] / np.float32(255.0)
-        face_ir = getattr(mesh, "face_ir", None)
-        out.ir[px] = out.albedo[px] @ _GREY if face_ir is None else np.asarray(face_ir, np.float32)[face]
-        surfaces = getattr(mesh, "surfaces", None)
-        if surfaces is None:
-            continue
-        part = np.asarray(mesh.face_part)[face]
-        p_obj = (p_world[px] - np.asarray(T[:3, 3], dtype=np.float32)) @ R
-        for k in np.unique(part):
-            surf = surfaces[k]
-            if surf is None:
-                continue
-            q = np.flatnonzero(part == k)
-            out.albedo[px[q]] = surf.albedo(p_obj[q], n_obj[q])
-            out.specular[px[q]] = surf.material.specular
-            out.shininess[px[q]] = surf.material.shininess
-    return out
+        px, face = pixel[sl], face_all[sl]
+        key = camera_key + np.asarray(T, dtype=np.float64).tobytes()
+        try:
+            last = _LAST_SHADE.get(mesh)
+        except TypeError:  # not weak-referenceable: no reuse
+            last = None
+        same = np.zeros(len(px), dtype=bool)
+        if last is not None and last[0] == key:
+            j = np.minimum(np.searchsorted(last[1], px), len(last[1]) - 1)
+            same = (last[1][j] == px) & (last[2][j] == face)
+        new = np.flatnonzero(~same)
+        fresh = _shade_mesh(mesh, T, face[new], uv[sl][new], p_world[sl][new], flip[sl][new])
+        for dst, src in zip(_fields(out), _fields(fresh), strict=True):
+            dst[sl][new] = src
+        if same.any():
+            old = np.flatnonzero(same)
+            for dst, src in zip(_fields(out), _fields(last[3]), strict=True):
+                dst[sl][old] = src[j[old]]
+        try:
+            _LAST_SHADE[mesh] = (key, px, face, _Surfaces(*(a[sl].copy() for a in _fields(out))))
+        except TypeError:
+            pass
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(n)
+    return _Surfaces(*(a[inverse] for a in _fields(out)))
+
+
+_SHADOW_CELL_M = 0.005
+
+
+def _in_boxes(xy: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]], table: Table) -> np.ndarray:
+    """(N,) bool: which table-top points ``xy`` (N, 2) lie in any of the (lo, hi) ``boxes`` (or within one
+    ``_SHADOW_CELL_M`` of one: the boxes are drawn onto a grid of such cells over the table, rounded out)."""
+    lo_t = np.array([table.x_range_m[0], table.y_range_m[0]])
+    shape = (
+        np.ceil((np.array([table.x_range_m[1], table.y_range_m[1]]) - lo_t) / _SHADOW_CELL_M).astype(int) + 1
+    )
+    grid = np.zeros(shape, dtype=bool)
+    for lo, hi in boxes:
+        a = np.clip(np.floor((lo - lo_t) / _SHADOW_CELL_M).astype(int), 0, shape)
+        b = np.clip(np.floor((hi - lo_t) / _SHADOW_CELL_M).astype(int) + 1, 0, shape)
+        grid[a[0] : b[0], a[1] : b[1]] = True
+    ij = np.clip(((xy - lo_t) / _SHADOW_CELL_M).astype(int), 0, shape - 1)
+    return grid[ij[:, 0], ij[:, 1]]
 
 
 def render(
@@ -402,7 +471,8 @@ def render(
     if n_meshes:
         uv = hit["primitive_uvs"].numpy().reshape(-1, 2)
         p_world = origin + depth[sel, None] * dirs[sel]
-        surf = _shade_meshes(meshes, gid[sel], prim[sel], uv[sel], p_world, flip[sel])
+        camera_key = K.tobytes() + T_cam_from_world.tobytes() + bytes([width % 256, height % 256])
+        surf = _shade_meshes(meshes, sel, gid[sel], prim[sel], uv[sel], p_world, flip[sel], camera_key)
         # A blended normal may turn from the camera at a silhouette; keep those pixels geometric.
         away = np.einsum("ij,ij->i", surf.normal, dirs[sel]) >= 0
         surf.normal[away] = normals[sel[away]]
@@ -420,11 +490,7 @@ def render(
     facing_light = lambert > 0
     if table is not None:
         on_top = np.flatnonzero(facing_light & hit_mask & (gid == n_meshes) & (normals[:, 2] > 0.9))
-        xy = cam.table_xy[on_top]
-        shaded = np.zeros(len(on_top), dtype=bool)
-        for lo, hi in shadow_boxes:
-            shaded |= (xy[:, 0] >= lo[0]) & (xy[:, 0] <= hi[0]) & (xy[:, 1] >= lo[1]) & (xy[:, 1] <= hi[1])
-        facing_light[on_top[~shaded]] = False
+        facing_light[on_top[~_in_boxes(cam.table_xy[on_top], shadow_boxes, table)]] = False
     idx = np.flatnonzero(facing_light)
     shadow_rays = np.empty((len(idx), 6), dtype=np.float32)
     shadow_rays[:, :3] = origin + depth[idx, None] * dirs[idx] + np.float32(1e-3) * normals[idx]

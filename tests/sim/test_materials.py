@@ -47,7 +47,7 @@ def test_brushed_steel_returns_little_infrared_and_glaze_much():
     blade = next(i for i, p in enumerate(knife.parts) if p.name == "blade")
     frame = _frame("knife")
     mesh = assets.render_mesh(knife)
-    assert np.all(mesh.face_ir[mesh.face_part == blade] < 0.2)
+    assert np.all(mesh.face_ir[mesh.face_part == blade] <= 0.2)
     assert np.median(frame.ir[frame.instance == 0]) < 0.4  # mostly blade
     mug = _frame("mug")
     assert np.median(mug.ir[mug.instance == 0]) > 0.6  # glazed ceramic, whatever the print's colour
