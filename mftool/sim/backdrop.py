@@ -230,7 +230,7 @@ def _light(rng: np.random.Generator) -> Light:
         direction,
         float(rng.uniform(0.5, 0.72)),
         float(rng.uniform(0.28, 0.42)),
-        float(rng.uniform(3200.0, 6500.0)),
+        float(rng.uniform(3800.0, 6500.0)),
     )
 
 
@@ -274,6 +274,7 @@ def backdrop(
     depth_half, width_half = np.max(corners @ back), np.max(corners @ across)
     heading = np.arctan2(back[1], back[0]) - np.pi / 2  # props' +y (a shelf's back) along ``back``
 
+    table_drawn, light = _table_surface(rng, table), _light(rng)  # first: props' tries vary with avoid_xy
     clutter, placed = [], []
     for k in range(int(rng.integers(TABLE_PROPS[0], TABLE_PROPS[1] + 1))):
         kind = str(rng.choice(["book", "carton", "tin", "towel", "fruit"]))
@@ -297,4 +298,4 @@ def backdrop(
         yaw = heading + rng.normal(0.0, 0.1)
         T = se3.make(so3.exp(np.array([0.0, 0.0, yaw])), [*p, 0.0])
         clutter.append((assets.parts_mesh(make[str(kind)](rng), (seed, 100 + j)), T))
-    return Backdrop(_table_surface(rng, table), _light(rng), tuple(clutter))
+    return Backdrop(table_drawn, light, tuple(clutter))

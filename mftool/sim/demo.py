@@ -338,7 +338,13 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
                 meshes.append((particles.mesh(i), np.eye(4)))
             meshes += scenery.clutter  # render-only, after everything else
             frame = render(
-                meshes, K, T_world_from_cam, config.width, config.height, table=scenery.table, light=scenery.light
+                meshes,
+                K,
+                T_world_from_cam,
+                config.width,
+                config.height,
+                table=scenery.table,
+                light=scenery.light,
             )
             recording.write_rgbd(
                 writer,

@@ -302,8 +302,11 @@ class Surface:
         n = n_obj @ R.T
         h, w = self.tile.shape[:2]
         if self.radius_m > 0:
+            scale = np.float32(w / (2 * np.pi * self.radius_m))
             u = (np.arctan2(p[:, 1], p[:, 0]) * np.float32(w / (2 * np.pi))) % w
-            v = np.float32(h / 2) - p[:, 2] * np.float32(w / (2 * np.pi * self.radius_m))  # rows run down
+            v = np.float32(h / 2) - p[:, 2] * scale  # rows run down
+            cap = np.abs(n[:, 2]) > 0.7  # flat ends (a plate's top, a lid): straight down the axis instead
+            u[cap], v[cap] = p[cap, 0] * scale, p[cap, 1] * scale
         else:
             across = np.argmax(np.abs(n), axis=1)
             # The long axis runs up the tile unless the face looks along it; the remaining axis runs to the

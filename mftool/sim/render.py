@@ -1,12 +1,15 @@
 """CPU RGB-D rendering by ray casting (Open3D RaycastingScene): colour, z-depth and instance masks.
 
-Shading is Lambert with an ambient term and hard shadows from one fixed light. Shading normals are smooth:
-each face's corner normals (:func:`corner_normals`, hard where faces meet at more than ``CREASE_DEG``) are
-blended by the hit's barycentric coordinates, so capsules, cylinders and spheres look round and boxes keep
-their edges. Each triangle has its own colour (``RenderMesh.face_rgb``). An optional table (a slab with its
-top at z = 0 of the world frame) carries a procedural wood texture; rays that hit nothing see a plain room (a
-grey floor ``ROOM_FLOOR_M`` below the table top, a wall ``ROOM_WALL_M`` ahead of the camera) and have depth
-0, as beyond a depth camera's range. Everything is deterministic: no randomness here (sensor noise lives in
+Shading is Lambert with an ambient term and hard shadows from one :class:`Light` (direction, intensity,
+ambient share, colour temperature), plus a Blinn-Phong highlight on glossy materials. Shading normals are
+smooth: each face's corner normals (:func:`corner_normals`, hard where faces meet at more than
+``CREASE_DEG``) are blended by the hit's barycentric coordinates, so capsules, cylinders and spheres look
+round and boxes keep their edges. A mesh's colour is its per-face ``face_rgb`` or, where a part has a
+textured surface (:mod:`mftool.sim.materials`), that texture sampled at the hit point in the part's frame;
+its infrared return is ``face_ir``. An optional table (a slab with its top at z = 0 of the world frame) is
+bare wood or a cloth (:class:`Table`); rays that hit nothing see a plain room (a grey floor ``ROOM_FLOOR_M``
+below the table top, a wall ``ROOM_WALL_M`` ahead of the camera) and have depth 0, as beyond a depth
+camera's range. Everything is deterministic: no randomness here (sensor noise lives in
 :mod:`mftool.sim.noise`).
 """
 
@@ -51,6 +54,8 @@ class MeshLike(Protocol):
 
 
 TABLE_SURFACES = ("wood", "plain", "checked", "striped")
+#: The share of a light's colour cast left after the camera's automatic white balance.
+WHITE_BALANCE_RESIDUAL = 0.3
 
 
 @dataclass(frozen=True)
@@ -90,8 +95,10 @@ class Light:
         return (d / np.linalg.norm(d)).astype(np.float32)
 
     def tint(self) -> np.ndarray:
-        """(3,) float32 RGB gain of the colour temperature, 1 at 6500 K, luminance kept at 1."""
+        """(3,) float32 RGB gain of the colour temperature as the camera records it: its white balance
+        removes most of the cast, ``WHITE_BALANCE_RESIDUAL`` of it remains (1 at 6500 K, luminance 1)."""
         rgb = _blackbody_rgb(self.colour_temperature_k) / _blackbody_rgb(6500.0)
+        rgb = 1.0 + WHITE_BALANCE_RESIDUAL * (rgb / (rgb @ _LUMA) - 1.0)
         return (rgb / (rgb @ _LUMA)).astype(np.float32)
 
 
@@ -199,6 +206,16 @@ def _mesh_corner_normals(mesh: MeshLike) -> np.ndarray:
     return cn
 
 
+@lru_cache(maxsize=1)
+def _cloth_texture() -> np.ndarray:
+    """(N, N) float32 brightness about 1: soft creases (low-frequency noise) and a fine weave speckle."""
+    rng = np.random.default_rng(20252)
+    n = _TEXTURE_PX
+    creases = cv2.resize(rng.normal(size=(10, 10)).astype(np.float32), (n, n), interpolation=cv2.INTER_CUBIC)
+    weave = cv2.GaussianBlur(rng.normal(size=(n, n)).astype(np.float32), (0, 0), 0.8)
+    return (1.0 + 0.04 * creases + 0.05 * weave).astype(np.float32)
+
+
 def _table_mesh(table: Table) -> tuple[np.ndarray, np.ndarray]:
     (x0, x1), (y0, y1), h = table.x_range_m, table.y_range_m, table.thickness_m
     v = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (-h, 0.0)], dtype=float)
@@ -260,16 +277,13 @@ def _camera(K_bytes: bytes, T_bytes: bytes, width: int, height: int, table: Tabl
 def _table_albedo(table: Table, xy: np.ndarray) -> np.ndarray:
     """(N, 3) float32 albedo of the table top at points ``xy`` (N, 2) of the plane z = 0: planked wood, or a
     cloth's weave (a 1 mm thread pattern, soft creases) under its pattern."""
-    ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
-    grain = _wood_texture()[ij[:, 1], ij[:, 0], None]
     rgb, rgb2 = np.array(table.rgb, np.float32), np.array(table.rgb2, np.float32)
     if table.surface == "wood":
-        return rgb * grain
-    # Cloth: the wood tile's low-frequency part stands in for creases, a fine sine grid for the threads.
-    thread = np.sin(xy * np.float32(2 * np.pi / 0.001))
-    gain = (1 + np.float32(0.05) * thread[:, 0] * thread[:, 1] + np.float32(0.6) * (grain[:, 0] - 0.95))[
-        :, None
-    ]
+        ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
+        return rgb * _wood_texture()[ij[:, 1], ij[:, 0], None]
+    # Cloth: soft creases and a fine weave noise (the threads themselves are below a pixel).
+    ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
+    gain = _cloth_texture()[ij[:, 1], ij[:, 0], None]
     phase = np.floor(xy / np.float32(table.period_m)).astype(np.int64) % 2
     if table.surface == "plain":
         share = np.ones(len(xy), np.float32)
