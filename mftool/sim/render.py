@@ -1,14 +1,18 @@
 """CPU RGB-D rendering by ray casting (Open3D RaycastingScene): colour, z-depth and instance masks.
 
-Shading is Lambert with an ambient term and hard shadows from one fixed light; each triangle has its own
-colour (``RenderMesh.face_rgb``). An optional table (a slab with its top at z = 0 of the world frame) carries a
-procedural wood texture; rays that hit nothing see a plain room (a grey floor ``ROOM_FLOOR_M`` below the
-table top, a wall ``ROOM_WALL_M`` ahead of the camera) and have depth 0, as beyond a depth camera's range. Everything is deterministic: no randomness here (sensor noise lives in
+Shading is Lambert with an ambient term and hard shadows from one fixed light. Shading normals are smooth:
+each face's corner normals (:func:`corner_normals`, hard where faces meet at more than ``CREASE_DEG``) are
+blended by the hit's barycentric coordinates, so capsules, cylinders and spheres look round and boxes keep
+their edges. Each triangle has its own colour (``RenderMesh.face_rgb``). An optional table (a slab with its
+top at z = 0 of the world frame) carries a procedural wood texture; rays that hit nothing see a plain room (a
+grey floor ``ROOM_FLOOR_M`` below the table top, a wall ``ROOM_WALL_M`` ahead of the camera) and have depth
+0, as beyond a depth camera's range. Everything is deterministic: no randomness here (sensor noise lives in
 :mod:`mftool.sim.noise`).
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Protocol
@@ -33,6 +37,9 @@ _GREY = np.full(3, 1.0 / 3.0, dtype=np.float32)
 #: The room seen where rays miss everything: floor height below the table top, wall distance ahead (m).
 ROOM_FLOOR_M = -0.75
 ROOM_WALL_M = 2.5
+#: Faces meeting at more than this angle keep a hard edge (a box's faces); below it normals are blended.
+CREASE_DEG = 50.0
+_WELD_M = 1e-5  # vertices closer than this are one point when blending normals (capsule rings, seams)
 _TEXTURE_M = 1.6  # side of the square table texture tile, metres
 _TEXTURE_PX = 1024
 
@@ -91,6 +98,63 @@ def _wood_texture() -> np.ndarray:
     tex *= (1.0 + 0.05 * rng.normal(size=plank.max() + 1)[plank])[:, None]
     tex[(y[:, 0] % 0.2) < 0.002] *= 0.7
     return tex.astype(np.float32)
+
+
+def corner_normals(vertices: np.ndarray, faces: np.ndarray, crease_deg: float = CREASE_DEG) -> np.ndarray:
+    """Unit shading normals (F, 3, 3) float32 at the three corners of each face of ``vertices`` (V, 3),
+    ``faces`` (F, 3): at each corner the area-weighted mean of the normals of the faces sharing that point
+    (vertices welded by position) whose normal lies within ``crease_deg`` of this face's, so curved
+    surfaces shade smoothly and creases stay sharp.
+
+    Points whose faces all lie within ``crease_deg / 2`` of their mean take that mean directly (any two of
+    them are within ``crease_deg``); only the others (a box's corners, a rim) compare faces pairwise."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])  # (F, 3), length = 2 area
+    unit = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-30)
+    q = np.round(v / _WELD_M).astype(np.int64) + (1 << 20)
+    _, point = np.unique((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2], return_inverse=True)
+    corner_point = point[f].reshape(-1)  # (3F,)
+    corner_face = np.repeat(np.arange(len(f)), 3)
+    n_points = int(corner_point.max()) + 1
+    mean = np.stack([np.bincount(corner_point, fn[corner_face, c], n_points) for c in range(3)], axis=1)
+    mean /= np.maximum(np.linalg.norm(mean, axis=1, keepdims=True), 1e-30)
+    cos_dev = np.einsum("ij,ij->i", unit[corner_face], mean[corner_point])
+    creased = np.bincount(corner_point, cos_dev < np.cos(np.radians(crease_deg / 2)), n_points) > 0
+    out = mean[corner_point]
+    # Pairwise at the creased points: every pair (a, b) of corners at one point, b running over a's group.
+    hard = np.flatnonzero(creased[corner_point])
+    order = hard[np.argsort(corner_point[hard], kind="stable")]
+    sorted_point = corner_point[order]
+    starts = np.flatnonzero(np.r_[True, sorted_point[1:] != sorted_point[:-1]]) if len(order) else order
+    counts = np.diff(np.r_[starts, len(order)])
+    group = np.repeat(np.arange(len(starts)), counts)
+    k = counts[group]
+    a = np.repeat(np.arange(len(order)), k)
+    b = starts[group[a]] + np.arange(len(a)) - np.repeat(np.cumsum(k) - k, k)
+    fa, fb = corner_face[order[a]], corner_face[order[b]]
+    keep = np.einsum("ij,ij->i", unit[fa], unit[fb]) >= np.cos(np.radians(crease_deg))
+    w = fn[fb] * keep[:, None]
+    acc = np.stack([np.bincount(a, weights=w[:, c], minlength=len(order)) for c in range(3)], axis=1)
+    out[order] = acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-30)
+    return out.reshape(-1, 3, 3).astype(np.float32)
+
+
+_CORNER_NORMALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _mesh_corner_normals(mesh: MeshLike) -> np.ndarray:
+    """corner_normals of ``mesh``, computed once per mesh object (meshes reused across frames hit the cache)."""
+    try:
+        return _CORNER_NORMALS[mesh]
+    except (KeyError, TypeError):
+        pass
+    cn = corner_normals(mesh.vertices, mesh.faces)
+    try:
+        _CORNER_NORMALS[mesh] = cn
+    except TypeError:  # not weak-referenceable: compute every time
+        pass
+    return cn
 
 
 def _table_mesh(table: Table) -> tuple[np.ndarray, np.ndarray]:
@@ -185,23 +249,41 @@ def render(
     gid = hit["geometry_ids"].numpy().reshape(-1)
     prim = hit["primitive_ids"].numpy().reshape(-1)
     normals = hit["primitive_normals"].numpy().reshape(-1, 3)
+    uv = hit["primitive_uvs"].numpy().reshape(-1, 2)
     dirs = cam.dirs
     origin = rays_np[0, :3]
 
     hit_mask = np.isfinite(t)
     depth = np.where(hit_mask, t, np.float32(0.0))
-    # Misses have zero normals; face every hit normal toward the camera.
-    facing = np.einsum("ij,ij->i", normals, dirs)
-    cos_inc = np.abs(facing) / cam.dir_len
-    normals *= np.where(facing > 0, np.float32(-1.0), np.float32(1.0))[:, None]
-    # Albedo: the background (room, table top), per-face colours on the meshes, the table's edges.
-    albedo_rgb = cam.background.copy()
     n_meshes = len(meshes)
     on_mesh = hit_mask & (gid < n_meshes)
+    sel = np.flatnonzero(on_mesh)
+    # Misses have zero normals; face every geometric normal toward the camera (shadow rays start off it),
+    # and shade with the corner normals blended by the hit's barycentric coordinates, turned the same way.
+    facing = np.einsum("ij,ij->i", normals, dirs)
+    flip = np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
+    normals *= flip[:, None]
+    shading = normals.copy()
+    if n_meshes:
+        order = sel[np.argsort(gid[sel], kind="stable")]
+        bounds = np.searchsorted(gid[order], np.arange(n_meshes + 1))
+        for m, (mesh, T) in enumerate(meshes):
+            px = order[bounds[m] : bounds[m + 1]]
+            if len(px) == 0:
+                continue
+            cn = _mesh_corner_normals(mesh)[prim[px]]  # (N, 3, 3)
+            w = uv[px]
+            n_obj = (1 - w[:, :1] - w[:, 1:]) * cn[:, 0] + w[:, :1] * cn[:, 1] + w[:, 1:] * cn[:, 2]
+            shading[px] = (n_obj @ np.asarray(T[:3, :3], dtype=np.float32).T) * flip[px, None]
+        # A blended normal may turn from the camera at a silhouette; keep those pixels geometric.
+        away = np.einsum("ij,ij->i", shading[sel], dirs[sel]) >= 0
+        shading[sel[away]] = normals[sel[away]]
+    cos_inc = np.abs(np.einsum("ij,ij->i", shading, dirs)) / cam.dir_len
+    # Albedo: the background (room, table top), per-face colours on the meshes, the table's edges.
+    albedo_rgb = cam.background.copy()
     if n_meshes:
         offsets = np.cumsum([0] + [len(m.faces) for m, _ in meshes[:-1]])
         face_rgb = np.concatenate([np.asarray(m.face_rgb, dtype=np.float32) for m, _ in meshes]) / 255.0
-        sel = np.flatnonzero(on_mesh)
         albedo_rgb[sel] = face_rgb[offsets[gid[sel]] + prim[sel]]
     if table is not None:
         albedo_rgb[hit_mask & (gid == n_meshes) & (normals[:, 2] <= 0.9)] = _EDGE_RGB
@@ -216,7 +298,7 @@ def render(
 
     # Lambert shading with hard shadows: a shadow ray toward the light from every hit point facing it,
     # except table-top points outside every mesh's shadow box (they are lit: nothing lies between).
-    lambert = np.clip(np.einsum("ij,j->i", normals, _LIGHT), 0.0, 1.0)
+    lambert = np.clip(np.einsum("ij,j->i", shading, _LIGHT), 0.0, 1.0)
     facing_light = lambert > 0
     if table is not None:
         on_top = np.flatnonzero(facing_light & hit_mask & (gid == n_meshes) & (normals[:, 2] > 0.9))

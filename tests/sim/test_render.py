@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from mftool.geometry import se3
-from mftool.sim import assets, camera
-from mftool.sim.render import Table, render
+from mftool.sim import assets, camera, shapes
+from mftool.sim.render import Table, corner_normals, render
 
 
 def _mug_frame(width: int = 320, height: int = 180):
@@ -65,3 +66,27 @@ def test_shading_lights_faces_toward_the_light_and_casts_shadows():
 def test_render_is_deterministic():
     a, b = _mug_frame()[3], _mug_frame()[3]
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_m, b.depth_m)
+
+
+def test_corner_normals_are_smooth_on_a_sphere_and_flat_on_a_box():
+    v, f = shapes.sphere_mesh(0.05)
+    radial = v[f] / np.linalg.norm(v[f], axis=2, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip(np.sum(corner_normals(v, f) * radial, axis=2), -1, 1)))
+    assert angle.max() < 2.0  # the sphere's own radial normals, not its facets' (11 degrees apart)
+    v, f = shapes.box_mesh(0.1, 0.05, 0.02)
+    face = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    assert np.allclose(corner_normals(v, f), face[:, None], atol=1e-6)
+
+
+def test_a_sphere_shades_smoothly_across_its_facets():
+    v, f = shapes.sphere_mesh(0.04)
+    mesh = assets.RenderMesh(v, f, np.full((len(f), 3), 200, np.uint8), np.zeros(len(f), np.int32))
+    T = se3.make(np.eye(3), [0.0, 0.05, 0.04])
+    frame = render([(mesh, T)], camera.intrinsics(640, 360), camera.demo_camera(), 640, 360)
+    grey = frame.rgb[..., 0].astype(float)
+    inside = cv2.erode((frame.instance == 0).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    # Brightness changes steadily along a row (second difference small): no steps at facet edges, which
+    # flat facets give (15-17 grey levels here).
+    bend = np.abs(np.diff(grey, 2, axis=1))[inside[:, 2:] & inside[:, :-2]]
+    assert inside.sum() > 1000 and np.percentile(bend, 99.5) <= 4
