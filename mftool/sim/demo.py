@@ -326,7 +326,14 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
         for i in frames:
             t_ns = round(i * 1e9 / config.fps)
             posed = [
-                hand.pose_hand(track.T_world_from_grip[i], radius, track.closure[i], shoulder, right=is_right)
+                hand.pose_hand(
+                    track.T_world_from_grip[i],
+                    radius,
+                    track.closure[i],
+                    shoulder,
+                    right=is_right,
+                    skin_rgb=hand.skin_tone(config.seed),
+                )
                 for track, radius, shoulder, is_right in hands
             ]
             meshes = [(tool_mesh, T_tool[i]), (target_mesh, T_target), (torso, np.eye(4))]
