@@ -56,7 +56,8 @@ _BONE_TEMPLATE_M = 0.008
 _LIMB_TEMPLATE_M = 0.014
 # The skin mesh: radii along a digit at its joints and mid-segments (x the digit's radius), base to tip.
 _FINGER_PROFILE = np.array([1.12, 1.11, 1.10, 0.96, 1.03, 0.91, 0.95, 0.90, 0.88])
-_THUMB_PROFILE = np.array([1.75, 1.70, 1.55, 1.28, 1.20, 1.08, 1.10, 1.02, 1.00])
+_THUMB_PROFILE = np.array([1.55, 1.50, 1.40, 1.20, 1.12, 1.02, 1.04, 0.98, 0.95])
+_FINGER_GAP_SHADE = 0.3  # how much darker a finger's side is where it touches its neighbour
 _DIGIT_SIDES = 12
 _PALM_SIDES = 28
 _PALM_RINGS = 9
@@ -282,7 +283,8 @@ def _tube(
 ) -> tuple[shapes.Mesh, np.ndarray]:
     """A closed tube of elliptic section round ``centre`` (N, 3): semi-axes ``half_widths`` (N, 2) along the
     lateral axis (``side`` (3,) made normal to the line) and the dorsal one, ``sides`` vertices a ring, capped
-    by the end points. Returns the mesh and each vertex's dorsal share (V,) in [-1, 1] (1 on the back)."""
+    by the end points. Returns the mesh and each vertex's (lateral, dorsal) shares (V, 2) in [-1, 1] (cosine
+    and sine of its angle round the line: dorsal 1 on the back, lateral 1 toward ``side``)."""
     lateral, dorsal = _tube_frames(centre, side)
     theta = 2 * np.pi * np.arange(sides) / sides
     c, s = np.cos(theta), np.sin(theta)
@@ -292,7 +294,7 @@ def _tube(
         + half_widths[:, None, 1:2] * s[None, :, None] * dorsal[:, None]
     )
     mesh = _closed_grid(rings, centre[0], centre[-1])
-    return mesh, np.concatenate([np.tile(s, len(centre)), [0.0, 0.0]])
+    return mesh, np.vstack([np.tile(np.stack([c, s], axis=1), (len(centre), 1)), np.zeros((2, 2))])
 
 
 def _polyline(points: np.ndarray, counts: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -311,7 +313,7 @@ def _digit(
 ) -> tuple[shapes.Mesh, np.ndarray, np.ndarray]:
     """A finger or thumb round its joint ``chain`` (J, 3) (base .. tip): radii ``radius_m`` x ``profile``
     (2 (J - 1) + 1,) at the joints and mid-segments, a rounded tip ending at the last joint. Returns the mesh,
-    each vertex's dorsal share and its position in segments (V,) (J - 1 where the tip's cap begins, J at
+    each vertex's (lateral, dorsal) shares (V, 2) and its position in segments (V,) (J - 1 where the tip's cap begins, J at
     the tip)."""
     r_tip = radius_m * profile[-1]
     d_end = chain[-1] - chain[-2]
@@ -325,11 +327,11 @@ def _digit(
     r = np.concatenate([r, r_tip * np.cos(phi), [0.0]])
     u = np.concatenate([u, len(chain) - 1 + np.array([0.25, 0.5, 0.75, 1.0])])
     flat = np.where(u > len(chain) - 2.2, 0.84, 0.92)  # the distal phalanx is flatter
-    mesh, dorsal = _tube(centre[:-1], np.stack([r * 1.2, r * flat], axis=1)[:-1], side, _DIGIT_SIDES)
+    mesh, shares = _tube(centre[:-1], np.stack([r * 1.2, r * flat], axis=1)[:-1], side, _DIGIT_SIDES)
     v, f = mesh
     v[-1] = chain[-1]  # the last cap's apex is the tip joint itself
     n_ring = _DIGIT_SIDES
-    return (v, f), dorsal, np.concatenate([np.repeat(u[:-1], n_ring), [u[0], u[-1]]])
+    return (v, f), shares, np.concatenate([np.repeat(u[:-1], n_ring), [u[0], u[-1]]])
 
 
 def _signed_power(x: np.ndarray, e: float) -> np.ndarray:
@@ -386,15 +388,16 @@ def _skin_faces(faces: np.ndarray, vertex_rgb: np.ndarray) -> np.ndarray:
     return np.clip(np.round(rgb * jitter[:, None]), 0, 255).astype(np.uint8)
 
 
-def _skin_vertices(skin: np.ndarray, dorsal: np.ndarray, nail: np.ndarray, crease: np.ndarray) -> np.ndarray:
+def _skin_vertices(skin: np.ndarray, dorsal: np.ndarray, nail: np.ndarray, shade: np.ndarray) -> np.ndarray:
     """Vertex colours (V, 3): ``skin`` (3,) on the back, lighter and pinker toward the palmar side (dorsal
-    share (V,) below 0), a pale nail where ``nail`` (V,) bool, a little darker on joint creases (V,) in [0, 1]."""
+    share (V,) below 0), a pale nail where ``nail`` (V,) bool, darker by ``shade`` (V,) in [0, 1] (joint
+    creases, the sides of fingers that touch their neighbours: the light they would not get)."""
     darkness = 1 - float(skin.mean()) / 255
     palm = skin + (0.15 + 0.4 * darkness) * (np.array(_PALM_RGB) - skin)
     w = np.clip(-dorsal, 0, 1)[:, None] ** 0.7
     rgb = skin + w * (palm - skin)
     rgb = np.where(nail[:, None], skin + 0.55 * (np.array(_NAIL_RGB) - skin), rgb)
-    return rgb * (1 - 0.08 * crease)[:, None]
+    return rgb * (1 - shade)[:, None]
 
 
 def _hand_mesh(
@@ -410,7 +413,7 @@ def _hand_mesh(
     lateral /= np.linalg.norm(lateral)
     along = knuckles.mean(axis=0) - wrist
     along /= np.linalg.norm(along)
-    pieces = []  # (mesh, dorsal share (V,), nail (V,) bool, crease (V,))
+    pieces = []  # (mesh, dorsal share (V,), nail (V,) bool, shade (V,))
     mesh, dorsal = _palm(knuckles, radii, wrist)
     pieces.append((mesh, dorsal, np.zeros(len(dorsal), bool), np.zeros(len(dorsal))))
     thumb_dir = joints[4] - joints[1]
@@ -419,27 +422,32 @@ def _hand_mesh(
         if k == 0:
             chain = np.vstack([wrist + 0.45 * (joints[1] - wrist), joints[1:5]])
             side = np.cross(thumb_dir, palm_normal)
-            mesh, dorsal, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), side)
-            if np.mean(mesh[0][dorsal > 0.9] - joints[2], axis=0) @ (joints[2] - knuckles[0]) < 0:
-                mesh, dorsal, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), -side)
+            mesh, shares, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), side)
+            if np.mean(mesh[0][shares[:, 1] > 0.9] - joints[2], axis=0) @ (joints[2] - knuckles[0]) < 0:
+                mesh, shares, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), -side)
         else:
             mcp = joints[1 + 4 * k]
             chain = np.vstack([mcp - 0.012 * along, joints[1 + 4 * k : 5 + 4 * k]])
-            mesh, dorsal, u = _digit(chain, radii[k - 1], _FINGER_PROFILE, (1, 4, 3, 2), lateral)
+            mesh, shares, u = _digit(chain, radii[k - 1], _FINGER_PROFILE, (1, 4, 3, 2), lateral)
+        lat, dorsal = shares.T
         nail = (u >= 3.5) & (u <= 4.3) & (dorsal > 0.45)
-        crease = np.where((u > 1.5) & (u < 3.5), np.exp(-(((u - np.round(u)) / 0.15) ** 2)), 0.0)
-        pieces.append((mesh, dorsal, nail, crease))
+        shade = np.where((u > 1.5) & (u < 3.5), 0.08 * np.exp(-(((u - np.round(u)) / 0.15) ** 2)), 0.0)
+        # A finger's sides facing a neighbour (the index finger's toward the middle one, and so on).
+        facing = {0: 0.0, 1: np.clip(-lat, 0, 1), 4: np.clip(lat, 0, 1)}.get(k, np.abs(lat))
+        shade = shade + _FINGER_GAP_SHADE * facing**4 * (u < 4.1)
+        pieces.append((mesh, dorsal, nail, shade))
     centre = np.vstack(
         [wrist + 0.03 * along, wrist, *(wrist + f * (elbow - wrist) for f in (0.15, 0.4, 0.7, 1.0))]
     )
-    mesh, dorsal = _tube(centre, _FOREARM_HALF_WIDTHS_M, -lateral, _FOREARM_SIDES)
+    mesh, shares = _tube(centre, _FOREARM_HALF_WIDTHS_M, -lateral, _FOREARM_SIDES)
+    dorsal = shares[:, 1]
     pieces.append((mesh, 0.3 * dorsal, np.zeros(len(dorsal), bool), np.zeros(len(dorsal))))
     verts, faces, rgb, offset = [], [], [], 0
-    for (v, f), dorsal, nail, crease in pieces:
+    for (v, f), dorsal, nail, shade in pieces:
         v, f = _outward((v, f))
         verts.append(v)
         faces.append(f + offset)
-        rgb.append(_skin_faces(f, _skin_vertices(skin, dorsal, nail, crease)))
+        rgb.append(_skin_faces(f, _skin_vertices(skin, dorsal, nail, shade)))
         offset += len(v)
     return (np.concatenate(verts), np.concatenate(faces).astype(np.int32)), np.concatenate(rgb)
 
