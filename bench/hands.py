@@ -5,11 +5,14 @@ Runs in the MediaPipe venv (``bench/mediapipe_venv.sh``), never imports mftool: 
 else ``$MFTOOL_PYTHON``, else ``.venv/bin/python`` at the repository root), this tree on its PYTHONPATH.
 Every frame goes through ``mp.solutions.hands.Hands(static_image_mode=True, max_num_hands=2,
 min_detection_confidence=0.5)``. A logged hand is *in view* in a frame when all 21 of its /hand/keypoints pixels lie
-inside the image (the keypoints carry the simulator's estimator-like noise, a few mm); it is *found* when a
-detection's wrist lies within ``--wrist-px`` pixels (default 40, scaled by width / 1280) of the logged wrist.
-MediaPipe's handedness label is not used (it assumes a mirrored selfie image).
+inside the image (the keypoints carry the simulator's estimator-like noise, a few mm); it is *found* when the
+centroid of a detection's 21 landmarks lies within ``--match-px`` pixels (default 60, scaled by width / 1280) of
+the logged keypoints' centroid, and *found with its wrist* when that detection's wrist also lies within
+``--wrist-px`` (default 40, scaled alike) of the logged wrist (a fist seen from the knuckles is often found
+with its pose turned round). MediaPipe's handedness label is not used (it assumes a mirrored selfie image).
 
-    .venv-mediapipe/bin/python bench/hands.py LOG [LOG ...] [--json] [--wrist-px 40] [--mftool-python PY]
+    .venv-mediapipe/bin/python bench/hands.py LOG [LOG ...] [--json] [--match-px 60] [--wrist-px 40]
+        [--mftool-python PY]
 
 From another script (e.g. ``bench/realism.py`` in the main venv), one log::
 
@@ -20,7 +23,8 @@ From another script (e.g. ``bench/realism.py`` in the main venv), one log::
 ``--json`` prints one object: ``{"logs": [per log], "functions": {function: counts}, "overall": counts}``;
 per log ``{"log", "function", "tool", "width", "height", "frames", "hands": {handedness: counts},
 "missed": {handedness: [frame index, ...]}}``; ``counts`` is ``{handedness: {"in_view": int, "found": int,
-"rate": float | None, "any_rate": float | None, "err_px": float | None}}``, ``any_rate`` the share of in-view
+"rate": float | None, "wrist_rate": float | None, "any_rate": float | None, "err_px": float | None}}``,
+``rate`` = found / in_view, ``wrist_rate`` the share found with its wrist, ``any_rate`` the share of in-view
 frames with any detection, ``err_px`` the mean distance of a found hand's 21 landmarks to the logged pixels.
 """
 
@@ -67,24 +71,26 @@ def _detect(hands: mp.solutions.hands.Hands, image_path: Path) -> np.ndarray:
     return np.array(found, dtype=float).reshape(-1, 21, 2)
 
 
-def _counts(in_view: int, found: int, any_: int, err: list[float]) -> dict:
+def _counts(in_view: int, found: int, wrist: int, any_: int, err: list[float]) -> dict:
     return {
         "in_view": in_view,
         "found": found,
         "rate": found / in_view if in_view else None,
+        "wrist_rate": wrist / in_view if in_view else None,
         "any_rate": any_ / in_view if in_view else None,
         "err_px": float(np.mean(err)) if err else None,
     }
 
 
-def measure(log: str, python: str, wrist_px: float) -> tuple[dict, dict]:
-    """Per-log result (see the module docstring) and its raw tallies {handedness: [in_view, found, any, errs]}."""
-    tally: dict[str, list] = defaultdict(lambda: [0, 0, 0, []])
+def measure(log: str, python: str, match_px: float, wrist_px: float) -> tuple[dict, dict]:
+    """Per-log result (see the module docstring) and its raw tallies
+    {handedness: [in_view, found, found with wrist, any detection, errors]}."""
+    tally: dict[str, list] = defaultdict(lambda: [0, 0, 0, 0, []])
     missed: dict[str, list[int]] = defaultdict(list)
     with tempfile.TemporaryDirectory(prefix="hands_") as tmp:
         doc = _export(log, Path(tmp), python)
         w, h = doc["width"], doc["height"]
-        radius = wrist_px * w / 1280
+        scale = w / 1280
         with mp.solutions.hands.Hands(
             static_image_mode=True, max_num_hands=2, min_detection_confidence=0.5
         ) as mph:
@@ -99,11 +105,13 @@ def measure(log: str, python: str, wrist_px: float) -> tuple[dict, dict]:
                 for side, px in logged:
                     t = tally[side]
                     t[0] += 1
-                    t[2] += len(dets) > 0
-                    d = np.linalg.norm(dets[:, 0] - px[0], axis=1) if len(dets) else np.array([np.inf])
-                    if d.min() <= radius:
+                    t[3] += len(dets) > 0
+                    d = np.linalg.norm(dets.mean(axis=1) - px.mean(axis=0), axis=1)
+                    if len(d) and d.min() <= match_px * scale:
+                        best = dets[int(d.argmin())]
                         t[1] += 1
-                        t[3].append(float(np.linalg.norm(dets[int(d.argmin())] - px, axis=1).mean()))
+                        t[2] += np.linalg.norm(best[0] - px[0]) <= wrist_px * scale
+                        t[4].append(float(np.linalg.norm(best - px, axis=1).mean()))
                     else:
                         missed[side].append(frame["index"])
     result = {
@@ -120,20 +128,25 @@ def measure(log: str, python: str, wrist_px: float) -> tuple[dict, dict]:
 
 
 def _sum(tallies: list[dict]) -> dict:
-    total: dict[str, list] = defaultdict(lambda: [0, 0, 0, []])
+    total: dict[str, list] = defaultdict(lambda: [0, 0, 0, 0, []])
     for tally in tallies:
-        for side, (n, f, a, e) in tally.items():
+        for side, counts in tally.items():
             t = total[side]
-            t[0], t[1], t[2] = t[0] + n, t[1] + f, t[2] + a
-            t[3] += e
+            for k in range(4):
+                t[k] += counts[k]
+            t[4] += counts[4]
     return {side: _counts(*t) for side, t in sorted(total.items())}
 
 
 def _fmt(c: dict) -> str:
-    rate = "-" if c["rate"] is None else f"{100 * c['rate']:5.1f} %"
-    any_ = "-" if c["any_rate"] is None else f"{100 * c['any_rate']:5.1f} %"
+    def pct(x: float | None) -> str:
+        return "-" if x is None else f"{100 * x:5.1f} %"
+
     err = "-" if c["err_px"] is None else f"{c['err_px']:.1f}"
-    return f"{c['found']:4d}/{c['in_view']:<4d} {rate:>8}  any {any_:>8}  err {err:>5} px"
+    return (
+        f"{c['found']:4d}/{c['in_view']:<4d} {pct(c['rate']):>8}  wrist {pct(c['wrist_rate']):>8}  "
+        f"any {pct(c['any_rate']):>8}  err {err:>5} px"
+    )
 
 
 def main() -> None:
@@ -143,8 +156,9 @@ def main() -> None:
     parser.add_argument("logs", nargs="+", metavar="LOG", help="sim demo logs (.mcap)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     parser.add_argument(
-        "--wrist-px", type=float, default=40.0, help="match radius at 1280 px width (default 40)"
+        "--match-px", type=float, default=60.0, help="centroid radius at 1280 px (default 60)"
     )
+    parser.add_argument("--wrist-px", type=float, default=40.0, help="wrist radius at 1280 px (default 40)")
     parser.add_argument(
         "--mftool-python", help="the Python that runs bench/hand_frames.py (has mftool's deps)"
     )
@@ -152,7 +166,7 @@ def main() -> None:
     python = _mftool_python(args.mftool_python)
     results, by_function = [], defaultdict(list)
     for log in args.logs:
-        result, tally = measure(log, python, args.wrist_px)
+        result, tally = measure(log, python, args.match_px, args.wrist_px)
         results.append(result)
         by_function[result["function"]].append(tally)
     functions = {f: _sum(t) for f, t in by_function.items()}
