@@ -362,7 +362,7 @@ def _palm(knuckles: np.ndarray, radii: np.ndarray, wrist: np.ndarray) -> tuple[s
 
     def point(s: np.ndarray, t: np.ndarray, h: np.ndarray) -> np.ndarray:
         k = np.stack([np.interp(s, knots, edge[:, i]) for i in range(3)], axis=-1)
-        b = wrist + (s * _WRIST_HALF_WIDTH_M)[..., None] * lateral
+        b = wrist - 0.01 * along + (s * _WRIST_HALF_WIDTH_M)[..., None] * lateral
         half = np.where(h > 0, 0.0095 + 0.0015 * (1 - t), 0.0105 + 0.0030 * (1 - t))
         return b + t[..., None] * (k - b) + (h * half)[..., None] * normal
 

@@ -1,11 +1,14 @@
-"""The capsule hand: a grip on the handle, closing fingers, 21 MANO joints, mirrored left hand."""
+"""The hand: a grip on the handle, closing fingers, 21 MANO joints, mirrored left hand, a closed skin mesh
+round the joints with a per-demo skin tone."""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
 
-from mftool.geometry import se3
+from mftool.geometry import se3, so3
 from mftool.sim import assets, hand
 
 
@@ -75,3 +78,79 @@ def test_rim_grip_holds_the_edge_facing_the_shoulder():
     assert c[1] > 0.05  # on the side toward the shoulder (+y)
     # The forearm leaves along -z of the grip: toward the shoulder.
     assert -grip.T_obj_from_grip[1, 2] > 0.9
+
+
+def _edges_once_each_way(faces: np.ndarray) -> bool:
+    """Every directed edge of ``faces`` (F, 3) appears once and its reverse once: closed and consistently wound."""
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    keys = directed[:, 0].astype(np.int64) * (faces.max() + 1) + directed[:, 1]
+    reverse = directed[:, 1].astype(np.int64) * (faces.max() + 1) + directed[:, 0]
+    return len(np.unique(keys)) == len(keys) and set(keys.tolist()) == set(reverse.tolist())
+
+
+def _signed_volume(v: np.ndarray, f: np.ndarray) -> float:
+    return float(np.einsum("ij,ij->", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]])) / 6)
+
+
+@pytest.mark.parametrize("closure", [0.0, 1.0])
+def test_skin_is_closed_wound_outward_and_within_its_face_budget(closure):
+    joints = hand.hand_joints(0.012, closure)
+    (v, f), rgb = hand._hand_mesh(joints, joints[0] + [0.0, 0.06, -0.25], hand.SKIN_RGB)
+    assert _edges_once_each_way(f)
+    assert 0 < _signed_volume(v, f) < 1.5e-3  # outward; under 1.5 litres of hand and forearm
+    assert len(f) == len(rgb) < 3000
+    pose = hand.pose_hand(np.eye(4), 0.012, closure, np.array([0.0, 0.4, -0.5]))
+    assert len(pose.mesh.faces) < 4000  # with the sleeve: the mesh is rebuilt every frame
+
+
+@pytest.mark.parametrize(("closure", "right"), [(0.0, True), (1.0, True), (0.6, False)])
+def test_joints_lie_inside_the_skin_and_fingertips_on_it(closure, right):
+    import open3d as o3d
+
+    T = se3.make(so3.exp(np.array([0.3, -0.5, 0.2])), [0.1, -0.2, 0.3])
+    pose = hand.pose_hand(T, 0.012, closure, np.array([0.0, 0.4, -0.5]), right=right)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(pose.mesh.vertices.astype(np.float32)),
+        o3d.core.Tensor(pose.mesh.faces.astype(np.uint32)),
+    )
+    dirs = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)], dtype=float)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    tips = [4, 8, 12, 16, 20]
+    inner = np.array([j for j in range(21) if j not in tips])
+    origins = np.repeat(pose.joints[inner], len(dirs), axis=0)
+    rays = np.hstack([origins, np.tile(dirs, (len(inner), 1))]).astype(np.float32)
+    t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().reshape(len(inner), len(dirs))
+    # From inside, every direction meets the skin, most of them within a finger's or the palm's half width.
+    assert np.all(np.isfinite(t_hit)) and np.all(np.median(t_hit, axis=1) < 0.02)
+    nearest = np.linalg.norm(pose.mesh.vertices[None] - pose.joints[tips][:, None], axis=2).min(axis=1)
+    assert np.all(nearest < 1e-6)  # each fingertip's cap ends on its tip joint
+
+
+def test_skin_tone_is_drawn_per_seed_and_deterministic():
+    tones = np.array([hand.skin_tone(seed) for seed in range(40)])
+    assert np.array_equal(tones, [hand.skin_tone(seed) for seed in range(40)])
+    assert len({tuple(t) for t in tones}) >= 35
+    lum = tones.mean(axis=1)
+    palette = np.array(hand.SKIN_TONES_RGB).mean(axis=1)
+    assert lum.max() - lum.min() > 0.6 * (palette.max() - palette.min())  # light to dark
+    assert np.all(lum > palette.min() - 10) and np.all(lum < palette.max() + 10)
+    assert np.all(tones[:, 0] >= tones[:, 1]) and np.all(tones[:, 1] >= tones[:, 2] - 5)  # skin: R > G > B
+
+
+def test_skin_colour_follows_the_tone_and_is_lighter_on_the_palm():
+    dark = (110, 74, 52)
+    pose = hand.pose_hand(np.eye(4), 0.012, 0.0, np.array([0.0, 0.4, -0.5]), skin_rgb=dark)
+    skin = pose.mesh.face_ir > 0.5  # the sleeve returns its grey, the skin a fixed infrared
+    v, f = pose.mesh.vertices, pose.mesh.faces[skin]
+    rgb = pose.mesh.face_rgb[skin].astype(float)
+    normal = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    # Faces of the palm slab's two sides (grip frame: the back of the hand faces +y, the palm -y).
+    centre = v[f].mean(axis=1)
+    on_palm = (centre[:, 2] > -0.08) & (centre[:, 2] < -0.02) & (np.abs(centre[:, 0]) < 0.02)
+    back, front = on_palm & (normal[:, 1] > 0.9), on_palm & (normal[:, 1] < -0.9)
+    assert back.sum() > 5 and front.sum() > 5
+    assert np.allclose(rgb[back].mean(axis=0), dark, atol=8)
+    assert rgb[front].mean() > rgb[back].mean() + 15
+    assert rgb.std(axis=0).min() > 2  # shading variation, not one flat colour
