@@ -256,6 +256,12 @@ def _closed_grid(rings: np.ndarray, first: np.ndarray, last: np.ndarray) -> shap
     ``first`` (3,) and ``last`` (3,). Vertices: the rings in order, then the two apexes; outward normals when
     the rings run counter-clockwise seen from ``last``."""
     n, s = rings.shape[:2]
+    return np.concatenate([rings.reshape(-1, 3), first[None], last[None]]), _grid_faces(n, s)
+
+
+@lru_cache(maxsize=16)
+def _grid_faces(n: int, s: int) -> np.ndarray:
+    """The faces (F, 3) of :func:`_closed_grid` for ``n`` rings of ``s`` vertices (shared: do not modify)."""
     i = np.arange(s)
     j = (i + 1) % s
     base = (np.arange(n - 1) * s)[:, None]
@@ -265,7 +271,9 @@ def _closed_grid(rings: np.ndarray, first: np.ndarray, last: np.ndarray) -> shap
     fans = np.concatenate(
         [np.stack([np.full(s, p), j, i], -1), np.stack([np.full(s, q), (n - 1) * s + i, (n - 1) * s + j], -1)]
     )
-    return np.concatenate([rings.reshape(-1, 3), first[None], last[None]]), np.concatenate([quads, fans])
+    faces = np.concatenate([quads, fans]).astype(np.int32)
+    faces.flags.writeable = False
+    return faces
 
 
 def _tube_frames(centre: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -383,9 +391,15 @@ def _outward(mesh: shapes.Mesh) -> shapes.Mesh:
 def _skin_faces(faces: np.ndarray, vertex_rgb: np.ndarray) -> np.ndarray:
     """Per-face colours (F, 3) uint8: the mean of the face's vertex colours (V, 3), with a fixed pattern of
     +-3 % brightness so neighbouring faces of the skin differ as real skin does under one light."""
-    rgb = vertex_rgb[faces].mean(axis=1)
-    jitter = 1 + 0.03 * np.sin(np.arange(len(faces)) * 12.9898) * np.cos(np.arange(len(faces)) * 4.1414)
-    return np.clip(np.round(rgb * jitter[:, None]), 0, 255).astype(np.uint8)
+    rgb = vertex_rgb[faces].mean(axis=1) * _jitter(len(faces))
+    return np.clip(np.round(rgb), 0, 255).astype(np.uint8)
+
+
+@lru_cache(maxsize=16)
+def _jitter(n: int) -> np.ndarray:
+    """A fixed pseudo-random brightness factor (n, 1) in [0.97, 1.03] per face."""
+    k = np.arange(n)
+    return (1 + 0.03 * np.sin(k * 12.9898) * np.cos(k * 4.1414))[:, None]
 
 
 def _skin_vertices(skin: np.ndarray, dorsal: np.ndarray, nail: np.ndarray, shade: np.ndarray) -> np.ndarray:
@@ -422,9 +436,9 @@ def _hand_mesh(
         if k == 0:
             chain = np.vstack([wrist + 0.45 * (joints[1] - wrist), joints[1:5]])
             side = np.cross(thumb_dir, palm_normal)
+            # The thumb's back (its nail) faces away from the index knuckle.
+            side *= np.sign(np.cross(joints[3] - joints[1], side) @ (joints[2] - knuckles[0])) or 1.0
             mesh, shares, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), side)
-            if np.mean(mesh[0][shares[:, 1] > 0.9] - joints[2], axis=0) @ (joints[2] - knuckles[0]) < 0:
-                mesh, shares, u = _digit(chain, _THUMB_RADIUS_M, _THUMB_PROFILE, (1, 3, 3, 2), -side)
         else:
             mcp = joints[1 + 4 * k]
             chain = np.vstack([mcp - 0.012 * along, joints[1 + 4 * k : 5 + 4 * k]])
