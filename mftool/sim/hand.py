@@ -67,7 +67,7 @@ _WRIST_HALF_WIDTH_M = 0.029
 _FOREARM_SIDES = 16
 # Forearm semi-axes (lateral, dorsal) from inside the palm over the wrist to the elbow (m).
 _FOREARM_HALF_WIDTHS_M = np.array(
-    [[0.026, 0.017], [0.028, 0.018], [0.030, 0.020], [0.035, 0.027], [0.037, 0.030], [0.035, 0.030]]
+    [[0.022, 0.009], [0.027, 0.016], [0.030, 0.020], [0.035, 0.027], [0.037, 0.030], [0.035, 0.030]]
 )
 
 
@@ -371,7 +371,7 @@ def _palm(knuckles: np.ndarray, radii: np.ndarray, wrist: np.ndarray) -> tuple[s
     def point(s: np.ndarray, t: np.ndarray, h: np.ndarray) -> np.ndarray:
         k = np.stack([np.interp(s, knots, edge[:, i]) for i in range(3)], axis=-1)
         b = wrist - 0.01 * along + (s * _WRIST_HALF_WIDTH_M)[..., None] * lateral
-        half = np.where(h > 0, 0.0095 + 0.0015 * (1 - t), 0.0105 + 0.0030 * (1 - t))
+        half = np.where(h > 0, 0.0095 + 0.0045 * (1 - t) ** 2, 0.0105 + 0.0030 * (1 - t))
         return b + t[..., None] * (k - b) + (h * half)[..., None] * normal
 
     rings = point(s, t, h)
@@ -451,7 +451,7 @@ def _hand_mesh(
         shade = shade + _FINGER_GAP_SHADE * facing**4 * (u < 4.1)
         pieces.append((mesh, dorsal, nail, shade))
     centre = np.vstack(
-        [wrist + 0.03 * along, wrist, *(wrist + f * (elbow - wrist) for f in (0.15, 0.4, 0.7, 1.0))]
+        [wrist + 0.035 * along, wrist, *(wrist + f * (elbow - wrist) for f in (0.15, 0.4, 0.7, 1.0))]
     )
     mesh, shares = _tube(centre, _FOREARM_HALF_WIDTHS_M, -lateral, _FOREARM_SIDES)
     dorsal = shares[:, 1]
