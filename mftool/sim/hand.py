@@ -1,4 +1,4 @@
-"""A simple human hand and arm: capsule fingers, a palm and forearm wrapped around a handle, 21 MANO joints.
+"""A human hand and arm wrapped around a handle: 21 MANO joints and a skin mesh posed round them.
 
 The hand is posed in a *grip frame* G: origin on the axis of the gripped rod (the tool's handle near p_grasp),
 +x along the rod toward the tool's functional end, +y from the rod toward the palm, +z = x cross y, the way
@@ -7,6 +7,11 @@ hand keeps the index finger toward +x; a left hand is the mirror image (x -> -x)
 
 Joints follow MANO order: wrist, thumb 1-4 (CMC, MCP, IP, tip), then index, middle, ring and pinky 1-4
 (MCP, PIP, DIP, tip). Sizes are those of an adult hand (palm 9.5 cm long, middle finger 10 cm).
+
+The skin (:func:`pose_hand`) is rebuilt every frame from the joints, about 2,900 triangles in closed pieces: a
+palm slab with a rounded outline, fingers of elliptic section that taper to a rounded tip with knuckles, nails
+and darker creases and sides, a thumb whose base swells into the thenar bulge, a forearm that widens from the
+wrist; a sleeve on the upper arm. Its tone is one of a realistic range (:func:`skin_tone`), palms lighter.
 """
 
 from __future__ import annotations
