@@ -12,6 +12,7 @@ venv="${1:-$root/.venv-mediapipe}"
 python="${PYTHON:-python3.11}"
 "$python" -m venv "$venv"
 "$venv/bin/pip" install -q --no-deps "mediapipe==0.10.14"
+# pip then warns that jax, jaxlib, opencv-contrib-python and sounddevice are missing: expected, unused here.
 "$venv/bin/pip" install -q "numpy>=1.24,<2" "protobuf>=4.25.3,<5" "absl-py" "attrs>=19.1.0" \
   "flatbuffers>=2.0" "opencv-python-headless>=4.8,<4.11" "matplotlib<3.10" "pillow"
 "$venv/bin/python" -c "import mediapipe as mp; mp.solutions.hands.Hands(static_image_mode=True).close(); print('mediapipe', mp.__version__, 'ok')"
