@@ -222,7 +222,10 @@ def _box(T: np.ndarray, half: tuple[float, float, float]) -> shapes.Mesh:
     return se3.apply(T, v), f
 
 
-def _merge(pieces: list[tuple[shapes.Mesh, tuple[int, int, int] | np.ndarray]], face_ir=None) -> RenderMesh:
+def _merge(
+    pieces: list[tuple[shapes.Mesh, tuple[int, int, int] | np.ndarray]],
+    face_ir: list[float | None] | None = None,
+) -> RenderMesh:
     """One render mesh of ``pieces``: each a mesh and either one colour or per-face colours (F, 3); with
     ``face_ir`` (one value per piece, None for the colour's grey) the mesh carries per-face infrared returns."""
     verts, faces, rgb, ir, offset = [], [], [], [], 0
