@@ -65,7 +65,7 @@ _THUMB_PROFILE = np.array([1.55, 1.50, 1.40, 1.20, 1.12, 1.02, 1.04, 0.98, 0.95]
 _FINGER_GAP_SHADE = 0.3  # how much darker a finger's side is where it touches its neighbour
 _DIGIT_SIDES = 12
 _PALM_SIDES = 28
-_PALM_RINGS = 9
+_PALM_RINGS = 7  # per side, the rim included
 _PALM_SQUARE = 0.35  # exponent of the palm outline's superellipse (1 an ellipse, toward 0 a rectangle)
 _PALM_ROUND = 0.6  # the same across the palm's thickness
 _WRIST_HALF_WIDTH_M = 0.029
@@ -370,11 +370,14 @@ def _palm(knuckles: np.ndarray, radii: np.ndarray, wrist: np.ndarray) -> tuple[s
     x = (edge - wrist) @ lateral
     knots = 2 * (x - x[0]) / (x[-1] - x[0]) - 1
     theta = 2 * np.pi * np.arange(_PALM_SIDES) / _PALM_SIDES
-    phi = np.linspace(-np.pi / 2, np.pi / 2, _PALM_RINGS + 2)[1:-1]
-    scale = np.cos(phi)[:, None] ** _PALM_ROUND
+    # Rings evenly spaced in their size on each side (so the poles' fans stay small): scale^(2/e) + h^(2/e) = 1.
+    size = np.linspace(0.12, 1.0, _PALM_RINGS)
+    lift = (1 - size ** (2 / _PALM_ROUND)) ** (_PALM_ROUND / 2)
+    scale = np.concatenate([size, size[-2::-1]])[:, None]
+    h_ring = np.concatenate([-lift, lift[-2::-1]])
     s = _signed_power(np.cos(theta), _PALM_SQUARE)[None] * scale  # (R, S) lateral, -1 pinky .. 1 index
     t = (_signed_power(np.sin(theta), _PALM_SQUARE)[None] * scale + 1) / 2  # 0 wrist .. 1 knuckles
-    h = np.broadcast_to(_signed_power(np.sin(phi), _PALM_ROUND)[:, None], s.shape)  # -1 palmar .. 1 back
+    h = np.broadcast_to(h_ring[:, None], s.shape)  # -1 palmar .. 1 back
 
     def point(s: np.ndarray, t: np.ndarray, h: np.ndarray) -> np.ndarray:
         k = np.stack([np.interp(s, knots, edge[:, i]) for i in range(3)], axis=-1)
