@@ -62,6 +62,7 @@ _LIMB_TEMPLATE_M = 0.014
 # The skin mesh: radii along a digit at its joints and mid-segments (x the digit's radius), base to tip.
 _FINGER_PROFILE = np.array([1.12, 1.11, 1.10, 0.96, 1.03, 0.91, 0.95, 0.90, 0.88])
 _THUMB_PROFILE = np.array([1.55, 1.50, 1.40, 1.20, 1.12, 1.02, 1.04, 0.98, 0.95])
+_KNUCKLE = 0.5  # how much a finger's MCP knuckle raises its back (share of its half thickness)
 _FINGER_GAP_SHADE = 0.3  # how much darker a finger's side is where it touches its neighbour
 _DIGIT_SIDES = 12
 _PALM_SIDES = 28
@@ -325,10 +326,16 @@ def _polyline(points: np.ndarray, counts: tuple[int, ...]) -> tuple[np.ndarray, 
 
 
 def _digit(
-    chain: np.ndarray, radius_m: float, profile: np.ndarray, counts: tuple[int, ...], side: np.ndarray
+    chain: np.ndarray,
+    radius_m: float,
+    profile: np.ndarray,
+    counts: tuple[int, ...],
+    side: np.ndarray,
+    knuckle: float = 0.0,
 ) -> tuple[shapes.Mesh, np.ndarray, np.ndarray]:
     """A finger or thumb round its joint ``chain`` (J, 3) (base .. tip): radii ``radius_m`` x ``profile``
-    (2 (J - 1) + 1,) at the joints and mid-segments, a rounded tip ending at the last joint. Returns the mesh,
+    (2 (J - 1) + 1,) at the joints and mid-segments, a rounded tip ending at the last joint, the back raised by
+    the share ``knuckle`` over the second joint (a finger's MCP knuckle). Returns the mesh,
     each vertex's (lateral, dorsal) shares (V, 2) and its position in segments (V,) (J - 1 where the tip's cap begins, J at
     the tip)."""
     r_tip = radius_m * profile[-1]
@@ -343,6 +350,7 @@ def _digit(
     r = np.concatenate([r, r_tip * np.cos(phi), [0.0]])
     u = np.concatenate([u, len(chain) - 1 + np.array([0.25, 0.5, 0.75, 1.0])])
     flat = np.where(u > len(chain) - 2.2, 0.84, 0.92)  # the distal phalanx is flatter
+    flat = flat * (1 + knuckle * np.exp(-(((u - 1) / 0.3) ** 2)))  # the knuckle at the second joint
     mesh, shares = _tube(centre[:-1], np.stack([r * 1.2, r * flat], axis=1)[:-1], side, _DIGIT_SIDES)
     v, f = mesh
     v[-1] = chain[-1]  # the last cap's apex is the tip joint itself
@@ -453,7 +461,7 @@ def _hand_mesh(
         else:
             mcp = joints[1 + 4 * k]
             chain = np.vstack([mcp - 0.012 * along, joints[1 + 4 * k : 5 + 4 * k]])
-            mesh, shares, u = _digit(chain, radii[k - 1], _FINGER_PROFILE, (1, 4, 3, 2), lateral)
+            mesh, shares, u = _digit(chain, radii[k - 1], _FINGER_PROFILE, (1, 4, 3, 2), lateral, _KNUCKLE)
         lat, dorsal = shares.T
         nail = (u >= 3.5) & (u <= 4.3) & (dorsal > 0.45)
         shade = np.where((u > 1.5) & (u < 3.5), 0.08 * np.exp(-(((u - np.round(u)) / 0.15) ** 2)), 0.0)
