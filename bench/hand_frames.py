@@ -1,4 +1,4 @@
-"""Export a log's colour frames and hand keypoints for ``bench/hands.py`` (which runs in a venv without mftool).
+"""Export a log's colour frames and hand keypoints for ``bench/hands.py`` (run in a venv without mftool).
 
 Writes into OUTDIR: ``frame_NNNNN.jpg`` (the /camera/color JPEG bytes as logged, not re-encoded) and
 ``frames.json``::

@@ -1,31 +1,35 @@
-"""How often MediaPipe Hands finds the simulated hand in a demo log, over the frames where it is fully in view.
+"""How often MediaPipe Hands finds the simulated hand in a demo log, over the frames where it is in view.
 
 Runs in the MediaPipe venv (``bench/mediapipe_venv.sh``), never imports mftool: each LOG's frames and
-/hand/keypoints are exported first by ``bench/hand_frames.py`` run with the mftool Python (``--mftool-python``,
-else ``$MFTOOL_PYTHON``, else ``.venv/bin/python`` at the repository root), this tree on its PYTHONPATH.
-Every frame goes through ``mp.solutions.hands.Hands(static_image_mode=True, max_num_hands=2,
-min_detection_confidence=0.5)``. A logged hand is *in view* in a frame when all 21 of its /hand/keypoints pixels lie
-inside the image (the keypoints carry the simulator's estimator-like noise, a few mm); it is *found* when the
-centroid of a detection's 21 landmarks lies within ``--match-px`` pixels (default 60, scaled by width / 1280) of
-the logged keypoints' centroid, and *found with its wrist* when that detection's wrist also lies within
-``--wrist-px`` (default 40, scaled alike) of the logged wrist (a fist seen from the knuckles is often found
-with its pose turned round). MediaPipe's handedness label is not used (it assumes a mirrored selfie image).
+/hand/keypoints are exported first by ``bench/hand_frames.py`` run with the mftool Python
+(``--mftool-python``, else ``$MFTOOL_PYTHON``, else ``.venv/bin/python`` at the repository root), this tree on
+its PYTHONPATH. Every frame goes through ``mp.solutions.hands.Hands(static_image_mode=True, max_num_hands=2,
+min_detection_confidence=0.5)``. A logged hand is *in view* in a frame when all 21 of its /hand/keypoints
+pixels lie inside the image (the keypoints carry the simulator's estimator-like noise, a few mm); it is
+*found* when the centroid of a detection's 21 landmarks lies within ``--match-px`` pixels (default 60, scaled
+by width / 1280) of the logged keypoints' centroid, and *found with its wrist* when that detection's wrist
+also lies within ``--wrist-px`` (default 40, scaled alike) of the logged wrist (a fist seen from the knuckles
+is often found with its pose turned round). MediaPipe's handedness label is not used (it assumes a mirrored
+selfie image).
 
     .venv-mediapipe/bin/python bench/hands.py LOG [LOG ...] [--json] [--match-px 60] [--wrist-px 40]
         [--mftool-python PY]
 
 From another script (e.g. ``bench/realism.py`` in the main venv), one log::
 
-    out = subprocess.run([mediapipe_python, "bench/hands.py", log, "--json", "--mftool-python", sys.executable],
-                         capture_output=True, text=True, check=True)
-    rate = json.loads(out.stdout)["overall"]["right"]["rate"]     # None when the hand is never in view
+    out = subprocess.run(
+        [mediapipe_python, "bench/hands.py", log, "--json", "--mftool-python", sys.executable],
+        capture_output=True, text=True, check=True,
+    )
+    rate = json.loads(out.stdout)["overall"].get("right", {}).get("rate")  # None: never in view
 
 ``--json`` prints one object: ``{"logs": [per log], "functions": {function: counts}, "overall": counts}``;
-per log ``{"log", "function", "tool", "width", "height", "frames", "hands": {handedness: counts},
-"missed": {handedness: [frame index, ...]}}``; ``counts`` is ``{handedness: {"in_view": int, "found": int,
-"rate": float | None, "wrist_rate": float | None, "any_rate": float | None, "err_px": float | None}}``,
-``rate`` = found / in_view, ``wrist_rate`` the share found with its wrist, ``any_rate`` the share of in-view
-frames with any detection, ``err_px`` the mean distance of a found hand's 21 landmarks to the logged pixels.
+per log ``{"log", "function", "tool", "width", "height", "frames", "hands": counts, "missed": {handedness:
+[frame index, ...]}}``; ``counts`` is ``{handedness: {"in_view": int, "found": int, "rate": float | None,
+"wrist_rate": float | None, "any_rate": float | None, "err_px": float | None}}``: ``rate`` = found /
+in_view, ``wrist_rate`` the share found with its wrist, ``any_rate`` the share of in-view frames with any
+detection, ``err_px`` the mean distance of a found hand's 21 landmarks to the logged pixels. A handedness
+that is never logged in view is absent (``overall`` has no "right" key when no frame had the right hand).
 """
 
 from __future__ import annotations

@@ -228,7 +228,8 @@ def _merge(
     face_ir: list[float | None] | None = None,
 ) -> RenderMesh:
     """One render mesh of ``pieces``: each a mesh and either one colour or per-face colours (F, 3); with
-    ``face_ir`` (one value per piece, None for the colour's grey) the mesh carries per-face infrared returns."""
+    ``face_ir`` (one value per piece, None for the colour's grey) the mesh carries per-face infrared
+    returns."""
     verts, faces, rgb, ir, offset = [], [], [], [], 0
     for k, ((v, f), colour) in enumerate(pieces):
         verts.append(v)
@@ -334,10 +335,10 @@ def _digit(
     knuckle: float = 0.0,
 ) -> tuple[shapes.Mesh, np.ndarray, np.ndarray]:
     """A finger or thumb round its joint ``chain`` (J, 3) (base .. tip): radii ``radius_m`` x ``profile``
-    (2 (J - 1) + 1,) at the joints and mid-segments, a rounded tip ending at the last joint, the back raised by
-    the share ``knuckle`` over the second joint (a finger's MCP knuckle). Returns the mesh,
-    each vertex's (lateral, dorsal) shares (V, 2) and its position in segments (V,) (J - 1 where the tip's cap begins, J at
-    the tip)."""
+    (2 (J - 1) + 1,) at the joints and mid-segments, a rounded tip ending at the last joint, the back raised
+    by the share ``knuckle`` over the second joint (a finger's MCP knuckle). Returns the mesh, each vertex's
+    (lateral, dorsal) shares (V, 2) and its position in segments (V,): J - 1 where the tip's cap begins, J at
+    the tip."""
     r_tip = radius_m * profile[-1]
     d_end = chain[-1] - chain[-2]
     d_end /= np.linalg.norm(d_end)
@@ -354,11 +355,11 @@ def _digit(
     mesh, shares = _tube(centre[:-1], np.stack([r * 1.2, r * flat], axis=1)[:-1], side, _DIGIT_SIDES)
     v, f = mesh
     v[-1] = chain[-1]  # the last cap's apex is the tip joint itself
-    n_ring = _DIGIT_SIDES
-    return (v, f), shares, np.concatenate([np.repeat(u[:-1], n_ring), [u[0], u[-1]]])
+    return (v, f), shares, np.concatenate([np.repeat(u[:-1], _DIGIT_SIDES), [u[0], u[-1]]])
 
 
 def _signed_power(x: np.ndarray, e: float) -> np.ndarray:
+    """sign(x) |x|^e, elementwise (a superellipse's coordinate)."""
     return np.sign(x) * np.abs(x) ** e
 
 
@@ -378,7 +379,7 @@ def _palm(knuckles: np.ndarray, radii: np.ndarray, wrist: np.ndarray) -> tuple[s
     x = (edge - wrist) @ lateral
     knots = 2 * (x - x[0]) / (x[-1] - x[0]) - 1
     theta = 2 * np.pi * np.arange(_PALM_SIDES) / _PALM_SIDES
-    # Rings evenly spaced in their size on each side (so the poles' fans stay small): scale^(2/e) + h^(2/e) = 1.
+    # Rings evenly spaced in size on each side, so the poles' fans stay small; scale^(2/e) + h^(2/e) = 1.
     size = np.linspace(0.12, 1.0, _PALM_RINGS)
     lift = (1 - size ** (2 / _PALM_ROUND)) ** (_PALM_ROUND / 2)
     scale = np.concatenate([size, size[-2::-1]])[:, None]

@@ -81,7 +81,7 @@ def test_rim_grip_holds_the_edge_facing_the_shoulder():
 
 
 def _edges_once_each_way(faces: np.ndarray) -> bool:
-    """Every directed edge of ``faces`` (F, 3) appears once and its reverse once: closed and consistently wound."""
+    """Every directed edge of ``faces`` (F, 3) appears once and its reverse once: closed, wound alike."""
     directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     keys = directed[:, 0].astype(np.int64) * (faces.max() + 1) + directed[:, 1]
     reverse = directed[:, 1].astype(np.int64) * (faces.max() + 1) + directed[:, 0]
