@@ -229,12 +229,14 @@ def _hand_track(
 
 @dataclass(frozen=True)
 class _Hand:
-    """One hand of the demo: its track, the grip it closes to, its shoulder (3,) and which hand it is."""
+    """One hand of the demo: its track, the grip it closes to, its shoulder (3,), which hand it is and the
+    skin colour (RGB)."""
 
     track: _HandTrack
     grip: hand.Grip
     shoulder: np.ndarray
     right: bool
+    skin_rgb: tuple[int, int, int]
 
     def pose(self, i: int) -> hand.HandPose:
         """The hand posed at frame ``i``."""
@@ -246,6 +248,7 @@ class _Hand:
             right=self.right,
             style=self.grip.style,
             span_m=self.grip.span_m,
+            skin_rgb=self.skin_rgb,
         )
 
 
@@ -310,7 +313,8 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
     T_grip = _grip_track(T_tool, grip, carried)
-    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True)]
+    skin = hand.skin_tone(config.seed)
+    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, skin)]
     second = config.second_hand
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
@@ -321,7 +325,7 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
-        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False))
+        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, skin))
     keyframes = {"t_0": 0, "t_g": kf["t_g"], "t_f": kf["t_f"], "t_end": t_release}
     return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body)
 
