@@ -118,7 +118,7 @@ def _add_camera_options(p: argparse.ArgumentParser) -> None:
         "--preset",
         metavar="NAME",
         help="a real camera's colour intrinsics, image size, frame rate and depth footprint (listed below; "
-        "default: kinect-nfov's camera at 640x360 and 15 fps)",
+        "default: kinect-720p's camera and depth at 640x360 and 15 fps)",
     )
     p.add_argument(
         "--size",

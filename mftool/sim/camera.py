@@ -78,7 +78,7 @@ PRESETS = {
             depth_min_range_m=0.25,
             depth_max_range_m=2.88,
             description="Azure Kinect colour camera with WFOV 2x2-binned depth, which covers the whole colour "
-            "frame; its recorders also run at 7.5 fps",
+            "frame; its recorders also run at 7.5 fps; the camera used without a preset (there at 640x360)",
         ),
         CameraPreset(
             name="kinect-nfov",
@@ -89,7 +89,7 @@ PRESETS = {
             depth_min_range_m=0.25,
             depth_max_range_m=2.2,
             description="Azure Kinect colour camera with NFOV depth, which leaves the sides and the top of "
-            "the colour frame without depth; the camera used without a preset (there at 640x360)",
+            "the colour frame without depth (k4arecorder's default mode)",
         ),
         CameraPreset(
             name="realsense-480p",

@@ -21,12 +21,14 @@ facing the camera at ``ref_range_m``), not the RGB colour:
   baseline, tuned: with the Azure Kinect's 32 mm the ring outside a lifted tool lost 30-45 % (real: 12.5 %);
 - invalid pixels outside ``[min_range_m, max_range_m]`` and wherever nothing was hit (the room);
 - invalid pixels outside the depth camera's field of view once depth is registered to the colour image
-  (``fov_deg``; None: unlimited). The default is the Azure Kinect NFOV mode (k4arecorder's default), 75 x 65
-  degrees with its optical axis tilted ``fov_tilt_deg`` = 6 degrees down from the colour camera's (the
-  hardware specification), in the 1280x720 colour frame of about 93 x 61 degrees: the depth covers the
-  middle 73 % of the width and leaves a band about 5 degrees tall at the top, 34 % of the pixels in all (a
-  rectangle: the hexagonal corners of the real NFOV are left out). The range limits stay WFOV's 0.25 m
-  minimum (NFOV is rated from 0.5 m, which would drop the demo's objects 0.43-0.53 m away).
+  (``fov_deg``; None: unlimited), its optical axis tilted ``fov_tilt_deg`` = 6 degrees down from the colour
+  camera's (the hardware specification). The default is the Azure Kinect's WFOV 2x2-binned mode, 120 x 120
+  degrees and 0.25-2.88 m, the mode of the real recording this model is tuned to: it covers the whole
+  colour frame, so what is invalid is the background beyond range and weak returns (a demo 40-47 %, the real
+  recording 42-46 %). The NFOV mode (75 x 65 degrees, k4arecorder's default; ``mftool sim demo --preset
+  kinect-nfov``) covers the middle 73 % of the 1280x720 colour frame's width and leaves a band about
+  5 degrees tall at the top, 34 % of the pixels in all (a rectangle: the hexagonal corners of the real
+  NFOV are left out); with it a demo is 56-61 % invalid.
 
 Tuned to the real pour recording (issue 7, /work/shared/notes/sim.md) with ``bench/realism.py``, the demo
 camera placed as the real one (0.43 m above the table, 67 degrees from its normal): on the sim's wood table
@@ -72,8 +74,8 @@ class DepthNoise:
     edge_dropout: float = 0.3  # share of the band's far side that drops out
     flying_fraction: float = 0.08  # share of the band that flies between the two sides
     min_range_m: float = 0.25
-    max_range_m: float = 2.2
-    fov_deg: tuple[float, float] | None = (75.0, 65.0)
+    max_range_m: float = 2.88
+    fov_deg: tuple[float, float] | None = (120.0, 120.0)
     fov_tilt_deg: float = 6.0
 
     def as_dict(self) -> dict[str, float]:

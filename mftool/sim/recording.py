@@ -44,7 +44,7 @@ class RecordingConfig:
     ``preset`` names a :data:`mftool.sim.camera.PRESETS` camera: its colour intrinsics, scaled to ``width``,
     its standoff, and its depth footprint, which replaces the field of view, tilt and range of
     ``depth_noise`` (so the recorded ``depth_noise`` is the one applied). None: the Azure Kinect 720p
-    colour camera and ``depth_noise`` as given (by default the NFOV footprint).
+    colour camera and ``depth_noise`` as given (by default the WFOV binned footprint, as kinect-720p).
     """
 
     function: str

@@ -61,14 +61,13 @@ def test_a_preset_sets_the_configs_intrinsics_and_depth_footprint():
 
 
 def test_kinect_720p_depth_covers_the_colour_frame_and_nfov_leaves_its_border():
-    wide = _valid_on_a_wall(
-        recording.RecordingConfig(**CONFIG, width=320, height=180, preset="kinect-720p"), 1.0
-    )
-    assert wide.mean() > 0.99 and wide[:, [0, -1]].mean() > 0.99 and wide[[0, -1]].mean() > 0.99
-    for cfg in ({}, {"preset": "kinect-nfov"}):
-        nfov = _valid_on_a_wall(recording.RecordingConfig(**CONFIG, width=320, height=180, **cfg), 1.0)
-        assert not nfov[:, :30].any() and not nfov[:, -30:].any() and not nfov[:5].any()
-        assert nfov[90:, 100:220].mean() > 0.99 and 0.6 < nfov.mean() < 0.72
+    for cfg in ({}, {"preset": "kinect-720p"}):  # the default is WFOV binned, as the real recording's
+        wide = _valid_on_a_wall(recording.RecordingConfig(**CONFIG, width=320, height=180, **cfg), 1.0)
+        assert wide.mean() > 0.99 and wide[:, [0, -1]].mean() > 0.99 and wide[[0, -1]].mean() > 0.99
+    nfov_config = recording.RecordingConfig(**CONFIG, width=320, height=180, preset="kinect-nfov")
+    nfov = _valid_on_a_wall(nfov_config, 1.0)
+    assert not nfov[:, :30].any() and not nfov[:, -30:].any() and not nfov[:5].any()
+    assert nfov[90:, 100:220].mean() > 0.99 and 0.6 < nfov.mean() < 0.72
     # Out of range: WFOV 2x2-binned ends at 2.88 m, the RealSense-like footprint at 3 m (a light wall
     # nearer than about 2 m returns signal enough everywhere; farther the ToF return fades into holes).
     assert not _valid_on_a_wall(recording.RecordingConfig(**CONFIG, preset="kinect-720p"), 2.9).any()

@@ -151,11 +151,14 @@ def test_depth_outside_the_nfov_field_of_view_is_invalid():
     w, h = 640, 360
     K = camera.intrinsics(w, h)
     depth, ir, cos = _plane(0.6, shape=(h, w))
-    out = noise.noisy_depth(depth, ir, cos, np.random.default_rng(4), K=K)
+    nfov = noise.DepthNoise(fov_deg=(75.0, 65.0))
+    out = noise.noisy_depth(depth, ir, cos, np.random.default_rng(4), nfov, K=K)
     seen = noise.in_depth_fov(K, (h, w), (75.0, 65.0), 6.0)
     assert np.all(out[~seen] == 0) and np.all(out[seen] > 0)
     # 75 degrees of the colour image's 93 across: the side bands; tilted 6 degrees down: a band at the top.
     assert 0.30 < 1 - seen.mean() < 0.38
     assert not seen[:, :60].any() and not seen[:, -60:].any() and seen[h // 2, 100 : w - 100].all()
     assert not seen[:10].any() and seen[-10:, w // 2].all()
-    assert np.array_equal(noise.noisy_depth(depth, ir, cos, np.random.default_rng(4)), out)
+    assert np.array_equal(noise.noisy_depth(depth, ir, cos, np.random.default_rng(4), nfov), out)
+    # The default, WFOV binned as in the real recording, covers the whole colour frame.
+    assert np.all(noise.noisy_depth(depth, ir, cos, np.random.default_rng(4), K=K) > 0)

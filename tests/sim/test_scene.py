@@ -85,9 +85,10 @@ def test_noisy_scene_is_mostly_valid_on_objects_and_invalid_in_the_background(tm
         clean = convert.decode_image(r.read("/camera/depth")[0].proto)
     d = config.depth_noise
     in_footprint = noise.in_depth_fov(config.intrinsics(), depth.shape, d.fov_deg, d.fov_tilt_deg)
-    background = (clean == 0) | ~in_footprint  # the room, which has no geometry, and outside the footprint
-    assert 0.3 < background.mean() < 0.8 and np.all(depth[background] == 0)
-    assert (depth[~background] == 0).mean() < 0.05  # the table and objects: mostly their edge bands
+    background = (clean == 0) | ~in_footprint  # beyond range (the far room), outside the footprint
+    assert 0.2 < background.mean() < 0.8 and np.all(depth[background] == 0)
+    near = (clean > 0) & (clean < 1200) & in_footprint  # the table and objects (far clutter returns less)
+    assert near.mean() > 0.2 and (depth[near] == 0).mean() < 0.05  # mostly their edge bands
     for role in ("tool", "target"):
         assert (depth[masks[role] > 0] == 0).mean() < 0.1, role
 
