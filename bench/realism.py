@@ -86,9 +86,10 @@ REAL = {
     ),  # notes: "Every table pixel is valid in every frame"
     "table holes (all of it in range)": Real(0.0, 0.0, "%", atol=0.1),  # notes, as above
     "whole-image invalid": Real(42.0, 46.0, "%"),  # notes: "42-46 % of depth pixels are 0 per frame"
-    "fastest tool speed": Real(0.11, 0.11, "m/s"),  # issue table and notes
+    # The real recording ends soon after its pour: its speeds compare with the demo's up to t_f.
+    "fastest tool speed, to t_f": Real(0.11, 0.11, "m/s"),  # issue table and notes
     "max tilt": Real(66.0, 66.0, "deg"),  # issue table and notes
-    "max tilt rate": Real(35.0, 35.0, "deg/s"),  # notes: "4.6 degrees per frame (35 degrees/s)"
+    "max tilt rate, to t_f": Real(35.0, 35.0, "deg/s"),  # notes: "4.6 degrees per frame (35 degrees/s)"
     "grasp frame share": Real(16 / 54, 16 / 54, ""),  # notes: "The grasp is at frame 16 of 54"
     "hand cover of the tool at the grasp": Real(2.0, 3.0, "%"),  # issue table and notes
     "camera distance from the table plane": Real(0.43, 0.43, "m"),  # issue table and notes
@@ -101,7 +102,7 @@ REAL = {
 class Video:
     """What the bench reads of a demo pair: colour (N, H, W, 3) uint8, noisy and clean depth (N, H, W) uint16
     mm, frame times (N,) s, K (3, 3), T_cam_from_tool (N, 4, 4), T_cam_from_target (N, 4, 4), frame 0's tool
-    mask (H, W) bool, the grasp frame, the /gt/scene message and its settings."""
+    mask (H, W) bool, the grasp and function keyframes, the /gt/scene message and its settings."""
 
     rgb: np.ndarray
     depth_mm: np.ndarray
@@ -112,6 +113,7 @@ class Video:
     T_target: np.ndarray
     tool_mask0: np.ndarray
     t_g: int
+    t_f: int
     scene: object
     settings: dict
 
@@ -139,7 +141,7 @@ def read_video(path: Path, clean_path: Path) -> Video:
         T_target = np.stack([convert.from_pose(m.proto.pose) for m in r.iter_messages("/gt/target_pose")])
         tool = next(m.proto for m in r.iter_messages("/masks") if m.proto.role == "tool")
         mask = np.frombuffer(tool.mask, np.uint8).reshape(tool.height, tool.width) > 0
-        t_g = r.read("/gt/function_plan")[0].proto.steps[0].t_g
+        step = r.read("/gt/function_plan")[0].proto.steps[0]
         scene = r.read("/gt/scene")[0].proto
     with LogReader(clean_path) as r:
         clean = np.stack([convert.decode_image(m.proto) for m in r.iter_messages("/camera/depth")])
@@ -152,7 +154,8 @@ def read_video(path: Path, clean_path: Path) -> Video:
         T_tool=T_tool,
         T_target=T_target,
         tool_mask0=mask,
-        t_g=int(t_g),
+        t_g=int(step.t_g),
+        t_f=int(step.t_f),
         scene=scene,
         settings=json.loads(scene.settings_json),
     )
@@ -206,15 +209,15 @@ def _lift(K: np.ndarray, depth_mm: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return camera.backproject(K, uv, depth_mm[iv, iu] / 1000.0)
 
 
-def track(video: Video, visible: np.ndarray) -> tuple[int, int, int | None]:
-    """(points found in frame 0, points kept on the tool through all frames, first frame with fewer than
-    MIN_TRACKED points or None) of a Shi-Tomasi + pyramidal LK tracker lifted by depth (RANSAC Kabsch)."""
+def track(video: Video, visible: np.ndarray) -> tuple[int, np.ndarray]:
+    """(points found in frame 0, points still kept on the tool in each frame (N,)) of a Shi-Tomasi +
+    pyramidal LK tracker lifted by depth (RANSAC Kabsch)."""
     gray = [cv2.cvtColor(c, cv2.COLOR_RGB2GRAY) for c in video.rgb]
     corners = cv2.goodFeaturesToTrack(
         gray[0], 200, 0.01, 5, mask=video.tool_mask0.astype(np.uint8), blockSize=7
     )
     if corners is None:
-        return 0, 0, 0
+        return 0, np.zeros(len(gray), int)
     uv = corners.reshape(-1, 2).astype(np.float32)
     p0 = _lift(video.K, video.depth_mm[0], uv)
     alive = p0[:, 2] > 0
@@ -225,7 +228,7 @@ def track(video: Video, visible: np.ndarray) -> tuple[int, int, int | None]:
     }
     rng = np.random.default_rng(0)
     on_tool = np.stack([cv2.dilate(m.astype(np.uint8), _disk(2)) > 0 for m in visible])
-    lost = None
+    kept = [int(alive.sum())]
     h, w = gray[0].shape
     for i in range(1, len(gray)):
         nxt, st, _ = cv2.calcOpticalFlowPyrLK(gray[i - 1], gray[i], uv, None, **lk)
@@ -242,9 +245,8 @@ def track(video: Video, visible: np.ndarray) -> tuple[int, int, int | None]:
         iu = np.clip(np.round(uv[:, 0]).astype(int), 0, w - 1)
         iv = np.clip(np.round(uv[:, 1]).astype(int), 0, h - 1)
         alive &= on_tool[i, iv, iu]
-        if lost is None and alive.sum() < MIN_TRACKED:
-            lost = i
-    return len(p0), int(alive.sum()), lost
+        kept.append(int(alive.sum()))
+    return len(p0), np.array(kept)
 
 
 def table_plane_mm(video: Video, shape: tuple[int, int]) -> np.ndarray:
@@ -302,16 +304,20 @@ def table_figures(d: np.ndarray) -> dict[str, float]:
 
 
 def motion_figures(video: Video) -> dict[str, float]:
-    """Fastest tool speed, max tilt of the tool's start 'up' from the table normal and the max tilt rate."""
+    """Fastest tool speed and max tilt rate up to t_f and over the whole demo, and the max tilt of the tool's
+    start 'up' from the table normal."""
     up = np.array(video.settings["T_camera_from_table"])[:3, 2]
     dt = np.diff(video.t_s)
     speed = np.linalg.norm(np.diff(video.T_tool[:, :3, 3], axis=0), axis=1) / dt
     a = video.T_tool[0, :3, :3].T @ up
     tilt = np.degrees(np.arccos(np.clip(np.einsum("nij,j,i->n", video.T_tool[:, :3, :3], a, up), -1, 1)))
+    rate = np.abs(np.diff(tilt)) / dt
     return {
-        "fastest tool speed": float(speed.max()),
+        "fastest tool speed, to t_f": float(speed[: video.t_f].max()),
+        "fastest tool speed, whole demo": float(speed.max()),
         "max tilt": float(tilt.max()),
-        "max tilt rate": float(np.max(np.abs(np.diff(tilt)) / dt)),
+        "max tilt rate, to t_f": float(rate[: video.t_f].max()),
+        "max tilt rate, whole demo": float(rate.max()),
     }
 
 
@@ -377,11 +383,13 @@ def measure(video: Video) -> dict[str, float | None]:
     flat = np.stack([cv2.erode(m.astype(np.uint8), margin) > 0 for m in on_table]) & in_range[None]
     always = flat.all(0)
     rows, cols = table_patch(always, plane, side_px, 540.0)
-    found, kept, lost = track(video, tool_vis)
+    found, kept = track(video, tool_vis)
+    lost = np.flatnonzero(kept < MIN_TRACKED)
     out: dict[str, float | None] = {
         "frames": float(n),
-        "tracker: points kept through all frames": float(kept),
-        "tracker: lost at frame": None if lost is None else float(lost),
+        "tracker: points kept through all frames": float(kept[-1]),
+        "tracker: points kept to t_f": float(kept[video.t_f]),
+        "tracker: lost at frame": float(lost[0]) if len(lost) else None,
         "tracker: points found in frame 0": float(found),
         "tool distance": float(np.median(clean[0][tool_vis[0]])) / 1000.0,
         "tool mask, frame 0": float(video.tool_mask0.sum()) / scale**2,
