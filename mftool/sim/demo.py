@@ -186,6 +186,16 @@ def _blend(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.ndarray:
     ).reshape(n, 4, 4)
 
 
+def _facing(R_grip: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """``R_grip`` (3, 3) turned about the vertical by the least angle that puts its palm normal (+y), seen
+    from above, along the viewing direction ``view`` (3,) or against it."""
+    n, v = R_grip[:2, 1], np.asarray(view, dtype=float)[:2]
+    if np.linalg.norm(n) < 1e-6:  # the palm already faces up or down
+        return R_grip
+    a = (np.arctan2(v[1], v[0]) - np.arctan2(n[1], n[0]) + np.pi / 2) % np.pi - np.pi / 2
+    return so3.exp(np.array([0.0, 0.0, a])) @ R_grip
+
+
 def _hand_track(
     T_grip: np.ndarray,
     grip: hand.Grip,
@@ -195,12 +205,14 @@ def _hand_track(
     hold: tuple[int, int],
     n_frames: int,
     fps: float,
+    eye: np.ndarray,
 ) -> _HandTrack:
     """A hand that waits at ``home`` (3,), reaches during frames ``reach`` = (start, grasp start), closes by
     ``hold[0]``, follows the grip poses ``T_grip`` (N, 4, 4) until ``hold[1]``, then opens and withdraws.
     It closes in from PREGRASP_M away: off the palm for a power grip, back along the forearm for a hook
-    (its fingers slide into the loop)."""
-    T_home = se3.make(T_grip[hold[0], :3, :3], np.asarray(home, dtype=float))
+    (its fingers slide into the loop). At rest it is turned about the vertical from its grasp orientation
+    so that its palm or back faces the camera at ``eye`` (3,), as a relaxed open hand lies, not edge-on."""
+    T_home = se3.make(_facing(T_grip[hold[0], :3, :3], np.asarray(home) - eye), np.asarray(home, dtype=float))
     axis, sign = (1, 1.0) if grip.style == "power" else (2, -1.0)
 
     def pre(T: np.ndarray) -> np.ndarray:
@@ -309,6 +321,7 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         hold=(kf["t_g"], t_release),
         n_frames=n,
         fps=config.fps,
+        eye=camera.demo_camera(config.camera_preset())[:3, 3],
     )
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")

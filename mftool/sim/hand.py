@@ -220,6 +220,11 @@ def _hook_layout(radius_m: float, style: str, span_m: float) -> tuple[list[float
 #: Under the loop: a loose fist.
 _HOOK_BENDS = (0.1, np.pi / 2 - 0.1, 1.5)
 _FIST_BENDS = (1.3, 1.6, 1.1)
+#: An open hand at rest (closure 0): every finger a little curled at each joint (rad), spread apart in the
+#: palm's plane (rad, index .. pinky; positive toward the index side), as a relaxed hand is; fingers held
+#: straight and side by side read as a paddle to a hand detector.
+_OPEN_BENDS = (0.25, 0.35, 0.2)
+_OPEN_SPREAD = (0.14, 0.03, -0.08, -0.2)
 
 
 def _hook_knuckles_z(radius_m: float) -> float:
@@ -249,16 +254,26 @@ def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: f
     for k, ((_, lengths, r_f), offset, wraps) in enumerate(zip(_FINGERS, offsets, through, strict=True)):
         R = radius_m + r_f
         if hook:
-            bends = [0.15 + (b - 0.15) * c for b in (_HOOK_BENDS if wraps else _FIST_BENDS)]
+            goal = _HOOK_BENDS if wraps else _FIST_BENDS
         else:
-            wrap = [
-                lengths[0] / (2 * R),
-                (lengths[0] + lengths[1]) / (2 * R),
-                (lengths[1] + lengths[2]) / (2 * R),
+            goal = [
+                min(w, lim)
+                for w, lim in zip(
+                    (
+                        lengths[0] / (2 * R),
+                        (lengths[0] + lengths[1]) / (2 * R),
+                        (lengths[1] + lengths[2]) / (2 * R),
+                    ),
+                    (1.4, 1.7, 1.2),
+                    strict=True,
+                )
             ]
-            bends = [min(0.15 + (w - 0.15) * c, lim) for w, lim in zip(wrap, (1.4, 1.7, 1.2), strict=True)]
-        # Turning about +x bends the finger from +z toward -y: round the rod.
-        joints[5 + 4 * k : 9 + 4 * k] = _chain(np.array([offset, R, z0]), z, x, lengths, bends)
+        bends = [b0 + (b - b0) * c for b0, b in zip(_OPEN_BENDS, goal, strict=True)]
+        # Turning about +x bends the finger from +z toward -y: round the rod; the spread turns it about +y.
+        spread = so3.exp(np.array([0.0, _OPEN_SPREAD[k] * (1.0 - c), 0.0]))
+        joints[5 + 4 * k : 9 + 4 * k] = _chain(
+            np.array([offset, R, z0]), spread @ z, spread @ x, lengths, bends
+        )
     # A hooked hand's palm leans out of the loop: the wrist sits beside the bar, not inside the loop.
     joints[0] = [shift, radius_m if hook else palm_y + 0.004, z0 - _PALM_LENGTH_M]
     # The thumb leaves the palm near the wrist on the index side. Power: it closes round the far side of the
