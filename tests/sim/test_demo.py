@@ -246,3 +246,19 @@ def test_seed_0_is_a_careful_demo_like_the_real_recording():
     assert len(T) / 7.5 < 18.0
     brisk = _plan("pour", "mug", seed=3)  # briskness (3 * 0.618) % 1 = 0.85
     assert len(brisk.T_tool) < 0.75 * len(T)
+
+
+@pytest.mark.parametrize(("function", "tool"), [("pour", "mug"), ("cut", "knife"), ("scoop", "spoon")])
+def test_the_resting_hand_shows_the_camera_its_palm_or_back(function, tool):
+    # An open hand lying edge-on to the camera reads as a paddle to a hand detector.
+    plan = _plan(function, tool, seed=0)
+    eye = camera.demo_camera()[:3, 3]
+    T_rest = plan.hands[0].track.T_world_from_grip[0]
+    normal, view = T_rest[:2, 1], (T_rest[:3, 3] - eye)[:2]
+    if np.linalg.norm(normal) < 1e-6:  # palm down over a knife lying flat: nothing to turn
+        assert abs(T_rest[2, 1]) > 0.999
+    else:
+        assert abs(normal @ view) / np.linalg.norm(normal) / np.linalg.norm(view) > 0.99
+    # Only turned about the vertical from the orientation it grasps in.
+    R_grasp = plan.hands[0].track.T_world_from_grip[plan.keyframes["t_g"], :3, :3]
+    assert np.allclose((T_rest[:3, :3] @ R_grasp.T)[:, 2], [0.0, 0.0, 1.0], atol=1e-9)

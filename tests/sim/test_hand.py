@@ -49,6 +49,20 @@ def test_fingers_close_round_the_rod_without_entering_it():
     assert np.all(np.linalg.norm(closed[tips[1:]] - closed[[5, 9, 13, 17]], axis=1) < 0.06)
 
 
+@pytest.mark.parametrize("style", ["power", "hook2"])
+def test_an_open_hand_is_relaxed_its_fingers_curled_a_little_and_spread(style):
+    open_, closed = hand.hand_joints(0.006, 0.0, style, 0.044), hand.hand_joints(0.006, 1.0, style, 0.044)
+    mcp, tips = [5, 9, 13, 17], [8, 12, 16, 20]
+    # Fanned: the fingertips lie farther apart along the knuckle line (+x) than the knuckles do.
+    assert np.ptp(open_[tips, 0]) > np.ptp(open_[mcp, 0]) + 0.02
+    assert np.ptp(closed[tips, 0]) < np.ptp(closed[mcp, 0]) + 0.005
+    # Curled a little: each finger is bent toward the palm side (-y), not held straight.
+    for k in range(4):
+        a, b, tip = open_[mcp[k]], open_[mcp[k] + 1], open_[tips[k]]
+        bend = np.degrees(np.arccos((b - a) @ (tip - b) / np.linalg.norm(b - a) / np.linalg.norm(tip - b)))
+        assert 20 < bend < 70 and tip[1] < a[1]
+
+
 def test_pose_hand_places_joints_and_a_mesh_in_the_world():
     tool = assets.build("mug")
     grip = hand.tool_grip(tool)
