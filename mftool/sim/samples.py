@@ -2,8 +2,9 @@
 
 Per function F: ``F_demo.mcap``, a human demo with the function's demo tool and default target, and
 ``F_scene.mcap``, a robot scene with a category variant (the first category-level tool of F by name). The
-settings below keep the ten files near 15 MB together (noisy 16-bit depth is most of it): 320x180 pixels
-(the Azure Kinect's 16:9 field of view), demos at 7 frames per second (about 80 frames), JPEG quality 75.
+settings below keep the ten files near 18 MB together (noisy 16-bit depth is most of it): 320x180 pixels
+(the Azure Kinect's 16:9 field of view), demos at 5 frames per second (60-85 frames of a careful, human-paced
+demo), JPEG quality 75.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from mftool.sim.scene import SceneConfig, write_scene
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 SAMPLE_SIZE = (320, 180)
-SAMPLE_FPS = 7.0
+SAMPLE_FPS = 5.0
 SAMPLE_JPEG_QUALITY = 75
 SAMPLE_SEED = 0
 

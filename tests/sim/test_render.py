@@ -9,13 +9,16 @@ from mftool.geometry import se3
 from mftool.sim import assets, camera, shapes
 from mftool.sim.render import Table, corner_normals, render
 
+#: A close camera looking down at the table (the renderer's tests do not follow the demo camera's placement).
+T_TABLE_FROM_CAM = camera.look_at([0.0, -0.36, 0.33], [0.0, 0.10, 0.0])
+
 
 def _mug_frame(width: int = 320, height: int = 180):
     mug = assets.build("mug")
     mesh = assets.render_mesh(mug)
     T_table_from_mug = se3.make(np.eye(3), [0.0, 0.05, 0.0]) @ mug.T_rest
     K = camera.intrinsics(width, height)
-    frame = render([(mesh, T_table_from_mug)], K, camera.demo_camera(), width, height, table=Table())
+    frame = render([(mesh, T_table_from_mug)], K, T_TABLE_FROM_CAM, width, height, table=Table())
     return mug, T_table_from_mug, K, frame
 
 
@@ -40,7 +43,7 @@ def test_every_mug_pixel_back_projects_onto_the_mug_surface():
     v, u = np.nonzero(frame.instance == 0)
     assert len(u) > 200
     p_cam = camera.backproject(K, np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
-    T_mug_from_cam = se3.inverse(T_table_from_mug) @ camera.demo_camera()
+    T_mug_from_cam = se3.inverse(T_table_from_mug) @ T_TABLE_FROM_CAM
     dist = assets.surface_distance(mug, se3.apply(T_mug_from_cam, p_cam))
     assert np.percentile(dist, 99) < 0.002
 
@@ -83,7 +86,7 @@ def test_a_sphere_shades_smoothly_across_its_facets():
     v, f = shapes.sphere_mesh(0.04)
     mesh = assets.RenderMesh(v, f, np.full((len(f), 3), 200, np.uint8), np.zeros(len(f), np.int32))
     T = se3.make(np.eye(3), [0.0, 0.05, 0.04])
-    frame = render([(mesh, T)], camera.intrinsics(640, 360), camera.demo_camera(), 640, 360)
+    frame = render([(mesh, T)], camera.intrinsics(640, 360), T_TABLE_FROM_CAM, 640, 360)
     grey = frame.rgb[..., 0].astype(float)
     inside = cv2.erode((frame.instance == 0).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     # Brightness changes steadily along a row (second difference small): no steps at facet edges, which
