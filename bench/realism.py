@@ -15,7 +15,7 @@ table patch) are those of the real 1280x720 recording, scaled with the image wid
   tool's visible outline (pixels where something was hit), over all frames;
 - the table: a 100 px square of the table top seen in every frame, nearest 0.54 m: plane-fit residual, the
   correlation of horizontally and vertically neighbouring residuals, per-pixel temporal std, the patch mean's
-  std and range over the video, holes; holes on all the table in range and view, 8 px or more from anything
+  std and range (medians over stretches as long as the real recording, 7.2 s), holes; holes on all the table in range and view, 8 px or more from anything
   standing on it; and the whole image's invalid share;
 - motion from /gt/tool_pose, hand cover at the grasp keyframe (/gt/function_plan t_g), camera from /gt/scene;
 - the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist: the share of the
@@ -62,6 +62,8 @@ class Real:
     atol: float = 0.0
 
 
+#: The real recording's length (54 frames at about 7.5 fps), the stretch its temporal figures were taken over.
+REAL_DURATION_S = 54 / 7.5
 # The real Azure Kinect tabletop pour (1280x720, 54 frames at about 7.5 fps): the issue 7 table and
 # /work/shared/notes/sim.md, "The same real pour recording next to `mftool sim demo`" (measured Dec 2026).
 REAL = {
@@ -274,8 +276,10 @@ def table_patch(always: np.ndarray, plane_mm: np.ndarray, side_px: int, z_mm: fl
     return slice(r - half, r - half + side_px), slice(c - half, c - half + side_px)
 
 
-def table_figures(d: np.ndarray) -> dict[str, float]:
-    """Plane residual, neighbour correlation, temporal std, drift of a depth patch (N, S, S) mm, 0 invalid."""
+def table_figures(d: np.ndarray, window: int) -> dict[str, float]:
+    """Plane residual, neighbour correlation, temporal std, drift of a depth patch (N, S, S) mm, 0 invalid;
+    the temporal figures are medians over consecutive ``window``-frame stretches (the real recording's
+    length: a slow drift's range grows with the time it is watched)."""
     n, s, _ = d.shape
     v, u = np.mgrid[0:s, 0:s].astype(float)
     A = np.stack([u.ravel(), v.ravel(), np.ones(s * s)], 1)
@@ -292,13 +296,14 @@ def table_figures(d: np.ndarray) -> dict[str, float]:
     valid = d > 0
     dd = np.where(valid, d.astype(float), np.nan)
     mean = np.nanmean(dd.reshape(n, -1), axis=1)
+    spans = [slice(a, a + window) for a in range(0, max(1, n - window + 1), window)]
     return {
         "table distance (patch)": float(np.nanmedian(dd)) / 1000.0,
         "table plane-fit residual": float(np.median(res)),
         "table neighbour correlation": float(np.median(corr)),
-        "table per-pixel temporal std": float(np.nanmedian(np.nanstd(dd, axis=0))),
-        "table patch drift std": float(np.std(mean)),
-        "table patch drift range": float(np.ptp(mean)),
+        "table per-pixel temporal std": float(np.median([np.nanmedian(np.nanstd(dd[w], 0)) for w in spans])),
+        "table patch drift std": float(np.median([np.std(mean[w]) for w in spans])),
+        "table patch drift range": float(np.median([np.ptp(mean[w]) for w in spans])),
         "table holes (patch)": _pct(~valid),
     }
 
@@ -396,7 +401,9 @@ def measure(video: Video) -> dict[str, float | None]:
         "tool holes (mask eroded 3 px)": pooled(inner),
         "holes in a 5 px ring outside the tool": pooled(ring & (clean > 0)),
         "target holes (mask eroded 3 px)": pooled(target_inner),
-        **table_figures(video.depth_mm[:, rows, cols]),
+        **table_figures(
+            video.depth_mm[:, rows, cols], round(REAL_DURATION_S / np.median(np.diff(video.t_s)))
+        ),
         "table holes (all of it in range)": pooled(flat),
         "whole-image invalid": _pct(holes),
         **motion_figures(video),
