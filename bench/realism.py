@@ -15,8 +15,8 @@ table patch) are those of the real 1280x720 recording, scaled with the image wid
   tool's visible outline (pixels where something was hit), over all frames;
 - the table: a 100 px square of the table top seen in every frame, nearest 0.54 m: plane-fit residual, the
   correlation of horizontally and vertically neighbouring residuals, per-pixel temporal std, the patch mean's
-  std and range (medians over stretches as long as the real recording, 7.2 s), holes; holes on all the table in range and view, 8 px or more from anything
-  standing on it; and the whole image's invalid share;
+  std and range (medians over stretches as long as the real recording, 7.2 s), holes; holes on all the table
+  in range and view, 8 px or more from anything standing on it; and the whole image's invalid share;
 - motion from /gt/tool_pose, hand cover at the grasp keyframe (/gt/function_plan t_g), camera from /gt/scene;
 - the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist: the share of the
   frames with the right hand fully in view in which MediaPipe finds it (the real 52 of 54 is of all frames).
