@@ -47,8 +47,8 @@ class Part:
 
     ``size``: box (hx, hy, hz) half extents; cylinder/capsule (radius, half_length); sphere (radius,);
     tube (outer_radius, wall, half_height, has_bottom 0/1); ring (outer_radius, wall, half_height);
-    ``material`` a name in :data:`mftool.sim.materials.MATERIALS`; mesh () with ``vertices`` (V, 3) and ``faces`` (F, 3) in the part frame. Cylinders, capsules, tubes and
-    rings run along the part's +z. ``window`` (centre_deg, half_width_deg, z_lo, z_hi) cuts a hole through a
+    mesh () with ``vertices`` (V, 3) and ``faces`` (F, 3) in the part frame. Cylinders, capsules, tubes and
+    rings run along the part's +z. ``material`` is a name in :data:`mftool.sim.materials.MATERIALS`. ``window`` (centre_deg, half_width_deg, z_lo, z_hi) cuts a hole through a
     tube's or ring's wall (a spout's inlet).
     """
 
@@ -271,20 +271,6 @@ def _part_mesh(part: Part) -> shapes.Mesh:
     return shapes.mesh(part.shape, part.size, part.window)
 
 
-def surfaces(model: ObjectModel) -> tuple[materials.Surface, ...]:
-    """Each part's material drawn for the model's shape seed (colour and texture), in part order."""
-    return _surfaces(model.parts, (model.shape_seed, zlib.crc32(model.name.encode())))
-
-
-def _surfaces(parts: tuple[Part, ...] | list[Part], seed: tuple[int, ...]) -> tuple[materials.Surface, ...]:
-    return tuple(
-        materials.surface(
-            materials.MATERIALS[p.material], p.rgb, p.shape, p.size, se3.inverse(p.T_obj_from_part), seed
-        )
-        for p in parts
-    )
-
-
 def render_mesh(model: ObjectModel) -> RenderMesh:
     """One triangle mesh of all parts in the object frame, with per-face colour (the part's seeded colour),
     part index, infrared return and the parts' textured surfaces."""
@@ -295,7 +281,12 @@ def parts_mesh(parts: tuple[Part, ...] | list[Part], seed: tuple[int, ...]) -> R
     """The render mesh of ``parts`` (placed in one object frame) with their materials drawn by ``seed``
     (ints): what :func:`render_mesh` gives a model, and what render-only props are made of."""
     verts, faces, rgb, ir, owner, offset = [], [], [], [], [], 0
-    surf = _surfaces(parts, seed)
+    surf = [
+        materials.surface(
+            materials.MATERIALS[p.material], p.rgb, p.shape, p.size, se3.inverse(p.T_obj_from_part), seed
+        )
+        for p in parts
+    ]
     for i, (part, s) in enumerate(zip(parts, surf, strict=True)):
         v, f = _part_mesh(part)
         verts.append(se3.apply(part.T_obj_from_part, v))
@@ -310,7 +301,7 @@ def parts_mesh(parts: tuple[Part, ...] | list[Part], seed: tuple[int, ...]) -> R
         np.concatenate(rgb),
         np.concatenate(owner),
         np.concatenate(ir),
-        surf,
+        tuple(surf),
     )
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from mftool.geometry import se3, so3
 from mftool.sim import shapes
 from mftool.sim.assets import ObjectModel, RenderMesh
+from mftool.sim.motions import container
 
 JOINT_NAMES = (
     "wrist",
@@ -130,10 +131,9 @@ def _loop_span(tool: ObjectModel, part, c: np.ndarray, a: np.ndarray) -> float:
     """The clear length (m) of a loop handle's bar: a rod beside the tool's container (a bottomed tube),
     outside its wall, with ``c`` (3,) its axis point and ``a`` (3,) its direction in the object frame; 0 when
     the handle is not such a bar (a straight handle, or no container)."""
-    tubes = [p for p in tool.parts if p.shape == "tube" and p.size[3] > 0.5]
-    if part.shape not in ("capsule", "cylinder", "box") or not tubes:
+    body = container(tool)
+    if part.shape not in ("capsule", "cylinder", "box") or body is None:
         return 0.0
-    body = max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2])
     q = se3.apply(se3.inverse(body.T_obj_from_part), c)
     if np.hypot(q[0], q[1]) < body.size[0] or abs(se3.rotate(body.T_obj_from_part, [0, 0, 1]) @ a) < 0.7:
         return 0.0

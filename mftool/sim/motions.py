@@ -162,7 +162,9 @@ class _Script:
         key = _Key(np.asarray(R, dtype=float), np.asarray(p, dtype=float), dur_s, phase, label, rise)
         if self.pace is not None and paced:
             still = np.allclose(key.p, self.p, atol=1e-9) and np.allclose(key.R, self.R, atol=1e-9)
-            if still and not pause:  # already there (a human path joins two robot keys): no stop
+            if still and pause:
+                key = dataclasses.replace(key, dur_s=dur_s * self.pace.hold)
+            elif still:  # already there (a human path joins two robot keys): no stop
                 if label is None:
                     return
                 key = dataclasses.replace(key, dur_s=0.0)
@@ -175,10 +177,8 @@ class _Script:
     def _paced_s(self, key: _Key, min_s: float, factor: float, turn_factor: float) -> float:
         """The duration (s) of a human move to ``key``: the shortest at which p_func and the tool's centre
         stay under the pace's speed and the rotation under its rate (each limit scaled by a factor drawn in
-        HUMAN_MOVE_SPREAD), at least HUMAN_MIN_MOVE_S and ``min_s``; a pause lasts its given duration times
-        the pace's hold factor; ``factor`` multiplies both limits, ``turn_factor`` the rotation's too."""
-        if np.allclose(key.p, self.p, atol=1e-9) and np.allclose(key.R, self.R, atol=1e-9):
-            return key.dur_s * self.pace.hold
+        HUMAN_MOVE_SPREAD), at least HUMAN_MIN_MOVE_S and ``min_s``; ``factor`` multiplies both limits,
+        ``turn_factor`` the rotation's too."""
         tau = np.linspace(0.0, 1.0, 201)
         Rs, ps = (np.array(x) for x in _segment(self.R, self.p, key, tau))
         centre = ps - np.einsum("nij,j->ni", Rs, self.f)
@@ -194,7 +194,7 @@ class _Script:
         self.to(self.R, self.p, dur_s, phase, label, pause=True)
 
 
-def _container(model: ObjectModel) -> Part | None:
+def container(model: ObjectModel) -> Part | None:
     """The largest tube with a bottom: the cavity that holds particles (a mug's body, a container)."""
     tubes = [p for p in model.parts if p.shape == "tube" and p.size[3] > 0.5]
     return max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2], default=None)
@@ -203,7 +203,7 @@ def _container(model: ObjectModel) -> Part | None:
 def cavity(model: ObjectModel) -> tuple[np.ndarray, float, float, float] | None:
     """The particle-holding cavity of ``model``: (T_obj_from_part (4, 4), inner radius, z of the inner
     bottom, z of the rim) in the part frame (m), or None when it has no tube with a bottom."""
-    part = _container(model)
+    part = container(model)
     if part is None:
         return None
     r_out, wall, hh, _ = part.size
