@@ -3,8 +3,9 @@
 The demonstrator stands at a side of the table, facing across it, on the side from which their right hand's
 grip leaves the tool in view: at the left (as seen by the camera) for a mug's loop handle, as in the real
 recording (the hand hooks the loop behind the mug), at the right for a straight handle (a fist round it
-from the left would hold the handle toward the camera, the hand in front of the tool). The tool rests on the table nearest them, turned so that the right hand takes its
-handle with the forearm pointing back toward the right shoulder, and the target lies beyond it. The right
+from the left would hold the handle toward the camera, the hand in front of the tool). The tool rests on
+the table nearest them, turned so that the right hand takes its handle with the forearm pointing back
+toward the right shoulder, and the target lies beyond it. The right
 hand reaches from its rest at the table's edge, closes on the handle at t_g (a hook through a mug's loop, a
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
@@ -153,9 +154,9 @@ def _layout(
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray]:
     """T_table_from_tool0 and T_table_from_target (4, 4): the target near the middle of the table, the tool
-    on the demonstrator's ``side`` of it (-1: -x, +1: +x), turned so that the right hand holding it at ``grip`` points its
-    forearm back to the right ``shoulder`` (3,), give or take 10 degrees, and as near the target as leaves
-    a 2-4 cm gap between the tool and the target's footprint."""
+    on the demonstrator's ``side`` of it (-1: -x, +1: +x), turned so that the right hand holding it at
+    ``grip`` points its forearm back to the right ``shoulder`` (3,), give or take 10 degrees, and as near the
+    target as leaves a 2-4 cm gap between the tool and the target's footprint."""
     target_v = se3.apply(target.T_rest, assets.render_mesh(target).vertices)
     target_half = float(np.max(np.linalg.norm(target_v[:, :2], axis=1)))
     p_target = np.array([-side * rng.uniform(0.02, 0.08), rng.uniform(0.03, 0.09)])
@@ -165,8 +166,8 @@ def _layout(
     noise = np.deg2rad(rng.normal(0.0, 10.0))
     tool_v = se3.apply(tool.T_rest, assets.render_mesh(tool).vertices)[:, :2]
     p_tool = p_target + away * clear
+    at_rest = _rolled(grip, _palm_up_roll(tool.T_rest[:3, :3], grip))
     for _ in range(2):  # the yaw faces the shoulder from where the tool ends up
-        at_rest = _rolled(grip, _palm_up_roll(tool.T_rest[:3, :3], grip))
         yaw = _yaw_toward(p_tool, shoulder) - _forearm_yaw(tool.T_rest[:3, :3], at_rest) + noise
         v = tool_v @ so3.exp(np.array([0.0, 0.0, yaw]))[:2, :2].T
         # The nearest distance along ``away`` at which every vertex clears the target's footprint.
@@ -268,7 +269,8 @@ class _Hand:
 class DemoPlan:
     """What a demo shows, before rendering: the tool and target, the tool's pose per frame ``T_tool``
     (N, 4, 4) and the target's ``T_target`` (4, 4) in the table frame, the keyframes (t_0, t_g, t_f and
-    t_end = the release), the hands, and the demonstrator's body pose ``T_body`` (4, 4)."""
+    t_end = the release), the hands, the demonstrator's body pose ``T_body`` (4, 4) and the camera
+    ``T_world_from_cam`` (4, 4) the hands were turned toward."""
 
     tool: assets.ObjectModel
     target: assets.ObjectModel
@@ -277,6 +279,7 @@ class DemoPlan:
     keyframes: dict[str, int]
     hands: tuple[_Hand, ...]
     T_body: np.ndarray
+    T_world_from_cam: np.ndarray
 
 
 def plan_demo(config: DemoConfig) -> DemoPlan:
@@ -316,12 +319,13 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     n_extra = max(1, round((RELEASE_S + WITHDRAW_S) * config.fps) - (len(motion.t_s) - 1 - t_release))
     T_tool = np.concatenate([motion.T_world_from_tool, np.repeat(motion.T_world_from_tool[-1:], n_extra, 0)])
     n = len(T_tool)
+    T_world_from_cam = camera.demo_camera(config.camera_preset())
     timing = dict(
         reach=(motion.phase.index("approach"), motion.phase.index("grasp")),
         hold=(kf["t_g"], t_release),
         n_frames=n,
         fps=config.fps,
-        eye=camera.demo_camera(config.camera_preset())[:3, 3],
+        eye=T_world_from_cam[:3, 3],
     )
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
@@ -340,7 +344,7 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
         hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, skin))
     keyframes = {"t_0": 0, "t_g": kf["t_g"], "t_f": kf["t_f"], "t_end": t_release}
-    return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body)
+    return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body, T_world_from_cam)
 
 
 @dataclass(frozen=True)
@@ -457,8 +461,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
         np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(5)
     )
 
-    K = config.intrinsics()
-    T_world_from_cam = camera.demo_camera(config.camera_preset())
+    K, T_world_from_cam = config.intrinsics(), plan.T_world_from_cam
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
     torso = hand.torso_mesh(plan.T_body)

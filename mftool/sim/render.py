@@ -278,11 +278,10 @@ def _table_albedo(table: Table, xy: np.ndarray) -> np.ndarray:
     """(N, 3) float32 albedo of the table top at points ``xy`` (N, 2) of the plane z = 0: planked wood, or a
     cloth's weave (a 1 mm thread pattern, soft creases) under its pattern."""
     rgb, rgb2 = np.array(table.rgb, np.float32), np.array(table.rgb2, np.float32)
+    ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
     if table.surface == "wood":
-        ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
         return rgb * _wood_texture()[ij[:, 1], ij[:, 0], None]
     # Cloth: soft creases and a fine weave noise (the threads themselves are below a pixel).
-    ij = np.floor(xy * (_TEXTURE_PX / _TEXTURE_M)).astype(np.int64) % _TEXTURE_PX
     gain = _cloth_texture()[ij[:, 1], ij[:, 0], None]
     phase = np.floor(xy / np.float32(table.period_m)).astype(np.int64) % 2
     if table.surface == "plain":
