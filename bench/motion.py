@@ -17,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.sim import assets, camera, hand
 from mftool.sim.demo import DemoConfig, plan_demo
 from mftool.sim.render import Table, render
@@ -48,7 +48,7 @@ def figures(function: str, seed: int, T_world_from_cam: np.ndarray, size=(640, 3
     # As the real figure was measured: the tool centre's image motion (px/frame) turned into m/s at its depth.
     K_real = camera.intrinsics(1280, 720)
     centre_cam = se3.apply(se3.inverse(T_world_from_cam), T[:, :3, 3])
-    px = np.linalg.norm(np.diff(camera.project(K_real, centre_cam), axis=0), axis=1)
+    px = np.linalg.norm(np.diff(pinhole.project(K_real, centre_cam), axis=0), axis=1)
     image_speed = px * centre_cam[1:, 2] / K_real[0, 0] * FPS
     upto = plan.keyframes["t_f"] + 1
     cos = np.clip(T[:, :3, 2] @ T[0, :3, 2], -1.0, 1.0)
@@ -63,7 +63,7 @@ def figures(function: str, seed: int, T_world_from_cam: np.ndarray, size=(640, 3
     in_view = [
         np.mean([(0 <= u < size[0]) and (0 <= v < size[1]) for u, v in uv])
         for uv in (
-            camera.project(K, se3.apply(se3.inverse(T_world_from_cam), h.pose(i).joints))
+            pinhole.project(K, se3.apply(se3.inverse(T_world_from_cam), h.pose(i).joints))
             for h in plan.hands[:1]
             for i in range(len(T))
         )

@@ -40,10 +40,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
-from mftool.sim import assets, camera, noise
+from mftool.sim import assets, noise
 from mftool.sim.render import render
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -208,7 +208,7 @@ def _lift(K: np.ndarray, depth_mm: np.ndarray, uv: np.ndarray) -> np.ndarray:
     h, w = depth_mm.shape
     iu = np.clip(np.round(uv[:, 0]).astype(int), 0, w - 1)
     iv = np.clip(np.round(uv[:, 1]).astype(int), 0, h - 1)
-    return camera.backproject(K, uv, depth_mm[iv, iu] / 1000.0)
+    return pinhole.backproject(K, uv, depth_mm[iv, iu] / 1000.0)
 
 
 def track(video: Video, visible: np.ndarray) -> tuple[int, np.ndarray]:

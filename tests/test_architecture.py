@@ -13,6 +13,7 @@ FLOORS = {
     "log": 1,
     "geometry": 1,
     "errors": 1,
+    "functions": 1,
     "testing": 1,
     "backends": 1,
     "ingest": 2,

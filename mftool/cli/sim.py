@@ -7,6 +7,7 @@ import dataclasses
 import textwrap
 
 from mftool.cli._common import add_json_flag, emit_json, help_formatter
+from mftool.functions import FUNCTIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -68,11 +69,9 @@ def _run_tools(args: argparse.Namespace) -> int:
 
 # --- demo, scene, samples, sheet (rendering) ----------------------------------------------------------------
 
-_FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
-
 
 def _add_object_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--function", required=True, choices=_FUNCTIONS, help="the function the tool performs")
+    p.add_argument("--function", required=True, choices=FUNCTIONS, help="the function the tool performs")
     p.add_argument("--tool", required=True, help="tool name (see `mftool sim tools`) or a tool spec .yaml")
     p.add_argument("--target", help="target name or a target spec .yaml (default: the tool's default target)")
     p.add_argument(
@@ -263,7 +262,7 @@ def register_samples(sub: argparse._SubParsersAction) -> None:
         formatter_class=help_formatter,
     )
     p.add_argument("-o", "--output", required=True, help="output folder (must exist)")
-    p.add_argument("--function", action="append", choices=_FUNCTIONS, help="only this function (repeatable)")
+    p.add_argument("--function", action="append", choices=FUNCTIONS, help="only this function (repeatable)")
     p.set_defaults(func=_run_samples)
 
 
@@ -272,7 +271,7 @@ def _run_samples(args: argparse.Namespace) -> int:
 
     from mftool.sim import samples
 
-    functions = tuple(args.function) if args.function else samples.FUNCTIONS
+    functions = tuple(args.function) if args.function else FUNCTIONS
     for path in samples.write_samples(args.output, functions=functions, progress=sys.stderr.isatty()):
         print(f"wrote {path}")
     return 0

@@ -18,6 +18,7 @@ from google.protobuf.message import Message as ProtoMessage
 
 from mftool.errors import LogError
 from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
+from mftool.log._generated.extract_pb2 import BackendAnswer, FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
 from mftool.log._generated.function_plan_pb2 import FunctionPlan
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
@@ -104,6 +105,38 @@ CHANNELS: tuple[Channel, ...] = (
     _C("/extract/keypoints", (FunctionalKeypoints,), TARGET, "m", "extract", "K_H^t per frame"),
     _C("/extract/function_frames", (FunctionFrame,), TARGET, "m", "extract", "Pi_H^t per frame"),
     _C("/extract/points", (PointCloud,), TARGET, "m", "extract", "tool and target point clouds at frame 0"),
+    _C(
+        "/extract/track",
+        (ToolTrackState,),
+        "",
+        "m",
+        "extract",
+        "per frame: the tool tracker's status (tracked or bridged), inliers and fit residual",
+    ),
+    _C(
+        "/extract/tool_masks",
+        (ObjectMask,),
+        CAMERA,
+        "0/1 per pixel",
+        "extract",
+        "per frame: the tool's segmentation through the video",
+    ),
+    _C(
+        "/extract/evidence",
+        (FunctionEvidence,),
+        "",
+        "m, m/s, degrees",
+        "extract",
+        "per frame: hand-tool distance, tool speed, tool-target distance and tilt the keyframes come from",
+    ),
+    _C(
+        "/extract/backend_answers",
+        (BackendAnswer,),
+        "",
+        "-",
+        "extract",
+        "answers of configured learned backends (VLM, hand model), recorded for deterministic replay",
+    ),
     _C("/transfer/keypoints", (FunctionalKeypoints,), TARGET, "m", "transfer", "K_R^0 on the test tool"),
     _C("/align/function_keyframe", (FunctionKeyframe,), TARGET, "m", "align", "Pi_func and Pi_init"),
     _C("/align/candidates", (AlignmentCandidate,), TARGET, "m", "align", "candidates tried, with verdicts"),

@@ -28,12 +28,12 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from mftool.errors import ConfigError, InputError
+from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
 from mftool.sim import materials, shapes
 from mftool.sim.expressions import draw_params, evaluate, vector
 
 SPEC_DIR = Path(__file__).parent / "specs"
-FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 LEVELS = ("demo", "instance", "category", "target")
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
 SNAP_TOLERANCE_M = 0.005

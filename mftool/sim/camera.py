@@ -204,19 +204,3 @@ def demo_camera(preset: CameraPreset | None = None) -> np.ndarray:
 def scene_camera(preset: CameraPreset | None = None) -> np.ndarray:
     """T_base_from_cam (4, 4) of the fixed robot-scene camera (``preset``: the one that stands back)."""
     return _stood_back(SCENE_EYE_M, SCENE_LOOK_AT_M, preset)
-
-
-def project(K: np.ndarray, p_cam: np.ndarray) -> np.ndarray:
-    """Pixel coordinates (..., 2) [u, v] of camera-frame points ``p_cam`` (..., 3) with z > 0."""
-    p = np.asarray(p_cam, dtype=float)
-    uvw = p @ np.asarray(K, dtype=float).T
-    return uvw[..., :2] / uvw[..., 2:3]
-
-
-def backproject(K: np.ndarray, uv: np.ndarray, z_m: np.ndarray) -> np.ndarray:
-    """Camera-frame points (..., 3) from pixel coordinates ``uv`` (..., 2) and depths ``z_m`` (...)."""
-    uv, z = np.asarray(uv, dtype=float), np.asarray(z_m, dtype=float)
-    K = np.asarray(K, dtype=float)
-    x = (uv[..., 0] - K[0, 2]) / K[0, 0] * z
-    y = (uv[..., 1] - K[1, 2]) / K[1, 1] * z
-    return np.stack([x, y, z], axis=-1)

@@ -15,10 +15,9 @@ import cv2
 import numpy as np
 
 from mftool.errors import InputError
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
-from mftool.sim import camera
 
 _BONES = [(0, 1), (1, 2), (2, 3), (3, 4)] + [
     (a, b)
@@ -107,7 +106,7 @@ def write_sheet(log: str | os.PathLike[str], out: str | os.PathLike[str], *, col
         if index in gt_kp:
             kp = gt_kp[index]
             pts = np.stack([convert.from_vec3(getattr(kp, k)) for k in ("p_func", "p_grasp", "p_center")])
-            uv = camera.project(K, se3.apply(T_cam_from_frame, pts))
+            uv = pinhole.project(K, se3.apply(T_cam_from_frame, pts))
             for p, c in zip(uv, _KP_COLOURS, strict=True):
                 _dot(rgb, p, c)
         text = f"{index}" + (f" {label}" if label else "")

@@ -26,7 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mftool.errors import InputError
-from mftool.geometry import se3, so3
+from mftool.geometry import pinhole, se3, so3
 from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
@@ -430,12 +430,12 @@ def _hand_message(
     """An estimator-like detection of one hand, or None when its wrist is outside the image."""
     joints = se3.apply(T_cam_from_world, joints_world)
     h, w = depth_m.shape
-    uv_true = camera.project(K, joints)
+    uv_true = pinhole.project(K, joints)
     u0, v0 = uv_true[0]
     if joints[0, 2] <= 0 or not (0 <= u0 < w and 0 <= v0 < h):
         return None
     noisy = joints + rng.normal(0, KEYPOINT_OFFSET_STD_M, 3) + rng.normal(0, KEYPOINT_JITTER_STD_M, (21, 3))
-    uv = camera.project(K, noisy)
+    uv = pinhole.project(K, noisy)
     ui = np.clip(np.round(uv_true).astype(int), [0, 0], [w - 1, h - 1])
     seen = depth_m[ui[:, 1], ui[:, 0]]
     visible = (seen == 0) | (joints[:, 2] <= seen + 0.015)

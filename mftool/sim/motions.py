@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mftool.errors import ConfigError
+from mftool.functions import FUNCTIONS
 from mftool.geometry import se3, so3
 from mftool.sim.assets import ObjectModel, Part, RenderMesh, render_mesh
 
-FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
 UP = np.array([0.0, 0.0, 1.0])
 

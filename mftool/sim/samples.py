@@ -13,11 +13,11 @@ import os
 from pathlib import Path
 
 from mftool.errors import InputError
+from mftool.functions import FUNCTIONS
 from mftool.sim import assets
 from mftool.sim.demo import DemoConfig, write_demo
 from mftool.sim.scene import SceneConfig, write_scene
 
-FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 SAMPLE_SIZE = (320, 180)
 SAMPLE_FPS = 5.0
 SAMPLE_JPEG_QUALITY = 75

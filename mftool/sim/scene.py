@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from mftool.errors import ConfigError
-from mftool.geometry import se3, so3
+from mftool.geometry import pinhole, se3, so3
 from mftool.log import convert
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, backdrop, camera, noise, recording
@@ -47,7 +47,7 @@ def _in_view(points: np.ndarray, K: np.ndarray, T_cam_from_base: np.ndarray, wid
     p = se3.apply(T_cam_from_base, points)
     if np.any(p[:, 2] <= 0.05):
         return False
-    uv = camera.project(K, p)
+    uv = pinhole.project(K, p)
     return bool(
         np.all(uv >= MARGIN_PX)
         and np.all(uv[:, 0] < width - MARGIN_PX)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.sim import assets, backdrop, camera, scene
 from mftool.sim.render import Table, render
 from mftool.sim.scene import SceneConfig, write_scene
@@ -69,6 +69,6 @@ def test_clutter_never_enters_the_masks(tmp_path, monkeypatch):
     # /masks cut instance 0 (and 1): every pixel of instance 0 lies on the mug, none on a prop.
     v, u = np.nonzero(frame.instance == 0)
     assert len(u) > 50
-    p_cam = camera.backproject(seen["K"], np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
+    p_cam = pinhole.backproject(seen["K"], np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
     p_tool = se3.apply(se3.inverse(meshes[0][1]) @ camera.scene_camera(), p_cam)
     assert np.percentile(assets.surface_distance(assets.build("mug"), p_tool), 99) < 0.005

@@ -9,7 +9,7 @@ import pytest
 
 from mftool.cli.main import main
 from mftool.errors import InputError
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.sim import camera, demo, noise, recording, scene
@@ -102,7 +102,7 @@ def test_demo_camera_sees_the_table_origin_and_15_cm_above_it_in_the_depth_footp
     if preset is None:
         assert 0.55 <= np.linalg.norm(p[0]) <= 0.65  # an object's middle on the table, as in the real one
     inside = noise.in_depth_fov(K, shape, d.fov_deg, d.fov_tilt_deg)
-    for u, v in np.round(camera.project(K, p)).astype(int):
+    for u, v in np.round(pinhole.project(K, p)).astype(int):
         assert 0.15 * shape[0] < v < 0.85 * shape[0] and inside[v, u]
 
 
@@ -112,7 +112,7 @@ def test_scene_camera_sees_the_whole_workspace_farther_than_the_demo_camera(pres
     K, (w, h) = config.intrinsics(), (config.width, config.height)
     corners = np.array([[x, y, 0.0] for x in scene.WORKSPACE_X_M for y in scene.WORKSPACE_Y_M])
     p = se3.apply(se3.inverse(camera.scene_camera(config.camera_preset())), corners)
-    uv = camera.project(K, p)
+    uv = pinhole.project(K, p)
     assert np.all(uv > 0.1 * w) and np.all(uv[:, 0] < 0.9 * w) and np.all(uv[:, 1] < 0.9 * h)
     d_demo = np.linalg.norm(se3.apply(se3.inverse(camera.demo_camera(config.camera_preset())), [0, 0, 0]))
     assert np.linalg.norm(p, axis=1).min() > d_demo - 0.1 and np.linalg.norm(p, axis=1).max() < d_demo + 0.5

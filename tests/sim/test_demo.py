@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mftool.cli.main import build_parser, main
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.sim import assets, camera
@@ -101,9 +101,9 @@ def test_back_projected_function_point_is_within_3_mm(tmp_path):
         kp = r.read("/gt/keypoints")[0].proto
     # p_func (on the mug's lip, facing the camera) seen through the depth of the pixels around it.
     p = convert.from_vec3(kp.p_func)
-    u, v = np.round(camera.project(K, p)).astype(int)
+    u, v = np.round(pinhole.project(K, p)).astype(int)
     window = [(uu, vv) for uu in range(u - 1, u + 2) for vv in range(v - 1, v + 2) if depth[vv, uu] > 0]
-    pts = camera.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
+    pts = pinhole.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
     assert np.linalg.norm(pts - p, axis=1).min() < 0.003
 
 
@@ -138,7 +138,7 @@ def test_hand_keypoints_are_noisy_joints_near_the_grasp(demo_log):
     hk = hands[plan.t_g]
     joints = np.array([convert.from_vec3(j) for j in hk.joints])
     assert joints.shape == (21, 3) and hk.handedness == "right" and len(hk.pixels) == 42
-    assert np.allclose(camera.project(K, joints), np.array(hk.pixels).reshape(21, 2), atol=1e-3)
+    assert np.allclose(pinhole.project(K, joints), np.array(hk.pixels).reshape(21, 2), atol=1e-3)
     p_grasp = convert.from_vec3(kps[plan.t_g].p_grasp)
     assert np.linalg.norm(joints[[8, 12, 16]] - p_grasp, axis=1).min() < 0.06
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.sim import assets, camera, shapes
 from mftool.sim.render import Table, corner_normals, render
 
@@ -42,7 +42,7 @@ def test_every_mug_pixel_back_projects_onto_the_mug_surface():
     mug, T_table_from_mug, K, frame = _mug_frame()
     v, u = np.nonzero(frame.instance == 0)
     assert len(u) > 200
-    p_cam = camera.backproject(K, np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
+    p_cam = pinhole.backproject(K, np.stack([u, v], 1).astype(float), frame.depth_m[v, u])
     T_mug_from_cam = se3.inverse(T_table_from_mug) @ T_TABLE_FROM_CAM
     dist = assets.surface_distance(mug, se3.apply(T_mug_from_cam, p_cam))
     assert np.percentile(dist, 99) < 0.002

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mftool.cli.main import main
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.sim import assets, camera, noise, scene
@@ -51,7 +51,7 @@ def test_placement_rests_apart_in_workspace_and_view(seed):
         centre = T_place[:2, :2] @ offset + T_place[:2, 3]
         assert scene.WORKSPACE_X_M[0] <= centre[0] <= scene.WORKSPACE_X_M[1]
         assert scene.WORKSPACE_Y_M[0] <= centre[1] <= scene.WORKSPACE_Y_M[1]
-        uv = camera.project(K, se3.apply(se3.inverse(T_cam), v))
+        uv = pinhole.project(K, se3.apply(se3.inverse(T_cam), v))
         assert uv.min() >= 0 and uv[:, 0].max() < 320 and uv[:, 1].max() < 180
         feet.append((centre, np.linalg.norm(v[:, :2] - centre, axis=1).max()))
     assert np.linalg.norm(feet[0][0] - feet[1][0]) > feet[0][1] + feet[1][1]
@@ -65,9 +65,9 @@ def test_back_projected_function_point_is_within_3_mm(scene_log):
         T_base_from_cam = convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
     assert kp.frame_id == "base"
     p = se3.apply(se3.inverse(T_base_from_cam), convert.from_vec3(kp.p_func))
-    u, v = np.round(camera.project(K, p)).astype(int)
+    u, v = np.round(pinhole.project(K, p)).astype(int)
     window = [(uu, vv) for uu in range(u - 1, u + 2) for vv in range(v - 1, v + 2) if depth[vv, uu] > 0]
-    pts = camera.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
+    pts = pinhole.backproject(K, np.array(window, float), np.array([depth[vv, uu] for uu, vv in window]))
     assert np.linalg.norm(pts - p, axis=1).min() < 0.003
 
 
@@ -106,7 +106,7 @@ def test_every_tool_and_its_target_are_placed_in_view_and_in_the_depth_footprint
         poses = scene.place(tool, target, np.random.default_rng(seed), K, T_cam, w, h)
         for model, T in zip((tool, target), poses, strict=True):
             v = se3.apply(se3.inverse(T_cam) @ T, assets.render_mesh(model).vertices)
-            u, v = np.round(camera.project(K, v)).astype(int).T
+            u, v = np.round(pinhole.project(K, v)).astype(int).T
             assert in_footprint[v, u].all() and np.ptp(u) >= 10, (model.name, seed)
 
 

@@ -27,7 +27,7 @@ from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__
 from mftool.log._generated import common_pb2 as mftool_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1bmftool/function_frame.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xce\x01\n\rFunctionFrame\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x13\n\x0b\x66rame_index\x18\x03 \x01(\r\x12\x1c\n\x06origin\x18\x04 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01v\x18\x05 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01u\x18\x06 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01n\x18\x07 \x01(\x0b\x32\x0c.mftool.Vec3b\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1bmftool/function_frame.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xe5\x01\n\rFunctionFrame\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x13\n\x0b\x66rame_index\x18\x03 \x01(\r\x12\x1c\n\x06origin\x18\x04 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01v\x18\x05 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01u\x18\x06 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x01n\x18\x07 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x15\n\rnormal_source\x18\x08 \x01(\tb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -35,5 +35,5 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'mftool.function_frame_pb2',
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_FUNCTIONFRAME']._serialized_start=94
-  _globals['_FUNCTIONFRAME']._serialized_end=300
+  _globals['_FUNCTIONFRAME']._serialized_end=323
 # @@protoc_insertion_point(module_scope)

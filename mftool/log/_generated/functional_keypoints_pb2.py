@@ -27,7 +27,7 @@ from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__
 from mftool.log._generated import common_pb2 as mftool_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n!mftool/functional_keypoints.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xc8\x01\n\x13\x46unctionalKeypoints\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x13\n\x0b\x66rame_index\x18\x03 \x01(\r\x12\x1c\n\x06p_func\x18\x04 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x1d\n\x07p_grasp\x18\x05 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x1e\n\x08p_center\x18\x06 \x01(\x0b\x32\x0c.mftool.Vec3b\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n!mftool/functional_keypoints.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xd8\x02\n\x13\x46unctionalKeypoints\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x13\n\x0b\x66rame_index\x18\x03 \x01(\r\x12\x1c\n\x06p_func\x18\x04 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x1d\n\x07p_grasp\x18\x05 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x1e\n\x08p_center\x18\x06 \x01(\x0b\x32\x0c.mftool.Vec3\x12\x17\n\x0f\x63onfidence_func\x18\x07 \x01(\x02\x12\x18\n\x10\x63onfidence_grasp\x18\x08 \x01(\x02\x12\x19\n\x11\x63onfidence_center\x18\t \x01(\x02\x12\x13\n\x0bsource_func\x18\n \x01(\t\x12\x14\n\x0csource_grasp\x18\x0b \x01(\t\x12\x15\n\rsource_center\x18\x0c \x01(\tb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -35,5 +35,5 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'mftool.functional_keypoints
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_FUNCTIONALKEYPOINTS']._serialized_start=100
-  _globals['_FUNCTIONALKEYPOINTS']._serialized_end=300
+  _globals['_FUNCTIONALKEYPOINTS']._serialized_end=444
 # @@protoc_insertion_point(module_scope)
