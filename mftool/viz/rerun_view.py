@@ -25,10 +25,15 @@ world/target                                   /extract/target_frame: Transform3
 <root>/align/candidates/<index>                /align/candidates: Arrows3D v, u, n, green valid, red rejected
 <root>/<topic>                                 PoseInFrame, /plan/grasp: Transform3D + TransformAxes3D
 <root>/<topic>[/keyframes]                     SE3Trajectory: LineStrips3D of positions; Arrows3D at keyframes
+world/camera/image/extract/tool_mask           /extract/tool_masks: SegmentationImage, the tool through the video
+world/target/extract/points                    /extract/points: Points3D, tool orange, target blue (frame 0)
+plots/evidence/<curve>                         /extract/evidence: Scalars, hand-tool and tool-target cm, speed, tilt
+plots/track/<value>                            /extract/track: Scalars inlier ratio, rmse mm, fitness
+extract/function_plan, extract/track           FunctionPlan keyframes (also gt/...), bridged frames: TextLog
 task, sim/success                              /task, /sim/success: TextDocument (Markdown)
 =============================================  ================================================================
 
-Topics of other kinds (function plans, point clouds, the simulator's scene) are counted as skipped.
+Topics of other kinds (the simulator's scene, backend answers) are counted as skipped.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ import rerun as rr
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from tqdm import tqdm
@@ -53,7 +59,9 @@ from tqdm import tqdm
 from mftool.errors import ConfigError, InputError
 from mftool.log import convert
 from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
+from mftool.log._generated.extract_pb2 import FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
+from mftool.log._generated.function_plan_pb2 import FunctionPlan
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
@@ -62,7 +70,7 @@ from mftool.log._generated.success_pb2 import SuccessReport
 from mftool.log._generated.task_pb2 import Task
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.reader import LogReader, Message, file_sha256
-from mftool.viz import camera, scene
+from mftool.viz import camera, extract, scene
 from mftool.viz.frames import Scene
 
 APPLICATION_ID = "mftool"
@@ -83,6 +91,11 @@ DRAWERS: dict[tuple[str | None, str], Drawer] = {
     ("/camera/color", _name(RawImage)): camera.color_raw,
     ("/camera/depth", _name(RawImage)): camera.depth,
     ("/extract/target_frame", _name(FrameTransform)): scene.target_frame,
+    ("/extract/tool_masks", _name(ObjectMask)): extract.tool_mask,
+    ("/extract/points", _name(PointCloud)): extract.points,
+    (None, _name(FunctionEvidence)): extract.evidence,
+    (None, _name(ToolTrackState)): extract.track,
+    (None, _name(FunctionPlan)): extract.function_plan,
     (None, _name(ObjectMask)): camera.mask,
     (None, _name(HandKeypoints)): camera.hand,
     (None, _name(FunctionalKeypoints)): scene.keypoints,
@@ -98,7 +111,18 @@ DRAWERS: dict[tuple[str | None, str], Drawer] = {
 
 #: Drawers whose content is 2-D or text only: a log with nothing else gets no 3-D world axes.
 FLAT_DRAWERS = frozenset(
-    {camera.color_compressed, camera.color_raw, camera.depth, camera.mask, scene.success, scene.task}
+    {
+        camera.color_compressed,
+        camera.color_raw,
+        camera.depth,
+        camera.mask,
+        extract.tool_mask,
+        extract.evidence,
+        extract.track,
+        extract.function_plan,
+        scene.success,
+        scene.task,
+    }
 )
 
 
@@ -268,6 +292,6 @@ def _static_content(draw: Drawer, world_xyz: rr.ViewCoordinates) -> list[tuple[s
     content: list[tuple[str, rr.AsComponents]] = []
     if draw not in FLAT_DRAWERS:
         content.append(("world", world_xyz))
-    if draw is camera.mask:
+    if draw in (camera.mask, extract.tool_mask):
         content.append((camera.MASKS, camera.MASK_ANNOTATIONS))
     return content

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from rerun.chunk import RrdReader
 
@@ -18,6 +20,7 @@ from mftool.errors import ConfigError, InputError, LogError
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
+from mftool.log._generated.extract_pb2 import BackendAnswer, FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
@@ -83,7 +86,18 @@ def write_full_log(path: Path) -> dict[str, int]:
         put("/camera/extrinsics", convert.frame_transform(_pose(rng), "base", "camera", 0), 0)
         put("/task", Task(text="pour water", tool="mug", target="bowl", functions=["pour"]), 0)
         put("/extract/target_frame", convert.frame_transform(_pose(rng), "camera", "target", 0), 0)
-        put("/extract/function_plan", FunctionPlan(steps=[FunctionStep(function="pour", t_f=2)]), 0)
+        put("/extract/function_plan", FunctionPlan(steps=[FunctionStep(function="pour", t_g=1, t_f=2)]), 0)
+        put("/extract/backend_answers", BackendAnswer(step="function_point", backend="vlm"), 0)
+        cloud = np.array([[0, 0, 0, 0], [0.1, 0, 0, 1]], "<f4")
+        fields = [
+            PackedElementField(name=k, offset=4 * i, type=PackedElementField.FLOAT32)
+            for i, k in enumerate("xyzr")
+        ]
+        put(
+            "/extract/points",
+            PointCloud(frame_id="target", point_stride=16, fields=fields, data=cloud.tobytes()),
+            0,
+        )
         for i in range(N):
             t = i * DT_NS
             rgb = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
@@ -105,6 +119,18 @@ def write_full_log(path: Path) -> dict[str, int]:
             hand.pixels.extend(rng.uniform(0, W, 42).tolist())
             put("/hand/keypoints", hand, t)
             put("/extract/keypoints", _keypoints(i, "target"), t)
+            hand_tool = float("nan") if i == 0 else 0.01 * i
+            put(
+                "/extract/evidence",
+                FunctionEvidence(frame_index=i, hand_tool_m=hand_tool, tilt_deg=5.0 * i),
+                t,
+            )
+            status = "bridged" if i == 1 else "tracked"
+            put("/extract/track", ToolTrackState(frame_index=i, status=status, rmse_m=0.002, fitness=0.9), t)
+            tool = ObjectMask(
+                frame_id="camera", frame_index=i, role="tool", width=W, height=H, mask=bytes(W * H)
+            )
+            put("/extract/tool_masks", tool, t)
             put("/extract/function_frames", _function_frame(i), t)
             put("/extract/tool_pose", PoseInFrame(frame_id="target", pose=convert.fox_pose(_pose(rng))), t)
             put("/gt/keypoints", _keypoints(i, "camera"), t)
@@ -177,6 +203,17 @@ EXPECTED: dict[str, tuple[str | None, set[str]]] = {
     "/world/plan/ee_trajectory/keyframes": ("/plan/ee_trajectory", {"Arrows3D:vectors"}),
     "/world/plan/grasp": ("/plan/grasp", {"Transform3D:translation", "TransformAxes3D:axis_length"}),
     "/task": ("/task", {"TextDocument:text"}),
+    "/world/camera/image/extract/tool_mask": ("/extract/tool_masks", {"SegmentationImage:buffer"}),
+    "/world/target/extract/points": ("/extract/points", {"Points3D:positions", "Points3D:colors"}),
+    "/plots/evidence/tool_speed_cm_s": ("/extract/evidence", {"Scalars:scalars"}),
+    "/plots/evidence/tool_target_cm": ("/extract/evidence", {"Scalars:scalars"}),
+    "/plots/evidence/tilt_deg": ("/extract/evidence", {"Scalars:scalars"}),
+    "/plots/evidence/hand_tool_cm": (None, {"Scalars:scalars"}),
+    "/plots/track/inlier_ratio": ("/extract/track", {"Scalars:scalars"}),
+    "/plots/track/rmse_mm": ("/extract/track", {"Scalars:scalars"}),
+    "/plots/track/fitness": ("/extract/track", {"Scalars:scalars"}),
+    "/extract/track": (None, {"TextLog:text", "TextLog:level"}),
+    "/extract/function_plan": (None, {"TextLog:text"}),
     "/sim/success": ("/sim/success", {"TextDocument:text", "TextDocument:media_type"}),
 }
 
@@ -193,8 +230,8 @@ def full_rrd(full_log: tuple[Path, dict[str, int]]) -> tuple[Path, dict[str, int
     out = log.with_name("full_lib.rrd")
     result = view_log(log, ViewConfig(out_path=out, show_progress=False))
     assert result.rrd_path == out
-    assert result.skipped == {"/extract/function_plan": 1}
-    assert result.drawn == {t: n for t, n in counts.items() if t != "/extract/function_plan"}
+    assert result.skipped == {"/extract/backend_answers": 1}
+    assert result.drawn == {t: n for t, n in counts.items() if t != "/extract/backend_answers"}
     return out, counts
 
 
@@ -210,8 +247,22 @@ def test_every_kind_is_drawn_on_its_entity(full_rrd: tuple[Path, dict[str, int]]
             assert {"frame", "time"} <= timelines[entity], entity
     assert rows["/world/camera/image/masks/tool"] == rows["/world/camera/image/masks/target"] == N
     assert rows["/world/target/align/candidates/0"] == rows["/world/target/align/candidates/1"] == 1
+    assert rows["/plots/evidence/hand_tool_cm"] == N - 1  # NaN (no hand) is left out
+    assert rows["/extract/track"] == 1  # one bridged frame
     # raw first frame -> Image, compressed later frames -> EncodedImage
     assert {"Image:buffer", "EncodedImage:blob"} <= columns["/world/camera/image/color"]
+
+
+def test_keyframes_are_marked_at_their_frames(full_rrd: tuple[Path, dict[str, int]]) -> None:
+    out, _ = full_rrd
+    cols = _columns(out, "/extract/function_plan")
+    texts = [t[0].split(" (")[0] for t in cols["TextLog:text"]]
+    assert sorted(zip(cols["frame"], texts, strict=True)) == [
+        (0, "pour: t_0"),
+        (0, "pour: t_end"),
+        (1, "pour: t_g"),
+        (2, "pour: t_f"),
+    ]
 
 
 def test_depth_carries_its_metric_scale(full_rrd: tuple[Path, dict[str, int]]) -> None:
@@ -308,7 +359,7 @@ def test_cli_writes_the_recording_and_reports_json(
     out = tmp_path / "cli.rrd"
     assert main(["view", str(log), "-o", str(out), "--json"]) == 0
     report = capsys.readouterr().out
-    assert '"skipped": {\n    "/extract/function_plan": 1\n  }' in report
+    assert '"skipped": {\n    "/extract/backend_answers": 1\n  }' in report
     rows, _, _ = read_rrd(out)
     assert rows["/world/camera/image/depth"] == counts["/camera/depth"]
     assert not list(tmp_path.glob(".*.tmp"))
@@ -342,8 +393,8 @@ def test_bad_inputs_raise_mftool_errors(full_log: tuple[Path, dict[str, int]], t
         ViewConfig(axis_length_m=0.0)
 
 
-def test_every_registry_channel_is_drawn_but_plans_points_and_scene() -> None:
-    not_drawn = {"/extract/function_plan", "/gt/function_plan", "/extract/points", "/gt/scene"}
+def test_every_registry_channel_is_drawn_but_backend_answers_and_scene() -> None:
+    not_drawn = {"/extract/backend_answers", "/gt/scene"}
     for channel in CHANNELS:
         drawn = {drawer_for(channel.topic, name) is not None for name in channel.schema_names}
         assert drawn == {channel.topic not in not_drawn}, channel.topic
