@@ -1,0 +1,76 @@
+"""Commands: the MimicFunc stages (extract; transfer, align and plan as they land)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterable
+from dataclasses import asdict
+from pathlib import Path
+
+from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
+
+EXTRACT_HELP = """\
+Stage 1 of MimicFunc (paper section 3.2): from one RGB-D human demo to the function plan (keyframes
+t_0 < t_g < t_f), the functional keypoints K = [p_func, p_grasp, p_center] in every frame and the function
+frames (function axis v, grasp vector u, normal n), all in the target object's frame.
+
+Reads what `mftool import folder|rosbag` and `mftool sim demo` write: /camera/color, /camera/depth,
+/camera/calibration, /task, and /masks and /hand/keypoints when present. Without /masks the tool and target
+are segmented from depth; without /hand/keypoints the hand is estimated (MediaPipe Hands, offline on the CPU)
+with a depth-and-motion fallback. Writes the /extract/* channels (`mftool channels`) and carries the camera
+channels along, so `mftool view OUT` shows the keypoints, frames, track, keyframes and evidence curves over
+the video.
+
+examples:
+  mftool extract sample_logs/pour_demo.mcap -o out/pour.extract.mcap
+  mftool extract wipe_demo.mcap --function wipe -o wipe.extract.mcap --json
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Register this module's commands."""
+    p = sub.add_parser(
+        "extract",
+        help="stage 1: function plan, functional keypoints and function frames from a human demo",
+        description=EXTRACT_HELP,
+        formatter_class=help_formatter,
+    )
+    p.add_argument("log", type=Path, metavar="DEMO.mcap", help="the demo log (imported or simulated)")
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="OUT.mcap", help="the extract log to write"
+    )
+    p.add_argument(
+        "--function",
+        metavar="WORD",
+        help="the function the demo performs, when /task does not say (pour, cut, scoop, brush, pound, or an "
+        "everyday word: wipe, sweep, hit, slice, ladle ...)",
+    )
+    p.add_argument(
+        "--hand-backend",
+        metavar="NAME",
+        default="mediapipe",
+        help="hand estimator when the log has no /hand/keypoints: a registered backend (docs/backends.md), or "
+        "none for the depth-and-motion fallback alone (default: mediapipe)",
+    )
+    add_json_flag(p)
+    p.set_defaults(func=run_extract_cmd)
+
+
+def _bar(items: Iterable, total: int) -> Iterable:
+    return progress(items, desc="extract", total=total)
+
+
+def run_extract_cmd(args: argparse.Namespace) -> int:
+    from mftool.stages.extract import ExtractConfig
+    from mftool.stages.extract_log import run_extract
+
+    config = ExtractConfig(hand_backend=args.hand_backend)
+    summary = run_extract(args.log, args.output, config, function=args.function, progress=_bar)
+    if args.json:
+        emit_json(asdict(summary))
+        return 0
+    print(f"{summary.output}: {summary.frames} frames, {summary.tracked} tracked, {summary.bridged} bridged")
+    print(f"  masks {summary.masks}; hands {summary.hands}")
+    for s in summary.steps:
+        print(f"  {s['function']}: t_0 {s['t_0']}, t_g {s['t_g']}, t_f {s['t_f']}, t_end {s['t_end']}")
+    return 0

@@ -1,0 +1,283 @@
+"""Stage 1, function-centric extraction (paper section 3.2): from one RGB-D human video to the function plan,
+the functional keypoints K_H^t = [p_func, p_grasp, p_center] and the function frames Pi_H^t, all in the target
+object's frame (appendix B).
+
+``extract`` is a function of typed inputs (a :class:`Video`, the task's functions, optional first-frame masks)
+to a typed :class:`Extraction`; :mod:`mftool.stages.extract_log` reads those inputs from a log and writes the
+result's channels. Steps, in order: segmentation (given masks, or from depth), the support plane and the target
+frame, hands and tool tracking in one pass over the video, the evidence curves and the function plan, then the
+keypoints at the keyframes, carried to every frame by the tool's motion, and the function frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from mftool import backends
+from mftool.errors import InputError
+from mftool.functions import FUNCTIONS
+from mftool.geometry import pinhole, se3
+from mftool.geometry.function_frame import FunctionFrame, function_frame
+from mftool.geometry.target_frame import principal_axes, target_frame
+from mftool.perception import hands as hand_est
+from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves, function_plan
+from mftool.perception.keypoints import (
+    Keypoint,
+    carry,
+    center_point,
+    contact_points,
+    function_point,
+    grasp_point,
+)
+from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane
+from mftool.perception.track import ToolTracker, TrackConfig, TrackStep
+
+Progress = Callable[[Iterable, int], Iterable]
+
+
+def _no_progress(items: Iterable, total: int) -> Iterable:
+    return items
+
+
+@dataclass(frozen=True)
+class Hand:
+    """One hand in one frame: ``joints`` (21, 3) camera frame, metres; ``pixels`` (21, 2); ``confidence``
+    (21,); ``handedness`` "left" | "right"; ``source`` what found it ("sim", "mediapipe", a file name)."""
+
+    joints: np.ndarray
+    pixels: np.ndarray
+    confidence: np.ndarray
+    handedness: str
+    source: str
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One video frame: ``rgb`` (H, W, 3) uint8, ``depth_m`` (H, W) float32 metres (0 = invalid), its time,
+    and the hands the recording already carries (empty when it has none)."""
+
+    index: int
+    t_ns: int
+    rgb: np.ndarray
+    depth_m: np.ndarray
+    hands: tuple[Hand, ...] = ()
+
+
+class Video(Protocol):
+    """An RGB-D video with pinhole intrinsics ``K`` (3, 3); frames are streamed, and one may be read again."""
+
+    K: np.ndarray
+
+    def __len__(self) -> int: ...
+
+    def frames(self) -> Iterator[Frame]: ...
+
+    def frame(self, index: int) -> Frame: ...
+
+    def times_s(self) -> np.ndarray:
+        """(N,) each frame's time in seconds since the first."""
+        ...
+
+    def has_hands(self) -> bool:
+        """Whether the recording carries hand keypoints (then no estimator runs)."""
+        ...
+
+
+@dataclass(frozen=True)
+class ExtractConfig:
+    """Options of ``mftool extract``.
+
+    ``hand_backend``: the hand estimator used when the log has no /hand/keypoints (a name registered in
+    :mod:`mftool.backends` under kind "hand", or "none" for the depth-and-motion fallback alone).
+    ``hand_radius_px``: half-width of the hand's silhouette around its bones, kept out of the tool's points.
+    ``contact_radius_m``: how near the tool the non-tool foreground must come to count as the hand touching it.
+    ``auto_mask_frames``: depth frames sampled to find the tool and target when the log has no /masks.
+    """
+
+    hand_backend: str = "mediapipe"
+    hand_radius_px: float = 9.0
+    contact_radius_m: float = 0.012
+    auto_mask_frames: int = 16
+    track: TrackConfig = field(default_factory=TrackConfig)
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """What extract found. Arrays of N frames; points and poses in the target frame unless said otherwise.
+
+    ``T_cam_from_target`` (4, 4); ``M`` (N, 4, 4) the tool's motion since frame 0 (p_t = M_t p_0);
+    ``track`` the tracker's per-frame state (motions in the camera frame, masks); ``p_func``, ``p_grasp``,
+    ``p_center`` (N, 3) with their :class:`Keypoint` at the keyframe they were found at; ``frames`` the
+    function frames Pi_H^t (batched, (N, 3) fields) and ``normal_source`` per frame; ``hands`` the hand used
+    per frame (None where none was found) and whether extract estimated them (they go on /hand/keypoints).
+    """
+
+    functions: tuple[str, ...]
+    T_cam_from_target: np.ndarray
+    plane: SupportPlane
+    masks0: dict[str, np.ndarray]
+    track: list[TrackStep]
+    M: np.ndarray
+    evidence: Evidence
+    plan: list[FunctionStep]
+    p_func: np.ndarray
+    p_grasp: np.ndarray
+    p_center: np.ndarray
+    keypoints: dict[str, Keypoint]
+    frames: FunctionFrame
+    normal_source: list[str]
+    tool_points0: np.ndarray
+    target_points: np.ndarray
+    hands: list[tuple[Hand, ...]]
+    hands_estimated: bool
+
+
+def _check_functions(functions: Sequence[str]) -> tuple[str, ...]:
+    if not functions:
+        raise InputError(
+            "no function given: the task names none; pass --function (one of " + ", ".join(FUNCTIONS) + ")"
+        )
+    unknown = [f for f in functions if f not in FUNCTIONS]
+    if unknown:
+        raise InputError(f"unknown function {unknown[0]!r}; known: {', '.join(FUNCTIONS)}")
+    return tuple(functions)
+
+
+def _masks(video: Video, first: Frame, masks0: dict[str, np.ndarray] | None, config: ExtractConfig) -> dict:
+    if masks0 is not None and {"tool", "target"} <= set(masks0):
+        return masks0
+    n = len(video)
+    picks = sorted(
+        {round(i * (n - 1) / max(config.auto_mask_frames - 1, 1)) for i in range(config.auto_mask_frames)}
+    )
+    depths = [first.depth_m if i == 0 else video.frame(i).depth_m for i in picks]
+    plane = fit_support_plane(video.K, first.depth_m)
+    found = auto_masks(video.K, depths, plane)
+    return {**found, **(masks0 or {})}
+
+
+def _hands_of(frame: Frame, estimator, K: np.ndarray) -> tuple[Hand, ...]:
+    if estimator is None:
+        return frame.hands
+    out = []
+    for h in estimator(frame.rgb):
+        joints, conf = hand_est.lift_hand(h, frame.depth_m, K)
+        out.append(Hand(joints, np.asarray(h.pixels, float), conf, h.handedness, "mediapipe"))
+    return tuple(out)
+
+
+def _exclude(hands: Sequence[Hand], shape: tuple[int, int], radius_px: float) -> np.ndarray | None:
+    if not hands:
+        return None
+    return np.logical_or.reduce([hand_est.hand_mask(h.pixels, shape, radius_px) for h in hands])
+
+
+def _nearest_hand(hands: Sequence[Hand], tool_points: np.ndarray) -> Hand | None:
+    """The hand whose joints come nearest the tool's points (camera frame)."""
+    best, best_d = None, np.inf
+    for h in hands:
+        d = np.min(np.linalg.norm(h.joints[:, None, :] - tool_points[None, ::8, :], axis=-1))
+        if d < best_d:
+            best, best_d = h, d
+    return best
+
+
+def extract(
+    video: Video,
+    functions: Sequence[str],
+    masks0: dict[str, np.ndarray] | None = None,
+    config: ExtractConfig | None = None,
+    *,
+    progress: Progress = _no_progress,
+) -> Extraction:
+    """Run stage 1 on ``video`` for the task's ``functions``; ``masks0`` holds frame-0 masks by role (H, W)
+    bool, or None to segment from depth."""
+    config = config or ExtractConfig()
+    functions = _check_functions(functions)
+    K, n = np.asarray(video.K, float), len(video)
+    if n < 3:
+        raise InputError(f"the video has {n} frame(s); extract needs at least 3")
+    frames = video.frames()
+    first = next(frames)
+    masks0 = _masks(video, first, masks0, config)
+    tool0, target0 = masks0["tool"].astype(bool), masks0["target"].astype(bool)
+    plane = fit_support_plane(K, first.depth_m, exclude=tool0 | target0)
+    target_cam, _ = pinhole.depth_points(K, first.depth_m, target0)
+    if len(target_cam) < 30:
+        raise InputError(
+            f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
+        )
+    T_cam_from_target = target_frame(target_cam, plane.normal)
+    T_tgt_from_cam = se3.inverse(T_cam_from_target)
+
+    estimator = None
+    if not video.has_hands() and config.hand_backend != "none":
+        estimator = backends.create("hand", config.hand_backend)
+    tracker = ToolTracker(K, first.rgb, first.depth_m, tool0, config.track)
+    hands = [_hands_of(first, estimator, K)]
+    for frame in progress(frames, n - 1):
+        hands.append(_hands_of(frame, estimator, K))
+        tracker.update(
+            frame.rgb, frame.depth_m, exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px)
+        )
+    track = tracker.finish()
+    if len(track) != n:
+        raise InputError(f"the video announced {n} frames but gave {len(track)}")
+
+    M_cam = np.stack([s.M for s in track])
+    M = T_tgt_from_cam @ M_cam @ T_cam_from_target
+    tool_points0 = se3.apply(T_tgt_from_cam, tracker.model_points)
+    target_points = se3.apply(T_tgt_from_cam, target_cam)
+    used = [_nearest_hand(h, se3.apply(M_cam[i], tracker.model_points)) for i, h in enumerate(hands)]
+    hand_joints = [None if h is None else se3.apply(T_tgt_from_cam, h.joints) for h in used]
+    evidence = evidence_curves(
+        np.asarray(video.times_s(), float), M, tool_points0, target_points, hand_joints
+    )
+    plan = function_plan(evidence, functions, reliable=np.array([s.status != "bridged" for s in track]))
+    if not plan:
+        raise InputError("no function step found: the tool never moved with the hand toward the target")
+
+    step = plan[0]
+    tool_at = lambda t: se3.apply(M[t], tool_points0)  # noqa: E731
+    contact = None
+    if hand_joints[step.t_g] is None:
+        g = video.frame(step.t_g)
+        other = ~track[step.t_g].mask & ~target0
+        fg, _ = pinhole.depth_points(K, g.depth_m, other)
+        fg = se3.apply(T_tgt_from_cam, fg)
+        fg = fg[fg[:, 2] > float(np.min(target_points[:, 2]))]  # above the support, not the table itself
+        contact = contact_points(tool_at(step.t_g), fg, config.contact_radius_m)
+    kp = {
+        "p_center": center_point(tool_points0),
+        "p_grasp": grasp_point(tool_at(step.t_g), hand_joints[step.t_g], contact),
+        "p_func": function_point(step.function, tool_at(step.t_f), target_points),
+    }
+    at = {"p_center": 0, "p_grasp": step.t_g, "p_func": step.t_f}
+    carried = {k: carry(kp[k].p, M, at[k]) for k in kp}
+    _, axes, _ = principal_axes(tool_points0)
+    side = se3.rotate(M, np.broadcast_to(axes[:, 1], (n, 3)))
+    frames_pi, sources = function_frame(carried["p_func"], carried["p_grasp"], carried["p_center"], side=side)
+    return Extraction(
+        functions=functions,
+        T_cam_from_target=T_cam_from_target,
+        plane=plane,
+        masks0=masks0,
+        track=track,
+        M=M,
+        evidence=evidence,
+        plan=plan,
+        p_func=carried["p_func"],
+        p_grasp=carried["p_grasp"],
+        p_center=carried["p_center"],
+        keypoints=kp,
+        frames=frames_pi,
+        normal_source=list(sources),
+        tool_points0=tool_points0,
+        target_points=target_points,
+        hands=hands,
+        hands_estimated=estimator is not None,
+    )

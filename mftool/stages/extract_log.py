@@ -1,0 +1,369 @@
+"""The extract stage's channel adapter: a demo log in (what `mftool import` and `mftool sim demo` write), an
+extract log out (the /extract/* channels of docs/channels.md, with the input's camera channels carried along).
+
+Reads /camera/color, /camera/depth, /camera/calibration, /task, and /masks and /hand/keypoints when present;
+never /gt/. Writes atomically: a failure leaves no output file.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+
+from mftool.errors import InputError, LogError
+from mftool.functions import FUNCTIONS, canonical_function, functions_in_text
+from mftool.log import convert
+from mftool.log._generated.extract_pb2 import FunctionEvidence, ToolTrackState
+from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
+from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
+from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
+from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
+from mftool.log._generated.object_mask_pb2 import ObjectMask
+from mftool.log.channels import CAMERA, TARGET
+from mftool.log.reader import LogReader, file_sha256
+from mftool.log.writer import LogWriter, Provenance
+from mftool.stages.extract import ExtractConfig, Extraction, Frame, Hand, Progress, _no_progress, extract
+
+#: Input topics carried into the extract log unchanged (so the next stage and `mftool view` need only it).
+CARRIED = ("/camera/calibration", "/camera/color", "/camera/depth", "/camera/extrinsics", "/task", "/masks")
+PLAN_SOURCE = "mftool extract default: hand-tool contact and tool motion"
+
+
+class LogVideo:
+    """A log's RGB-D frames as a :class:`mftool.stages.extract.Video`, streamed from the file."""
+
+    def __init__(self, reader: LogReader) -> None:
+        self.reader = reader
+        topics = reader.topics()
+        for topic, why in (
+            ("/camera/depth", "extract needs depth registered to colour"),
+            ("/camera/color", "extract needs the colour video"),
+            ("/camera/calibration", "extract needs the pinhole intrinsics"),
+        ):
+            if topic not in topics:
+                raise LogError(reader.path, f"channel missing; {why}", channel=topic)
+        self.K = convert.intrinsics(next(reader.iter_messages("/camera/calibration")).proto)
+        self._t_ns = [m.log_time_ns for m in reader.iter_raw(["/camera/depth"])]
+        n_color = reader.message_counts().get("/camera/color", 0)
+        if n_color != len(self._t_ns):
+            raise LogError(
+                reader.path,
+                f"{n_color} colour frames but {len(self._t_ns)} depth frames",
+                channel="/camera/depth",
+            )
+        self._has_hands = "/hand/keypoints" in topics
+
+    def __len__(self) -> int:
+        return len(self._t_ns)
+
+    @property
+    def times_ns(self) -> list[int]:
+        """Each frame's log time, integer nanoseconds."""
+        return list(self._t_ns)
+
+    def times_s(self) -> np.ndarray:
+        return (np.asarray(self._t_ns, dtype=np.int64) - self._t_ns[0]) / 1e9
+
+    def has_hands(self) -> bool:
+        return self._has_hands
+
+    def _iter(self, only: int | None = None) -> Iterator[Frame]:
+        topics = ["/camera/color", "/camera/depth"] + (["/hand/keypoints"] if self._has_hands else [])
+        pending: dict[str, object] = {}
+        hands: dict[int, list[Hand]] = {}
+        index = 0
+        for msg in self.reader.iter_messages(topics):
+            if msg.topic == "/hand/keypoints":
+                hands.setdefault(msg.log_time_ns, []).append(_hand(msg.proto))
+                continue
+            pending[msg.topic] = msg
+            if len(pending) < 2:
+                continue
+            color, depth = pending.pop("/camera/color"), pending.pop("/camera/depth")
+            if color.log_time_ns != depth.log_time_ns:
+                raise LogError(
+                    self.reader.path,
+                    f"frame {index}: colour at {color.log_time_ns} ns, depth at {depth.log_time_ns} ns; "
+                    "extract needs them paired",
+                    channel="/camera/depth",
+                )
+            if only is None or index == only:
+                yield self._frame(index, color, depth, hands.pop(color.log_time_ns, []))
+            hands.pop(color.log_time_ns, None)
+            index += 1
+            if only is not None and index > only:
+                return
+
+    def _frame(self, index: int, color, depth, hands: list[Hand]) -> Frame:
+        rgb, d = convert.decode_image(color.proto), convert.depth_m(depth.proto)
+        if rgb.shape[:2] != d.shape:
+            raise LogError(
+                self.reader.path,
+                f"frame {index}: colour {rgb.shape[1]}x{rgb.shape[0]} but depth {d.shape[1]}x{d.shape[0]}; "
+                "register depth to colour first",
+                channel="/camera/depth",
+            )
+        if rgb.ndim == 2:
+            rgb = np.repeat(rgb[..., None], 3, axis=2)
+        return Frame(index, color.log_time_ns, np.ascontiguousarray(rgb[..., :3]), d, tuple(hands))
+
+    def frames(self) -> Iterator[Frame]:
+        return self._iter()
+
+    def frame(self, index: int) -> Frame:
+        for f in self._iter(only=index):
+            return f
+        raise InputError(f"{self.reader.path}: no frame {index}")
+
+
+def _hand(pb: HandKeypoints) -> Hand:
+    joints = np.array([convert.from_vec3(v) for v in pb.joints], float).reshape(-1, 3)
+    pixels = np.asarray(pb.pixels, float).reshape(-1, 2)
+    conf = np.asarray(pb.confidence, float) if len(pb.confidence) else np.ones(len(joints))
+    return Hand(joints, pixels, conf, pb.handedness or "right", pb.source or "log")
+
+
+def _masks(reader: LogReader) -> dict[str, np.ndarray] | None:
+    if "/masks" not in reader.topics():
+        return None
+    out = {}
+    for m in reader.iter_messages("/masks"):
+        pb = m.proto
+        if pb.frame_index != 0 or pb.role in out:
+            continue
+        if len(pb.mask) != pb.width * pb.height:
+            raise LogError(
+                reader.path,
+                f"mask {pb.role!r}: {len(pb.mask)} bytes for {pb.width}x{pb.height}",
+                channel="/masks",
+            )
+        out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
+    return out or None
+
+
+def task_functions(reader: LogReader, override: str | None) -> list[str]:
+    """The functions to extract: ``override`` (a word such as "wipe" is accepted), else /task's functions, else
+    the words of its text. A clear error when none says."""
+    if override:
+        f = canonical_function(override)
+        if f is None:
+            raise InputError(f"--function {override!r}: not a function; known: {', '.join(FUNCTIONS)}")
+        return [f]
+    if "/task" in reader.topics():
+        task = next(reader.iter_messages("/task")).proto
+        named = [canonical_function(f) for f in task.functions]
+        if named and all(named):
+            return [f for f in named if f]
+        found = functions_in_text(task.text)
+        if found:
+            return found
+        raise InputError(
+            f"{reader.path} [/task]: {task.text!r} names no function; pass --function ({', '.join(FUNCTIONS)})"
+        )
+    raise InputError(f"{reader.path}: no /task channel; pass --function ({', '.join(FUNCTIONS)})")
+
+
+@dataclass(frozen=True)
+class ExtractSummary:
+    """What `mftool extract` prints: frames, steps, how many frames were tracked and bridged."""
+
+    output: str
+    frames: int
+    functions: list[str]
+    steps: list[dict[str, int | float | str]]
+    tracked: int
+    bridged: int
+    hands: str
+    masks: str
+
+
+def run_extract(
+    log_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    config: ExtractConfig | None = None,
+    *,
+    function: str | None = None,
+    progress: Progress = _no_progress,
+) -> ExtractSummary:
+    """Read the demo at ``log_path``, run :func:`extract`, write the extract log to ``out_path``."""
+    config = config or ExtractConfig()
+    log_path, out_path = Path(log_path), Path(out_path)
+    if log_path.resolve() == out_path.resolve():
+        raise InputError(f"{out_path}: the output would overwrite the input; give another -o")
+    with LogReader(log_path) as reader:
+        functions = task_functions(reader, function)
+        masks0 = _masks(reader)
+        video = LogVideo(reader)
+        result = extract(video, functions, masks0, config, progress=progress)
+        prov = Provenance(
+            stage="extract",
+            params={**asdict(config), "functions": list(result.functions)},
+            inputs={log_path.name: file_sha256(log_path)},
+        )
+        with LogWriter(out_path, provenance=prov) as writer:
+            topics = set(reader.topics())
+            carried = [t for t in CARRIED if t in topics]
+            if not result.hands_estimated and "/hand/keypoints" in topics:
+                carried.append("/hand/keypoints")
+            for raw in reader.iter_raw(carried):
+                writer.write_raw(
+                    raw.channel.topic,
+                    raw.schema.name,
+                    raw.schema.data,
+                    dict(raw.channel.metadata),
+                    raw.data,
+                    raw.log_time_ns,
+                    raw.publish_time_ns,
+                )
+            _write(writer, result, video)
+    bridged = sum(s.status == "bridged" for s in result.track)
+    return ExtractSummary(
+        output=str(out_path),
+        frames=len(result.track),
+        functions=list(result.functions),
+        steps=[asdict(s) for s in result.plan],
+        tracked=len(result.track) - bridged,
+        bridged=bridged,
+        hands=("estimated (" + config.hand_backend + ")") if result.hands_estimated else "from the log",
+        masks="from /masks" if masks0 and {"tool", "target"} <= set(masks0) else "from depth",
+    )
+
+
+def _points(result: Extraction, t_ns: int) -> PointCloud:
+    """Tool (role 0) and target (role 1) points at frame 0 as one float32 cloud with fields x, y, z, role."""
+    pts = np.concatenate([result.tool_points0, result.target_points])
+    role = np.concatenate([np.zeros(len(result.tool_points0)), np.ones(len(result.target_points))])
+    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
+    f32 = PackedElementField.FLOAT32
+    return PointCloud(
+        timestamp=convert.stamp(t_ns),
+        frame_id=TARGET,
+        pose=convert.fox_pose(np.eye(4)),
+        point_stride=16,
+        fields=[
+            PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate("x y z role".split())
+        ],
+        data=data.tobytes(),
+    )
+
+
+def _write(writer: LogWriter, result: Extraction, video: LogVideo) -> None:
+    t_ns = video.times_ns
+    t0 = t_ns[0]
+    writer.write(
+        "/extract/target_frame", convert.frame_transform(result.T_cam_from_target, CAMERA, TARGET, t0), t0
+    )
+    writer.write("/extract/points", _points(result, t0), t0)
+    plan = FunctionPlan(timestamp=convert.stamp(t0), source=PLAN_SOURCE)
+    for s in result.plan:
+        plan.steps.append(
+            FunctionStep(
+                function=s.function, t_0=s.t_0, t_g=s.t_g, t_f=s.t_f, t_end=s.t_end, confidence=s.confidence
+            )
+        )
+    writer.write("/extract/function_plan", plan, t0)
+    ev, kp, fr = result.evidence, result.keypoints, result.frames
+    for i, (t, step) in enumerate(zip(t_ns, result.track, strict=True)):
+        stamp = convert.stamp(t)
+        writer.write(
+            "/extract/tool_pose",
+            PoseInFrame(timestamp=stamp, frame_id=TARGET, pose=convert.fox_pose(result.M[i])),
+            t,
+        )
+        writer.write(
+            "/extract/track",
+            ToolTrackState(
+                timestamp=stamp,
+                frame_index=i,
+                status=step.status,
+                inliers=int(step.inliers),
+                inlier_ratio=float(step.inlier_ratio),
+                rmse_m=float(step.rmse_m),
+                fitness=float(step.fitness),
+                note=step.note,
+            ),
+            t,
+        )
+        h, w = step.mask.shape
+        writer.write(
+            "/extract/tool_masks",
+            ObjectMask(
+                timestamp=stamp,
+                frame_id=CAMERA,
+                frame_index=i,
+                role="tool",
+                width=w,
+                height=h,
+                mask=np.ascontiguousarray(step.mask, np.uint8).tobytes(),
+                source="extract",
+            ),
+            t,
+        )
+        writer.write(
+            "/extract/evidence",
+            FunctionEvidence(
+                timestamp=stamp,
+                frame_index=i,
+                hand_tool_m=float(ev.hand_tool_m[i]),
+                tool_speed_mps=float(ev.tool_speed_mps[i]),
+                tool_target_m=float(ev.tool_target_m[i]),
+                tilt_deg=float(ev.tilt_deg[i]),
+            ),
+            t,
+        )
+        writer.write(
+            "/extract/keypoints",
+            FunctionalKeypoints(
+                timestamp=stamp,
+                frame_id=TARGET,
+                frame_index=i,
+                p_func=convert.vec3(result.p_func[i]),
+                p_grasp=convert.vec3(result.p_grasp[i]),
+                p_center=convert.vec3(result.p_center[i]),
+                confidence_func=kp["p_func"].confidence,
+                confidence_grasp=kp["p_grasp"].confidence,
+                confidence_center=kp["p_center"].confidence,
+                source_func=kp["p_func"].source,
+                source_grasp=kp["p_grasp"].source,
+                source_center=kp["p_center"].source,
+            ),
+            t,
+        )
+        writer.write(
+            "/extract/function_frames",
+            FunctionFramePb(
+                timestamp=stamp,
+                frame_id=TARGET,
+                frame_index=i,
+                origin=convert.vec3(fr.origin[i]),
+                v=convert.vec3(fr.v[i]),
+                u=convert.vec3(fr.u[i]),
+                n=convert.vec3(fr.n[i]),
+                normal_source=result.normal_source[i],
+            ),
+            t,
+        )
+        if result.hands_estimated:
+            for hand in result.hands[i]:
+                writer.write("/hand/keypoints", _hand_message(hand, i, t), t)
+
+
+def _hand_message(hand: Hand, index: int, t_ns: int) -> HandKeypoints:
+    msg = HandKeypoints(
+        timestamp=convert.stamp(t_ns),
+        frame_id=CAMERA,
+        frame_index=index,
+        handedness=hand.handedness,
+        source=hand.source,
+    )
+    msg.joints.extend(convert.vec3(p) for p in hand.joints)
+    msg.pixels.extend(float(c) for c in hand.pixels.reshape(-1))
+    msg.confidence.extend(float(c) for c in hand.confidence)
+    return msg
