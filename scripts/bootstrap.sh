@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up everything mftool needs on a fresh machine, idempotently: the system library open3d links
-# (libusb-1.0), a project-local virtualenv in .venv, and the pinned Python dependencies.
+# (libusb-1.0), a project-local virtualenv in .venv, the pinned Python dependencies, and the model files of
+# the default learned backends (scripts/fetch_models.sh, into .venv/share/mftool/models; its own stamp).
 # Sourced by scripts/demo.sh and scripts/test.sh; safe to run by itself.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,4 +34,5 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$WANT" ]; then
   .venv/bin/python -m pip install -q -c constraints.txt -e ".[dev]" >&2
   echo "$WANT" > "$STAMP"
 fi
+MFTOOL_PYTHON="$ROOT/.venv/bin/python" "$ROOT/scripts/fetch_models.sh"
 export PATH="$ROOT/.venv/bin:$PATH"
