@@ -10,6 +10,7 @@ placed shape. Every joint stays on the ray through its pixel, so the joints proj
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -104,28 +105,46 @@ def hand_mask(pixels: np.ndarray, shape: tuple[int, int], radius_px: float) -> n
     return mask.astype(bool)
 
 
-def hand_keypoints(
-    joints: np.ndarray,
-    confidence: np.ndarray,
-    hand: Hand2D,
-    *,
-    t_ns: int,
-    frame_index: int,
-    frame_id: str = "camera",
-    source: str = "mediapipe",
-) -> HandKeypoints:
-    """The /hand/keypoints message of one lifted hand (joints (21, 3) camera frame, metres)."""
+@dataclass(frozen=True)
+class Hand:
+    """One hand in one frame, in 3-D: ``joints`` (21, 3) camera frame, metres (NaN where unknown); ``pixels``
+    (21, 2); ``confidence`` (21,) in [0, 1]; ``handedness`` "left" | "right"; ``source`` what found it
+    ("sim", "mediapipe", ...)."""
+
+    joints: np.ndarray
+    pixels: np.ndarray
+    confidence: np.ndarray
+    handedness: str
+    source: str
+
+
+def lifted(hand: Hand2D, depth_m: np.ndarray, K: np.ndarray, *, source: str = "mediapipe") -> Hand:
+    """``hand`` with its joints lifted to 3-D by :func:`lift_hand`."""
+    joints, confidence = lift_hand(hand, depth_m, K)
+    return Hand(joints, np.asarray(hand.pixels, dtype=float), confidence, hand.handedness, source)
+
+
+def hand_keypoints(hand: Hand, *, t_ns: int, frame_index: int, frame_id: str = "camera") -> HandKeypoints:
+    """The /hand/keypoints message of one hand."""
     msg = HandKeypoints(
         timestamp=convert.stamp(t_ns),
         frame_id=frame_id,
         frame_index=frame_index,
         handedness=hand.handedness,
-        source=source,
+        source=hand.source,
     )
-    msg.joints.extend(convert.vec3(p) for p in np.asarray(joints, dtype=float))
-    msg.pixels.extend(float(c) for c in hand.pixels.reshape(-1))
-    msg.confidence.extend(float(c) for c in np.asarray(confidence, dtype=float))
+    msg.joints.extend(convert.vec3(p) for p in np.asarray(hand.joints, dtype=float))
+    msg.pixels.extend(float(c) for c in np.asarray(hand.pixels, dtype=float).reshape(-1))
+    msg.confidence.extend(float(c) for c in np.asarray(hand.confidence, dtype=float))
     return msg
+
+
+def from_hand_keypoints(msg: HandKeypoints) -> Hand:
+    """A /hand/keypoints message (as `mftool sim demo` or an import writes it) as a :class:`Hand`."""
+    joints = np.array([convert.from_vec3(v) for v in msg.joints], dtype=float).reshape(-1, 3)
+    pixels = np.asarray(msg.pixels, dtype=float).reshape(-1, 2)
+    confidence = np.asarray(msg.confidence, dtype=float) if len(msg.confidence) else np.ones(len(joints))
+    return Hand(joints, pixels, confidence, msg.handedness or "right", msg.source or "log")
 
 
 def hands_answer(

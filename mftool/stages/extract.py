@@ -24,6 +24,7 @@ from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes, target_frame
 from mftool.perception import hands as hand_est
+from mftool.perception.hands import Hand
 from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves, function_plan
 from mftool.perception.keypoints import (
     Keypoint,
@@ -41,18 +42,6 @@ Progress = Callable[[Iterable, int], Iterable]
 
 def _no_progress(items: Iterable, total: int) -> Iterable:
     return items
-
-
-@dataclass(frozen=True)
-class Hand:
-    """One hand in one frame: ``joints`` (21, 3) camera frame, metres; ``pixels`` (21, 2); ``confidence``
-    (21,); ``handedness`` "left" | "right"; ``source`` what found it ("sim", "mediapipe", a file name)."""
-
-    joints: np.ndarray
-    pixels: np.ndarray
-    confidence: np.ndarray
-    handedness: str
-    source: str
 
 
 @dataclass(frozen=True)
@@ -160,14 +149,10 @@ def _masks(video: Video, first: Frame, masks0: dict[str, np.ndarray] | None, con
     return {**found, **(masks0 or {})}
 
 
-def _hands_of(frame: Frame, estimator, K: np.ndarray) -> tuple[Hand, ...]:
+def _hands_of(frame: Frame, estimator, K: np.ndarray, source: str) -> tuple[Hand, ...]:
     if estimator is None:
         return frame.hands
-    out = []
-    for h in estimator(frame.rgb):
-        joints, conf = hand_est.lift_hand(h, frame.depth_m, K)
-        out.append(Hand(joints, np.asarray(h.pixels, float), conf, h.handedness, "mediapipe"))
-    return tuple(out)
+    return tuple(hand_est.lifted(h, frame.depth_m, K, source=source) for h in estimator(frame.rgb))
 
 
 def _exclude(hands: Sequence[Hand], shape: tuple[int, int], radius_px: float) -> np.ndarray | None:
@@ -218,9 +203,9 @@ def extract(
     if not video.has_hands() and config.hand_backend != "none":
         estimator = backends.create("hand", config.hand_backend)
     tracker = ToolTracker(K, first.rgb, first.depth_m, tool0, config.track)
-    hands = [_hands_of(first, estimator, K)]
+    hands = [_hands_of(first, estimator, K, config.hand_backend)]
     for frame in progress(frames, n - 1):
-        hands.append(_hands_of(frame, estimator, K))
+        hands.append(_hands_of(frame, estimator, K, config.hand_backend))
         tracker.update(
             frame.rgb, frame.depth_m, exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px)
         )

@@ -24,12 +24,12 @@ from mftool.log._generated.extract_pb2 import FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
-from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
-from mftool.stages.extract import ExtractConfig, Extraction, Frame, Hand, Progress, _no_progress, extract
+from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints
+from mftool.stages.extract import ExtractConfig, Extraction, Frame, Progress, _no_progress, extract
 
 #: Input topics carried into the extract log unchanged (so the next stage and `mftool view` need only it).
 CARRIED = ("/camera/calibration", "/camera/color", "/camera/depth", "/camera/extrinsics", "/task", "/masks")
@@ -81,7 +81,7 @@ class LogVideo:
         index = 0
         for msg in self.reader.iter_messages(topics):
             if msg.topic == "/hand/keypoints":
-                hands.setdefault(msg.log_time_ns, []).append(_hand(msg.proto))
+                hands.setdefault(msg.log_time_ns, []).append(from_hand_keypoints(msg.proto))
                 continue
             pending[msg.topic] = msg
             if len(pending) < 2:
@@ -121,13 +121,6 @@ class LogVideo:
         for f in self._iter(only=index):
             return f
         raise InputError(f"{self.reader.path}: no frame {index}")
-
-
-def _hand(pb: HandKeypoints) -> Hand:
-    joints = np.array([convert.from_vec3(v) for v in pb.joints], float).reshape(-1, 3)
-    pixels = np.asarray(pb.pixels, float).reshape(-1, 2)
-    conf = np.asarray(pb.confidence, float) if len(pb.confidence) else np.ones(len(joints))
-    return Hand(joints, pixels, conf, pb.handedness or "right", pb.source or "log")
 
 
 def _masks(reader: LogReader) -> dict[str, np.ndarray] | None:
@@ -352,18 +345,4 @@ def _write(writer: LogWriter, result: Extraction, video: LogVideo) -> None:
         )
         if result.hands_estimated:
             for hand in result.hands[i]:
-                writer.write("/hand/keypoints", _hand_message(hand, i, t), t)
-
-
-def _hand_message(hand: Hand, index: int, t_ns: int) -> HandKeypoints:
-    msg = HandKeypoints(
-        timestamp=convert.stamp(t_ns),
-        frame_id=CAMERA,
-        frame_index=index,
-        handedness=hand.handedness,
-        source=hand.source,
-    )
-    msg.joints.extend(convert.vec3(p) for p in hand.joints)
-    msg.pixels.extend(float(c) for c in hand.pixels.reshape(-1))
-    msg.confidence.extend(float(c) for c in hand.confidence)
-    return msg
+                writer.write("/hand/keypoints", hand_keypoints(hand, t_ns=t, frame_index=i), t)

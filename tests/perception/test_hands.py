@@ -105,12 +105,16 @@ def test_hand_mask_covers_the_skeleton_and_little_else(scene):
 
 def test_keypoints_message_and_backend_answer(scene):
     hand, depth, _, _ = scene
-    lifted, conf = hands.lift_hand(hand, depth, K)
-    msg = hands.hand_keypoints(lifted, conf, hand, t_ns=1_500_000_000, frame_index=7)
+    h3 = hands.lifted(hand, depth, K)
+    msg = hands.hand_keypoints(h3, t_ns=1_500_000_000, frame_index=7)
     assert msg.source == "mediapipe" and msg.handedness == "right" and msg.frame_id == "camera"
     assert msg.frame_index == 7 and msg.timestamp.seconds == 1 and msg.timestamp.nanos == 500_000_000
     assert len(msg.joints) == NUM_JOINTS and len(msg.pixels) == 42 and len(msg.confidence) == 21
-    np.testing.assert_allclose([msg.joints[3].x, msg.joints[3].y, msg.joints[3].z], lifted[3], atol=1e-6)
+    np.testing.assert_allclose([msg.joints[3].x, msg.joints[3].y, msg.joints[3].z], h3.joints[3], atol=1e-6)
+    back3 = hands.from_hand_keypoints(msg)
+    np.testing.assert_allclose(back3.joints, h3.joints, atol=1e-6)
+    np.testing.assert_allclose(back3.pixels, h3.pixels, atol=1e-4)
+    assert back3.source == "mediapipe" and back3.handedness == h3.handedness
     answer = hands.hands_answer([hand], t_ns=1_500_000_000, frame_index=7)
     assert answer.step == "hands" and answer.backend == "mediapipe"
     back = Hand2D.from_json(json.loads(answer.answer_json)[0])

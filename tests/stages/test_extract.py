@@ -1,0 +1,193 @@
+"""mftool extract end to end on small simulated demos, its error paths, and on the shared real recording."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mftool.errors import InputError, LogError
+from mftool.eval.extract import score_extract
+from mftool.geometry import se3
+from mftool.log import convert
+from mftool.log.reader import LogReader
+from mftool.log.writer import LogWriter
+from mftool.sim.demo import DemoConfig, write_demo
+from mftool.stages.extract import ExtractConfig
+from mftool.stages.extract_log import run_extract
+
+REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "hrt1_whiteboard_eraser"
+EXTRACT_TOPICS = {
+    "/extract/target_frame",
+    "/extract/tool_pose",
+    "/extract/track",
+    "/extract/tool_masks",
+    "/extract/evidence",
+    "/extract/function_plan",
+    "/extract/keypoints",
+    "/extract/function_frames",
+    "/extract/points",
+}
+
+
+@pytest.fixture(scope="module")
+def cut_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("extract") / "cut.mcap"
+    write_demo(path, DemoConfig(function="cut", tool="knife", fps=7.5, width=320, height=180, particles=0))
+    return path
+
+
+@pytest.fixture(scope="module")
+def cut_extract(cut_demo: Path) -> Path:
+    out = cut_demo.with_name("cut.extract.mcap")
+    run_extract(cut_demo, out)
+    return out
+
+
+def _copy(src: Path, dst: Path, drop: set[str]) -> Path:
+    """``src`` without the topics in ``drop`` (a demo missing depth, masks or intrinsics)."""
+    with LogReader(src) as r, LogWriter(dst) as w:
+        for raw in r.iter_raw():
+            if raw.channel.topic not in drop:
+                w.write_raw(
+                    raw.channel.topic,
+                    raw.schema.name,
+                    raw.schema.data,
+                    dict(raw.channel.metadata),
+                    raw.data,
+                    raw.log_time_ns,
+                )
+    return dst
+
+
+def test_extract_writes_every_channel_for_every_frame(cut_demo: Path, cut_extract: Path) -> None:
+    with LogReader(cut_demo) as demo, LogReader(cut_extract) as ext:
+        n = demo.message_counts()["/camera/depth"]
+        counts = ext.message_counts()
+        assert EXTRACT_TOPICS <= set(counts)
+        assert not any(t.startswith("/gt/") for t in counts)
+        for topic in (
+            "/extract/tool_pose",
+            "/extract/keypoints",
+            "/extract/function_frames",
+            "/extract/track",
+        ):
+            assert counts[topic] == n, topic
+        assert counts["/camera/color"] == counts["/camera/depth"] == n  # carried along for the next stage
+        (plan,) = ext.read("/extract/function_plan")
+        (step,) = plan.proto.steps
+        assert step.function == "cut" and step.t_0 < step.t_g < step.t_f <= step.t_end < n
+        # The keypoints are carried by the tool's motion: p_func^t = M_t M_{t_f}^-1 p_func^{t_f}.
+        M = np.stack([convert.from_pose(m.proto.pose) for m in ext.read("/extract/tool_pose")])
+        p = np.stack([convert.from_vec3(m.proto.p_func) for m in ext.read("/extract/keypoints")])
+        carried = se3.apply(M @ se3.inverse(M[step.t_f]), p[step.t_f])
+        assert np.allclose(carried, p, atol=1e-6)
+        frame = ext.read("/extract/function_frames")[step.t_f].proto
+        assert frame.normal_source
+        assert np.allclose(convert.from_vec3(frame.origin), p[step.t_f], atol=1e-6)
+
+
+def test_extract_is_close_to_the_truth_on_a_small_demo(cut_demo: Path, cut_extract: Path) -> None:
+    s = score_extract(cut_demo, cut_extract).summary()
+    assert s["rot_err_median_deg"] < 5.0
+    assert s["trans_err_median_m"] < 0.01
+    assert s["t_g_err_15fps"] <= 6 and s["t_f_err_15fps"] <= 6
+    assert s["target_z_err_deg"] < 5.0
+
+
+def test_extract_is_deterministic(cut_demo: Path, cut_extract: Path, tmp_path: Path) -> None:
+    again = tmp_path / "again.mcap"
+    run_extract(cut_demo, again)
+    assert again.read_bytes() == cut_extract.read_bytes()
+
+
+def test_without_hand_keypoints_the_hand_is_estimated(cut_demo: Path, tmp_path: Path) -> None:
+    bare = _copy(cut_demo, tmp_path / "nohands.mcap", {"/hand/keypoints"})
+    out = tmp_path / "nohands.extract.mcap"
+    summary = run_extract(bare, out, ExtractConfig(hand_backend="none"))
+    assert summary.hands.startswith("estimated") or summary.hands == "from the log"
+    with LogReader(out) as ext:
+        (plan,) = ext.read("/extract/function_plan")
+        assert plan.proto.steps[0].t_g > 0
+
+
+@pytest.mark.parametrize(
+    "drop, match",
+    [
+        ({"/camera/depth"}, r"\[/camera/depth\]: channel missing"),
+        ({"/camera/calibration"}, r"\[/camera/calibration\]: channel missing"),
+    ],
+)
+def test_a_log_missing_a_channel_is_one_clear_error_and_writes_nothing(
+    cut_demo: Path, tmp_path: Path, drop: set[str], match: str
+) -> None:
+    bad = _copy(cut_demo, tmp_path / "bad.mcap", drop)
+    out = tmp_path / "out.mcap"
+    with pytest.raises(LogError, match=match):
+        run_extract(bad, out)
+    assert not out.exists() and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_the_function_comes_from_the_task_or_the_option(cut_demo: Path, tmp_path: Path) -> None:
+    bare = _copy(cut_demo, tmp_path / "notask.mcap", {"/task"})
+    with pytest.raises(InputError, match="no /task channel; pass --function"):
+        run_extract(bare, tmp_path / "out.mcap")
+    with pytest.raises(InputError, match="not a function"):
+        run_extract(bare, tmp_path / "out.mcap", function="juggle")
+
+
+def test_cli_error_is_one_line_without_traceback(cut_demo: Path, tmp_path: Path) -> None:
+    bad = _copy(cut_demo, tmp_path / "nodepth.mcap", {"/camera/depth"})
+    done = subprocess.run(
+        [sys.executable, "-m", "mftool.cli.main", "extract", str(bad), "-o", str(tmp_path / "o.mcap")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "/camera/depth" in done.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not REAL.is_dir(), reason="the shared real recording (../shared/data) is absent")
+def test_extract_on_the_real_whiteboard_recording(tmp_path: Path) -> None:
+    log = tmp_path / "wipe.mcap"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mftool.cli.main",
+            "import",
+            "folder",
+            str(REAL),
+            "--fps",
+            "20",
+            "--mask",
+            f"tool={REAL / 'masks' / 'tool_000000.png'}",
+            "--mask",
+            f"target={REAL / 'masks' / 'target_000000.png'}",
+            "--task",
+            "wipe the whiteboard with the eraser",
+            "-o",
+            str(log),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "wipe.extract.mcap"
+    summary = run_extract(log, out)
+    assert summary.functions == ["brush"]
+    (step,) = [s for s in summary.steps if s["function"] == "brush"][:1]
+    # By eye (the recording's README): the hand closes on the eraser near frame 78, wipes from about 100 to 190.
+    assert 60 <= step["t_g"] <= 100
+    assert 95 <= step["t_f"] <= 200
+    with LogReader(out) as ext:
+        T = convert.from_frame_transform(ext.read("/extract/target_frame")[0].proto)
+    # The board hangs on a wall facing the camera: its z points out of the wall, toward the camera.
+    assert T[:3, 2] @ (-T[:3, 3] / np.linalg.norm(T[:3, 3])) > 0.7
