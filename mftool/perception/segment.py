@@ -1,0 +1,134 @@
+"""Segmentation from depth: the support plane (a table or a wall), the frame-0 tool and target masks when no
+masks were given, and the tool's mask through the video from its tracked pose (see ``track.ToolTracker.mask``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from mftool.errors import InputError
+from mftool.geometry import pinhole
+
+#: Points this far or more on the camera's side of the support plane stand out of it (m).
+STANDOUT_M = 0.012
+#: Clusters with fewer pixels than this share of the image are noise.
+MIN_CLUSTER_SHARE = 0.0005
+
+
+@dataclass(frozen=True)
+class SupportPlane:
+    """A plane n . p + d = 0 in the camera frame: unit ``normal`` (3,) pointing to the camera's side, and
+    ``offset`` d (m)."""
+
+    normal: np.ndarray
+    offset: float
+
+    def distance(self, p: np.ndarray) -> np.ndarray:
+        """Signed distances (N,) of points ``p`` (N, 3) from the plane (m), positive on the camera's side."""
+        return np.asarray(p, dtype=float) @ self.normal + self.offset
+
+
+def fit_support_plane(
+    K: np.ndarray,
+    depth_m: np.ndarray,
+    exclude: np.ndarray | None = None,
+    *,
+    seed: int = 0,
+    distance_m: float = 0.006,
+    max_points: int = 20000,
+) -> SupportPlane:
+    """The dominant plane of a depth image (H, W) m (RANSAC, Open3D ``segment_plane``, seeded for
+    determinism), ignoring ``exclude`` (H, W) bool pixels; InputError when the image has too few points."""
+    keep = None if exclude is None else ~np.asarray(exclude, bool)
+    pts, _ = pinhole.depth_points(K, depth_m, keep)
+    if len(pts) < 100:
+        raise InputError(f"support plane: only {len(pts)} pixels with depth; need at least 100")
+    if len(pts) > max_points:
+        pts = pts[np.random.default_rng(seed).choice(len(pts), max_points, replace=False)]
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    o3d.utility.random.seed(seed)
+    (a, b, c, d), inliers = pc.segment_plane(distance_m, 3, 500)
+    n = np.array([a, b, c], dtype=float)
+    # Refine by least squares on the inliers, then orient toward the camera (at the origin: n . 0 + d > 0).
+    inl = pts[np.asarray(inliers)]
+    centre = inl.mean(axis=0)
+    n = np.linalg.svd(inl - centre, full_matrices=False)[2][2] if len(inl) >= 3 else n
+    n /= np.linalg.norm(n)
+    d = -float(n @ centre)
+    if d < 0:
+        n, d = -n, -d
+    return SupportPlane(n, d)
+
+
+def standout_mask(
+    K: np.ndarray, depth_m: np.ndarray, plane: SupportPlane, standout_m: float = STANDOUT_M
+) -> np.ndarray:
+    """Pixels (H, W) bool whose points lie at least ``standout_m`` on the camera's side of ``plane``."""
+    mask = np.zeros(depth_m.shape, bool)
+    pts, uv = pinhole.depth_points(K, depth_m)
+    up = plane.distance(pts) > standout_m
+    mask[uv[up, 1], uv[up, 0]] = True
+    return mask
+
+
+def _clusters(mask: np.ndarray) -> list[np.ndarray]:
+    """Connected regions (H, W) bool of ``mask`` after a small opening, largest first, noise dropped."""
+    m = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    least = max(20, MIN_CLUSTER_SHARE * mask.size)
+    order = [
+        i for i in np.argsort(-stats[:, cv2.CC_STAT_AREA]) if i != 0 and stats[i, cv2.CC_STAT_AREA] >= least
+    ]
+    return [labels == i for i in order]
+
+
+def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane) -> dict[str, np.ndarray]:
+    """Frame-0 ``"tool"`` and ``"target"`` masks (H, W) bool from depth alone: the regions standing out of the
+    support ``plane`` at frame 0 (``depths[0]``, m); the tool is the one whose depth changes most over the
+    later frames (the hand moves it), the target the remaining one that the changes come nearest to.
+    Regions touching the image border (a person's arm or body) are passed over while others remain.
+    InputError when fewer than two regions stand out, or nothing moves."""
+    if len(depths) < 2:
+        raise InputError("auto masks: need at least two depth frames to tell the moved tool from the target")
+    d0 = np.asarray(depths[0])
+    regions = _clusters(standout_mask(K, d0, plane))
+    inner = [r for r in regions if not (r[0].any() or r[-1].any() or r[:, 0].any() or r[:, -1].any())]
+    if len(inner) >= 2:
+        regions = inner
+    if len(regions) < 2:
+        raise InputError(
+            f"auto masks: found {len(regions)} object(s) standing out of the support plane on frame 0, "
+            "need a tool and a target; pass --mask tool=... --mask target=..."
+        )
+    change = np.zeros(len(regions))
+    new_points = []
+    for d in depths[1:]:
+        d = np.asarray(d)
+        moved = (d0 > 0) & (d > 0) & (np.abs(d - d0) > 0.01)
+        for k, r in enumerate(regions):
+            change[k] += np.count_nonzero(moved & r) / np.count_nonzero(r)
+        new = standout_mask(K, d, plane) & moved
+        pts, _ = pinhole.depth_points(K, d, new)
+        if len(pts):
+            new_points.append(pts[:: max(1, len(pts) // 500)])
+    t = int(np.argmax(change))
+    if change[t] / (len(depths) - 1) < 0.02:
+        raise InputError(
+            "auto masks: nothing that stands out of the support plane moves; pass --mask tool=..."
+        )
+    others = [k for k in range(len(regions)) if k != t]
+    tool_pts = pinhole.depth_points(K, d0, regions[t])[0]
+    moved_pts = np.concatenate(new_points) if new_points else tool_pts
+    score = []
+    for k in others:
+        pts = pinhole.depth_points(K, d0, regions[k])[0]
+        pts = pts[:: max(1, len(pts) // 500)]
+        dist = np.min(np.linalg.norm(pts[:, None] - moved_pts[None, ::4], axis=-1), axis=0)
+        score.append(float(np.count_nonzero(dist < 0.05)))
+    target = others[int(np.argmax(score))]
+    return {"tool": regions[t], "target": regions[target]}

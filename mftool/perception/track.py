@@ -1,0 +1,442 @@
+"""6-DoF tool tracking through an RGB-D video, one frame at a time, relative to frame 0.
+
+Each frame: a constant-velocity prediction; pyramidal LK feature tracks (forward-backward checked, on a crop
+round the tool) whose frame-0 3D points are paired with the current depth and fitted by pycolmap's LO-RANSAC
+rigid estimator; then point-to-plane ICP (Open3D, Tukey loss) of the frame's points inside the predicted
+silhouette (minus ``exclude``, e.g. the hand) against the tool's frame-0 cloud. Features are re-seeded on the
+tool when they thin out. A frame where neither the features nor ICP give a trustworthy fit is lost; ``finish``
+bridges lost frames by SE(3) interpolation between tracked neighbours (held at the ends) and says so.
+
+Poses: ``M`` (4, 4) is the tool's rigid motion in the camera frame, p_t = M p_0 for tool points p_0 at
+frame 0 (so M = T_cam_from_tool(t) @ T_cam_from_tool(0)^-1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+import open3d as o3d
+import pycolmap
+from scipy.spatial import cKDTree
+
+from mftool.errors import InputError
+from mftool.geometry import pinhole, se3
+from mftool.perception.segment import SupportPlane, fit_support_plane
+
+Status = Literal["reference", "tracked", "bridged"]
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Tracker settings; pixel sizes are at the image's own resolution."""
+
+    features_max: int = 150  # corners kept on the tool
+    feature_quality: float = 0.005  # Shi-Tomasi quality level (low: textureless tools still give corners)
+    feature_min_distance_px: int = 3
+    reseed_below: int = 40  # re-detect corners when fewer live tracks remain
+    lk_window_px: int = 15
+    lk_levels: int = 3
+    fb_max_px: float = 1.0  # forward-backward disagreement that drops a track
+    crop_margin_px: int = 48  # margin round the predicted tool for LK and ICP crops
+    ransac_max_error_m: float = 0.008
+    min_inliers: int = 8  # feature fit accepted with at least this many RANSAC inliers
+    mask_erode_px: int = 2  # frame-0 mask erosion before taking the tool's points (detector masks bleed)
+    model_points_max: int = 2500  # ICP model cloud size after voxel downsampling
+    frame_points_max: int = 3000  # ICP source points per frame
+    icp_max_distance_m: float = 0.012
+    icp_iterations: int = 25
+    icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
+    icp_max_rmse_m: float = 0.006
+    plane_clear_m: float = 0.006  # frame points this near the support plane are left out of ICP
+    silhouette_dilate_px: int = 5  # growth of the projected silhouette when taking the frame's points
+    mask_close_px: int = 5
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class TrackStep:
+    """The tool at one frame: its motion ``M`` (4, 4) since frame 0 in the camera frame (p_t = M p_0), how it
+    was obtained (``status``), the fit quality (feature RANSAC ``inliers`` and ``inlier_ratio``, ICP
+    ``fitness`` and inlier ``rmse_m``), its ``mask`` (H, W) bool, and a ``note``."""
+
+    frame_index: int
+    M: np.ndarray
+    status: Status
+    inliers: int
+    inlier_ratio: float
+    rmse_m: float
+    fitness: float
+    mask: np.ndarray
+    note: str = ""
+
+
+@dataclass
+class _Tracks:
+    """Live feature tracks: pixel positions in the previous frame (N, 2) float32 and their tool points at
+    frame 0 (N, 3)."""
+
+    uv: np.ndarray
+    X0: np.ndarray
+
+    def keep(self, ok: np.ndarray) -> None:
+        self.uv, self.X0 = self.uv[ok], self.X0[ok]
+
+
+def _gray(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else rgb
+
+
+def _box(uv: np.ndarray, margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """Integer crop (x0, y0, x1, y1) round pixels ``uv`` (N, 2) grown by ``margin``, clipped to ``shape``."""
+    h, w = shape
+    if len(uv) == 0:
+        return 0, 0, w, h
+    lo = np.floor(uv.min(axis=0)).astype(int) - margin
+    hi = np.ceil(uv.max(axis=0)).astype(int) + margin + 1
+    return max(lo[0], 0), max(lo[1], 0), min(max(hi[0], 1), w), min(max(hi[1], 1), h)
+
+
+def _disk(px: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))
+
+
+def _cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
+    pc = o3d.geometry.PointCloud()
+    pc.points = o3d.utility.Vector3dVector(np.asarray(points, dtype=float))
+    return pc
+
+
+def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return points if len(points) <= n else points[np.sort(rng.choice(len(points), n, replace=False))]
+
+
+class ToolTracker:
+    """Streaming 6-DoF tracker of the tool given its frame-0 mask; ``update`` once per later frame, then
+    ``finish`` for every step with lost frames bridged."""
+
+    def __init__(
+        self,
+        K: np.ndarray,
+        rgb0: np.ndarray,
+        depth0_m: np.ndarray,
+        tool_mask0: np.ndarray,
+        config: TrackConfig = TrackConfig(),
+    ) -> None:
+        self.K = np.asarray(K, dtype=float)
+        self.config = c = config
+        self._rng = np.random.default_rng(c.seed)
+        self._shape = depth0_m.shape
+        mask0 = np.asarray(tool_mask0, dtype=bool)
+        if mask0.shape != self._shape:
+            raise InputError(f"tool mask: expected shape {self._shape}, found {mask0.shape}")
+        core = cv2.erode(mask0.astype(np.uint8), _disk(c.mask_erode_px)).astype(bool)
+        if np.count_nonzero(core & (depth0_m > 0)) < 20:
+            core = mask0  # a tiny tool: erosion would leave nothing
+        points, uv = pinhole.depth_points(self.K, depth0_m, core)
+        if len(points) < 10:
+            raise InputError(f"tool mask: only {len(points)} pixels with depth on frame 0; need at least 10")
+        # Pixels of the mask that bleed onto the background lie far behind the tool's median depth.
+        z = points[:, 2]
+        near = np.abs(z - np.median(z)) < max(0.05, 3 * np.median(np.abs(z - np.median(z))) + 0.02)
+        self._points, self._uv0 = points[near], uv[near]
+        self._model = self._model_cloud(self._points)
+        try:
+            self._plane: SupportPlane | None = fit_support_plane(
+                self.K, depth0_m, cv2.dilate(mask0.astype(np.uint8), _disk(15)).astype(bool), seed=c.seed
+            )
+        except InputError:
+            self._plane = None
+        self._kd = cKDTree(np.asarray(self._model.points))
+        self._gray_prev = _gray(rgb0)
+        self._tracks = _Tracks(np.zeros((0, 2), np.float32), np.zeros((0, 3)))
+        self._seed_features(self._gray_prev, depth0_m, mask0, np.eye(4))
+        self._steps: list[TrackStep] = [
+            TrackStep(0, np.eye(4), "reference", len(self._tracks.uv), 1.0, 0.0, 1.0, mask0, "frame 0")
+        ]
+        self._excludes: dict[int, np.ndarray] = {}
+        self._good: list[tuple[int, np.ndarray]] = [(0, np.eye(4))]
+
+    @property
+    def model_points(self) -> np.ndarray:
+        """The tool's points (M, 3) in the camera frame at frame 0, from the frame-0 mask and depth."""
+        return self._points
+
+    def _model_cloud(self, points: np.ndarray) -> o3d.geometry.PointCloud:
+        pc = _cloud(points)
+        extent = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+        voxel = max(extent / 80.0, 0.001)
+        while True:
+            down = pc.voxel_down_sample(voxel)
+            if len(down.points) <= self.config.model_points_max:
+                break
+            voxel *= 1.3
+        down.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(12))
+        down.orient_normals_towards_camera_location(np.zeros(3))
+        return down
+
+    # -- features --------------------------------------------------------------------------------------
+
+    def _seed_features(self, gray: np.ndarray, depth_m: np.ndarray, mask: np.ndarray, M: np.ndarray) -> None:
+        """Add Shi-Tomasi corners inside ``mask`` with depth, their frame-0 points from the pose ``M``."""
+        c = self.config
+        want = c.features_max - len(self._tracks.uv)
+        if want <= 0 or not mask.any():
+            return
+        ys, xs = np.nonzero(mask)
+        x0, y0, x1, y1 = xs.min(), ys.min(), xs.max() + 1, ys.max() + 1
+        sub = mask[y0:y1, x0:x1].astype(np.uint8)
+        for uv in self._tracks.uv.astype(int):  # keep new corners away from live ones
+            cv2.circle(sub, (int(uv[0]) - x0, int(uv[1]) - y0), c.feature_min_distance_px, 0, -1)
+        corners = cv2.goodFeaturesToTrack(
+            gray[y0:y1, x0:x1], want, c.feature_quality, c.feature_min_distance_px, mask=sub, blockSize=5
+        )
+        if corners is None:
+            return
+        uv = corners.reshape(-1, 2) + np.array([x0, y0])
+        ui = np.round(uv).astype(int)
+        z = depth_m[ui[:, 1], ui[:, 0]]
+        ok = z > 0
+        X = se3.apply(se3.inverse(M), pinhole.backproject(self.K, uv[ok], z[ok]))
+        self._tracks = _Tracks(
+            np.concatenate([self._tracks.uv, uv[ok].astype(np.float32)]), np.concatenate([self._tracks.X0, X])
+        )
+
+    def _flow(self, gray: np.ndarray) -> np.ndarray:
+        """Move the live tracks into ``gray`` by LK on a crop (forward-backward checked); returns the mask of
+        tracks that survived (the tracks' pixels are updated in place)."""
+        c, tr = self.config, self._tracks
+        if len(tr.uv) == 0:
+            return np.zeros(0, bool)
+        x0, y0, x1, y1 = _box(tr.uv, c.crop_margin_px + 2 * c.lk_window_px, self._shape)
+        a, b = self._gray_prev[y0:y1, x0:x1], gray[y0:y1, x0:x1]
+        p0 = (tr.uv - [x0, y0]).astype(np.float32).reshape(-1, 1, 2)
+        lk = dict(winSize=(c.lk_window_px, c.lk_window_px), maxLevel=c.lk_levels)
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, None, **lk)
+        pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, None, **lk)
+        fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+        uv = p1.reshape(-1, 2) + np.array([x0, y0])
+        h, w = self._shape
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w - 0.5) & (uv[:, 1] >= 0) & (uv[:, 1] < h - 0.5)
+        ok = st1.ravel().astype(bool) & st2.ravel().astype(bool) & (fb < c.fb_max_px) & inside
+        tr.uv = uv.astype(np.float32)
+        return ok
+
+    def _feature_fit(
+        self, depth_m: np.ndarray, exclude: np.ndarray | None
+    ) -> tuple[np.ndarray | None, int, float]:
+        """Robust rigid fit (pycolmap's LO-RANSAC) of the tracks' frame-0 points onto their current depth
+        points: (M or None, the number of inliers, the inlier ratio). Tracks on ``exclude`` or without depth
+        are left out of the fit; those that disagree with it are dropped."""
+        c, tr = self.config, self._tracks
+        ui = np.round(tr.uv).astype(int)
+        z = depth_m[ui[:, 1], ui[:, 0]]
+        use = z > 0
+        if exclude is not None:
+            use &= ~exclude[ui[:, 1], ui[:, 0]]
+        n = int(np.count_nonzero(use))
+        if n < c.min_inliers:
+            return None, 0, 0.0
+        Y = pinhole.backproject(self.K, tr.uv[use], z[use])
+        opts = pycolmap.RANSACOptions()
+        opts.max_error = c.ransac_max_error_m
+        opts.random_seed = c.seed
+        opts.min_num_trials = 50
+        opts.max_num_trials = 1000
+        res = pycolmap.estimate_rigid3d_robust(tr.X0[use], Y, opts)
+        if res is None:
+            return None, 0, 0.0
+        inl = np.asarray(res["inlier_mask"], bool)
+        k = int(inl.sum())
+        keep = np.ones(len(tr.uv), bool)
+        keep[np.flatnonzero(use)[~inl]] = False
+        tr.keep(keep)
+        if k < c.min_inliers:
+            return None, k, k / n
+        return np.vstack([res["tgt_from_src"].matrix(), [0.0, 0.0, 0.0, 1.0]]), k, k / n
+
+    # -- ICP -------------------------------------------------------------------------------------------
+
+    def _silhouette(self, M: np.ndarray, dilate_px: int, close_px: int) -> np.ndarray:
+        """The tool's model pixels under the motion ``M``, closed by ``close_px`` and grown by ``dilate_px``."""
+        h, w = self._shape
+        p = se3.apply(M, self._points)
+        front = p[:, 2] > 1e-3
+        uv = np.round(pinhole.project(self.K, p[front])).astype(int)
+        ok = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        img = np.zeros((h, w), np.uint8)
+        img[uv[ok, 1], uv[ok, 0]] = 1
+        if not ok.any():
+            return img.astype(bool)
+        x0, y0, x1, y1 = _box(uv[ok], dilate_px + close_px + 2, (h, w))
+        sub = img[y0:y1, x0:x1]
+        if close_px:
+            sub = cv2.morphologyEx(sub, cv2.MORPH_CLOSE, _disk(close_px))
+        if dilate_px:
+            sub = cv2.dilate(sub, _disk(dilate_px))
+        img[y0:y1, x0:x1] = sub
+        return img.astype(bool)
+
+    def _icp(
+        self, depth_m: np.ndarray, exclude: np.ndarray | None, M0: np.ndarray
+    ) -> tuple[np.ndarray, float, float]:
+        """Point-to-plane ICP from the frame's points near the tool predicted at ``M0`` onto the model:
+        (M, fitness, inlier rmse m); fitness 0 when there are too few points."""
+        c = self.config
+        region = self._silhouette(M0, c.silhouette_dilate_px, c.mask_close_px)
+        if exclude is not None:
+            region &= ~exclude
+        pts, _ = pinhole.depth_points(self.K, depth_m, region)
+        pts = self._off_plane(pts)
+        if len(pts) < 10:
+            return M0, 0.0, 0.0
+        src = _cloud(_subsample(pts, c.frame_points_max, self._rng))
+        reg = o3d.pipelines.registration
+        est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=c.icp_max_distance_m / 2))
+        out = reg.registration_icp(
+            src,
+            self._model,
+            c.icp_max_distance_m,
+            se3.inverse(M0),
+            est,
+            reg.ICPConvergenceCriteria(max_iteration=c.icp_iterations),
+        )
+        # Fitness as the share of the model seen: one-sided fitness would reward a few points on a big model.
+        return se3.inverse(np.asarray(out.transformation)), float(out.fitness), float(out.inlier_rmse)
+
+    # -- per frame -------------------------------------------------------------------------------------
+
+    def _predict(self) -> np.ndarray:
+        """Constant velocity from the last two tracked frames (held when they are not consecutive)."""
+        i_a, M_a = self._good[-2] if len(self._good) > 1 else self._good[-1]
+        i_b, M_b = self._good[-1]
+        n = len(self._steps)
+        if i_b != n - 1 or i_a != i_b - 1:
+            return M_b
+        return (M_b @ se3.inverse(M_a)) @ M_b
+
+    def update(self, rgb: np.ndarray, depth_m: np.ndarray, exclude: np.ndarray | None = None) -> TrackStep:
+        """Track the tool into the next frame: colour (H, W, 3) uint8 RGB, depth (H, W) m (0 = invalid),
+        ``exclude`` (H, W) bool pixels known not to be the tool (the hand), or None."""
+        c = self.config
+        if depth_m.shape != self._shape:
+            raise InputError(
+                f"frame {len(self._steps)}: expected a {self._shape} image, found {depth_m.shape}"
+            )
+        excl = None if exclude is None else np.asarray(exclude, bool)
+        gray = _gray(rgb)
+        index = len(self._steps)
+        M_pred = self._predict()
+        self._tracks.keep(self._flow(gray))
+        M_feat, k, ratio = self._feature_fit(depth_m, excl)
+        # ICP from the prediction and from the feature fit. ICP alone slides along a long, round handle and
+        # the features alone can follow tracks that slid onto the hand, so each candidate is scored by its ICP
+        # fitness plus the share of the live tracks it reprojects within 3 px of where LK put them.
+        cands = [(*self._icp(depth_m, excl, M_pred), "prediction")]
+        if M_feat is not None:
+            cands.append((*self._icp(depth_m, excl, M_feat), "features"))
+        scored = [
+            (f + self._agree(M), M, f, r, how)
+            for M, f, r, how in cands
+            if f >= c.icp_min_fitness and r <= c.icp_max_rmse_m
+        ]
+        notes = []
+        if M_feat is not None:
+            scored.append((self._agree(M_feat) + 0.5 * c.icp_min_fitness, M_feat, 0.0, 0.0, "features alone"))
+        fitness, rmse = cands[-1][1], cands[-1][2]
+        if scored:
+            _, M, fitness, rmse, how = max(scored, key=lambda x: x[0])
+            status = "tracked"
+            notes.append(f"from {how}")
+        else:
+            M, status = M_pred, None
+        self._gray_prev = gray
+        if status is None:
+            self._excludes[index] = excl
+            notes.append(f"lost: {k} feature inliers, ICP fitness {fitness:.2f}")
+            step = TrackStep(
+                index, M, "bridged", k, ratio, rmse, fitness, np.zeros(self._shape, bool), "; ".join(notes)
+            )
+        else:
+            self._good.append((index, M))
+            mask = self.mask(M, depth_m, excl)
+            if len(self._tracks.uv) < c.reseed_below:
+                self._seed_features(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
+            step = TrackStep(index, M, status, k, ratio, rmse, fitness, mask, "; ".join(notes))
+        self._steps.append(step)
+        return step
+
+    def _agree(self, M: np.ndarray) -> float:
+        """The share of live tracks whose frame-0 points the motion ``M`` projects within 3 px of them."""
+        tr = self._tracks
+        if len(tr.uv) == 0:
+            return 0.0
+        p = se3.apply(M, tr.X0)
+        ok = p[:, 2] > 1e-3
+        err = np.linalg.norm(pinhole.project(self.K, p[ok]) - tr.uv[ok], axis=1)
+        return float(np.count_nonzero(err < 3.0)) / len(tr.uv)
+
+    def _off_plane(self, pts: np.ndarray) -> np.ndarray:
+        if self._plane is None:
+            return pts
+        return pts[self._plane.distance(pts) > self.config.plane_clear_m]
+
+    def _centre(self) -> np.ndarray:
+        return self._points.mean(axis=0)
+
+    def mask(
+        self, M: np.ndarray, depth_m: np.ndarray | None = None, exclude: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The tool's mask (H, W) bool under the motion ``M``: its projected model points closed; with
+        ``depth_m``, also the pixels in a band round it whose points lie within ICP reach of the moved model;
+        minus ``exclude``."""
+        c = self.config
+        mask = self._silhouette(M, 0, c.mask_close_px)
+        if depth_m is not None:
+            band = self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) & ~mask
+            pts, uv = pinhole.depth_points(self.K, depth_m, band)
+            if len(pts):
+                local = se3.apply(se3.inverse(M), pts)
+                near = self._kd.query(local, distance_upper_bound=c.icp_max_distance_m / 2)[0] < np.inf
+                mask[uv[near, 1], uv[near, 0]] = True
+        if exclude is not None:
+            mask &= ~exclude
+        return mask
+
+    def finish(self) -> list[TrackStep]:
+        """Every step so far, lost frames bridged: the pose interpolated in SE(3) between the tracked frames
+        either side (held from the last or first tracked frame at the ends), status "bridged"."""
+        good = dict(self._good)
+        idx = np.array(sorted(good))
+        out = []
+        for step in self._steps:
+            if step.status != "bridged" or step.frame_index in good:
+                out.append(step)
+                continue
+            i = step.frame_index
+            before, after = idx[idx < i], idx[idx > i]
+            a = int(before[-1])
+            if len(after):
+                b = int(after[0])
+                M = se3.interpolate(good[a], good[b], (i - a) / (b - a))
+                how = f"interpolated in SE(3) between tracked frames {a} and {b}"
+            else:
+                M = good[a]
+                how = f"held from tracked frame {a} (no later tracked frame)"
+            mask = self.mask(M, None, self._excludes.get(i))
+            out.append(
+                TrackStep(
+                    i,
+                    M,
+                    "bridged",
+                    step.inliers,
+                    step.inlier_ratio,
+                    step.rmse_m,
+                    step.fitness,
+                    mask,
+                    f"{step.note}; bridged: pose {how}, not measured",
+                )
+            )
+        return out

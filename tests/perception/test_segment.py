@@ -1,0 +1,72 @@
+"""Support plane and depth-only frame-0 masks on synthetic plane + box depth images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mftool.errors import InputError
+from mftool.geometry import pinhole, so3
+from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane
+
+H, W = 120, 160
+K = np.array([[150.0, 0.0, 80.0], [0.0, 150.0, 60.0], [0.0, 0.0, 1.0]])
+#: A table 0.6 m in front of the camera along its axis, tilted 30 degrees about the camera's x axis.
+N = so3.exp(np.radians([30.0, 0.0, 0.0])) @ np.array([0.0, 0.0, -1.0])
+D = 0.6
+
+
+def _plane_depth() -> np.ndarray:
+    """Depth (H, W) of the plane N . p + D = 0 along each pixel's ray."""
+    v, u = np.mgrid[0:H, 0:W]
+    rays = pinhole.backproject(K, np.stack([u, v], -1), np.ones((H, W)))
+    return (-D / (rays @ N)).astype(np.float32)
+
+
+def _with_boxes(depth: np.ndarray, boxes: list[tuple[int, int, int, int, float]]) -> np.ndarray:
+    """Boxes (u0, v0, u1, v1, height m) standing out of the plane toward the camera."""
+    out = depth.copy()
+    for u0, v0, u1, v1, h in boxes:
+        out[v0:v1, u0:u1] -= h
+    return out
+
+
+def test_plane_fit_recovers_a_tilted_table_and_orients_toward_the_camera():
+    rng = np.random.default_rng(0)
+    depth = _with_boxes(_plane_depth(), [(60, 50, 80, 70, 0.05)])
+    depth = depth + rng.normal(0, 0.001, depth.shape).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.4] = 0  # 40 % holes
+    plane = fit_support_plane(K, depth, seed=0)
+    assert isinstance(plane, SupportPlane)
+    assert np.degrees(np.arccos(np.clip(plane.normal @ N, -1, 1))) < 1.0
+    assert abs(plane.offset - D) < 0.005
+    assert plane.distance(np.zeros((1, 3)))[0] > 0  # the camera is on the positive side
+    again = fit_support_plane(K, depth, seed=0)  # seeded: the same plane every time
+    assert np.array_equal(again.normal, plane.normal) and again.offset == plane.offset
+
+
+def test_auto_masks_take_the_moved_object_as_the_tool():
+    base = _plane_depth()
+    target = (20, 40, 60, 80, 0.04)
+    frames = [_with_boxes(base, [target, (100, 50, 115, 65, 0.03)])]
+    for i in range(1, 5):  # the tool lifts and moves toward the target
+        frames.append(_with_boxes(base, [target, (100 - 8 * i, 50, 115 - 8 * i, 65, 0.03 + 0.02 * i)]))
+    plane = fit_support_plane(K, frames[0])
+    masks = auto_masks(K, frames, plane)
+    assert set(masks) == {"tool", "target"}
+    _, tool_u = np.nonzero(masks["tool"])
+    _, target_u = np.nonzero(masks["target"])
+    assert 100 <= tool_u.mean() <= 115 and 20 <= target_u.mean() <= 60
+    assert not (masks["tool"] & masks["target"]).any()
+
+
+def test_auto_masks_refuse_an_empty_table():
+    base = _plane_depth()
+    plane = fit_support_plane(K, base)
+    with pytest.raises(InputError, match="auto masks"):
+        auto_masks(K, [base, base], plane)
+
+
+def test_plane_fit_refuses_an_image_without_depth():
+    with pytest.raises(InputError, match="support plane"):
+        fit_support_plane(K, np.zeros((H, W), np.float32))

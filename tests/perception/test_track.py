@@ -1,0 +1,139 @@
+"""ToolTracker on a synthetic textured box moved by a known rigid motion over a textured table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mftool.errors import InputError
+from mftool.geometry import pinhole, se3, so3
+from mftool.perception.track import ToolTracker, TrackConfig
+
+H, W = 240, 320
+K = np.array([[400.0, 0.0, 160.0], [0.0, 400.0, 120.0], [0.0, 0.0, 1.0]])
+TABLE_Z_M = 0.70
+
+
+def _texture(p: np.ndarray) -> np.ndarray:
+    """A checkerboard of 1 cm squares with a smooth tint, as grey levels (N,) uint8 of points ``p`` (N, 3)."""
+    q = np.floor(p / 0.01).astype(int)
+    checker = (q.sum(axis=1) % 2) * 120 + 60
+    tint = 40 * np.sin(p[:, 0] * 150) * np.cos(p[:, 1] * 110)
+    return np.clip(checker + tint, 0, 255).astype(np.uint8)
+
+
+def _box_points(size=(0.10, 0.06, 0.04), step=0.001) -> np.ndarray:
+    """The surface of a box resting on the table (bottom face left out), in the camera frame (N, 3)."""
+    sx, sy, sz = size
+    xs, ys, zs = (np.arange(-s / 2, s / 2 + 1e-9, step) for s in (sx, sy, sz))
+    top = np.stack(np.meshgrid(xs, ys, [-sz / 2]), -1).reshape(-1, 3)
+    side_x = np.concatenate(
+        [np.stack(np.meshgrid([x], ys, zs), -1).reshape(-1, 3) for x in (-sx / 2, sx / 2)]
+    )
+    side_y = np.concatenate(
+        [np.stack(np.meshgrid(xs, [y], zs), -1).reshape(-1, 3) for y in (-sy / 2, sy / 2)]
+    )
+    return np.concatenate([top, side_x, side_y]) + np.array([0.0, 0.0, TABLE_Z_M - sz / 2])
+
+
+def _render(points: np.ndarray, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGB (H, W, 3), depth (H, W) m and the object's mask (H, W) of ``points`` over the table (z-buffered splat)."""
+    v, u = np.mgrid[0:H, 0:W]
+    table = pinhole.backproject(K, np.stack([u, v], -1).reshape(-1, 2), np.full(H * W, TABLE_Z_M))
+    rgb = np.repeat(((_texture(table * [1.3, 1.3, 1]) // 2) + 100).reshape(H, W, 1), 3, axis=2)
+    depth = np.full((H, W), TABLE_Z_M, np.float32)
+    mask = np.zeros((H, W), bool)
+    uv = np.round(pinhole.project(K, points)).astype(int)
+    ok = (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+    order = np.argsort(-points[ok, 2])  # far first: the nearest point is written last
+    uv, z, g = uv[ok][order], points[ok, 2][order], grey[ok][order]
+    nearer = z < depth[uv[:, 1], uv[:, 0]]
+    uv, z, g = uv[nearer], z[nearer], g[nearer]
+    depth[uv[:, 1], uv[:, 0]] = z
+    rgb[uv[:, 1], uv[:, 0]] = g[:, None]
+    mask[uv[:, 1], uv[:, 0]] = True
+    return rgb, depth, mask
+
+
+def _motion(i: int, centre: np.ndarray) -> np.ndarray:
+    """The box's motion M_i (4, 4) in the camera frame: lifted, slid and turned about its centre."""
+    R = so3.exp(np.radians([1.5 * i, 1.0 * i, 2.0 * i]))
+    t = np.array([0.002 * i, -0.001 * i, -0.003 * i])
+    return se3.make(np.eye(3), centre + t) @ se3.make(R, np.zeros(3)) @ se3.make(np.eye(3), -centre)
+
+
+def _video(n: int, blank: tuple[int, ...] = ()):
+    box = _box_points()
+    grey = _texture(box - box.mean(axis=0))
+    centre = box.mean(axis=0)
+    frames = []
+    for i in range(n):
+        M = _motion(i, centre)
+        rgb, depth, mask = _render(se3.apply(M, box), grey)
+        if i in blank:  # the camera saw nothing: black frame, no depth
+            rgb, depth = np.zeros_like(rgb), np.zeros_like(depth)
+        rng = np.random.default_rng(i)
+        depth = np.where(depth > 0, depth + rng.normal(0, 0.001, depth.shape), 0).astype(np.float32)
+        frames.append((rgb, depth, mask, M))
+    return frames, centre
+
+
+def _errors(steps, frames, centre):
+    rot = [np.degrees(so3.angle(s.M[:3, :3], f[3][:3, :3])) for s, f in zip(steps, frames, strict=True)]
+    trans = [
+        np.linalg.norm(se3.apply(s.M, centre) - se3.apply(f[3], centre))
+        for s, f in zip(steps, frames, strict=True)
+    ]
+    return np.array(rot), np.array(trans)
+
+
+@pytest.fixture(scope="module")
+def video():
+    return _video(12, blank=())
+
+
+def test_tracks_a_known_rigid_motion(video):
+    frames, centre = video
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    assert tracker.model_points.shape[1] == 3 and len(tracker.model_points) > 1000
+    for rgb, depth, _, _ in frames[1:]:
+        tracker.update(rgb, depth)
+    steps = tracker.finish()
+    assert [s.status for s in steps] == ["reference"] + ["tracked"] * (len(frames) - 1)
+    rot, trans = _errors(steps, frames, centre)
+    assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
+    # The tracked mask covers the box where it really is.
+    last_mask = frames[-1][2]
+    iou = np.count_nonzero(steps[-1].mask & last_mask) / np.count_nonzero(steps[-1].mask | last_mask)
+    assert iou > 0.7
+    assert all(s.mask.shape == (H, W) for s in steps)
+
+
+def test_blank_frames_are_bridged_by_interpolation():
+    frames, centre = _video(10, blank=(4, 5))
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig())
+    for rgb, depth, _, _ in frames[1:]:
+        tracker.update(rgb, depth)
+    steps = tracker.finish()
+    assert [s.frame_index for s in steps if s.status == "bridged"] == [4, 5]
+    assert all("interpolated" in s.note for s in steps if s.status == "bridged")
+    rot, trans = _errors(steps, frames, centre)
+    assert rot.max() < 3.0 and trans.max() < 0.008, (rot, trans)
+
+
+def test_exclude_hides_the_hand_from_the_mask(video):
+    frames, _ = video
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    hand = np.zeros((H, W), bool)
+    hand[:, : W // 2] = True
+    step = tracker.update(frames[1][0], frames[1][1], hand)
+    assert not (step.mask & hand).any()
+
+
+def test_a_mask_without_depth_is_refused():
+    rgb = np.zeros((H, W, 3), np.uint8)
+    with pytest.raises(InputError, match="pixels with depth"):
+        ToolTracker(K, rgb, np.zeros((H, W), np.float32), np.ones((H, W), bool))
