@@ -1,0 +1,165 @@
+"""Functional keypoints K_H = [p_func, p_grasp, p_center] from geometry (paper section 3.2), and their tracks.
+
+Each finder works on one keyframe's points in the target frame (z up, away from the support) and returns a
+:class:`Keypoint` saying how it was found; :func:`carry` takes a point found at frame k to every frame by the
+tool's rigid motion. The paper's learned steps have geometric defaults here: the grasp point from the hand's
+joints (HaMeR's fingertips in the paper) or, without a hand, from where the other foreground touches the
+tool; the function point from the tool-target geometry at t_f (a VLM in the paper).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mftool.errors import InputError
+from mftool.functions import FUNCTIONS
+from mftool.geometry import se3
+from mftool.geometry.target_frame import box_in_frame, principal_axes
+
+#: MANO joint indices: the fingertips (thumb, index, middle, ring, pinky) and each finger's two distal joints.
+FINGERTIPS = (4, 8, 12, 16, 20)
+FINGER_DISTAL = (3, 4, 7, 8, 11, 12, 15, 16, 19, 20)
+#: A hand joint this close to a tool point (m) touches it; a wider reach when no fingertip touches.
+TOUCH_M = 0.02
+REACH_M = 0.04
+#: The function point: tool points within this much (m) of the nearest approach make the contact region.
+CONTACT_BAND_M = 0.006
+_CHUNK = 2048
+
+
+@dataclass(frozen=True)
+class Keypoint:
+    """One functional keypoint: ``p`` (3,) in the frame of the points it came from, ``confidence`` in [0, 1],
+    and ``source``, how it was found (the FunctionalKeypoints ``source_*`` field)."""
+
+    p: np.ndarray
+    confidence: float
+    source: str
+
+
+def nearest_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For each point of ``a`` (A, 3), the distance (m) to the nearest point of ``b`` (B, 3); inf when B = 0."""
+    a, b = np.asarray(a, dtype=float).reshape(-1, 3), np.asarray(b, dtype=float).reshape(-1, 3)
+    if len(b) == 0:
+        return np.full(len(a), np.inf)
+    out = np.empty(len(a))
+    bb = np.einsum("ij,ij->i", b, b)
+    for i in range(0, len(a), _CHUNK):
+        x = a[i : i + _CHUNK]
+        d2 = np.einsum("ij,ij->i", x, x)[:, None] - 2 * x @ b.T + bb[None]
+        out[i : i + _CHUNK] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+    return out
+
+
+def center_point(
+    tool_points0: np.ndarray, *, up: np.ndarray | None = None, floor_m: float | None = None
+) -> Keypoint:
+    """p_center: the centre of the 3D bounding box of the tool's points at t_0 (M, 3).
+
+    The box is taken in the tool's own principal frame; with ``up`` (3,) (the support's normal, (0, 0, 1) in
+    the target frame) in the frame whose z is ``up`` and whose x, y are the principal axes of the points across
+    it, and with ``floor_m`` (the support's height along ``up``) it reaches down to the support, as the hidden
+    underside of a tool resting there does."""
+    p = np.asarray(tool_points0, dtype=float)
+    if up is None:
+        c, R, _ = principal_axes(p)
+        source = "bbox-pca"
+    else:
+        z = np.asarray(up, dtype=float) / np.linalg.norm(up)
+        flat = p - np.outer(p @ z, z)
+        c, V, _ = principal_axes(flat + z * 1e-9)  # the flat cloud's first axis lies across z
+        x = V[:, 0] - (V[:, 0] @ z) * z
+        x /= np.linalg.norm(x)
+        R = np.stack([x, np.cross(z, x), z], axis=-1)
+        c = p.mean(axis=0)
+        source = "bbox-support"
+    lo, hi = box_in_frame(p, R, c)
+    if up is not None and floor_m is not None:
+        lo[2] = min(lo[2], float(floor_m) - float(c @ R[:, 2]))
+    return Keypoint(c + R @ ((lo + hi) / 2), 0.9, source)
+
+
+def contact_points(tool_points: np.ndarray, other_points: np.ndarray, radius_m: float) -> np.ndarray:
+    """The tool's points (M, 3) within ``radius_m`` of any of ``other_points`` (Q, 3) (for example the
+    non-tool foreground, a hand without joints): (K, 3), K >= 0."""
+    return _within(np.asarray(tool_points, dtype=float).reshape(-1, 3), other_points, radius_m)
+
+
+def _within(tool: np.ndarray, other: np.ndarray, radius_m: float) -> np.ndarray:
+    return tool[nearest_distances(tool, other) <= radius_m]
+
+
+def _snap(tool: np.ndarray, q: np.ndarray) -> np.ndarray:
+    return tool[int(np.argmin(np.linalg.norm(tool - q, axis=1)))]
+
+
+def grasp_point(
+    tool_points_tg: np.ndarray,
+    hand_joints_tg: np.ndarray | None,
+    contact_points: np.ndarray | None = None,
+    *,
+    t_g: int | None = None,
+) -> Keypoint:
+    """p_grasp at t_g: the centre of where the hand touches the tool, on the tool (the paper intersects
+    HaMeR's fingertips with the tool).
+
+    With ``hand_joints_tg`` (21, 3) (MANO order): the tool points within TOUCH_M of the fingertips and distal
+    joints (within REACH_M of any joint when none is that close), their centre snapped to the nearest tool
+    point. Otherwise ``contact_points`` (K, 3) (:func:`contact_points` of the other foreground), their centre
+    snapped to the tool. InputError, naming ``t_g``, when neither gives a contact."""
+    tool = np.asarray(tool_points_tg, dtype=float).reshape(-1, 3)
+    at = f"t_g = {t_g}" if t_g is not None else "t_g"
+    if len(tool) == 0:
+        raise InputError(f"grasp point at {at}: the tool has no points")
+    if hand_joints_tg is not None:
+        joints = np.asarray(hand_joints_tg, dtype=float).reshape(-1, 3)
+        if len(joints) == 21 and np.all(np.isfinite(joints)):
+            for idx, radius, conf in ((FINGER_DISTAL, TOUCH_M, 0.8), (tuple(range(21)), REACH_M, 0.5)):
+                touched = _within(tool, joints[list(idx)], radius)
+                if len(touched):
+                    return Keypoint(_snap(tool, touched.mean(axis=0)), conf, "hand-keypoints")
+    if contact_points is not None and len(contact_points):
+        c = np.asarray(contact_points, dtype=float).reshape(-1, 3).mean(axis=0)
+        return Keypoint(_snap(tool, c), 0.4, "contact")
+    raise InputError(
+        f"grasp point at {at}: no hand joints touch the tool and no foreground contact was given;"
+        " pass hand keypoints or the contact points of the hand's mask"
+    )
+
+
+def function_point(
+    function: str, tool_points_tf: np.ndarray, target_points: np.ndarray, *, up: Sequence[float] = (0, 0, 1)
+) -> Keypoint:
+    """p_func at t_f from the tool's points (M, 3) and the target's (P, 3), both in the target frame.
+
+    pour: the tool point nearest the centre of the target's opening (the top of its points' footprint, along
+    ``up``): the lip or spout over it. cut, brush, scoop, pound: the centre of the tool region in or nearest
+    contact with the target (points within CONTACT_BAND_M of the nearest approach), snapped to the tool."""
+    if function not in FUNCTIONS:
+        raise InputError(f"function {function!r}: expected one of {', '.join(FUNCTIONS)}")
+    tool = np.asarray(tool_points_tf, dtype=float).reshape(-1, 3)
+    target = np.asarray(target_points, dtype=float).reshape(-1, 3)
+    if len(tool) == 0 or len(target) == 0:
+        raise InputError(f"function point ({function}): the tool or the target has no points at t_f")
+    z = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    if function == "pour":
+        h = target @ z
+        top = target[h >= np.quantile(h, 0.9)]
+        flat = top - np.outer(top @ z, z)
+        opening = flat.mean(axis=0) + z * h.max()
+        return Keypoint(_snap(tool, opening), 0.6, "pour-opening")
+    d = nearest_distances(tool, target)
+    region = tool[d <= d.min() + CONTACT_BAND_M]
+    conf = 0.7 if d.min() < 0.01 else 0.4
+    return Keypoint(_snap(tool, region.mean(axis=0)), conf, "contact-region")
+
+
+def carry(p: np.ndarray, M: np.ndarray, k: int) -> np.ndarray:
+    """The point ``p`` (3,) found at frame ``k`` carried to every frame by the tool's motion ``M`` (N, 4, 4)
+    (p_t = M_t p_0): (N, 3)."""
+    M = np.asarray(M, dtype=float)
+    p0 = se3.apply(se3.inverse(M[k]), np.asarray(p, dtype=float))
+    return se3.apply(M, p0)

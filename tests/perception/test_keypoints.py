@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from mftool.errors import InputError
+from mftool.geometry import se3
+from mftool.perception.keypoints import carry, center_point, contact_points, function_point, grasp_point
+from mftool.testing import random_pose
+
+
+def _box(rng, lo, hi, n=2000):
+    return rng.uniform(lo, hi, (n, 3))
+
+
+def test_center_point_reaches_the_support():
+    rng = np.random.default_rng(0)
+    top = _box(rng, [-0.1, -0.02, 0.03], [0.1, 0.02, 0.03])  # only the top face is seen
+    kp = center_point(top, up=(0, 0, 1), floor_m=0.0)
+    np.testing.assert_allclose(kp.p, [0, 0, 0.015], atol=0.003)
+    assert center_point(top).source == "bbox-pca"
+
+
+def test_grasp_point_from_fingertips_and_fallback():
+    rng = np.random.default_rng(1)
+    handle = _box(rng, [-0.2, -0.01, 0.0], [-0.05, 0.01, 0.02])
+    joints = np.tile([-0.15, 0.0, 0.06], (21, 1))
+    joints[[4, 8, 12, 16, 20, 3, 7, 11, 15, 19]] = [-0.15, 0.0, 0.025]
+    kp = grasp_point(handle, joints, t_g=7)
+    assert kp.source == "hand-keypoints" and np.linalg.norm(kp.p - [-0.15, 0, 0.02]) < 0.01
+    touch = contact_points(handle, np.array([[-0.1, 0.0, 0.03]]), 0.015)
+    assert len(touch) and np.linalg.norm(grasp_point(handle, None, touch).p[:2] - [-0.1, 0]) < 0.01
+    with pytest.raises(InputError, match="t_g = 7"):
+        grasp_point(handle, None, t_g=7)
+
+
+def test_function_point_pour_is_the_lip_over_the_opening():
+    rng = np.random.default_rng(2)
+    bowl = _box(rng, [-0.05, -0.05, 0.0], [0.05, 0.05, 0.05])
+    mug = _box(rng, [0.0, -0.03, 0.08], [0.1, 0.03, 0.12])  # tilted over, its lip at x = 0
+    kp = function_point("pour", mug, bowl)
+    assert kp.source == "pour-opening" and np.linalg.norm(kp.p - [0.0, 0.0, 0.08]) < 0.01
+
+
+@pytest.mark.parametrize("function", ["cut", "brush", "scoop", "pound"])
+def test_function_point_contact_region(function):
+    rng = np.random.default_rng(3)
+    block = _box(rng, [-0.04, -0.03, 0.0], [0.04, 0.03, 0.04])
+    tool = _box(rng, [-0.1, -0.001, 0.036], [0.1, 0.001, 0.07])  # an edge 4 mm into the block's top
+    kp = function_point(function, tool, block)
+    assert kp.p[2] < 0.045 and abs(kp.p[0]) < 0.02
+
+
+def test_carry_follows_the_motion():
+    rng = np.random.default_rng(4)
+    M = np.stack([np.eye(4), *(random_pose(rng) for _ in range(4))])
+    p = rng.normal(size=3)
+    track = carry(p, M, 2)
+    np.testing.assert_allclose(track[2], p, atol=1e-12)
+    np.testing.assert_allclose(track[0], se3.apply(se3.inverse(M[2]), p), atol=1e-12)
