@@ -18,7 +18,7 @@ def _board(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
 def test_principal_axes_are_orthonormal_and_ordered():
     rng = np.random.default_rng(0)
     p = rng.normal(size=(500, 3)) * [0.3, 0.1, 0.01]
-    c, V, s = principal_axes(p)
+    _c, V, s = principal_axes(p)
     np.testing.assert_allclose(V.T @ V, np.eye(3), atol=1e-12)
     assert np.linalg.det(V) == pytest.approx(1.0)
     assert s[0] > s[1] > s[2]

@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+
+from mftool.errors import InputError
+from mftool.geometry import se3, so3
+from mftool.perception.keyframes import evidence_curves, function_plan
+
+FPS = 15.0
+
+
+def _mj(n):
+    t = np.linspace(0, 1, n)
+    return t**3 * (10 - 15 * t + 6 * t**2)
+
+
+def _demo(function, rng, *, t_g=30, start_on_target=False):
+    """A synthetic use: rest, a carry over the target, the function at t_f, a carry back. Returns the inputs
+    and the true (t_g, t_f)."""
+    tool = [*rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.03], (300, 3)), 0.25, 0, 0]
+    target = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, 0.04], (600, 3))
+    if start_on_target:
+        tool = tool - [0.25, 0, -0.04]
+    poses = [np.eye(4)] * (t_g + 1)
+    c0 = tool.mean(axis=0)
+
+    def move(T_to, n):
+        T_from = poses[-1]
+        for s in _mj(n + 1)[1:]:
+            poses.append(se3.interpolate(T_from, T_to, s))
+
+    above = se3.make(np.eye(3), [0.0, 0.0, 0.1] - c0 * [1, 1, 0] + [0, 0, 0.0])
+    move(above, 25)
+    if function == "pour":
+        R = so3.exp(np.array([0, np.radians(100), 0]))
+        move(se3.make(R, above[:3, 3]) @ se3.make(np.eye(3), [0, 0, 0]), 15)
+    else:
+        low = above.copy()
+        low[2, 3] = 0.04 - (c0[2] - 0.015) if not start_on_target else -0.004
+        move(low, 8)
+    t_f = len(poses) - 1
+    for _ in range(10):
+        poses.append(poses[-1])
+    move(above, 10)  # lift off before carrying back, as a person does
+    move(np.eye(4), 25)
+    poses += [np.eye(4)] * 20
+    M = np.array(poses)
+    hands = [None] * len(M)
+    for i in range(len(M)):
+        if i >= t_g - 3:
+            hands[i] = se3.apply(M[i], np.tile(tool[0] + [0, 0, 0.005], (21, 1)))
+        else:
+            hands[i] = np.tile(tool[0] + [0, 0, 0.2], (21, 1))
+    return np.arange(len(M)) / FPS, M, tool, target, hands, t_g, t_f
+
+
+@pytest.mark.parametrize("function", ["pour", "cut", "brush", "scoop", "pound"])
+def test_keyframes_of_a_synthetic_use(function):
+    t, M, tool, target, hands, t_g, t_f = _demo(function, np.random.default_rng(0))
+    (step,) = function_plan(evidence_curves(t, M, tool, target, hands), [function])
+    assert abs(step.t_g - t_g) <= 3 and abs(step.t_f - t_f) <= 3, (step, t_g, t_f)
+
+
+def test_no_hand_falls_back_to_motion_onset():
+    t, M, tool, target, _hands, t_g, t_f = _demo("cut", np.random.default_rng(1))
+    ev = evidence_curves(t, M, tool, target, [None] * len(t))
+    assert np.isnan(ev.hand_tool_m).all()
+    (step,) = function_plan(ev, ["cut"])
+    assert abs(step.t_g - t_g) <= 3 and abs(step.t_f - t_f) <= 3
+
+
+def test_bridged_frames_are_never_keyframes_and_noise_is_tolerated():
+    rng = np.random.default_rng(2)
+    t, M, tool, target, hands, _t_g, t_f = _demo("pour", rng)
+    M = M.copy()
+    M[:, :3, 3] += rng.normal(0, 0.001, (len(M), 3))
+    reliable = np.ones(len(t), dtype=bool)
+    reliable[t_f - 1 : t_f + 2] = False
+    (step,) = function_plan(evidence_curves(t, M, tool, target, hands), ["pour"], reliable=reliable)
+    assert reliable[step.t_f] and abs(step.t_f - t_f) <= 3 and step.confidence < 1.0
+
+
+def test_two_uses_give_two_steps():
+    t, M, tool, target, hands, _t_g, t_f = _demo("pound", np.random.default_rng(3))
+    n = len(t)
+    steps = function_plan(
+        evidence_curves(np.arange(2 * n) / FPS, np.concatenate([M, M]), tool, target, hands + hands),
+        ["pound"],
+    )
+    assert [abs(s.t_f - f) <= 3 for s, f in zip(steps, (t_f, n + t_f), strict=True)] == [True, True]
+
+
+def test_unknown_function_and_no_use_are_errors():
+    t, M, tool, target, hands, *_ = _demo("cut", np.random.default_rng(4))
+    ev = evidence_curves(t, M, tool, target, hands)
+    with pytest.raises(InputError, match="functions"):
+        function_plan(ev, ["stir"])
+    still = evidence_curves(t, np.repeat(np.eye(4)[None], len(t), 0), tool, target, hands)
+    with pytest.raises(InputError, match="no use"):
+        function_plan(still, ["cut"])
