@@ -7,8 +7,10 @@ files (Apache-2.0, from the mediapipe 0.10.14 wheel) are fetched at setup time b
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -36,9 +38,27 @@ def _interpreter(path: Path, num_threads: int):
         raise ConfigError(
             f"the mediapipe hand backend needs ai-edge-litert ({e}); run ./scripts/bootstrap.sh"
         ) from e
-    it = Interpreter(model_path=str(path), num_threads=num_threads)
-    it.allocate_tensors()
+    with (
+        _quiet_stderr()
+    ):  # the TFLite runtime prints "INFO: Created TensorFlow Lite XNNPACK delegate" to fd 2
+        it = Interpreter(model_path=str(path), num_threads=num_threads)
+        it.allocate_tensors()
     return it
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence file descriptor 2 (native code's stderr) for the duration."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
 
 
 def _run(it, x: np.ndarray) -> list[np.ndarray]:

@@ -21,10 +21,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
+from mftool.perception.keypoints import nearest_distances
 
 #: The tool at rest moves slower than this (m/s) at least; the noise floor can raise it.
 STILL_MPS = 0.025
@@ -42,6 +44,10 @@ CONTACT_M = 0.006
 #: the tool starts to move once they have (its minimum-jerk start is too gentle to time from motion alone).
 HAND_CONTACT_M = 0.02
 HAND_CLOSE_S = 0.2
+#: Where a video shows hands, a use needs a hand within HOLD_M (m) of the tool from HOLD_LEAD_S (s) before the
+#: tool moves until it rests: a tool that seems to move with no hand near is a tracking error, not a use.
+HOLD_M = 0.06
+HOLD_LEAD_S = 1.0
 #: At most this many tool and target points enter the distance curves.
 MAX_TOOL_POINTS = 400
 MAX_TARGET_POINTS = 2000
@@ -52,8 +58,7 @@ class Evidence:
     """Per-frame evidence (N,) for the function plan, in the target frame: ``t_s`` seconds, ``hand_tool_m`` the
     hand's nearest joint to the tool's points (NaN where no hand is known), ``tool_speed_mps`` the speed of the
     tool's centre, ``tool_target_m`` the nearest tool point to the target's points, ``tilt_deg`` the tilt of the
-    tool's frame-0 vertical, and ``tool_height_m`` the height of the tool's centre along z (not on the
-    FunctionEvidence channel)."""
+    tool's frame-0 vertical, and ``tool_height_m`` the height of the tool's centre along z."""
 
     t_s: np.ndarray
     hand_tool_m: np.ndarray
@@ -81,11 +86,6 @@ def _subsample(p: np.ndarray, n: int) -> np.ndarray:
     return p if len(p) <= n else p[np.linspace(0, len(p) - 1, n).round().astype(int)]
 
 
-def _nearest(a: np.ndarray, b: np.ndarray) -> float:
-    d2 = np.einsum("ij,ij->i", a, a)[:, None] - 2 * a @ b.T + np.einsum("ij,ij->i", b, b)[None]
-    return float(np.sqrt(max(d2.min(), 0.0)))
-
-
 def evidence_curves(
     t_s: np.ndarray,
     M: np.ndarray,
@@ -110,12 +110,13 @@ def evidence_curves(
     up = M[:, :3, 2]  # the frame-0 vertical (0, 0, 1) turned by the motion
     tilt = np.degrees(np.arccos(np.clip(up[:, 2], -1.0, 1.0)))
     tool_target, hand_tool = np.empty(n), np.full(n, np.nan)
+    target_tree = cKDTree(target)
     for i in range(n):
         p = se3.apply(M[i], tool)
-        tool_target[i] = _nearest(p, target)
+        tool_target[i] = target_tree.query(p)[0].min()
         j = hand_joints[i]
         if j is not None and np.all(np.isfinite(j)):
-            hand_tool[i] = _nearest(np.asarray(j, dtype=float).reshape(-1, 3), p)
+            hand_tool[i] = nearest_distances(np.asarray(j, dtype=float).reshape(-1, 3), p).min()
     return Evidence(t_s, hand_tool, speed, tool_target, tilt, c[:, 2])
 
 
@@ -283,11 +284,21 @@ def function_plan(
         ok,
     )
     episodes = [(g, e) for g, e in _episodes(c) if c.d[g : e + 1].min() < USE_M]
+    if np.isfinite(c.hand).any():  # the video shows hands: a use is one the hand takes part in
+        lead = round(HOLD_LEAD_S / max(float(np.median(np.diff(c.t))), 1e-6)) if n > 1 else 0
+        episodes = [
+            (g, e)
+            for g, e in episodes
+            if np.nanmin(np.append(c.hand[max(g - lead, 0) : e + 1], np.inf)) < HOLD_M
+        ]
     if not episodes:
-        raise InputError("function plan: the tool never moves to the target (no use found in the evidence)")
+        raise InputError(
+            "function plan: no use found in the evidence (the tool never moves to the target with the hand on it)"
+        )
     if len(functions) > 1:
         episodes = episodes[: len(functions)]
     steps = []
+    t_0 = 0
     for k, (t_g, t_end) in enumerate(episodes):
         function = functions[min(k, len(functions) - 1)]
         t_f = _t_f(function, c, t_g, t_end)
@@ -298,5 +309,8 @@ def function_plan(
         hand = c.hand[t_g]
         conf *= 0.8 if not np.isfinite(hand) else (1.0 if hand < 0.03 else 0.5)
         conf *= 1.0 if c.d[t_f] < 0.02 or function == "pour" else 0.6
-        steps.append(FunctionStep(function, 0, int(t_g), int(t_f), int(t_end), round(conf, 3)))
+        steps.append(
+            FunctionStep(function, int(min(t_0, t_g - 1)), int(t_g), int(t_f), int(t_end), round(conf, 3))
+        )
+        t_0 = t_end  # the next use starts from the state this one left
     return steps

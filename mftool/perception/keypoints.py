@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
@@ -27,7 +28,6 @@ TOUCH_M = 0.02
 REACH_M = 0.04
 #: The function point: tool points within this much (m) of the nearest approach make the contact region.
 CONTACT_BAND_M = 0.006
-_CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -45,13 +45,7 @@ def nearest_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.asarray(a, dtype=float).reshape(-1, 3), np.asarray(b, dtype=float).reshape(-1, 3)
     if len(b) == 0:
         return np.full(len(a), np.inf)
-    out = np.empty(len(a))
-    bb = np.einsum("ij,ij->i", b, b)
-    for i in range(0, len(a), _CHUNK):
-        x = a[i : i + _CHUNK]
-        d2 = np.einsum("ij,ij->i", x, x)[:, None] - 2 * x @ b.T + bb[None]
-        out[i : i + _CHUNK] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
-    return out
+    return cKDTree(b).query(a)[0]
 
 
 def center_point(
@@ -108,7 +102,8 @@ def grasp_point(
 
     With ``hand_joints_tg`` (21, 3) (MANO order): the tool points within TOUCH_M of the fingertips and distal
     joints (within REACH_M of any joint when none is that close), their centre snapped to the nearest tool
-    point. Otherwise ``contact_points`` (K, 3) (:func:`contact_points` of the other foreground), their centre
+    point; with no joint that close and no ``contact_points``, the tool point nearest the hand (confidence
+    0.2). Otherwise ``contact_points`` (K, 3) (:func:`contact_points` of the other foreground), their centre
     snapped to the tool. InputError, naming ``t_g``, when neither gives a contact."""
     tool = np.asarray(tool_points_tg, dtype=float).reshape(-1, 3)
     at = f"t_g = {t_g}" if t_g is not None else "t_g"
@@ -121,6 +116,9 @@ def grasp_point(
                 touched = _within(tool, joints[list(idx)], radius)
                 if len(touched):
                     return Keypoint(_snap(tool, touched.mean(axis=0)), conf, "hand-keypoints")
+            if contact_points is None or not len(contact_points):
+                # No joint reaches the tool (a poor track or a far hand): the tool point nearest the hand.
+                return Keypoint(_snap(tool, joints.mean(axis=0)), 0.2, "hand-nearest")
     if contact_points is not None and len(contact_points):
         c = np.asarray(contact_points, dtype=float).reshape(-1, 3).mean(axis=0)
         return Keypoint(_snap(tool, c), 0.4, "contact")

@@ -22,7 +22,7 @@ from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import FunctionFrame, function_frame
-from mftool.geometry.target_frame import principal_axes, target_frame
+from mftool.geometry.target_frame import largest_cluster, principal_axes, target_frame
 from mftool.perception import hands as hand_est
 from mftool.perception.hands import Hand
 from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves, function_plan
@@ -196,7 +196,8 @@ def extract(
         raise InputError(
             f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
         )
-    T_cam_from_target = target_frame(target_cam, plane.normal)
+    support_point = -plane.offset * plane.normal
+    T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)
     T_tgt_from_cam = se3.inverse(T_cam_from_target)
 
     estimator = None
@@ -215,7 +216,8 @@ def extract(
 
     M_cam = np.stack([s.M for s in track])
     M = T_tgt_from_cam @ M_cam @ T_cam_from_target
-    tool_points0 = se3.apply(T_tgt_from_cam, tracker.model_points)
+    tool_points0 = largest_cluster(se3.apply(T_tgt_from_cam, tracker.model_points))
+    floor_m = float(se3.apply(T_tgt_from_cam, support_point)[2])
     target_points = se3.apply(T_tgt_from_cam, target_cam)
     used = [_nearest_hand(h, se3.apply(M_cam[i], tracker.model_points)) for i, h in enumerate(hands)]
     hand_joints = [None if h is None else se3.apply(T_tgt_from_cam, h.joints) for h in used]
@@ -229,7 +231,8 @@ def extract(
     step = plan[0]
     tool_at = lambda t: se3.apply(M[t], tool_points0)  # noqa: E731
     contact = None
-    if hand_joints[step.t_g] is None:
+    held = hand_joints[step.t_g]
+    if held is None or not np.isfinite(held).all():
         g = video.frame(step.t_g)
         other = ~track[step.t_g].mask & ~target0
         fg, _ = pinhole.depth_points(K, g.depth_m, other)
@@ -237,15 +240,20 @@ def extract(
         fg = fg[fg[:, 2] > float(np.min(target_points[:, 2]))]  # above the support, not the table itself
         contact = contact_points(tool_at(step.t_g), fg, config.contact_radius_m)
     kp = {
-        "p_center": center_point(tool_points0),
-        "p_grasp": grasp_point(tool_at(step.t_g), hand_joints[step.t_g], contact),
+        "p_center": center_point(tool_points0, up=np.array([0.0, 0.0, 1.0]), floor_m=floor_m),
+        "p_grasp": grasp_point(tool_at(step.t_g), hand_joints[step.t_g], contact, t_g=step.t_g),
         "p_func": function_point(step.function, tool_at(step.t_f), target_points),
     }
     at = {"p_center": 0, "p_grasp": step.t_g, "p_func": step.t_f}
     carried = {k: carry(kp[k].p, M, at[k]) for k in kp}
     _, axes, _ = principal_axes(tool_points0)
     side = se3.rotate(M, np.broadcast_to(axes[:, 1], (n, 3)))
-    frames_pi, sources = function_frame(carried["p_func"], carried["p_grasp"], carried["p_center"], side=side)
+    try:
+        frames_pi = function_frame(carried["p_func"], carried["p_grasp"], carried["p_center"], side=side)
+    except ValueError as exc:
+        raise InputError(
+            f"function frame of step {step.function} (t_g {step.t_g}, t_f {step.t_f}): {exc}"
+        ) from None
     return Extraction(
         functions=functions,
         T_cam_from_target=T_cam_from_target,
@@ -260,7 +268,7 @@ def extract(
         p_center=carried["p_center"],
         keypoints=kp,
         frames=frames_pi,
-        normal_source=list(sources),
+        normal_source=[str(x) for x in np.broadcast_to(frames_pi.normal_source, (n,))],
         tool_points0=tool_points0,
         target_points=target_points,
         hands=hands,

@@ -74,29 +74,36 @@ class LogVideo:
     def has_hands(self) -> bool:
         return self._has_hands
 
-    def _iter(self, only: int | None = None) -> Iterator[Frame]:
+    def _groups(self) -> Iterator[tuple[int, dict[str, object], list[Hand]]]:
+        """The log's colour, depth and hand messages grouped by log time, in time order."""
         topics = ["/camera/color", "/camera/depth"] + (["/hand/keypoints"] if self._has_hands else [])
-        pending: dict[str, object] = {}
-        hands: dict[int, list[Hand]] = {}
-        index = 0
+        t, group, hands = None, {}, []
         for msg in self.reader.iter_messages(topics):
+            if msg.log_time_ns != t and t is not None:
+                yield t, group, hands
+                group, hands = {}, []
+            t = msg.log_time_ns
             if msg.topic == "/hand/keypoints":
-                hands.setdefault(msg.log_time_ns, []).append(from_hand_keypoints(msg.proto))
-                continue
-            pending[msg.topic] = msg
-            if len(pending) < 2:
-                continue
-            color, depth = pending.pop("/camera/color"), pending.pop("/camera/depth")
-            if color.log_time_ns != depth.log_time_ns:
+                hands.append(from_hand_keypoints(msg.proto))
+            else:
+                group[msg.topic] = msg
+        if t is not None:
+            yield t, group, hands
+
+    def _iter(self, only: int | None = None) -> Iterator[Frame]:
+        index = 0
+        for t, group, hands in self._groups():
+            if len(group) == 1:
+                (topic,) = group
                 raise LogError(
                     self.reader.path,
-                    f"frame {index}: colour at {color.log_time_ns} ns, depth at {depth.log_time_ns} ns; "
-                    "extract needs them paired",
-                    channel="/camera/depth",
+                    f"frame {index} at {t} ns has {topic} alone; extract needs colour and depth at the same time",
+                    channel=topic,
                 )
+            if not group:  # hands without a frame at this time
+                continue
             if only is None or index == only:
-                yield self._frame(index, color, depth, hands.pop(color.log_time_ns, []))
-            hands.pop(color.log_time_ns, None)
+                yield self._frame(index, group["/camera/color"], group["/camera/depth"], hands)
             index += 1
             if only is not None and index > only:
                 return
@@ -308,6 +315,7 @@ def _write(writer: LogWriter, result: Extraction, video: LogVideo) -> None:
                 tool_speed_mps=float(ev.tool_speed_mps[i]),
                 tool_target_m=float(ev.tool_target_m[i]),
                 tilt_deg=float(ev.tilt_deg[i]),
+                tool_height_m=float(ev.tool_height_m[i]),
             ),
             t,
         )

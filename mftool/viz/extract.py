@@ -19,6 +19,7 @@ EVIDENCE = (
     ("tool_speed_mps", "evidence/tool_speed_cm_s", 100.0),
     ("tool_target_m", "evidence/tool_target_cm", 100.0),
     ("tilt_deg", "evidence/tilt_deg", 1.0),
+    ("tool_height_m", "evidence/tool_height_cm", 100.0),
 )
 ROLE_COLORS = np.array([[255, 160, 0], [0, 160, 255]], dtype=np.uint8)
 

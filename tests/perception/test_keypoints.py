@@ -30,6 +30,9 @@ def test_grasp_point_from_fingertips_and_fallback():
     assert len(touch) and np.linalg.norm(grasp_point(handle, None, touch).p[:2] - [-0.1, 0]) < 0.01
     with pytest.raises(InputError, match="t_g = 7"):
         grasp_point(handle, None, t_g=7)
+    far = np.tile([-0.12, 0.0, 0.2], (21, 1))  # a hand 18 cm above the handle: the nearest tool point, unsure
+    kp = grasp_point(handle, far, t_g=7)
+    assert kp.source == "hand-nearest" and kp.confidence < 0.5 and abs(kp.p[0] + 0.12) < 0.01
 
 
 def test_function_point_pour_is_the_lip_over_the_opening():

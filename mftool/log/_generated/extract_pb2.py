@@ -26,7 +26,7 @@ _sym_db = _symbol_database.Default()
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x14mftool/extract.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\"\xba\x01\n\x0eToolTrackState\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x13\n\x0b\x66rame_index\x18\x02 \x01(\r\x12\x0e\n\x06status\x18\x03 \x01(\t\x12\x0f\n\x07inliers\x18\x04 \x01(\r\x12\x14\n\x0cinlier_ratio\x18\x05 \x01(\x02\x12\x0e\n\x06rmse_m\x18\x06 \x01(\x02\x12\x0f\n\x07\x66itness\x18\x07 \x01(\x02\x12\x0c\n\x04note\x18\x08 \x01(\t\"\xac\x01\n\x10\x46unctionEvidence\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x13\n\x0b\x66rame_index\x18\x02 \x01(\r\x12\x13\n\x0bhand_tool_m\x18\x03 \x01(\x02\x12\x16\n\x0etool_speed_mps\x18\x04 \x01(\x02\x12\x15\n\rtool_target_m\x18\x05 \x01(\x02\x12\x10\n\x08tilt_deg\x18\x06 \x01(\x02\"\x88\x01\n\rBackendAnswer\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0c\n\x04step\x18\x02 \x01(\t\x12\x0f\n\x07\x62\x61\x63kend\x18\x03 \x01(\t\x12\x14\n\x0crequest_json\x18\x04 \x01(\t\x12\x13\n\x0b\x61nswer_json\x18\x05 \x01(\tb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x14mftool/extract.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\"\xba\x01\n\x0eToolTrackState\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x13\n\x0b\x66rame_index\x18\x02 \x01(\r\x12\x0e\n\x06status\x18\x03 \x01(\t\x12\x0f\n\x07inliers\x18\x04 \x01(\r\x12\x14\n\x0cinlier_ratio\x18\x05 \x01(\x02\x12\x0e\n\x06rmse_m\x18\x06 \x01(\x02\x12\x0f\n\x07\x66itness\x18\x07 \x01(\x02\x12\x0c\n\x04note\x18\x08 \x01(\t\"\xc3\x01\n\x10\x46unctionEvidence\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x13\n\x0b\x66rame_index\x18\x02 \x01(\r\x12\x13\n\x0bhand_tool_m\x18\x03 \x01(\x02\x12\x16\n\x0etool_speed_mps\x18\x04 \x01(\x02\x12\x15\n\rtool_target_m\x18\x05 \x01(\x02\x12\x10\n\x08tilt_deg\x18\x06 \x01(\x02\x12\x15\n\rtool_height_m\x18\x07 \x01(\x02\"\x88\x01\n\rBackendAnswer\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0c\n\x04step\x18\x02 \x01(\t\x12\x0f\n\x07\x62\x61\x63kend\x18\x03 \x01(\t\x12\x14\n\x0crequest_json\x18\x04 \x01(\t\x12\x13\n\x0b\x61nswer_json\x18\x05 \x01(\tb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -36,7 +36,7 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_TOOLTRACKSTATE']._serialized_start=66
   _globals['_TOOLTRACKSTATE']._serialized_end=252
   _globals['_FUNCTIONEVIDENCE']._serialized_start=255
-  _globals['_FUNCTIONEVIDENCE']._serialized_end=427
-  _globals['_BACKENDANSWER']._serialized_start=430
-  _globals['_BACKENDANSWER']._serialized_end=566
+  _globals['_FUNCTIONEVIDENCE']._serialized_end=450
+  _globals['_BACKENDANSWER']._serialized_start=453
+  _globals['_BACKENDANSWER']._serialized_end=589
 # @@protoc_insertion_point(module_scope)
