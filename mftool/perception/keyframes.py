@@ -284,13 +284,10 @@ def function_plan(
         ok,
     )
     episodes = [(g, e) for g, e in _episodes(c) if c.d[g : e + 1].min() < USE_M]
-    if np.isfinite(c.hand).any():  # the video shows hands: a use is one the hand takes part in
+    seen = np.where(np.isfinite(evidence.hand_tool_m), evidence.hand_tool_m, np.inf)  # raw: no filled gaps
+    if np.isfinite(seen).any():  # the video shows hands: a use is one the hand takes part in
         lead = round(HOLD_LEAD_S / max(float(np.median(np.diff(c.t))), 1e-6)) if n > 1 else 0
-        episodes = [
-            (g, e)
-            for g, e in episodes
-            if np.nanmin(np.append(c.hand[max(g - lead, 0) : e + 1], np.inf)) < HOLD_M
-        ]
+        episodes = [(g, e) for g, e in episodes if seen[max(g - lead, 0) : e + 1].min() < HOLD_M]
     if not episodes:
         raise InputError(
             "function plan: no use found in the evidence (the tool never moves to the target with the hand on it)"
