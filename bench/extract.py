@@ -21,20 +21,34 @@ import tempfile
 import time
 from pathlib import Path
 
+from mftool.sim import assets
 from mftool.sim.demo import DemoConfig, plan_demo, write_demo
 from mftool.stages.extract_log import run_extract
 
 
 def demo_config(function: str, tool: str, seed: int, frames: int) -> DemoConfig:
     """The kinect-720p demo whose whole length is ``frames`` frames (its fps chosen for that)."""
+    target = next(e.default_target for e in assets.catalog() if e.name == tool)
     probe = DemoConfig(
-        function=function, tool=tool, seed=seed, preset="kinect-720p", fps=15.0, hand_keypoints=False
+        function=function,
+        tool=tool,
+        target=target,
+        seed=seed,
+        preset="kinect-720p",
+        fps=15.0,
+        hand_keypoints=False,
     )
     duration_s = len(plan_demo(probe).T_tool) / 15.0
     fps = round(frames / duration_s, 4)
     for _ in range(20):  # frame counts round; nudge the rate until the demo has exactly ``frames``
         config = DemoConfig(
-            function=function, tool=tool, seed=seed, preset="kinect-720p", fps=fps, hand_keypoints=False
+            function=function,
+            tool=tool,
+            target=target,
+            seed=seed,
+            preset="kinect-720p",
+            fps=fps,
+            hand_keypoints=False,
         )
         n = len(plan_demo(config).T_tool)
         if n == frames:

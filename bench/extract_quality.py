@@ -55,8 +55,9 @@ def main() -> None:
     args.cache.mkdir(parents=True, exist_ok=True)
     results: dict[str, list[dict]] = {}
     for function in args.functions:
-        tools = [e.name for e in assets.catalog() if e.role == "tool" and e.function == function]
-        for tool in tools[: args.tools_per_function]:
+        tools = [e for e in assets.catalog() if e.role == "tool" and e.function == function]
+        for entry in tools[: args.tools_per_function]:
+            tool = entry.name
             for seed in args.seeds:
                 for hands in args.hands:
                     name = f"{function}_{tool}_s{seed}_{hands}"

@@ -301,6 +301,7 @@ def function_plan(
         t_f = _t_f(function, c, t_g, t_end)
         conf = 1.0
         t_g, fine_g = _reliable_near(t_g, c, 0, t_f - 1)
+        t_g = max(t_g, 1)  # frame 0 is the initial state I_0: the grasp comes after it
         t_f, fine_f = _reliable_near(int(np.clip(t_f, t_g + 1, t_end - 1)), c, t_g + 1, t_end - 1)
         conf *= (1.0 if fine_g else 0.7) * (1.0 if fine_f else 0.7)
         hand = c.hand[t_g]

@@ -11,6 +11,7 @@ keypoints at the keyframes, carried to every frame by the tool's motion, and the
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -18,6 +19,7 @@ from typing import Protocol
 import numpy as np
 
 from mftool import backends
+from mftool.backends.hand import Hand2D
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole, se3
@@ -102,7 +104,8 @@ class Extraction:
     ``track`` the tracker's per-frame state (motions in the camera frame, masks); ``p_func``, ``p_grasp``,
     ``p_center`` (N, 3) with their :class:`Keypoint` at the keyframe they were found at; ``frames`` the
     function frames Pi_H^t (batched, (N, 3) fields) and ``normal_source`` per frame; ``hands`` the hand used
-    per frame (None where none was found) and whether extract estimated them (they go on /hand/keypoints).
+    per frame (empty where none was found), whether extract estimated them (then they go on /hand/keypoints)
+    and the estimator's raw answers per frame (for /extract/backend_answers).
     """
 
     functions: tuple[str, ...]
@@ -123,6 +126,7 @@ class Extraction:
     target_points: np.ndarray
     hands: list[tuple[Hand, ...]]
     hands_estimated: bool
+    hand_answers: list[list[Hand2D]]
 
 
 def _check_functions(functions: Sequence[str]) -> tuple[str, ...]:
@@ -149,10 +153,12 @@ def _masks(video: Video, first: Frame, masks0: dict[str, np.ndarray] | None, con
     return {**found, **(masks0 or {})}
 
 
-def _hands_of(frame: Frame, estimator, K: np.ndarray, source: str) -> tuple[Hand, ...]:
+def _hands_of(frame: Frame, estimator, K: np.ndarray, source: str) -> tuple[tuple[Hand, ...], list[Hand2D]]:
+    """The frame's hands in 3-D, and the estimator's raw answer (empty without one)."""
     if estimator is None:
-        return frame.hands
-    return tuple(hand_est.lifted(h, frame.depth_m, K, source=source) for h in estimator(frame.rgb))
+        return frame.hands, []
+    found = list(estimator(frame.rgb))
+    return tuple(hand_est.lifted(h, frame.depth_m, K, source=source) for h in found), found
 
 
 def _exclude(hands: Sequence[Hand], shape: tuple[int, int], radius_px: float) -> np.ndarray | None:
@@ -204,9 +210,13 @@ def extract(
     if not video.has_hands() and config.hand_backend != "none":
         estimator = backends.create("hand", config.hand_backend)
     tracker = ToolTracker(K, first.rgb, first.depth_m, tool0, config.track)
-    hands = [_hands_of(first, estimator, K, config.hand_backend)]
-    for frame in progress(frames, n - 1):
-        hands.append(_hands_of(frame, estimator, K, config.hand_backend))
+    hands, answers = [], []
+    for frame in itertools.chain([first], progress(frames, n - 1)):
+        found, answer = _hands_of(frame, estimator, K, config.hand_backend)
+        hands.append(found)
+        answers.append(answer)
+        if frame is first:
+            continue
         tracker.update(
             frame.rgb, frame.depth_m, exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px)
         )
@@ -273,4 +283,5 @@ def extract(
         target_points=target_points,
         hands=hands,
         hands_estimated=estimator is not None,
+        hand_answers=answers,
     )

@@ -28,7 +28,7 @@ from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
-from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints
+from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints, hands_answer
 from mftool.stages.extract import ExtractConfig, Extraction, Frame, Progress, _no_progress, extract
 
 #: Input topics carried into the extract log unchanged (so the next stage and `mftool view` need only it).
@@ -222,7 +222,7 @@ def run_extract(
                     raw.log_time_ns,
                     raw.publish_time_ns,
                 )
-            _write(writer, result, video)
+            _write(writer, result, video, config.hand_backend)
     bridged = sum(s.status == "bridged" for s in result.track)
     return ExtractSummary(
         output=str(out_path),
@@ -231,9 +231,18 @@ def run_extract(
         steps=[asdict(s) for s in result.plan],
         tracked=len(result.track) - bridged,
         bridged=bridged,
-        hands=("estimated (" + config.hand_backend + ")") if result.hands_estimated else "from the log",
+        hands=_hands_said(result, config),
         masks="from /masks" if masks0 and {"tool", "target"} <= set(masks0) else "from depth",
     )
+
+
+def _hands_said(result: Extraction, config: ExtractConfig) -> str:
+    if result.hands_estimated:
+        found = sum(bool(h) for h in result.hands)
+        return f"estimated by {config.hand_backend} (found in {found} of {len(result.hands)} frames)"
+    if any(result.hands):
+        return "from the log"
+    return "none (the grasp comes from the foreground touching the tool)"
 
 
 def _points(result: Extraction, t_ns: int) -> PointCloud:
@@ -254,7 +263,7 @@ def _points(result: Extraction, t_ns: int) -> PointCloud:
     )
 
 
-def _write(writer: LogWriter, result: Extraction, video: LogVideo) -> None:
+def _write(writer: LogWriter, result: Extraction, video: LogVideo, hand_backend: str) -> None:
     t_ns = video.times_ns
     t0 = t_ns[0]
     writer.write(
@@ -354,3 +363,5 @@ def _write(writer: LogWriter, result: Extraction, video: LogVideo) -> None:
         if result.hands_estimated:
             for hand in result.hands[i]:
                 writer.write("/hand/keypoints", hand_keypoints(hand, t_ns=t, frame_index=i), t)
+            answer = hands_answer(result.hand_answers[i], t_ns=t, frame_index=i, backend=hand_backend)
+            writer.write("/extract/backend_answers", answer, t)

@@ -16,7 +16,7 @@ def _mj(n):
 def _demo(function, rng, *, t_g=30, start_on_target=False):
     """A synthetic use: rest, a carry over the target, the function at t_f, a carry back. Returns the inputs
     and the true (t_g, t_f)."""
-    tool = rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.03], (300, 3)) + [0.25, 0, 0]
+    tool = rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.03], (300, 3)) + np.array([0.25, 0.0, 0.0])
     target = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, 0.04], (600, 3))
     if start_on_target:
         tool = tool - [0.25, 0, -0.04]
@@ -101,7 +101,7 @@ def test_unknown_function_and_no_use_are_errors():
 
 def test_a_motion_without_the_hand_near_is_not_a_use():
     t, M, tool, target, hands, _, _ = _demo("cut", np.random.default_rng(5))
-    far = [h + [0, 0, 0.3] for h in hands]  # the video shows a hand, but never at the tool: a tracking error
+    far = [h + np.array([0.0, 0.0, 0.3]) for h in hands]  # the video shows a hand, but never at the tool: a tracking error
     with pytest.raises(InputError, match="no use found"):
         function_plan(evidence_curves(t, M, tool, target, far), ["cut"])
     (step,) = function_plan(evidence_curves(t, M, tool, target, [None] * len(t)), ["cut"])  # no hands: motion

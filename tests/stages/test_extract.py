@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -36,7 +37,12 @@ EXTRACT_TOPICS = {
 @pytest.fixture(scope="module")
 def cut_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("extract") / "cut.mcap"
-    write_demo(path, DemoConfig(function="cut", tool="knife", fps=7.5, width=320, height=180, particles=0))
+    write_demo(
+        path,
+        DemoConfig(
+            function="cut", tool="knife", target="cutting_board", fps=7.5, width=320, height=180, particles=0
+        ),
+    )
     return path
 
 
@@ -104,14 +110,24 @@ def test_extract_is_deterministic(cut_demo: Path, cut_extract: Path, tmp_path: P
     assert again.read_bytes() == cut_extract.read_bytes()
 
 
-def test_without_hand_keypoints_the_hand_is_estimated(cut_demo: Path, tmp_path: Path) -> None:
+def test_without_hand_keypoints_the_hand_is_estimated_and_recorded(cut_demo: Path, tmp_path: Path) -> None:
     bare = _copy(cut_demo, tmp_path / "nohands.mcap", {"/hand/keypoints"})
     out = tmp_path / "nohands.extract.mcap"
-    summary = run_extract(bare, out, ExtractConfig(hand_backend="none"))
-    assert summary.hands.startswith("estimated") or summary.hands == "from the log"
+    summary = run_extract(bare, out)
+    assert summary.hands.startswith("estimated by mediapipe")
     with LogReader(out) as ext:
-        (plan,) = ext.read("/extract/function_plan")
-        assert plan.proto.steps[0].t_g > 0
+        hands = ext.read("/hand/keypoints")
+        answers = ext.read("/extract/backend_answers")
+        assert {h.proto.source for h in hands} == {"mediapipe"}
+        assert len(answers) == ext.message_counts()["/camera/depth"]  # one answer per frame, found or not
+        assert len(hands) == sum(len(json.loads(a.proto.answer_json)) for a in answers)
+        assert ext.read("/extract/function_plan")[0].proto.steps[0].t_g > 0
+    # Without any hand estimate, the grasp point comes from the foreground that touches the tool.
+    summary = run_extract(bare, out, ExtractConfig(hand_backend="none"))
+    assert summary.hands.startswith("none")
+    with LogReader(out) as ext:
+        assert ext.read("/extract/keypoints")[0].proto.source_grasp == "contact"
+        assert "/hand/keypoints" not in ext.topics()
 
 
 @pytest.mark.parametrize(
