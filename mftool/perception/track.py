@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole, se3
+from mftool.perception import track_fit as fit
 from mftool.perception.segment import SupportPlane, fit_support_plane
 
 Status = Literal["reference", "tracked", "bridged"]
@@ -45,7 +46,8 @@ class TrackConfig:
     min_inliers: int = 8  # feature fit accepted with at least this many RANSAC inliers
     mask_erode_px: int = 2  # frame-0 mask erosion before taking the tool's points (detector masks bleed)
     model_points_max: int = 2500  # ICP model cloud size after voxel downsampling
-    frame_points_max: int = 3000  # ICP source points per frame
+    frame_points_max: int = 2500  # ICP source points per frame
+    check_points_max: int = 600  # model points projected to check a candidate against depth
     icp_max_distance_m: float = 0.012
     icp_iterations: int = 25
     icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
@@ -53,6 +55,19 @@ class TrackConfig:
     plane_clear_m: float = 0.006  # frame points this near the support plane are left out of ICP
     silhouette_dilate_px: int = 5  # growth of the projected silhouette when taking the frame's points
     mask_close_px: int = 5
+    depth_tol_m: float = 0.01  # a model point agrees with the frame's depth within this
+    min_depth_support: float = 0.15  # share of projected model points agreeing with depth to accept a fit
+    max_contradiction: float = 0.6  # share of seen model points the camera sees past: above, a fit fails
+    still_px: float = 0.3  # median track motion (px) below which the tool is taken not to have moved
+    still_hand_m: float = 0.015  # ... and the holding hand's palm centre moved less than this from the grip
+    hold_distance_m: float = 0.03  # a hand joint this near the tool's points holds it
+    release_frames: int = 3  # the hand lets go after this many frames away from the tool
+    regrip_deg: float = 1.0  # a fit this near the last pose while the hand moves re-anchors the grip
+    regrip_m: float = 0.003
+    hand_max_error_m: float = 0.015  # palm joint outlier threshold of the hand-motion fit
+    hand_prior_deg: float = 30.0  # scale of the penalty for straying from the held hand's prediction
+    hand_prior_m: float = 0.015
+    hand_prior_weight: float = 0.4
     seed: int = 0
 
 
@@ -103,12 +118,6 @@ def _disk(px: int) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))
 
 
-def _cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
-    pc = o3d.geometry.PointCloud()
-    pc.points = o3d.utility.Vector3dVector(np.asarray(points, dtype=float))
-    return pc
-
-
 def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     return points if len(points) <= n else points[np.sort(rng.choice(len(points), n, replace=False))]
 
@@ -150,6 +159,10 @@ class ToolTracker:
         except InputError:
             self._plane = None
         self._kd = cKDTree(np.asarray(self._model.points))
+        self._check = _subsample(np.asarray(self._model.points), c.check_points_max, self._rng)
+        self._palm_prev: np.ndarray | None = None
+        self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
+        self._grip_away = 0
         self._gray_prev = _gray(rgb0)
         self._tracks = _Tracks(np.zeros((0, 2), np.float32), np.zeros((0, 3)))
         self._seed_features(self._gray_prev, depth0_m, mask0, np.eye(4))
@@ -160,12 +173,17 @@ class ToolTracker:
         self._good: list[tuple[int, np.ndarray]] = [(0, np.eye(4))]
 
     @property
+    def last_pose(self) -> np.ndarray:
+        """The motion M (4, 4) of the last frame where the tool was tracked (identity before any)."""
+        return self._good[-1][1]
+
+    @property
     def model_points(self) -> np.ndarray:
         """The tool's points (M, 3) in the camera frame at frame 0, from the frame-0 mask and depth."""
         return self._points
 
     def _model_cloud(self, points: np.ndarray) -> o3d.geometry.PointCloud:
-        pc = _cloud(points)
+        pc = fit.cloud(points)
         extent = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
         voxel = max(extent / 80.0, 0.001)
         while True:
@@ -279,94 +297,185 @@ class ToolTracker:
         img[y0:y1, x0:x1] = sub
         return img.astype(bool)
 
-    def _icp(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None, M0: np.ndarray
-    ) -> tuple[np.ndarray, float, float]:
-        """Point-to-plane ICP from the frame's points near the tool predicted at ``M0`` onto the model:
-        (M, fitness, inlier rmse m); fitness 0 when there are too few points."""
+    def _source(
+        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray]
+    ) -> o3d.geometry.PointCloud | None:
+        """The frame's points inside the union of the silhouettes predicted by ``starts``, minus ``exclude`` and
+        the support plane, subsampled, as ICP's source cloud; None when there are too few."""
         c = self.config
-        region = self._silhouette(M0, c.silhouette_dilate_px, c.mask_close_px)
+        region = np.logical_or.reduce(
+            [self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) for M in starts]
+        )
         if exclude is not None:
             region &= ~exclude
         pts, _ = pinhole.depth_points(self.K, depth_m, region)
         pts = self._off_plane(pts)
         if len(pts) < 10:
-            return M0, 0.0, 0.0
-        src = _cloud(_subsample(pts, c.frame_points_max, self._rng))
-        reg = o3d.pipelines.registration
-        est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=c.icp_max_distance_m / 2))
-        out = reg.registration_icp(
-            src,
-            self._model,
-            c.icp_max_distance_m,
-            se3.inverse(M0),
-            est,
-            reg.ICPConvergenceCriteria(max_iteration=c.icp_iterations),
-        )
-        # Fitness as the share of the model seen: one-sided fitness would reward a few points on a big model.
-        return se3.inverse(np.asarray(out.transformation)), float(out.fitness), float(out.inlier_rmse)
+            return None
+        return fit.cloud(_subsample(pts, c.frame_points_max, self._rng))
 
     # -- per frame -------------------------------------------------------------------------------------
 
     def _predict(self) -> np.ndarray:
-        """Constant velocity from the last two tracked frames (held when they are not consecutive)."""
+        """Constant velocity from the last two tracked frames, extrapolated in SE(3) over the frames since (held
+        when the last tracked frame is more than 5 frames back)."""
         i_a, M_a = self._good[-2] if len(self._good) > 1 else self._good[-1]
         i_b, M_b = self._good[-1]
         n = len(self._steps)
-        if i_b != n - 1 or i_a != i_b - 1:
+        if i_a == i_b or n - i_b > 5 or i_b - i_a > 5:
             return M_b
-        return (M_b @ se3.inverse(M_a)) @ M_b
+        return se3.interpolate(M_a, M_b, (n - i_a) / (i_b - i_a))
 
-    def update(self, rgb: np.ndarray, depth_m: np.ndarray, exclude: np.ndarray | None = None) -> TrackStep:
+    def _hand_prediction(
+        self, hand: np.ndarray | None, M_last: np.ndarray
+    ) -> tuple[np.ndarray | None, float]:
+        """Update the grip from this frame's ``hand`` joints (21, 3) and return the tool's motion predicted by
+        the holding hand (None when no hand holds the tool) and the palm's motion since the previous frame (m,
+        0 without a hand). The grip is anchored (palm joints, tool motion) when a hand first comes within
+        ``hold_distance_m`` of the tool and released after ``release_frames`` frames away from it."""
+        c = self.config
+        prev, self._palm_prev = self._palm_prev, hand
+        if hand is None:
+            self._grip_away += 1
+            if self._grip_away >= c.release_frames:
+                self._grip = None
+            return None, 0.0
+        moved = 0.0
+        near = fit.hand_distance(hand, se3.apply(M_last, self._check)) < c.hold_distance_m
+        if self._grip is not None and self._good[-1][0] != len(self._steps) - 1:
+            near = True  # the tool was lost last frame: its last pose says nothing about the grip now
+        self._grip_away = 0 if near else self._grip_away + 1
+        if self._grip is None and near:
+            # The tool has not moved yet at first contact: anchor on the previous frame's palm when known.
+            self._grip = (prev if prev is not None else hand, M_last)
+        elif self._grip is not None and self._grip_away >= c.release_frames:
+            self._grip = None
+        if self._grip is None:
+            return None, moved
+        moved = fit.palm_shift(self._grip[0], hand)
+        T = fit.hand_motion(self._grip[0], hand, c.hand_max_error_m, c.seed)
+        return (None if T is None else T @ self._grip[1]), moved
+
+    def update(
+        self,
+        rgb: np.ndarray,
+        depth_m: np.ndarray,
+        exclude: np.ndarray | None = None,
+        hand: np.ndarray | None = None,
+    ) -> TrackStep:
         """Track the tool into the next frame: colour (H, W, 3) uint8 RGB, depth (H, W) m (0 = invalid),
-        ``exclude`` (H, W) bool pixels known not to be the tool (the hand), or None."""
+        ``exclude`` (H, W) bool pixels known not to be the tool (the hand), or None; ``hand`` (21, 3) the
+        camera-frame joints (NaN where unknown) of the hand nearest the tool, or None."""
         c = self.config
         if depth_m.shape != self._shape:
             raise InputError(
                 f"frame {len(self._steps)}: expected a {self._shape} image, found {depth_m.shape}"
             )
         excl = None if exclude is None else np.asarray(exclude, bool)
+        joints = None if hand is None else np.asarray(hand, float).reshape(21, 3)
         gray = _gray(rgb)
         index = len(self._steps)
+        M_last = self._good[-1][1]
         M_pred = self._predict()
-        self._tracks.keep(self._flow(gray))
-        M_feat, k, ratio = self._feature_fit(depth_m, excl)
-        # ICP from the prediction and from the feature fit. ICP alone slides along a long, round handle and
-        # the features alone can follow tracks that slid onto the hand, so each candidate is scored by its ICP
-        # fitness plus the share of the live tracks it reprojects within 3 px of where LK put them.
-        cands = [(*self._icp(depth_m, excl, M_pred), "prediction")]
-        if M_feat is not None:
-            cands.append((*self._icp(depth_m, excl, M_feat), "features"))
-        scored = [
-            (f + self._agree(M), M, f, r, how)
-            for M, f, r, how in cands
-            if f >= c.icp_min_fitness and r <= c.icp_max_rmse_m
-        ]
-        notes = []
-        if M_feat is not None:
-            scored.append((self._agree(M_feat) + 0.5 * c.icp_min_fitness, M_feat, 0.0, 0.0, "features alone"))
-        fitness, rmse = cands[-1][1], cands[-1][2]
-        if scored:
-            _, M, fitness, rmse, how = max(scored, key=lambda x: x[0])
-            status = "tracked"
-            notes.append(f"from {how}")
-        else:
-            M, status = M_pred, None
+        M_hand, palm_moved = self._hand_prediction(joints, M_last)
+        uv_before = self._tracks.uv.copy()
+        ok = self._flow(gray)
+        flow = self._track_motion(uv_before, ok, excl)
+        self._tracks.keep(ok)
         self._gray_prev = gray
-        if status is None:
+        if self._is_still(flow, palm_moved):
+            # Nothing moved: keep the pose (no ICP jitter; the frames before the grasp stay at identity), and
+            # re-anchor the grip here, since a hand that has not moved the tool yet does not hold it yet.
+            if self._grip is not None and joints is not None:
+                self._grip = (joints, M_last)
+            return self._accept(index, M_last, depth_m, excl, 0, 1.0, 0.0, 1.0, gray, "still")
+        M_feat, k, ratio = self._feature_fit(depth_m, excl)
+        starts = [(M_pred, "prediction")]
+        if M_feat is not None:
+            starts.append((M_feat, "features"))
+        if M_hand is not None:
+            # The palm's rotation follows a tool's loosely (fingers roll a knife's handle); its translation
+            # is the stronger cue: also try the last rotation moved with the hand.
+            shift = se3.apply(M_hand, self._centre()) - se3.apply(M_last, self._centre())
+            starts.append((M_hand, "hand"))
+            starts.append((se3.make(np.eye(3), shift) @ M_last, "hand translation"))
+        src = self._source(depth_m, excl, [M for M, _ in starts])
+        cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
+        if src is not None:
+            cands += [
+                (*fit.icp(src, self._model, M, c.icp_max_distance_m, c.icp_iterations), f"ICP from {how}")
+                for M, how in starts
+            ]
+        best, notes = None, []
+        for M, f, r, how in cands:
+            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m)
+            if chk.contradiction > c.max_contradiction:
+                continue
+            hidden = chk.hand >= 0.3 * chk.n
+            if chk.support < c.min_depth_support and not (how.startswith("hand") and hidden):
+                continue  # no fit without depth evidence, unless the held tool is hidden in the hand
+            if how.startswith("ICP") and r > c.icp_max_rmse_m:
+                continue
+            score = chk.score + 0.5 * self._agree(M) - (1.0 if how == "features alone" else 0.0)
+            if M_hand is not None:
+                ang, dist = fit.pose_gap(M, M_hand, self._centre())
+                score -= c.hand_prior_weight * min(
+                    1.0, (ang / c.hand_prior_deg) ** 2 + (dist / c.hand_prior_m) ** 2
+                )
+            if best is None or score > best[0]:
+                best = (score, M, f, r, how, chk)
+        if best is None:
             self._excludes[index] = excl
-            notes.append(f"lost: {k} feature inliers, ICP fitness {fitness:.2f}")
-            step = TrackStep(
-                index, M, "bridged", k, ratio, rmse, fitness, np.zeros(self._shape, bool), "; ".join(notes)
-            )
-        else:
-            self._good.append((index, M))
-            mask = self.mask(M, depth_m, excl)
-            if len(self._tracks.uv) < c.reseed_below:
-                self._seed_features(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
-            step = TrackStep(index, M, status, k, ratio, rmse, fitness, mask, "; ".join(notes))
+            note = f"lost: {k} feature inliers" + ("" if M_hand is None else ", hand held")
+            step = TrackStep(index, M_pred, "bridged", k, ratio, 0.0, 0.0, np.zeros(self._shape, bool), note)
+            self._steps.append(step)
+            return step
+        _, M, f, r, how, chk = best
+        ang, dist = fit.pose_gap(M, M_last, self._centre())
+        if self._grip is not None and joints is not None and ang < c.regrip_deg and dist < c.regrip_m:
+            self._grip = (joints, M)  # the hand moved, the tool did not: it is not held yet
+        notes.append(f"from {how}; depth support {chk.support:.2f}")
+        return self._accept(index, M, depth_m, excl, k, ratio, r, f, gray, "; ".join(notes))
+
+    def _accept(
+        self,
+        index: int,
+        M: np.ndarray,
+        depth_m,
+        excl,
+        k: int,
+        ratio: float,
+        rmse: float,
+        fitness: float,
+        gray,
+        note: str,
+    ) -> TrackStep:
+        c = self.config
+        self._good.append((index, M))
+        mask = self.mask(M, depth_m, excl)
+        if len(self._tracks.uv) < c.reseed_below:
+            self._seed_features(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
+        step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
+
+    def _is_still(self, flow: float | None, palm_moved: float) -> bool:
+        """Whether the tool kept still since the previous (tracked) frame: the live tracks off the hand moved
+        less than ``still_px`` and no holding hand's palm moved more than ``still_hand_m`` from the grip."""
+        if self._good[-1][0] != len(self._steps) - 1 or flow is None:
+            return False
+        return flow < self.config.still_px and (self._grip is None or palm_moved < self.config.still_hand_m)
+
+    def _track_motion(self, uv_before: np.ndarray, ok: np.ndarray, excl: np.ndarray | None) -> float | None:
+        """The median image motion (px) of the tracks LK kept off ``excl``; None with fewer than five."""
+        uv = self._tracks.uv
+        use = ok.copy()
+        if excl is not None and len(uv):
+            ui = np.clip(np.round(uv).astype(int), 0, [self._shape[1] - 1, self._shape[0] - 1])
+            use &= ~excl[ui[:, 1], ui[:, 0]]
+        if np.count_nonzero(use) < 5:
+            return None
+        return float(np.median(np.linalg.norm(uv[use] - uv_before[use], axis=1)))
 
     def _agree(self, M: np.ndarray) -> float:
         """The share of live tracks whose frame-0 points the motion ``M`` projects within 3 px of them."""

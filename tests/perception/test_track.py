@@ -137,3 +137,52 @@ def test_a_mask_without_depth_is_refused():
     rgb = np.zeros((H, W, 3), np.uint8)
     with pytest.raises(InputError, match="pixels with depth"):
         ToolTracker(K, rgb, np.zeros((H, W), np.float32), np.ones((H, W), bool))
+
+
+def _hand_joints(M: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """21 joints rigidly attached to the box (a hand holding it): spread over its top, 1 cm above it."""
+    rng = np.random.default_rng(7)
+    offsets = rng.uniform([-0.04, -0.025, -0.03], [0.04, 0.025, -0.03], (21, 3))
+    return se3.apply(M, centre + offsets)
+
+
+def test_the_holding_hand_carries_the_tool_through_frames_it_hides():
+    frames, centre = _video(10)
+    rgb0, depth0, mask0, _ = frames[0]
+    hidden = (5, 6, 7)
+    results = {}
+    for with_hand in (False, True):
+        tracker = ToolTracker(K, rgb0, depth0, mask0)
+        for i, (rgb, depth, _, M) in enumerate(frames[1:], start=1):
+            # The hand covers the whole box on the hidden frames: no depth and no features to go by.
+            excl = np.ones((H, W), bool) if i in hidden else None
+            tracker.update(rgb, depth, excl, hand=_hand_joints(M, centre) if with_hand else None)
+        results[with_hand] = tracker.finish()
+    without, held = results[False], results[True]
+    assert [s.frame_index for s in without if s.status == "bridged"] == list(hidden)
+    assert all(held[i].status == "tracked" and "hand" in held[i].note for i in hidden), [
+        held[i].note for i in hidden
+    ]
+    rot, trans = _errors(held, frames, centre)
+    assert rot.max() < 3.0 and trans.max() < 0.008, (rot, trans)
+
+
+def test_a_still_tool_keeps_its_pose_exactly():
+    box = _box_points()
+    grey = _texture(box - box.mean(axis=0))
+    centre = box.mean(axis=0)
+    frames = []
+    for i in range(8):
+        M = _motion(max(i - 4, 0), centre)  # still for frames 0-4, then moving
+        rgb, depth, mask = _render(se3.apply(M, box), grey)
+        depth = (depth + np.random.default_rng(i).normal(0, 0.001, depth.shape)).astype(np.float32)
+        frames.append((rgb, depth, mask, M))
+    tracker = ToolTracker(K, frames[0][0], frames[0][1], frames[0][2])
+    for rgb, depth, _, _ in frames[1:]:
+        tracker.update(rgb, depth)
+    steps = tracker.finish()
+    for s in steps[1:5]:
+        assert np.array_equal(s.M, np.eye(4)) and s.note == "still", s.note
+    assert all(s.note != "still" for s in steps[6:])
+    rot, trans = _errors(steps, frames, centre)
+    assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
