@@ -4,7 +4,8 @@ recordings.
 For each demo log (generated into ``--cache`` when missing: each function x ``--tools`` x ``--seeds``, sensor
 depth noise as by default) the tracker starts from the /masks frame-0 tool mask and gets, per frame, an
 ``exclude`` mask drawn from /hand/keypoints (thick lines along the bones, ``--no-exclude`` for none: the bench's
-own stand-in for mftool.perception.hands). Printed per demo, against /gt/tool_pose (T_cam_from_tool per frame;
+own stand-in for mftool.perception.hands) and the joints of the hand nearest the tool's last pose as ``hand``
+(``--no-hand`` for none). ``--step N`` tracks every N-th frame only (quicker while developing). Printed per demo, against /gt/tool_pose (T_cam_from_tool per frame;
 the truth's motion is M_gt(t) = T(t) T(0)^-1):
 
 - rotation error: the angle between M's and M_gt's rotations, median and 95th percentile (degrees);
@@ -93,20 +94,43 @@ def iter_frames(path: Path):
                 i += 1
 
 
+def nearest_hand(hands: list, tool_points: np.ndarray) -> np.ndarray | None:
+    """The joints (21, 3) of the hand message whose joints come nearest ``tool_points`` (N, 3), or None."""
+    best, best_d = None, np.inf
+    for msg in hands:
+        j = np.array([[p.x, p.y, p.z] for p in msg.joints], float)
+        d = np.nanmin(np.linalg.norm(j[:, None, :] - tool_points[None, :, :], axis=-1))
+        if d < best_d:
+            best, best_d = j, d
+    return best
+
+
 def run_log(
-    path: Path, *, exclude: bool = True, render: Path | None = None, config: TrackConfig | None = None
+    path: Path,
+    *,
+    exclude: bool = True,
+    hand: bool = True,
+    step: int = 1,
+    render: Path | None = None,
+    config: TrackConfig | None = None,
 ) -> dict:
-    """Track the tool through one log; returns the figures (see the module docstring)."""
+    """Track the tool through one log (every ``step``-th frame); returns the figures (see the module
+    docstring)."""
     frames = iter_frames(path)
     masks = next(frames)
     tracker, gts, t_track, overlays = None, [], 0.0, {}
     for i, K, rgb, depth, hands, T_gt in frames:
+        if i % step:
+            continue
         excl = hand_exclude(K, hands, depth.shape) if exclude else None
+        joints = None
+        if hand and tracker is not None:  # the hand nearest the tool where it was last seen
+            joints = nearest_hand(hands, se3.apply(tracker.last_pose, tracker.model_points[::8]))
         t0 = time.perf_counter()
         if tracker is None:
             tracker = ToolTracker(K, rgb, depth, masks["tool"], config or TrackConfig())
         else:
-            tracker.update(rgb, depth, excl)
+            tracker.update(rgb, depth, excl, hand=joints)
         t_track += time.perf_counter() - t0
         gts.append(T_gt)
         if render is not None:
@@ -117,6 +141,7 @@ def run_log(
     n = len(steps)
     out = {
         "log": path.name,
+        "hand": hand,
         "frames": n,
         "tracked": sum(s.status == "tracked" for s in steps),
         "bridged": sum(s.status == "bridged" for s in steps),
@@ -140,19 +165,19 @@ def run_log(
     if render is not None:
         render.mkdir(parents=True, exist_ok=True)
         for s in steps[:: max(1, n // 8)]:
-            img = cv2.cvtColor(overlays[s.frame_index], cv2.COLOR_RGB2BGR)
+            img = cv2.cvtColor(overlays[s.frame_index * step], cv2.COLOR_RGB2BGR)
             colour = np.array((0, 200, 0) if s.status != "bridged" else (0, 0, 255), np.uint8)
             img[s.mask] = (0.5 * img[s.mask] + 0.5 * colour).astype(np.uint8)
             cv2.putText(
                 img,
-                f"{s.frame_index} {s.status} fit {s.fitness:.2f} inl {s.inliers}",
+                f"{s.frame_index * step} {s.status} {s.note.split(';')[0][:40]}",
                 (10, 25),
                 cv2.FONT_HERSHEY_SIMPLEX,
                 0.7,
                 (255, 255, 255),
                 2,
             )
-            cv2.imwrite(str(render / f"{path.stem}_{s.frame_index:04d}.jpg"), img)
+            cv2.imwrite(str(render / f"{path.stem}_{s.frame_index * step:04d}.jpg"), img)
     return out
 
 
@@ -201,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preset", default="kinect-720p")
     parser.add_argument("--cache", type=Path, default=Path("/tmp/mftool-bench-track"))
     parser.add_argument("--no-exclude", action="store_true", help="no hand mask")
+    parser.add_argument("--no-hand", action="store_true", help="no hand joints for the tracker")
+    parser.add_argument("--step", type=int, default=1, help="track every STEP-th frame (faster, coarser)")
     parser.add_argument("--render", type=Path, help="write overlay frames here")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
@@ -210,7 +237,10 @@ def main(argv: list[str] | None = None) -> int:
         for tool in TOOLS[f][: args.tools]
         for seed in args.seeds
     ]
-    rows = [run_log(p, exclude=not args.no_exclude, render=args.render) for p in logs]
+    rows = [
+        run_log(p, exclude=not args.no_exclude, hand=not args.no_hand, step=args.step, render=args.render)
+        for p in logs
+    ]
     if args.json:
         json.dump(rows, sys.stdout, indent=2)
         sys.stdout.write("\n")

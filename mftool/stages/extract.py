@@ -206,8 +206,12 @@ def extract(
     hands = [_hands_of(first, estimator, K, config.hand_backend)]
     for frame in progress(frames, n - 1):
         hands.append(_hands_of(frame, estimator, K, config.hand_backend))
+        near = _nearest_hand(hands[-1], se3.apply(tracker.last_pose, tracker.model_points))
         tracker.update(
-            frame.rgb, frame.depth_m, exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px)
+            frame.rgb,
+            frame.depth_m,
+            exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px),
+            hand=None if near is None else near.joints,
         )
     track = tracker.finish()
     if len(track) != n:
