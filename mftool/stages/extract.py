@@ -217,8 +217,12 @@ def extract(
         answers.append(answer)
         if frame is first:
             continue
+        near = _nearest_hand(hands[-1], se3.apply(tracker.last_pose, tracker.model_points))
         tracker.update(
-            frame.rgb, frame.depth_m, exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px)
+            frame.rgb,
+            frame.depth_m,
+            exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px),
+            hand=None if near is None else near.joints,
         )
     track = tracker.finish()
     if len(track) != n:
