@@ -261,6 +261,7 @@ class ToolTracker:
         opts = pycolmap.RANSACOptions()
         opts.max_error = c.ransac_max_error_m
         opts.random_seed = c.seed
+        opts.num_threads = 1  # a fixed order of trials: the same input gives the same fit
         opts.min_num_trials = 50
         opts.max_num_trials = 1000
         res = pycolmap.estimate_rigid3d_robust(tr.X0[use], Y, opts)

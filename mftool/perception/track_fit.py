@@ -38,6 +38,7 @@ def hand_motion(P_a: np.ndarray, P_b: np.ndarray, max_error_m: float, seed: int)
     opts = pycolmap.RANSACOptions()
     opts.max_error = max_error_m
     opts.random_seed = seed
+    opts.num_threads = 1  # a fixed order of trials: the same input gives the same fit
     opts.min_num_trials = 30
     opts.max_num_trials = 200
     res = pycolmap.estimate_rigid3d_robust(a, b, opts)
