@@ -13,7 +13,8 @@ in, looked up in this order:
 
    Entry points are read lazily, on the first miss of the two ways above.
 
-Each kind has a protocol (``hand``: ``mftool.backends.hand``). See docs/backends.md.
+Each kind has a protocol (``hand``: ``mftool.backends.hand``; ``tracker``: ``mftool.perception.track.ToolTracker``'s
+constructor, ``update`` and ``finish``). See docs/backends.md.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ ENTRY_POINT_GROUP = "mftool.backends"
 # Built-ins as "module:attribute", imported on first use.
 _BUILTIN: dict[tuple[str, str], str] = {
     ("hand", "mediapipe"): "mftool.backends.mediapipe_hands:MediaPipeHands",
+    ("tracker", "klt-icp"): "mftool.perception.track:ToolTracker",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}
 

@@ -52,6 +52,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="hand estimator when the log has no /hand/keypoints: a registered backend (docs/backends.md), or "
         "none for the depth-and-motion fallback alone (default: mediapipe)",
     )
+    p.add_argument(
+        "--tracker",
+        metavar="NAME",
+        default="klt-icp",
+        help="the tool tracker: a registered backend of kind tracker (docs/backends.md; default: klt-icp)",
+    )
     add_json_flag(p)
     p.set_defaults(func=run_extract_cmd)
 
@@ -64,7 +70,7 @@ def run_extract_cmd(args: argparse.Namespace) -> int:
     from mftool.stages.extract import ExtractConfig
     from mftool.stages.extract_log import run_extract
 
-    config = ExtractConfig(hand_backend=args.hand_backend)
+    config = ExtractConfig(hand_backend=args.hand_backend, tracker=args.tracker)
     summary = run_extract(args.log, args.output, config, function=args.function, progress=_bar)
     if args.json:
         emit_json(asdict(summary))

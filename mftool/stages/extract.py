@@ -37,9 +37,10 @@ from mftool.perception.keypoints import (
     grasp_point,
 )
 from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane
-from mftool.perception.track import ToolTracker, TrackConfig, TrackStep
+from mftool.perception.track import TrackConfig, TrackStep
 
 Progress = Callable[[Iterable, int], Iterable]
+DEFAULT_TRACKER = "klt-icp"
 
 
 def _no_progress(items: Iterable, total: int) -> Iterable:
@@ -84,12 +85,15 @@ class ExtractConfig:
 
     ``hand_backend``: the hand estimator used when the log has no /hand/keypoints (a name registered in
     :mod:`mftool.backends` under kind "hand", or "none" for the depth-and-motion fallback alone).
+    ``tracker``: the tool tracker (kind "tracker"; the default follows image features, the hand's palm and the
+    tool's depth, with ``track`` its options; a learned point tracker such as CoTracker fits as a plug-in).
     ``hand_radius_px``: half-width of the hand's silhouette around its bones, kept out of the tool's points.
     ``contact_radius_m``: how near the tool the non-tool foreground must come to count as the hand touching it.
     ``auto_mask_frames``: depth frames sampled to find the tool and target when the log has no /masks.
     """
 
     hand_backend: str = "mediapipe"
+    tracker: str = DEFAULT_TRACKER
     hand_radius_px: float = 9.0
     contact_radius_m: float = 0.012
     auto_mask_frames: int = 16
@@ -209,7 +213,10 @@ def extract(
     estimator = None
     if not video.has_hands() and config.hand_backend != "none":
         estimator = backends.create("hand", config.hand_backend)
-    tracker = ToolTracker(K, first.rgb, first.depth_m, tool0, config.track)
+    options = {"config": config.track} if config.tracker == DEFAULT_TRACKER else {}
+    tracker = backends.create(
+        "tracker", config.tracker, K=K, rgb0=first.rgb, depth0_m=first.depth_m, tool_mask0=tool0, **options
+    )
     hands, answers = [], []
     for frame in itertools.chain([first], progress(frames, n - 1)):
         found, answer = _hands_of(frame, estimator, K, config.hand_backend)
