@@ -44,6 +44,7 @@ CONTACT_M = 0.006
 #: the tool starts to move once they have (its minimum-jerk start is too gentle to time from motion alone).
 HAND_CONTACT_M = 0.02
 HAND_CLOSE_S = 0.2
+HAND_PLATEAU_M = 0.01
 #: Where a video shows hands, a use needs a hand within HOLD_M (m) of the tool from HOLD_LEAD_S (s) before the
 #: tool moves until it rests: a tool that seems to move with no hand near is a tracking error, not a use.
 HOLD_M = 0.06
@@ -214,8 +215,11 @@ def _episodes(c: _Curves) -> list[tuple[int, int]]:
         # The hand closes on the tool before it moves: where its contact began, if a hand is known.
         hand = c.hand[: t_move + 1]
         t_g = t_move
-        if np.isfinite(hand[-1]) and hand[-1] < HAND_CONTACT_M:
-            off = np.flatnonzero(~(hand < HAND_CONTACT_M))
+        # Touching: within HAND_CONTACT_M of the tool's seen points, or (a grip on a part hidden at t_0, such
+        # as a mug's handle turned away) on the plateau of the hand's closest approach.
+        contact = min(HAND_CONTACT_M, float(np.nanmin(np.append(hand, np.inf))) + HAND_PLATEAU_M)
+        if np.isfinite(hand[-1]) and hand[-1] < contact and hand[-1] < HOLD_M:
+            off = np.flatnonzero(~(hand < contact))
             t_touch = int(off[-1]) + 1 if len(off) else 0
             t_g = min(t_move, t_touch + round(HAND_CLOSE_S * fps))
         out.append((t_g, hi))

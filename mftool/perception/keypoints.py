@@ -25,6 +25,12 @@ FINGERTIPS = (4, 8, 12, 16, 20)
 FINGER_DISTAL = (3, 4, 7, 8, 11, 12, 15, 16, 19, 20)
 #: A hand joint this close to a tool point (m) touches it; a wider reach when no fingertip touches.
 TOUCH_M = 0.02
+#: A hand this near (m) the tool's seen points holds a part of it that was hidden at t_0.
+NEAR_HAND_M = 0.07
+#: The grip's centre: the fingers' MCP and PIP joints, which wrap round what the hand holds.
+GRIP_CENTRE = (5, 6, 9, 10, 13, 14, 17, 18)
+#: A touched tool point farther than this (m) from the hand's centre means the gripped part was hidden at t_0.
+UNSEEN_GRIP_M = 0.02
 REACH_M = 0.04
 #: The function point: tool points within this much (m) of the nearest approach make the contact region.
 CONTACT_BAND_M = 0.006
@@ -115,10 +121,19 @@ def grasp_point(
             for idx, radius, conf in ((FINGER_DISTAL, TOUCH_M, 0.8), (tuple(range(21)), REACH_M, 0.5)):
                 touched = _within(tool, joints[list(idx)], radius)
                 if len(touched):
-                    return Keypoint(_snap(tool, touched.mean(axis=0)), conf, "hand-keypoints")
+                    # The grip's centre: the touched tool point nearest the hand's centre (the mean of the
+                    # touched points can fall off the handle, e.g. between a mug's handle and its body).
+                    centre = joints[list(GRIP_CENTRE)].mean(axis=0)
+                    on_tool = _snap(touched, centre)
+                    if np.linalg.norm(on_tool - centre) > UNSEEN_GRIP_M:  # the gripped part was not seen at t_0
+                        return Keypoint(centre, conf * 0.6, "hand-centre")
+                    return Keypoint(on_tool, conf, "hand-keypoints")
             if contact_points is None or not len(contact_points):
-                # No joint reaches the tool (a poor track or a far hand): the tool point nearest the hand.
-                return Keypoint(_snap(tool, joints.mean(axis=0)), 0.2, "hand-nearest")
+                centre = joints[list(GRIP_CENTRE)].mean(axis=0)
+                if nearest_distances(joints, tool).min() < NEAR_HAND_M:  # the held part was hidden at t_0
+                    return Keypoint(centre, 0.3, "hand-centre")
+                # No joint comes near the tool (a poor track or a far hand): the tool point nearest the hand.
+                return Keypoint(_snap(tool, centre), 0.2, "hand-nearest")
     if contact_points is not None and len(contact_points):
         c = np.asarray(contact_points, dtype=float).reshape(-1, 3).mean(axis=0)
         return Keypoint(_snap(tool, c), 0.4, "contact")

@@ -24,8 +24,14 @@ def test_grasp_point_from_fingertips_and_fallback():
     handle = _box(rng, [-0.2, -0.01, 0.0], [-0.05, 0.01, 0.02])
     joints = np.tile([-0.15, 0.0, 0.06], (21, 1))
     joints[[4, 8, 12, 16, 20, 3, 7, 11, 15, 19]] = [-0.15, 0.0, 0.025]
+    joints[[5, 6, 9, 10, 13, 14, 17, 18]] = [[-0.15, s, 0.01] for s in (0.02, -0.02) * 4]  # a fist round it
     kp = grasp_point(handle, joints, t_g=7)
-    assert kp.source == "hand-keypoints" and np.linalg.norm(kp.p - [-0.15, 0, 0.02]) < 0.01
+    assert kp.source == "hand-keypoints" and np.linalg.norm(kp.p - [-0.15, 0, 0.01]) < 0.012
+    # The held part was not seen at t_0 (only the blade's points): the grip's centre itself, less sure.
+    blade = handle[handle[:, 0] > -0.12]
+    hidden = grasp_point(blade, joints, t_g=7)
+    assert hidden.source == "hand-centre" and hidden.confidence < kp.confidence
+    np.testing.assert_allclose(hidden.p, [-0.15, 0.0, 0.01], atol=1e-9)
     touch = contact_points(handle, np.array([[-0.1, 0.0, 0.03]]), 0.015)
     assert len(touch) and np.linalg.norm(grasp_point(handle, None, touch).p[:2] - [-0.1, 0]) < 0.01
     with pytest.raises(InputError, match="t_g = 7"):
