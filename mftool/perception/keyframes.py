@@ -47,7 +47,7 @@ HAND_CLOSE_S = 0.2
 HAND_PLATEAU_M = 0.01
 #: Where a video shows hands, a use needs a hand within HOLD_M (m) of the tool from HOLD_LEAD_S (s) before the
 #: tool moves until it rests: a tool that seems to move with no hand near is a tracking error, not a use.
-HOLD_M = 0.06
+HOLD_M = 0.10
 HOLD_LEAD_S = 1.0
 #: At most this many tool and target points enter the distance curves.
 MAX_TOOL_POINTS = 400
@@ -255,6 +255,12 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         return first
     near = np.flatnonzero(d <= d.min() + NEAR_M)
     near = near[: 1 + int(np.argmax(np.append(np.diff(near) > 1, True)))]  # the first approach only
+    if function == "scoop":  # the dip: where the first descent into the target comes to a stop
+        down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
+        i = s0 + int(near[0])
+        while i < hi and down[i] > 0.2 * down[s0 : hi + 1].max():
+            i += 1
+        return i
     h = c.h[s0 : hi + 1]
     h_min = h[near].min()
     first = s0 + int(near[np.flatnonzero(h[near] <= h_min + 0.004)[0]])

@@ -125,7 +125,9 @@ def grasp_point(
                     # touched points can fall off the handle, e.g. between a mug's handle and its body).
                     centre = joints[list(GRIP_CENTRE)].mean(axis=0)
                     on_tool = _snap(touched, centre)
-                    if np.linalg.norm(on_tool - centre) > UNSEEN_GRIP_M:  # the gripped part was not seen at t_0
+                    if (
+                        np.linalg.norm(on_tool - centre) > UNSEEN_GRIP_M
+                    ):  # the gripped part was not seen at t_0
                         return Keypoint(centre, conf * 0.6, "hand-centre")
                     return Keypoint(on_tool, conf, "hand-keypoints")
             if contact_points is None or not len(contact_points):

@@ -13,6 +13,7 @@ import open3d as o3d
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole
+from mftool.geometry.target_frame import largest_cluster
 
 #: Points this far or more on the camera's side of the support plane stand out of it (m).
 STANDOUT_M = 0.012
@@ -132,3 +133,16 @@ def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane)
         score.append(float(np.count_nonzero(dist < 0.05)))
     target = others[int(np.argmax(score))]
     return {"tool": regions[t], "target": regions[target]}
+
+
+def object_cloud(points: np.ndarray, *, neighbours: int = 20, std_ratio: float = 1.0) -> np.ndarray:
+    """An object's back-projected mask points (N, 3) without the flying pixels a time-of-flight camera leaves
+    along the rays at the mask's edge: Open3D's statistical outlier removal (a point whose mean distance to its
+    ``neighbours`` nearest is more than ``std_ratio`` standard deviations above the average goes), then the
+    largest 1 cm-connected cluster. Thin parts (a ladle's handle) stay, where a finer clustering drops them."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) <= neighbours:
+        return p
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p))
+    _, keep = cloud.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std_ratio)
+    return largest_cluster(p[np.asarray(keep, dtype=int)], voxel_m=0.01)

@@ -24,7 +24,7 @@ from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import FunctionFrame, function_frame
-from mftool.geometry.target_frame import largest_cluster, principal_axes, target_frame
+from mftool.geometry.target_frame import principal_axes, target_frame
 from mftool.perception import hands as hand_est
 from mftool.perception.hands import Hand
 from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves, function_plan
@@ -36,7 +36,7 @@ from mftool.perception.keypoints import (
     function_point,
     grasp_point,
 )
-from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane
+from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, object_cloud
 from mftool.perception.track import TrackConfig, TrackStep
 
 Progress = Callable[[Iterable, int], Iterable]
@@ -237,7 +237,7 @@ def extract(
 
     M_cam = np.stack([s.M for s in track])
     M = T_tgt_from_cam @ M_cam @ T_cam_from_target
-    tool_points0 = largest_cluster(se3.apply(T_tgt_from_cam, tracker.model_points))
+    tool_points0 = object_cloud(se3.apply(T_tgt_from_cam, tracker.model_points))
     floor_m = float(se3.apply(T_tgt_from_cam, support_point)[2])
     target_points = se3.apply(T_tgt_from_cam, target_cam)
     used = [_nearest_hand(h, se3.apply(M_cam[i], tracker.model_points)) for i, h in enumerate(hands)]
