@@ -19,13 +19,13 @@ from typing import Literal
 import cv2
 import numpy as np
 import open3d as o3d
-import pycolmap
 from scipy.spatial import cKDTree
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole, se3
 from mftool.perception import track_fit as fit
 from mftool.perception.segment import SupportPlane, fit_support_plane
+from mftool.perception.track_features import FeatureTracks, box
 
 Status = Literal["reference", "tracked", "bridged"]
 
@@ -88,30 +88,8 @@ class TrackStep:
     note: str = ""
 
 
-@dataclass
-class _Tracks:
-    """Live feature tracks: pixel positions in the previous frame (N, 2) float32 and their tool points at
-    frame 0 (N, 3)."""
-
-    uv: np.ndarray
-    X0: np.ndarray
-
-    def keep(self, ok: np.ndarray) -> None:
-        self.uv, self.X0 = self.uv[ok], self.X0[ok]
-
-
 def _gray(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else rgb
-
-
-def _box(uv: np.ndarray, margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
-    """Integer crop (x0, y0, x1, y1) round pixels ``uv`` (N, 2) grown by ``margin``, clipped to ``shape``."""
-    h, w = shape
-    if len(uv) == 0:
-        return 0, 0, w, h
-    lo = np.floor(uv.min(axis=0)).astype(int) - margin
-    hi = np.ceil(uv.max(axis=0)).astype(int) + margin + 1
-    return max(lo[0], 0), max(lo[1], 0), min(max(hi[0], 1), w), min(max(hi[1], 1), h)
 
 
 def _disk(px: int) -> np.ndarray:
@@ -164,10 +142,10 @@ class ToolTracker:
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._gray_prev = _gray(rgb0)
-        self._tracks = _Tracks(np.zeros((0, 2), np.float32), np.zeros((0, 3)))
-        self._seed_features(self._gray_prev, depth0_m, mask0, np.eye(4))
+        self._tracks = FeatureTracks(self.K, self._shape, c)
+        self._tracks.seed(self._gray_prev, depth0_m, mask0, np.eye(4))
         self._steps: list[TrackStep] = [
-            TrackStep(0, np.eye(4), "reference", len(self._tracks.uv), 1.0, 0.0, 1.0, mask0, "frame 0")
+            TrackStep(0, np.eye(4), "reference", len(self._tracks), 1.0, 0.0, 1.0, mask0, "frame 0")
         ]
         self._excludes: dict[int, np.ndarray] = {}
         self._good: list[tuple[int, np.ndarray]] = [(0, np.eye(4))]
@@ -195,87 +173,6 @@ class ToolTracker:
         down.orient_normals_towards_camera_location(np.zeros(3))
         return down
 
-    # -- features --------------------------------------------------------------------------------------
-
-    def _seed_features(self, gray: np.ndarray, depth_m: np.ndarray, mask: np.ndarray, M: np.ndarray) -> None:
-        """Add Shi-Tomasi corners inside ``mask`` with depth, their frame-0 points from the pose ``M``."""
-        c = self.config
-        want = c.features_max - len(self._tracks.uv)
-        if want <= 0 or not mask.any():
-            return
-        ys, xs = np.nonzero(mask)
-        x0, y0, x1, y1 = xs.min(), ys.min(), xs.max() + 1, ys.max() + 1
-        sub = mask[y0:y1, x0:x1].astype(np.uint8)
-        for uv in self._tracks.uv.astype(int):  # keep new corners away from live ones
-            cv2.circle(sub, (int(uv[0]) - x0, int(uv[1]) - y0), c.feature_min_distance_px, 0, -1)
-        corners = cv2.goodFeaturesToTrack(
-            gray[y0:y1, x0:x1], want, c.feature_quality, c.feature_min_distance_px, mask=sub, blockSize=5
-        )
-        if corners is None:
-            return
-        uv = corners.reshape(-1, 2) + np.array([x0, y0])
-        ui = np.round(uv).astype(int)
-        z = depth_m[ui[:, 1], ui[:, 0]]
-        ok = z > 0
-        X = se3.apply(se3.inverse(M), pinhole.backproject(self.K, uv[ok], z[ok]))
-        self._tracks = _Tracks(
-            np.concatenate([self._tracks.uv, uv[ok].astype(np.float32)]), np.concatenate([self._tracks.X0, X])
-        )
-
-    def _flow(self, gray: np.ndarray) -> np.ndarray:
-        """Move the live tracks into ``gray`` by LK on a crop (forward-backward checked); returns the mask of
-        tracks that survived (the tracks' pixels are updated in place)."""
-        c, tr = self.config, self._tracks
-        if len(tr.uv) == 0:
-            return np.zeros(0, bool)
-        x0, y0, x1, y1 = _box(tr.uv, c.crop_margin_px + 2 * c.lk_window_px, self._shape)
-        a, b = self._gray_prev[y0:y1, x0:x1], gray[y0:y1, x0:x1]
-        p0 = (tr.uv - [x0, y0]).astype(np.float32).reshape(-1, 1, 2)
-        lk = dict(winSize=(c.lk_window_px, c.lk_window_px), maxLevel=c.lk_levels)
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, None, **lk)
-        pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, None, **lk)
-        fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-        uv = p1.reshape(-1, 2) + np.array([x0, y0])
-        h, w = self._shape
-        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w - 0.5) & (uv[:, 1] >= 0) & (uv[:, 1] < h - 0.5)
-        ok = st1.ravel().astype(bool) & st2.ravel().astype(bool) & (fb < c.fb_max_px) & inside
-        tr.uv = uv.astype(np.float32)
-        return ok
-
-    def _feature_fit(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None
-    ) -> tuple[np.ndarray | None, int, float]:
-        """Robust rigid fit (pycolmap's LO-RANSAC) of the tracks' frame-0 points onto their current depth
-        points: (M or None, the number of inliers, the inlier ratio). Tracks on ``exclude`` or without depth
-        are left out of the fit; those that disagree with it are dropped."""
-        c, tr = self.config, self._tracks
-        ui = np.round(tr.uv).astype(int)
-        z = depth_m[ui[:, 1], ui[:, 0]]
-        use = z > 0
-        if exclude is not None:
-            use &= ~exclude[ui[:, 1], ui[:, 0]]
-        n = int(np.count_nonzero(use))
-        if n < c.min_inliers:
-            return None, 0, 0.0
-        Y = pinhole.backproject(self.K, tr.uv[use], z[use])
-        opts = pycolmap.RANSACOptions()
-        opts.max_error = c.ransac_max_error_m
-        opts.random_seed = c.seed
-        opts.num_threads = 1  # a fixed order of trials: the same input gives the same fit
-        opts.min_num_trials = 50
-        opts.max_num_trials = 1000
-        res = pycolmap.estimate_rigid3d_robust(tr.X0[use], Y, opts)
-        if res is None:
-            return None, 0, 0.0
-        inl = np.asarray(res["inlier_mask"], bool)
-        k = int(inl.sum())
-        keep = np.ones(len(tr.uv), bool)
-        keep[np.flatnonzero(use)[~inl]] = False
-        tr.keep(keep)
-        if k < c.min_inliers:
-            return None, k, k / n
-        return np.vstack([res["tgt_from_src"].matrix(), [0.0, 0.0, 0.0, 1.0]]), k, k / n
-
     # -- ICP -------------------------------------------------------------------------------------------
 
     def _silhouette(self, M: np.ndarray, dilate_px: int, close_px: int) -> np.ndarray:
@@ -289,7 +186,7 @@ class ToolTracker:
         img[uv[ok, 1], uv[ok, 0]] = 1
         if not ok.any():
             return img.astype(bool)
-        x0, y0, x1, y1 = _box(uv[ok], dilate_px + close_px + 2, (h, w))
+        x0, y0, x1, y1 = box(uv[ok], dilate_px + close_px + 2, (h, w))
         sub = img[y0:y1, x0:x1]
         if close_px:
             sub = cv2.morphologyEx(sub, cv2.MORPH_CLOSE, _disk(close_px))
@@ -380,8 +277,8 @@ class ToolTracker:
         M_pred = self._predict()
         M_hand, palm_moved = self._hand_prediction(joints, M_last)
         uv_before = self._tracks.uv.copy()
-        ok = self._flow(gray)
-        flow = self._track_motion(uv_before, ok, excl)
+        ok = self._tracks.flow(self._gray_prev, gray)
+        flow = self._tracks.motion(uv_before, ok, excl)
         self._tracks.keep(ok)
         self._gray_prev = gray
         if self._is_still(flow, palm_moved):
@@ -390,7 +287,7 @@ class ToolTracker:
             if self._grip is not None and joints is not None:
                 self._grip = (joints, M_last)
             return self._accept(index, M_last, depth_m, excl, 0, 1.0, 0.0, 1.0, gray, "still")
-        M_feat, k, ratio = self._feature_fit(depth_m, excl)
+        M_feat, k, ratio = self._tracks.fit(depth_m, excl)
         starts = [(M_pred, "prediction")]
         if M_feat is not None:
             starts.append((M_feat, "features"))
@@ -417,7 +314,7 @@ class ToolTracker:
                 continue  # no fit without depth evidence, unless the held tool is hidden in the hand
             if how.startswith("ICP") and r > c.icp_max_rmse_m:
                 continue
-            score = chk.score + 0.5 * self._agree(M) - (1.0 if how == "features alone" else 0.0)
+            score = chk.score + 0.5 * self._tracks.agree(M) - (1.0 if how == "features alone" else 0.0)
             if M_hand is not None:
                 ang, dist = fit.pose_gap(M, M_hand, self._centre())
                 score -= c.hand_prior_weight * min(
@@ -454,8 +351,8 @@ class ToolTracker:
         c = self.config
         self._good.append((index, M))
         mask = self.mask(M, depth_m, excl)
-        if len(self._tracks.uv) < c.reseed_below:
-            self._seed_features(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
+        if len(self._tracks) < c.reseed_below:
+            self._tracks.seed(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
@@ -466,27 +363,6 @@ class ToolTracker:
         if self._good[-1][0] != len(self._steps) - 1 or flow is None:
             return False
         return flow < self.config.still_px and (self._grip is None or palm_moved < self.config.still_hand_m)
-
-    def _track_motion(self, uv_before: np.ndarray, ok: np.ndarray, excl: np.ndarray | None) -> float | None:
-        """The median image motion (px) of the tracks LK kept off ``excl``; None with fewer than five."""
-        uv = self._tracks.uv
-        use = ok.copy()
-        if excl is not None and len(uv):
-            ui = np.clip(np.round(uv).astype(int), 0, [self._shape[1] - 1, self._shape[0] - 1])
-            use &= ~excl[ui[:, 1], ui[:, 0]]
-        if np.count_nonzero(use) < 5:
-            return None
-        return float(np.median(np.linalg.norm(uv[use] - uv_before[use], axis=1)))
-
-    def _agree(self, M: np.ndarray) -> float:
-        """The share of live tracks whose frame-0 points the motion ``M`` projects within 3 px of them."""
-        tr = self._tracks
-        if len(tr.uv) == 0:
-            return 0.0
-        p = se3.apply(M, tr.X0)
-        ok = p[:, 2] > 1e-3
-        err = np.linalg.norm(pinhole.project(self.K, p[ok]) - tr.uv[ok], axis=1)
-        return float(np.count_nonzero(err < 3.0)) / len(tr.uv)
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         if self._plane is None:
