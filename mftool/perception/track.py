@@ -26,6 +26,7 @@ from mftool.geometry import pinhole, se3
 from mftool.perception import track_fit as fit
 from mftool.perception.segment import SupportPlane, fit_support_plane
 from mftool.perception.track_features import FeatureTracks, box
+from mftool.perception.track_scene import SceneChange
 
 Status = Literal["reference", "tracked", "bridged"]
 
@@ -68,6 +69,15 @@ class TrackConfig:
     hand_prior_deg: float = 30.0  # scale of the penalty for straying from the held hand's prediction
     hand_prior_m: float = 0.015
     hand_prior_weight: float = 0.4
+    change_tol_m: float = (
+        0.01  # depth change from frame 0 (at 1 m; grows with depth squared) that is not noise
+    )
+    change_grow_px: int = 4  # growth of the tool's frame-0 region, which is never static scene
+    still_on_tool: float = 0.8  # share of the still tracks that must lie on the tool's silhouette to hold
+    still_palm_step_m: float = 0.004  # ... and the holding palm moved less than this since the last frame
+    reseed_support: float = 0.35  # depth support a pose needs for new features to be seeded from it
+    alone_support: float = 0.35  # depth support a features-only or hand-only candidate needs
+    held_gate_m: float = 0.05  # a held tool's candidate with no model point this near a hand joint fails
     seed: int = 0
 
 
@@ -139,9 +149,11 @@ class ToolTracker:
         self._kd = cKDTree(np.asarray(self._model.points))
         self._check = _subsample(np.asarray(self._model.points), c.check_points_max, self._rng)
         self._palm_prev: np.ndarray | None = None
+        self._palm_before: np.ndarray | None = None  # the previous frame's palm joints, during an update
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._gray_prev = _gray(rgb0)
+        self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
         self._tracks = FeatureTracks(self.K, self._shape, c)
         self._tracks.seed(self._gray_prev, depth0_m, mask0, np.eye(4))
         self._steps: list[TrackStep] = [
@@ -196,12 +208,13 @@ class ToolTracker:
         return img.astype(bool)
 
     def _source(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray]
+        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray], fg: np.ndarray
     ) -> o3d.geometry.PointCloud | None:
-        """The frame's points inside the union of the silhouettes predicted by ``starts``, minus ``exclude`` and
-        the support plane, subsampled, as ICP's source cloud; None when there are too few."""
+        """The frame's foreground points ``fg`` inside the union of the silhouettes predicted by ``starts``,
+        minus ``exclude`` and the support plane, subsampled, as ICP's source cloud; None when there are too
+        few."""
         c = self.config
-        region = np.logical_or.reduce(
+        region = fg & np.logical_or.reduce(
             [self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) for M in starts]
         )
         if exclude is not None:
@@ -233,6 +246,7 @@ class ToolTracker:
         ``hold_distance_m`` of the tool and released after ``release_frames`` frames away from it."""
         c = self.config
         prev, self._palm_prev = self._palm_prev, hand
+        self._palm_before = prev
         if hand is None:
             self._grip_away += 1
             if self._grip_away >= c.release_frames:
@@ -276,17 +290,22 @@ class ToolTracker:
         M_last = self._good[-1][1]
         M_pred = self._predict()
         M_hand, palm_moved = self._hand_prediction(joints, M_last)
+        static = self._scene.static(depth_m)
+        fg = self._scene.foreground(depth_m)
         uv_before = self._tracks.uv.copy()
         ok = self._tracks.flow(self._gray_prev, gray)
+        if len(ok):  # a track that landed on the unchanged frame-0 scene is on the background, not the tool
+            ui = self._tracks.pixels()
+            ok &= ~static[ui[:, 1], ui[:, 0]]
         flow = self._tracks.motion(uv_before, ok, excl)
         self._tracks.keep(ok)
         self._gray_prev = gray
-        if self._is_still(flow, palm_moved):
+        if self._is_still(flow, palm_moved, joints, M_last, excl):
             # Nothing moved: keep the pose (no ICP jitter; the frames before the grasp stay at identity), and
             # re-anchor the grip here, since a hand that has not moved the tool yet does not hold it yet.
             if self._grip is not None and joints is not None:
                 self._grip = (joints, M_last)
-            return self._accept(index, M_last, depth_m, excl, 0, 1.0, 0.0, 1.0, gray, "still")
+            return self._accept(index, M_last, depth_m, excl, fg, 0, 1.0, 0.0, 1.0, gray, "still", 1.0)
         M_feat, k, ratio = self._tracks.fit(depth_m, excl)
         starts = [(M_pred, "prediction")]
         if M_feat is not None:
@@ -297,7 +316,7 @@ class ToolTracker:
             shift = se3.apply(M_hand, self._centre()) - se3.apply(M_last, self._centre())
             starts.append((M_hand, "hand"))
             starts.append((se3.make(np.eye(3), shift) @ M_last, "hand translation"))
-        src = self._source(depth_m, excl, [M for M, _ in starts])
+        src = self._source(depth_m, excl, [M for M, _ in starts], fg)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
             cands += [
@@ -305,13 +324,18 @@ class ToolTracker:
                 for M, how in starts
             ]
         best, notes = None, []
+        held = self._grip is not None and joints is not None
         for M, f, r, how in cands:
-            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m)
+            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m, static)
             if chk.contradiction > c.max_contradiction:
                 continue
             hidden = chk.hand >= 0.3 * chk.n
             if chk.support < c.min_depth_support and not (how.startswith("hand") and hidden):
                 continue  # no fit without depth evidence, unless the held tool is hidden in the hand
+            if how.endswith("alone") and chk.support < c.alone_support and not hidden:
+                continue  # an unrefined fit needs more evidence than ICP's
+            if held and fit.hand_distance(joints, se3.apply(M, self._check)) > c.held_gate_m:
+                continue  # a held tool stays in the hand
             if how.startswith("ICP") and r > c.icp_max_rmse_m:
                 continue
             score = chk.score + 0.5 * self._tracks.agree(M) - (1.0 if how == "features alone" else 0.0)
@@ -333,7 +357,7 @@ class ToolTracker:
         if self._grip is not None and joints is not None and ang < c.regrip_deg and dist < c.regrip_m:
             self._grip = (joints, M)  # the hand moved, the tool did not: it is not held yet
         notes.append(f"from {how}; depth support {chk.support:.2f}")
-        return self._accept(index, M, depth_m, excl, k, ratio, r, f, gray, "; ".join(notes))
+        return self._accept(index, M, depth_m, excl, fg, k, ratio, r, f, gray, "; ".join(notes), chk.support)
 
     def _accept(
         self,
@@ -341,28 +365,51 @@ class ToolTracker:
         M: np.ndarray,
         depth_m,
         excl,
+        fg,
         k: int,
         ratio: float,
         rmse: float,
         fitness: float,
         gray,
         note: str,
+        support: float,
     ) -> TrackStep:
         c = self.config
         self._good.append((index, M))
         mask = self.mask(M, depth_m, excl)
-        if len(self._tracks) < c.reseed_below:
-            self._tracks.seed(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
+        if len(self._tracks) < c.reseed_below and support >= c.reseed_support:
+            # Only from a pose the depth confirms, and only on the foreground: features seeded from a wrong
+            # pose would hold it.
+            core = cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool) & fg
+            self._tracks.seed(gray, depth_m, core, M)
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
 
-    def _is_still(self, flow: float | None, palm_moved: float) -> bool:
+    def _is_still(
+        self,
+        flow: float | None,
+        palm_moved: float,
+        joints: np.ndarray | None,
+        M_last: np.ndarray,
+        excl: np.ndarray | None,
+    ) -> bool:
         """Whether the tool kept still since the previous (tracked) frame: the live tracks off the hand moved
-        less than ``still_px`` and no holding hand's palm moved more than ``still_hand_m`` from the grip."""
-        if self._good[-1][0] != len(self._steps) - 1 or flow is None:
+        less than ``still_px`` and most of them lie on the tool's silhouette at its last pose (tracks left on
+        the background say nothing about the tool), and no holding hand's palm moved more than
+        ``still_hand_m`` from the grip or ``still_palm_step_m`` since the previous frame."""
+        c = self.config
+        if self._good[-1][0] != len(self._steps) - 1 or flow is None or flow >= c.still_px:
             return False
-        return flow < self.config.still_px and (self._grip is None or palm_moved < self.config.still_hand_m)
+        if self._grip is not None and joints is not None:
+            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
+            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
+                return False
+        ui = self._tracks.pixels()
+        if excl is not None:
+            ui = ui[~excl[ui[:, 1], ui[:, 0]]]
+        on = self._silhouette(M_last, c.silhouette_dilate_px, c.mask_close_px)[ui[:, 1], ui[:, 0]]
+        return bool(on.mean() >= c.still_on_tool) if len(on) else False
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         if self._plane is None:

@@ -98,9 +98,11 @@ def depth_check(
     depth_m: np.ndarray,
     exclude: np.ndarray | None,
     tol_m: float,
+    static: np.ndarray | None = None,
 ) -> DepthCheck:
     """Project the model ``points`` (N, 3, frame 0) moved by ``M`` into the depth image and compare (see
-    :class:`DepthCheck`); points on ``exclude`` (the hand) count as hidden."""
+    :class:`DepthCheck`); points on ``exclude`` (the hand) count as hidden, and so do points agreeing with the
+    depth of ``static`` pixels (the unchanged frame-0 scene: a pose lying on the table is no evidence)."""
     h, w = depth_m.shape
     p = se3.apply(M, points)
     p = p[p[:, 2] > 1e-3]
@@ -115,6 +117,8 @@ def depth_check(
     known &= ~on_hand
     d = z - p[:, 2]
     agree = known & (np.abs(d) < tol_m)
+    if static is not None:
+        agree &= ~static[uv[:, 1], uv[:, 0]]
     through = known & (d >= tol_m)
     return DepthCheck(len(p), int(agree.sum()), int(through.sum()), int(on_hand.sum()))
 

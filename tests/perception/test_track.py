@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole, se3, so3
 from mftool.perception.track import ToolTracker, TrackConfig
+from mftool.perception.track_scene import SceneChange
 
 H, W = 240, 320
 K = np.array([[400.0, 0.0, 160.0], [0.0, 400.0, 120.0], [0.0, 0.0, 1.0]])
@@ -185,4 +187,38 @@ def test_a_still_tool_keeps_its_pose_exactly():
         assert np.array_equal(s.M, np.eye(4)) and s.note == "still", s.note
     assert all(s.note != "still" for s in steps[6:])
     rot, trans = _errors(steps, frames, centre)
+    assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
+
+
+def test_the_unchanged_scene_is_static_and_the_moved_tool_foreground():
+    depth0 = np.full((H, W), TABLE_Z_M, np.float32)
+    tool0 = np.zeros((H, W), bool)
+    tool0[100:120, 100:140] = True
+    depth0[tool0] = TABLE_Z_M - 0.04
+    scene = SceneChange(depth0, tool0, 0.01, 2)
+    depth = depth0.copy()
+    depth[tool0] = TABLE_Z_M  # the tool was lifted off: the table shows where it lay
+    depth[20:40, 20:60] = TABLE_Z_M - 0.10  # ... and is held up here
+    static, fg = scene.static(depth), scene.foreground(depth)
+    assert static[200, 300] and not fg[200, 300]  # the table
+    assert fg[30, 40] and not static[30, 40]  # the moved tool
+    assert not fg[110, 120] and not static[110, 120]  # where it lay: neither (no evidence for a pose there)
+    depth[tool0] = TABLE_Z_M - 0.04  # put back
+    assert scene.foreground(depth)[110, 120]
+
+
+def test_tracks_left_on_the_background_do_not_hold_a_moving_tool(video):
+    frames, centre = video
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    # Features wrongly seeded on the table all round the box (as from a wrong pose): they do not move.
+    table = np.zeros((H, W), bool)
+    table[20:220, 20:300] = True
+    table &= ~cv2.dilate(mask0.astype(np.uint8), np.ones((31, 31), np.uint8)).astype(bool)
+    tracker._tracks.seed(cv2.cvtColor(rgb0, cv2.COLOR_RGB2GRAY), depth0, table, np.eye(4))
+    tracker._tracks.keep(np.arange(len(tracker._tracks)) >= 0)
+    for rgb, depth, _, _ in frames[1:6]:
+        step = tracker.update(rgb, depth)
+        assert step.note != "still", step.note
+    rot, trans = _errors(tracker.finish(), frames[:6], centre)
     assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
