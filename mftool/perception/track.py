@@ -51,6 +51,7 @@ class TrackConfig:
     check_points_max: int = 600  # model points projected to check a candidate against depth
     icp_max_distance_m: float = 0.012
     icp_iterations: int = 25
+    icp_coarse_m: float = 0.04  # the farthest reach of ICP's coarse pass when the predicted step is large
     icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
     icp_max_rmse_m: float = 0.006
     plane_clear_m: float = 0.006  # frame points this near the support plane are left out of ICP
@@ -319,10 +320,7 @@ class ToolTracker:
         src = self._source(depth_m, excl, [M for M, _ in starts], fg)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
-            cands += [
-                (*fit.icp(src, self._model, M, c.icp_max_distance_m, c.icp_iterations), f"ICP from {how}")
-                for M, how in starts
-            ]
+            cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in starts]
         best, notes = None, []
         held = self._grip is not None and joints is not None
         for M, f, r, how in cands:
@@ -385,6 +383,16 @@ class ToolTracker:
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
+
+    def _icp(self, src: o3d.geometry.PointCloud, M0: np.ndarray, M_last: np.ndarray):
+        """ICP from ``M0``: (M, fitness, rmse). A start far from the last pose (a coarse video, a fast tool)
+        first gets a coarse pass with a reach of up to ``icp_coarse_m``, grown with the predicted step."""
+        c = self.config
+        step = fit.pose_gap(M0, M_last, self._centre())[1]
+        if step > c.icp_max_distance_m / 2:
+            reach = min(c.icp_coarse_m, max(c.icp_max_distance_m, 1.5 * step))
+            M0 = fit.icp(src, self._model, M0, reach, c.icp_iterations // 2)[0]
+        return fit.icp(src, self._model, M0, c.icp_max_distance_m, c.icp_iterations)
 
     def _is_still(
         self,

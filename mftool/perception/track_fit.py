@@ -134,9 +134,20 @@ def icp(
     motion ``M0``: (M, fitness = share of ``src`` matched, inlier rmse m)."""
     reg = o3d.pipelines.registration
     est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=max_distance_m / 2))
-    out = reg.registration_icp(
-        src, model, max_distance_m, se3.inverse(M0), est, reg.ICPConvergenceCriteria(max_iteration=iterations)
-    )
+    # Open3D's parallel reductions sum in a varying order: on one thread the same input gives the same fit.
+    threads = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    try:
+        out = reg.registration_icp(
+            src,
+            model,
+            max_distance_m,
+            se3.inverse(M0),
+            est,
+            reg.ICPConvergenceCriteria(max_iteration=iterations),
+        )
+    finally:
+        o3d.utility.set_max_threads(threads)
     return se3.inverse(np.asarray(out.transformation)), float(out.fitness), float(out.inlier_rmse)
 
 
