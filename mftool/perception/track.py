@@ -19,13 +19,14 @@ from typing import Literal
 import cv2
 import numpy as np
 import open3d as o3d
-import pycolmap
 from scipy.spatial import cKDTree
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole, se3
 from mftool.perception import track_fit as fit
 from mftool.perception.segment import SupportPlane, fit_support_plane
+from mftool.perception.track_features import FeatureTracks, box
+from mftool.perception.track_scene import SceneChange
 
 Status = Literal["reference", "tracked", "bridged"]
 
@@ -50,6 +51,7 @@ class TrackConfig:
     check_points_max: int = 600  # model points projected to check a candidate against depth
     icp_max_distance_m: float = 0.012
     icp_iterations: int = 25
+    icp_coarse_m: float = 0.04  # the farthest reach of ICP's coarse pass when the predicted step is large
     icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
     icp_max_rmse_m: float = 0.006
     plane_clear_m: float = 0.006  # frame points this near the support plane are left out of ICP
@@ -68,6 +70,15 @@ class TrackConfig:
     hand_prior_deg: float = 30.0  # scale of the penalty for straying from the held hand's prediction
     hand_prior_m: float = 0.015
     hand_prior_weight: float = 0.4
+    change_tol_m: float = (
+        0.01  # depth change from frame 0 (at 1 m; grows with depth squared) that is not noise
+    )
+    change_grow_px: int = 4  # growth of the tool's frame-0 region, which is never static scene
+    still_on_tool: float = 0.8  # share of the still tracks that must lie on the tool's silhouette to hold
+    still_palm_step_m: float = 0.004  # ... and the holding palm moved less than this since the last frame
+    reseed_support: float = 0.35  # depth support a pose needs for new features to be seeded from it
+    alone_support: float = 0.35  # depth support a features-only or hand-only candidate needs
+    held_gate_m: float = 0.05  # a held tool's candidate with no model point this near a hand joint fails
     seed: int = 0
 
 
@@ -88,30 +99,8 @@ class TrackStep:
     note: str = ""
 
 
-@dataclass
-class _Tracks:
-    """Live feature tracks: pixel positions in the previous frame (N, 2) float32 and their tool points at
-    frame 0 (N, 3)."""
-
-    uv: np.ndarray
-    X0: np.ndarray
-
-    def keep(self, ok: np.ndarray) -> None:
-        self.uv, self.X0 = self.uv[ok], self.X0[ok]
-
-
 def _gray(rgb: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else rgb
-
-
-def _box(uv: np.ndarray, margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
-    """Integer crop (x0, y0, x1, y1) round pixels ``uv`` (N, 2) grown by ``margin``, clipped to ``shape``."""
-    h, w = shape
-    if len(uv) == 0:
-        return 0, 0, w, h
-    lo = np.floor(uv.min(axis=0)).astype(int) - margin
-    hi = np.ceil(uv.max(axis=0)).astype(int) + margin + 1
-    return max(lo[0], 0), max(lo[1], 0), min(max(hi[0], 1), w), min(max(hi[1], 1), h)
 
 
 def _disk(px: int) -> np.ndarray:
@@ -161,13 +150,15 @@ class ToolTracker:
         self._kd = cKDTree(np.asarray(self._model.points))
         self._check = _subsample(np.asarray(self._model.points), c.check_points_max, self._rng)
         self._palm_prev: np.ndarray | None = None
+        self._palm_before: np.ndarray | None = None  # the previous frame's palm joints, during an update
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._gray_prev = _gray(rgb0)
-        self._tracks = _Tracks(np.zeros((0, 2), np.float32), np.zeros((0, 3)))
-        self._seed_features(self._gray_prev, depth0_m, mask0, np.eye(4))
+        self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
+        self._tracks = FeatureTracks(self.K, self._shape, c)
+        self._tracks.seed(self._gray_prev, depth0_m, mask0, np.eye(4))
         self._steps: list[TrackStep] = [
-            TrackStep(0, np.eye(4), "reference", len(self._tracks.uv), 1.0, 0.0, 1.0, mask0, "frame 0")
+            TrackStep(0, np.eye(4), "reference", len(self._tracks), 1.0, 0.0, 1.0, mask0, "frame 0")
         ]
         self._excludes: dict[int, np.ndarray] = {}
         self._good: list[tuple[int, np.ndarray]] = [(0, np.eye(4))]
@@ -195,87 +186,6 @@ class ToolTracker:
         down.orient_normals_towards_camera_location(np.zeros(3))
         return down
 
-    # -- features --------------------------------------------------------------------------------------
-
-    def _seed_features(self, gray: np.ndarray, depth_m: np.ndarray, mask: np.ndarray, M: np.ndarray) -> None:
-        """Add Shi-Tomasi corners inside ``mask`` with depth, their frame-0 points from the pose ``M``."""
-        c = self.config
-        want = c.features_max - len(self._tracks.uv)
-        if want <= 0 or not mask.any():
-            return
-        ys, xs = np.nonzero(mask)
-        x0, y0, x1, y1 = xs.min(), ys.min(), xs.max() + 1, ys.max() + 1
-        sub = mask[y0:y1, x0:x1].astype(np.uint8)
-        for uv in self._tracks.uv.astype(int):  # keep new corners away from live ones
-            cv2.circle(sub, (int(uv[0]) - x0, int(uv[1]) - y0), c.feature_min_distance_px, 0, -1)
-        corners = cv2.goodFeaturesToTrack(
-            gray[y0:y1, x0:x1], want, c.feature_quality, c.feature_min_distance_px, mask=sub, blockSize=5
-        )
-        if corners is None:
-            return
-        uv = corners.reshape(-1, 2) + np.array([x0, y0])
-        ui = np.round(uv).astype(int)
-        z = depth_m[ui[:, 1], ui[:, 0]]
-        ok = z > 0
-        X = se3.apply(se3.inverse(M), pinhole.backproject(self.K, uv[ok], z[ok]))
-        self._tracks = _Tracks(
-            np.concatenate([self._tracks.uv, uv[ok].astype(np.float32)]), np.concatenate([self._tracks.X0, X])
-        )
-
-    def _flow(self, gray: np.ndarray) -> np.ndarray:
-        """Move the live tracks into ``gray`` by LK on a crop (forward-backward checked); returns the mask of
-        tracks that survived (the tracks' pixels are updated in place)."""
-        c, tr = self.config, self._tracks
-        if len(tr.uv) == 0:
-            return np.zeros(0, bool)
-        x0, y0, x1, y1 = _box(tr.uv, c.crop_margin_px + 2 * c.lk_window_px, self._shape)
-        a, b = self._gray_prev[y0:y1, x0:x1], gray[y0:y1, x0:x1]
-        p0 = (tr.uv - [x0, y0]).astype(np.float32).reshape(-1, 1, 2)
-        lk = dict(winSize=(c.lk_window_px, c.lk_window_px), maxLevel=c.lk_levels)
-        p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, None, **lk)
-        pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, None, **lk)
-        fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-        uv = p1.reshape(-1, 2) + np.array([x0, y0])
-        h, w = self._shape
-        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w - 0.5) & (uv[:, 1] >= 0) & (uv[:, 1] < h - 0.5)
-        ok = st1.ravel().astype(bool) & st2.ravel().astype(bool) & (fb < c.fb_max_px) & inside
-        tr.uv = uv.astype(np.float32)
-        return ok
-
-    def _feature_fit(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None
-    ) -> tuple[np.ndarray | None, int, float]:
-        """Robust rigid fit (pycolmap's LO-RANSAC) of the tracks' frame-0 points onto their current depth
-        points: (M or None, the number of inliers, the inlier ratio). Tracks on ``exclude`` or without depth
-        are left out of the fit; those that disagree with it are dropped."""
-        c, tr = self.config, self._tracks
-        ui = np.round(tr.uv).astype(int)
-        z = depth_m[ui[:, 1], ui[:, 0]]
-        use = z > 0
-        if exclude is not None:
-            use &= ~exclude[ui[:, 1], ui[:, 0]]
-        n = int(np.count_nonzero(use))
-        if n < c.min_inliers:
-            return None, 0, 0.0
-        Y = pinhole.backproject(self.K, tr.uv[use], z[use])
-        opts = pycolmap.RANSACOptions()
-        opts.max_error = c.ransac_max_error_m
-        opts.random_seed = c.seed
-        opts.num_threads = 1  # a fixed order of trials: the same input gives the same fit
-        opts.min_num_trials = 50
-        opts.max_num_trials = 1000
-        res = pycolmap.estimate_rigid3d_robust(tr.X0[use], Y, opts)
-        if res is None:
-            return None, 0, 0.0
-        inl = np.asarray(res["inlier_mask"], bool)
-        k = int(inl.sum())
-        keep = np.ones(len(tr.uv), bool)
-        keep[np.flatnonzero(use)[~inl]] = False
-        tr.keep(keep)
-        if k < c.min_inliers:
-            return None, k, k / n
-        return np.vstack([res["tgt_from_src"].matrix(), [0.0, 0.0, 0.0, 1.0]]), k, k / n
-
     # -- ICP -------------------------------------------------------------------------------------------
 
     def _silhouette(self, M: np.ndarray, dilate_px: int, close_px: int) -> np.ndarray:
@@ -289,7 +199,7 @@ class ToolTracker:
         img[uv[ok, 1], uv[ok, 0]] = 1
         if not ok.any():
             return img.astype(bool)
-        x0, y0, x1, y1 = _box(uv[ok], dilate_px + close_px + 2, (h, w))
+        x0, y0, x1, y1 = box(uv[ok], dilate_px + close_px + 2, (h, w))
         sub = img[y0:y1, x0:x1]
         if close_px:
             sub = cv2.morphologyEx(sub, cv2.MORPH_CLOSE, _disk(close_px))
@@ -299,12 +209,13 @@ class ToolTracker:
         return img.astype(bool)
 
     def _source(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray]
+        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray], fg: np.ndarray
     ) -> o3d.geometry.PointCloud | None:
-        """The frame's points inside the union of the silhouettes predicted by ``starts``, minus ``exclude`` and
-        the support plane, subsampled, as ICP's source cloud; None when there are too few."""
+        """The frame's foreground points ``fg`` inside the union of the silhouettes predicted by ``starts``,
+        minus ``exclude`` and the support plane, subsampled, as ICP's source cloud; None when there are too
+        few."""
         c = self.config
-        region = np.logical_or.reduce(
+        region = fg & np.logical_or.reduce(
             [self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) for M in starts]
         )
         if exclude is not None:
@@ -336,6 +247,7 @@ class ToolTracker:
         ``hold_distance_m`` of the tool and released after ``release_frames`` frames away from it."""
         c = self.config
         prev, self._palm_prev = self._palm_prev, hand
+        self._palm_before = prev
         if hand is None:
             self._grip_away += 1
             if self._grip_away >= c.release_frames:
@@ -379,18 +291,23 @@ class ToolTracker:
         M_last = self._good[-1][1]
         M_pred = self._predict()
         M_hand, palm_moved = self._hand_prediction(joints, M_last)
+        static = self._scene.static(depth_m)
+        fg = self._scene.foreground(depth_m)
         uv_before = self._tracks.uv.copy()
-        ok = self._flow(gray)
-        flow = self._track_motion(uv_before, ok, excl)
+        ok = self._tracks.flow(self._gray_prev, gray)
+        if len(ok):  # a track that landed on the unchanged frame-0 scene is on the background, not the tool
+            ui = self._tracks.pixels()
+            ok &= ~static[ui[:, 1], ui[:, 0]]
+        flow = self._tracks.motion(uv_before, ok, excl)
         self._tracks.keep(ok)
         self._gray_prev = gray
-        if self._is_still(flow, palm_moved):
+        if self._is_still(flow, palm_moved, joints, M_last, excl):
             # Nothing moved: keep the pose (no ICP jitter; the frames before the grasp stay at identity), and
             # re-anchor the grip here, since a hand that has not moved the tool yet does not hold it yet.
             if self._grip is not None and joints is not None:
                 self._grip = (joints, M_last)
-            return self._accept(index, M_last, depth_m, excl, 0, 1.0, 0.0, 1.0, gray, "still")
-        M_feat, k, ratio = self._feature_fit(depth_m, excl)
+            return self._accept(index, M_last, depth_m, excl, fg, 0, 1.0, 0.0, 1.0, gray, "still", 1.0)
+        M_feat, k, ratio = self._tracks.fit(depth_m, excl)
         starts = [(M_pred, "prediction")]
         if M_feat is not None:
             starts.append((M_feat, "features"))
@@ -400,24 +317,26 @@ class ToolTracker:
             shift = se3.apply(M_hand, self._centre()) - se3.apply(M_last, self._centre())
             starts.append((M_hand, "hand"))
             starts.append((se3.make(np.eye(3), shift) @ M_last, "hand translation"))
-        src = self._source(depth_m, excl, [M for M, _ in starts])
+        src = self._source(depth_m, excl, [M for M, _ in starts], fg)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
-            cands += [
-                (*fit.icp(src, self._model, M, c.icp_max_distance_m, c.icp_iterations), f"ICP from {how}")
-                for M, how in starts
-            ]
+            cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in starts]
         best, notes = None, []
+        held = self._grip is not None and joints is not None
         for M, f, r, how in cands:
-            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m)
+            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m, static)
             if chk.contradiction > c.max_contradiction:
                 continue
             hidden = chk.hand >= 0.3 * chk.n
             if chk.support < c.min_depth_support and not (how.startswith("hand") and hidden):
                 continue  # no fit without depth evidence, unless the held tool is hidden in the hand
+            if how.endswith("alone") and chk.support < c.alone_support and not hidden:
+                continue  # an unrefined fit needs more evidence than ICP's
+            if held and fit.hand_distance(joints, se3.apply(M, self._check)) > c.held_gate_m:
+                continue  # a held tool stays in the hand
             if how.startswith("ICP") and r > c.icp_max_rmse_m:
                 continue
-            score = chk.score + 0.5 * self._agree(M) - (1.0 if how == "features alone" else 0.0)
+            score = chk.score + 0.5 * self._tracks.agree(M) - (1.0 if how == "features alone" else 0.0)
             if M_hand is not None:
                 ang, dist = fit.pose_gap(M, M_hand, self._centre())
                 score -= c.hand_prior_weight * min(
@@ -436,7 +355,7 @@ class ToolTracker:
         if self._grip is not None and joints is not None and ang < c.regrip_deg and dist < c.regrip_m:
             self._grip = (joints, M)  # the hand moved, the tool did not: it is not held yet
         notes.append(f"from {how}; depth support {chk.support:.2f}")
-        return self._accept(index, M, depth_m, excl, k, ratio, r, f, gray, "; ".join(notes))
+        return self._accept(index, M, depth_m, excl, fg, k, ratio, r, f, gray, "; ".join(notes), chk.support)
 
     def _accept(
         self,
@@ -444,49 +363,61 @@ class ToolTracker:
         M: np.ndarray,
         depth_m,
         excl,
+        fg,
         k: int,
         ratio: float,
         rmse: float,
         fitness: float,
         gray,
         note: str,
+        support: float,
     ) -> TrackStep:
         c = self.config
         self._good.append((index, M))
         mask = self.mask(M, depth_m, excl)
-        if len(self._tracks.uv) < c.reseed_below:
-            self._seed_features(gray, depth_m, cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool), M)
+        if len(self._tracks) < c.reseed_below and support >= c.reseed_support:
+            # Only from a pose the depth confirms, and only on the foreground: features seeded from a wrong
+            # pose would hold it.
+            core = cv2.erode(mask.astype(np.uint8), _disk(2)).astype(bool) & fg
+            self._tracks.seed(gray, depth_m, core, M)
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
 
-    def _is_still(self, flow: float | None, palm_moved: float) -> bool:
+    def _icp(self, src: o3d.geometry.PointCloud, M0: np.ndarray, M_last: np.ndarray):
+        """ICP from ``M0``: (M, fitness, rmse). A start far from the last pose (a coarse video, a fast tool)
+        first gets a coarse pass with a reach of up to ``icp_coarse_m``, grown with the predicted step."""
+        c = self.config
+        step = fit.pose_gap(M0, M_last, self._centre())[1]
+        if step > c.icp_max_distance_m / 2:
+            reach = min(c.icp_coarse_m, max(c.icp_max_distance_m, 1.5 * step))
+            M0 = fit.icp(src, self._model, M0, reach, c.icp_iterations // 2)[0]
+        return fit.icp(src, self._model, M0, c.icp_max_distance_m, c.icp_iterations)
+
+    def _is_still(
+        self,
+        flow: float | None,
+        palm_moved: float,
+        joints: np.ndarray | None,
+        M_last: np.ndarray,
+        excl: np.ndarray | None,
+    ) -> bool:
         """Whether the tool kept still since the previous (tracked) frame: the live tracks off the hand moved
-        less than ``still_px`` and no holding hand's palm moved more than ``still_hand_m`` from the grip."""
-        if self._good[-1][0] != len(self._steps) - 1 or flow is None:
+        less than ``still_px`` and most of them lie on the tool's silhouette at its last pose (tracks left on
+        the background say nothing about the tool), and no holding hand's palm moved more than
+        ``still_hand_m`` from the grip or ``still_palm_step_m`` since the previous frame."""
+        c = self.config
+        if self._good[-1][0] != len(self._steps) - 1 or flow is None or flow >= c.still_px:
             return False
-        return flow < self.config.still_px and (self._grip is None or palm_moved < self.config.still_hand_m)
-
-    def _track_motion(self, uv_before: np.ndarray, ok: np.ndarray, excl: np.ndarray | None) -> float | None:
-        """The median image motion (px) of the tracks LK kept off ``excl``; None with fewer than five."""
-        uv = self._tracks.uv
-        use = ok.copy()
-        if excl is not None and len(uv):
-            ui = np.clip(np.round(uv).astype(int), 0, [self._shape[1] - 1, self._shape[0] - 1])
-            use &= ~excl[ui[:, 1], ui[:, 0]]
-        if np.count_nonzero(use) < 5:
-            return None
-        return float(np.median(np.linalg.norm(uv[use] - uv_before[use], axis=1)))
-
-    def _agree(self, M: np.ndarray) -> float:
-        """The share of live tracks whose frame-0 points the motion ``M`` projects within 3 px of them."""
-        tr = self._tracks
-        if len(tr.uv) == 0:
-            return 0.0
-        p = se3.apply(M, tr.X0)
-        ok = p[:, 2] > 1e-3
-        err = np.linalg.norm(pinhole.project(self.K, p[ok]) - tr.uv[ok], axis=1)
-        return float(np.count_nonzero(err < 3.0)) / len(tr.uv)
+        if self._grip is not None and joints is not None:
+            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
+            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
+                return False
+        ui = self._tracks.pixels()
+        if excl is not None:
+            ui = ui[~excl[ui[:, 1], ui[:, 0]]]
+        on = self._silhouette(M_last, c.silhouette_dilate_px, c.mask_close_px)[ui[:, 1], ui[:, 0]]
+        return bool(on.mean() >= c.still_on_tool) if len(on) else False
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         if self._plane is None:
