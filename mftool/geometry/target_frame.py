@@ -49,7 +49,7 @@ def target_frame(
     support_normal: np.ndarray,
     *,
     support_point: np.ndarray | None = None,
-    snap_deg: float = 15.0,
+    snap_deg: float = 30.0,
 ) -> np.ndarray:
     """T_frame_from_target (4, 4): the target frame of the target's points ``points`` (P, 3), given the support's
     normal ``support_normal`` (3,) (any length), both in the same frame (for example the camera's).

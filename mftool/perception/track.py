@@ -153,6 +153,7 @@ class ToolTracker:
         self._palm_before: np.ndarray | None = None  # the previous frame's palm joints, during an update
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
+        self._joints: dict[int, np.ndarray | None] = {}  # the holding hand's joints per frame, for bridging
         self._gray_prev = _gray(rgb0)
         self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
         self._tracks = FeatureTracks(self.K, self._shape, c)
@@ -286,6 +287,7 @@ class ToolTracker:
             )
         excl = None if exclude is None else np.asarray(exclude, bool)
         joints = None if hand is None else np.asarray(hand, float).reshape(21, 3)
+        self._joints[len(self._steps)] = joints
         gray = _gray(rgb)
         index = len(self._steps)
         M_last = self._good[-1][1]
@@ -446,9 +448,31 @@ class ToolTracker:
             mask &= ~exclude
         return mask
 
+    def _carried(self, good: dict[int, np.ndarray], a: int, i: int, b: int | None) -> np.ndarray | None:
+        """The lost frame ``i``'s motion carried by the palm of a hand that held the tool at tracked frame
+        ``a`` (a tool in a hand moves with it), its drift at the next tracked frame ``b`` spread over the gap;
+        None when no hand held it at ``a`` or the palm is not known at ``i``."""
+        c = self.config
+        J_a, J_i = self._joints.get(a), self._joints.get(i)
+        if J_a is None or J_i is None:
+            return None
+        if fit.hand_distance(J_a, se3.apply(good[a], self._check)) >= c.hold_distance_m:
+            return None
+        T = fit.hand_motion(J_a, J_i, c.hand_max_error_m, c.seed)
+        if T is None:
+            return None
+        M = T @ good[a]
+        J_b = None if b is None else self._joints.get(b)
+        T_b = None if J_b is None else fit.hand_motion(J_a, J_b, c.hand_max_error_m, c.seed)
+        if T_b is not None:  # close the loop on the next measured pose
+            D = good[b] @ se3.inverse(T_b @ good[a])
+            M = se3.interpolate(np.eye(4), D, (i - a) / (b - a)) @ M
+        return M
+
     def finish(self) -> list[TrackStep]:
-        """Every step so far, lost frames bridged: the pose interpolated in SE(3) between the tracked frames
-        either side (held from the last or first tracked frame at the ends), status "bridged"."""
+        """Every step so far, lost frames bridged (status "bridged", the note says how): carried by the palm of
+        the hand holding the tool when its joints are known, else interpolated in SE(3) between the tracked
+        frames either side (held from the last tracked frame at the end)."""
         good = dict(self._good)
         idx = np.array(sorted(good))
         out = []
@@ -459,8 +483,11 @@ class ToolTracker:
             i = step.frame_index
             before, after = idx[idx < i], idx[idx > i]
             a = int(before[-1])
-            if len(after):
-                b = int(after[0])
+            b = int(after[0]) if len(after) else None
+            M = self._carried(good, a, i, b)
+            if M is not None:
+                how = f"carried by the holding hand's palm from tracked frame {a}"
+            elif b is not None:
                 M = se3.interpolate(good[a], good[b], (i - a) / (b - a))
                 how = f"interpolated in SE(3) between tracked frames {a} and {b}"
             else:
