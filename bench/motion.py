@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 
 from mftool.geometry import pinhole, se3
-from mftool.sim import assets, camera, hand
+from mftool.sim import assets, camera, skin
 from mftool.sim.demo import DemoConfig, plan_demo
 from mftool.sim.render import Table, render
 
@@ -56,7 +56,7 @@ def figures(function: str, seed: int, T_world_from_cam: np.ndarray, size=(640, 3
     g = plan.keyframes["t_g"]
     K = camera.intrinsics(*size)
     base = [(assets.render_mesh(plan.tool), T[g]), (assets.render_mesh(plan.target), plan.T_target)]
-    base.append((hand.torso_mesh(plan.T_body), np.eye(4)))
+    base.append((skin.torso_mesh(plan.T_body), np.eye(4)))
     hands = [(h.pose(g).mesh, np.eye(4)) for h in plan.hands]
     bare = render(base, K, T_world_from_cam, *size, table=Table()).instance == 0
     held = render(base + hands, K, T_world_from_cam, *size, table=Table()).instance == 0

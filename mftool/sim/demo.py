@@ -31,14 +31,14 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes
+from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes, skin
 from mftool.sim.motions import function_motion, human_pace, min_jerk
 from mftool.sim.render import Table, render
 
 #: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
 #: frame (m; x = -0.50 at the camera's left, facing +x, or mirrored, +0.50 facing -x), moved by up to
 #: DEMONSTRATOR_JITTER_M per seed. In the body frame (x to their right, y forward, z up;
-#: :func:`mftool.sim.hand.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's edge
+#: :func:`mftool.sim.skin.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's edge
 #: in front of the body (m).
 DEMONSTRATOR_M = (-0.50, 0.10, -0.16)
 DEMONSTRATOR_JITTER_M = 0.03
@@ -330,8 +330,8 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
     T_grip = _grip_track(T_tool, grip, carried)
-    skin = hand.skin_tone(config.seed)
-    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, skin)]
+    tone = skin.skin_tone(config.seed)
+    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, tone)]
     second = config.second_hand
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
@@ -342,7 +342,7 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
-        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, skin))
+        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, tone))
     keyframes = {"t_0": 0, "t_g": kf["t_g"], "t_f": kf["t_f"], "t_end": t_release}
     return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body, T_world_from_cam)
 
@@ -464,7 +464,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     K, T_world_from_cam = config.intrinsics(), plan.T_world_from_cam
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
-    torso = hand.torso_mesh(plan.T_body)
+    torso = skin.torso_mesh(plan.T_body)
     particles = _particle_track(config.function, tool, target, T_tool, T_target, config.fps, config.particles)
     arms_xy = [backdrop.sweep_xy(h.track.T_world_from_grip[:, :3, 3], h.shoulder) for h in plan.hands]
     avoid_xy = np.concatenate([T_tool[:, :2, 3], T_target[None, :2, 3], *arms_xy])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mftool.geometry import se3, so3
-from mftool.sim import assets, hand
+from mftool.sim import assets, hand, skin
 
 
 def _radial(joints: np.ndarray) -> np.ndarray:
@@ -131,7 +131,9 @@ def _signed_volume(v: np.ndarray, f: np.ndarray) -> float:
 @pytest.mark.parametrize("closure", [0.0, 1.0])
 def test_skin_is_closed_wound_outward_and_within_its_face_budget(closure):
     joints = hand.hand_joints(0.012, closure)
-    (v, f), rgb = hand._hand_mesh(joints, joints[0] + [0.0, 0.06, -0.25], hand.SKIN_RGB)
+    (v, f), rgb = skin.hand_mesh(
+        joints, joints[0] + [0.0, 0.06, -0.25], skin.SKIN_RGB, (0.0085, 0.0088, 0.0083, 0.0075), 0.0095
+    )
     assert _edges_once_each_way(f)
     assert 0 < _signed_volume(v, f) < 1.5e-3  # outward; under 1.5 litres of hand and forearm
     assert len(f) == len(rgb) < 3000
@@ -164,11 +166,11 @@ def test_joints_lie_inside_the_skin_and_fingertips_on_it(closure, right):
 
 
 def test_skin_tone_is_drawn_per_seed_and_deterministic():
-    tones = np.array([hand.skin_tone(seed) for seed in range(40)])
-    assert np.array_equal(tones, [hand.skin_tone(seed) for seed in range(40)])
+    tones = np.array([skin.skin_tone(seed) for seed in range(40)])
+    assert np.array_equal(tones, [skin.skin_tone(seed) for seed in range(40)])
     assert len({tuple(t) for t in tones}) >= 35
     lum = tones.mean(axis=1)
-    palette = np.array(hand.SKIN_TONES_RGB).mean(axis=1)
+    palette = np.array(skin.SKIN_TONES_RGB).mean(axis=1)
     assert lum.max() - lum.min() > 0.6 * (palette.max() - palette.min())  # light to dark
     assert np.all(lum > palette.min() - 10) and np.all(lum < palette.max() + 10)
     assert np.all(tones[:, 0] >= tones[:, 1]) and np.all(tones[:, 1] >= tones[:, 2] - 5)  # skin: R > G > B
