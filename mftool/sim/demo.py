@@ -2,11 +2,12 @@
 
 The demonstrator stands at a side of the table, facing across it, on the side from which their right hand's
 grip leaves the tool in view: at the left (as seen by the camera) for a mug's loop handle, as in the real
-recording (the hand hooks the loop behind the mug), at the right for a straight handle (a fist round it
+recording (the hand pinches the handle, which points back to the shoulder, from outside it, the back of
+the hand turned up to the camera), at the right for a straight handle (a fist round it
 from the left would hold the handle toward the camera, the hand in front of the tool). The tool rests on
 the table nearest them, turned so that the right hand takes its handle with the forearm pointing back
 toward the right shoulder, and the target lies beyond it. The right
-hand reaches from its rest at the table's edge, closes on the handle at t_g (a hook through a mug's loop, a
+hand reaches from its rest at the table's edge, closes on the handle at t_g (a pinch on a mug's loop, a
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
@@ -113,7 +114,7 @@ def _forearm_yaw(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
 def _palm_up_roll(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
     """The roll (rad) about a power grip's rod that turns its palm side (+y) most nearly up with the tool at
     rotation ``R_table_from_tool`` (3, 3): a hand takes a knife lying flat from above, palm down, forearm
-    level (0 for a hook, which holds its loop as it is)."""
+    level (0 for a pinch or hook, which holds its loop as it is)."""
     if grip.style != "power":
         return 0.0
     up = (R_table_from_tool @ grip.T_obj_from_grip[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
@@ -135,6 +136,14 @@ def _grip_track(T_tool: np.ndarray, grip: hand.Grip, carried: int) -> np.ndarray
     full = float(np.linalg.norm(so3.log(R0.T @ T_tool[carried, :3, :3])))
     turned = np.array([np.linalg.norm(so3.log(R0.T @ T[:3, :3])) for T in T_tool])
     w = np.clip(1.0 - turned / full, 0.0, 1.0) if full > 1e-3 else np.ones(len(T_tool))
+    if grip.style == "pinch":
+        # The back of the hand turned up toward the camera while the tool stands; as the tool tips toward
+        # 90 degrees (a pour) the wrist turns it the other way, so the back still faces the camera.
+        bar = np.einsum("nij,j->ni", T_tool[:, :3, :3], grip.T_obj_from_grip[:3, 0])
+        w = np.clip(1.0 - np.arccos(np.clip(bar[:, 2], -1.0, 1.0)) / (np.pi / 2), 0.0, 1.0)
+        roll = hand.PINCH_ROLL_RAD * w + hand.PINCH_TIPPED_ROLL_RAD * (1.0 - w)
+        turn = [se3.make(so3.exp(np.array([0.0, 0.0, r])), np.zeros(3)) for r in roll]
+        return np.array([T @ grip.T_obj_from_grip @ Ti for T, Ti in zip(T_tool, turn, strict=True)])
     roll = _palm_up_roll(R0, grip)
     return np.array([T @ _rolled(grip, roll * wi).T_obj_from_grip for T, wi in zip(T_tool, w, strict=True)])
 
@@ -210,7 +219,7 @@ def _hand_track(
 ) -> _HandTrack:
     """A hand that waits at ``home`` (3,), reaches during frames ``reach`` = (start, grasp start), closes by
     ``hold[0]``, follows the grip poses ``T_grip`` (N, 4, 4) until ``hold[1]``, then opens and withdraws.
-    It closes in from PREGRASP_M away: off the palm for a power grip, back along the forearm for a hook
+    It closes in from PREGRASP_M away: off the palm for a power grip, back along the fingers for a pinch or hook
     (its fingers slide into the loop). At rest it is turned about the vertical from its grasp orientation
     so that its palm or back faces the camera at ``eye`` (3,), as a relaxed open hand lies, not edge-on."""
     T_home = se3.make(_facing(T_grip[hold[0], :3, :3], np.asarray(home) - eye), np.asarray(home, dtype=float))

@@ -5,11 +5,13 @@ The hand is posed in a *grip frame* G: origin on the axis of the gripped rod (th
 the fingers leave the palm before they curl round the rod. The forearm leaves the wrist along -z. A right
 hand keeps the index finger toward +x; a left hand is the mirror image (x -> -x).
 
-Grip styles, chosen from the handle's shape (:func:`tool_grip`): "power", the fist round a straight handle
-(knife, hammer, brush); "hook2" / "hook1", a mug's or teapot's loop handle as people hold it: two (or, in a
-small loop, one) fingers hooked through the loop round the bar, the others curled under the loop, the thumb
-on top of the handle; here +y points from the bar into the loop (toward the body), so the fingers pass
-through the loop and the palm stays outside the body.
+Grip styles: "power", the fist round a straight handle (knife, hammer, brush); "pinch", what
+:func:`tool_grip` gives a mug's or teapot's loop handle, as the person in the real recording holds it: from
+outside the handle, the fingers pointing at the body (+z from the bar into the loop), the index finger
+through the top of the loop and round the bar, the others curled against the bar's outside below it, the
+thumb on the handle's side beside the index finger, the back of the hand (+y) along the loop's normal;
+"hook2" / "hook1", two (or one) fingers hooked through the loop from its side, the others curled under it,
+the thumb on top (here +y points from the bar into the loop, the fingers pass through along +z).
 
 Joints follow MANO order: wrist, thumb 1-4 (CMC, MCP, IP, tip), then index, middle, ring and pinky 1-4
 (MCP, PIP, DIP, tip). Sizes are those of an adult hand (palm 9.5 cm long, middle finger 10 cm).
@@ -43,7 +45,14 @@ _FINGERS = (
 )
 _THUMB_RADIUS_M = 0.0095
 _FOREARM_M = 0.26
-GRIP_STYLES = ("power", "hook1", "hook2")
+GRIP_STYLES = ("power", "hook1", "hook2", "pinch")
+#: The steepest a pinching hand's forearm rises from the wrist (rad): the wrist bends beyond it.
+_PINCH_FOREARM_RAD = np.deg2rad(30.0)
+#: How far a pinching hand turns its back up toward the camera about its fingers (grip z, rad) while the
+#: held object stands upright (a camera above the table sees the back of the hand, not its thumb side).
+PINCH_ROLL_RAD = np.deg2rad(-60.0)
+#: The same once the object is tipped 90 degrees or more (mftool.sim.demo blends between them).
+PINCH_TIPPED_ROLL_RAD = np.deg2rad(30.0)
 #: A finger's width as it passes through a loop handle (m): the loop's clear length fits this many.
 _HOOK_FINGER_M = 0.018
 
@@ -105,9 +114,9 @@ def _loop_span(tool: ObjectModel, part, c: np.ndarray, a: np.ndarray) -> float:
 
 def tool_grip(tool: ObjectModel) -> Grip:
     """The grip on ``tool``'s handle at p_grasp: rod axis from the handle part's shape, the index finger
-    toward p_func. A loop handle (a bar beside a container) is hooked: +y from the bar toward the container,
-    "hook2" when its clear length fits two fingers, else "hook1"; any other handle gets the power grip with
-    the palm on the side of the handle where p_grasp lies."""
+    toward p_func. A loop handle (a bar beside a container) is pinched: +z from the bar toward the container,
+    +y = z cross x; any other handle gets the power grip with the palm on the side of the handle where
+    p_grasp lies."""
     part = tool.part(tool.handle_part)
     T_obj_from_part = part.T_obj_from_part
     p_grasp = tool.keypoints["grasp"]
@@ -126,11 +135,12 @@ def tool_grip(tool: ObjectModel) -> Grip:
         radius = 0.01
     d = radial / np.linalg.norm(radial)
     span = _loop_span(tool, part, c, a)
-    style = "power"
     if span > 0:
-        d = -d  # toward the container: the fingers go through the loop
-        style = "hook2" if span >= 2 * _HOOK_FINGER_M else "hook1"
-    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), radius, style, span)
+        # A side pinch: the fingers point from outside the handle toward the container (+z), the back of
+        # the hand faces +y, along the loop's normal, and the index finger passes through the loop.
+        d = -d
+        return Grip(se3.make(np.stack([a, np.cross(d, a), d], axis=-1), c), radius, "pinch", span)
+    return Grip(se3.make(np.stack([a, d, np.cross(a, d)], axis=-1), c), radius, "power", span)
 
 
 def rim_grip(T_world_from_obj: np.ndarray, vertices: np.ndarray, toward_world: np.ndarray) -> Grip:
@@ -165,9 +175,14 @@ def _chain(start: np.ndarray, direction: np.ndarray, bend_axis: np.ndarray, leng
 def _hook_layout(radius_m: float, style: str, span_m: float) -> tuple[list[float], list[bool]]:
     """Per finger (index to pinky): the MCP's offset along the bar (m) and whether it passes through the
     loop. The hooked fingers share the loop's clear length about its middle; the others curl under the
-    loop's bottom, clear of the bar's stub (``radius_m`` thick), a knuckle apart (19 mm)."""
-    n_in = 2 if style == "hook2" else 1
+    loop's bottom, clear of the bar's stub (``radius_m`` thick), a knuckle apart (19 mm). A pinch passes the
+    index finger through the top of the loop; the others curl against the outside of the bar below it, a
+    knuckle apart."""
     pitch = 0.019
+    if style == "pinch":
+        top = span_m / 2 - _HOOK_FINGER_M / 2
+        return [top - k * pitch for k in range(4)], [True, False, False, False]
+    n_in = 2 if style == "hook2" else 1
     offsets = [(n_in - 1) / 2 * pitch - k * pitch for k in range(n_in)]
     below = -span_m / 2 - 2 * radius_m - 0.008
     offsets += [below - k * pitch for k in range(4 - n_in)]
@@ -198,7 +213,8 @@ def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: f
     [0, 1] goes from a relaxed open hand to the grip of ``style`` (GRIP_STYLES): "power" wraps every finger
     round the rod and closes the thumb on its far side; a hook passes the fingers through the loop (of clear
     length ``span_m``) round the bar, curls the others under the loop, and lays the thumb on top of the
-    handle."""
+    handle; a pinch passes the index finger through the top of the loop, curls the others against the
+    bar's outside and lays the thumb on the handle's side beside the index finger."""
     c = float(np.clip(closure, 0.0, 1.0))
     x, _, z = np.eye(3)
     joints = np.zeros((21, 3))
@@ -241,7 +257,9 @@ def hand_joints(radius_m: float, closure: float, style: str = "power", span_m: f
     r_t = _THUMB_RADIUS_M
     cmc = np.array([0.024 + shift, palm_y - 0.010, z0 - _PALM_LENGTH_M + 0.020])
     tip_open = np.array([0.075 + shift, palm_y + 0.010, z0 - 0.030])
-    if hook:
+    if style == "pinch":
+        tip_closed = np.array([span_m / 2 - 0.002, radius_m + r_t + 0.004, -(radius_m + r_t)])
+    elif hook:
         tip_closed = np.array([span_m / 2 + 2 * radius_m + r_t, -0.002, 0.0])
     else:
         tip_closed = np.array([0.040, -0.35 * (radius_m + r_t), -(radius_m + r_t)])
@@ -266,13 +284,24 @@ def pose_hand(
 ) -> HandPose:
     """Pose a hand at ``T_world_from_grip`` (4, 4) around a rod of ``radius_m`` with ``closure`` in [0, 1]
     in the grip ``style`` (GRIP_STYLES; a hook's loop is ``span_m`` long: :func:`hand_joints`); the forearm
-    runs from the wrist to an elbow 26 cm back, the upper arm (sleeve) on to ``shoulder_world`` (3,). The
+    runs from the wrist to an elbow 26 cm back (a pinch's wrist bends it down to at most 30 degrees above
+    level, toward the shoulder), the upper arm (sleeve) on to ``shoulder_world`` (3,). The
     skin has the colour ``skin_rgb`` (e.g. :func:`mftool.sim.skin.skin_tone`), lighter on the palmar side."""
     joints_g = hand_joints(radius_m, closure, style, span_m)
     mirror = np.array([1.0 if right else -1.0, 1.0, 1.0])
     joints = se3.apply(T_world_from_grip, joints_g * mirror)
     back = se3.rotate(T_world_from_grip, np.array([0.0, 0.25, -1.0]))
-    elbow = joints[0] + _FOREARM_M * back / np.linalg.norm(back)
+    back /= np.linalg.norm(back)
+    if style == "pinch":
+        # A pinched mug is tipped by the wrist: as the hand turns the forearm up, the wrist bends it back
+        # toward the shoulder, 30 degrees above level, rather than raise the elbow overhead.
+        toward = np.asarray(shoulder_world, dtype=float)[:2] - joints[0, :2]
+        toward /= max(float(np.linalg.norm(toward)), 1e-9)
+        level = np.array([*(np.cos(_PINCH_FOREARM_RAD) * toward), np.sin(_PINCH_FOREARM_RAD)])
+        t = float(np.clip((back[2] - np.sin(_PINCH_FOREARM_RAD)) / 0.5, 0.0, 1.0))
+        back = (1 - t) * back + t * level
+        back /= np.linalg.norm(back)
+    elbow = joints[0] + _FOREARM_M * back
     # The skin is built for a right hand in the grip frame, then mirrored (faces rewound) and placed.
     elbow_g = se3.apply(se3.inverse(T_world_from_grip), elbow) * mirror
     (v, f), face_rgb = skin.hand_mesh(

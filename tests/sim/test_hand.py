@@ -30,10 +30,12 @@ def test_grip_sits_on_the_handle_axis_under_p_grasp(name):
     T = grip.T_obj_from_grip
     assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
     p_grasp_g = se3.apply(se3.inverse(T), tool.keypoints["grasp"])
-    # p_grasp lies at the rod radius on the palm side (+y of the grip; a hook's +y points into the loop,
-    # p_grasp is on the bar's outside).
-    side = 1.0 if grip.style == "power" else -1.0
-    assert np.isclose(p_grasp_g[1], side * grip.radius_m, atol=1e-6) and abs(p_grasp_g[2]) < 1e-6
+    # p_grasp lies at the rod radius on the palm side (+y of the grip); a pinch's fingers (+z) point from
+    # the loop's bar into the loop, p_grasp is on the bar's outside.
+    if grip.style == "pinch":
+        assert np.isclose(p_grasp_g[2], -grip.radius_m, atol=1e-6) and abs(p_grasp_g[1]) < 1e-6
+    else:
+        assert np.isclose(p_grasp_g[1], grip.radius_m, atol=1e-6) and abs(p_grasp_g[2]) < 1e-6
     # The index finger side (+x) points toward the function point.
     assert T[:3, 0] @ (tool.keypoints["function"] - tool.keypoints["grasp"]) > 0
     # The rod axis lies inside the handle part.
@@ -49,7 +51,7 @@ def test_fingers_close_round_the_rod_without_entering_it():
     assert np.all(np.linalg.norm(closed[tips[1:]] - closed[[5, 9, 13, 17]], axis=1) < 0.06)
 
 
-@pytest.mark.parametrize("style", ["power", "hook2"])
+@pytest.mark.parametrize("style", ["power", "hook2", "pinch"])
 def test_an_open_hand_is_relaxed_its_fingers_curled_a_little_and_spread(style):
     open_, closed = hand.hand_joints(0.006, 0.0, style, 0.044), hand.hand_joints(0.006, 1.0, style, 0.044)
     mcp, tips = [5, 9, 13, 17], [8, 12, 16, 20]
@@ -96,23 +98,46 @@ def test_rim_grip_holds_the_edge_facing_the_shoulder():
     assert -grip.T_obj_from_grip[1, 2] > 0.9
 
 
+def _no_joint_in_the_body(tool, T_obj_from_grip: np.ndarray, g: np.ndarray) -> None:
+    body = tool.part("body")
+    q = se3.apply(se3.inverse(body.T_obj_from_part), se3.apply(T_obj_from_grip, g))
+    # No joint inside the body's wall (the thumb of the old wrap closed through it).
+    assert np.all((np.hypot(q[:, 0], q[:, 1]) > body.size[0] + 0.004) | (q[:, 2] > body.size[2]))
+
+
 @pytest.mark.parametrize("name", ["mug", "mug_squat", "mug_tall", "teapot"])
-def test_a_loop_handle_is_hooked_by_fingers_through_the_loop_with_the_thumb_on_top(name):
+def test_a_loop_handle_is_pinched_the_index_finger_through_the_loop_the_thumb_beside_it(name):
     tool = assets.build(name)
     grip = hand.tool_grip(tool)
-    assert grip.style == ("hook1" if name == "mug_squat" else "hook2")
-    joints = se3.apply(grip.T_obj_from_grip, hand.hand_joints(grip.radius_m, 1.0, grip.style, grip.span_m))
-    body = tool.part("body")
-    q = se3.apply(se3.inverse(body.T_obj_from_part), joints)
-    r_out = body.size[0]
-    # No joint inside the body's wall (the thumb of the old wrap closed through it).
-    assert np.all((np.hypot(q[:, 0], q[:, 1]) > r_out + 0.004) | (q[:, 2] > body.size[2]))
-    # The hooked fingers' middle joints lie between the bar and the body, within the loop's height.
-    n_in = 1 if grip.style == "hook1" else 2
+    assert grip.style == "pinch"
     g = hand.hand_joints(grip.radius_m, 1.0, grip.style, grip.span_m)
+    _no_joint_in_the_body(tool, grip.T_obj_from_grip, g)
+    # The index finger's middle joint lies between the bar and the body (+z), within the loop's height; the
+    # fingers point at the body from outside the handle (the knuckles at -z).
+    pip = g[6]
+    assert abs(pip[0]) < grip.span_m / 2 and pip[2] > grip.radius_m
+    assert np.all(g[[5, 9, 13, 17], 2] < -grip.radius_m)
+    # The other fingers curl outside the bar (not through the loop); the thumb's tip rests on the handle's
+    # side near the top of the loop, outside it.
+    assert np.all(g[[10, 14, 18], 2] < 0)
+    assert g[4, 0] > 0 and g[4, 2] < 0
+    # Turned about the fingers as mftool.sim.demo turns it (back of the hand up), still clear of the body.
+    for roll in (hand.PINCH_ROLL_RAD, hand.PINCH_TIPPED_ROLL_RAD):
+        T = grip.T_obj_from_grip @ se3.make(so3.exp(np.array([0.0, 0.0, roll])), np.zeros(3))
+        _no_joint_in_the_body(tool, T, g)
+
+
+@pytest.mark.parametrize("style", ["hook1", "hook2"])
+def test_a_hook_passes_fingers_through_the_loop_with_the_thumb_on_top(style):
+    tool = assets.build("mug")
+    grip = hand.tool_grip(tool)
+    g = hand.hand_joints(grip.radius_m, 1.0, style, grip.span_m)
+    # The hook's frame: +y from the bar into the loop (the pinch's +z), the fingers along +z.
+    T_hook = grip.T_obj_from_grip @ se3.make(so3.exp(np.array([np.pi / 2, 0.0, 0.0])), np.zeros(3))
+    _no_joint_in_the_body(tool, T_hook, g)
+    n_in = 1 if style == "hook1" else 2
     pip = g[[6 + 4 * k for k in range(n_in)]]
     assert np.all(np.abs(pip[:, 0]) < grip.span_m / 2) and np.all(pip[:, 1] > 0)
-    # The thumb's tip rests on top of the handle, above the loop.
     assert g[4, 0] > grip.span_m / 2 + grip.radius_m
 
 
