@@ -50,7 +50,7 @@ GRIP_STYLES = ("power", "hook1", "hook2", "pinch")
 _PINCH_FOREARM_RAD = np.deg2rad(30.0)
 #: How far a pinching hand turns its back up toward the camera about its fingers (grip z, rad) while the
 #: held object stands upright (a camera above the table sees the back of the hand, not its thumb side).
-PINCH_ROLL_RAD = np.deg2rad(-60.0)
+PINCH_ROLL_RAD = np.deg2rad(-80.0)
 #: The same once the object is tipped 90 degrees or more (mftool.sim.demo blends between them).
 PINCH_TIPPED_ROLL_RAD = np.deg2rad(30.0)
 #: A finger's width as it passes through a loop handle (m): the loop's clear length fits this many.
