@@ -2,11 +2,12 @@
 
 The demonstrator stands at a side of the table, facing across it, on the side from which their right hand's
 grip leaves the tool in view: at the left (as seen by the camera) for a mug's loop handle, as in the real
-recording (the hand hooks the loop behind the mug), at the right for a straight handle (a fist round it
+recording (the hand pinches the handle, which points back to the shoulder, from outside it, the back of
+the hand turned up to the camera), at the right for a straight handle (a fist round it
 from the left would hold the handle toward the camera, the hand in front of the tool). The tool rests on
 the table nearest them, turned so that the right hand takes its handle with the forearm pointing back
 toward the right shoulder, and the target lies beyond it. The right
-hand reaches from its rest at the table's edge, closes on the handle at t_g (a hook through a mug's loop, a
+hand reaches from its rest at the table's edge, closes on the handle at t_g (a pinch on a mug's loop, a
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
@@ -31,14 +32,14 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes
+from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes, skin
 from mftool.sim.motions import function_motion, human_pace, min_jerk
 from mftool.sim.render import Table, render
 
 #: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
 #: frame (m; x = -0.50 at the camera's left, facing +x, or mirrored, +0.50 facing -x), moved by up to
 #: DEMONSTRATOR_JITTER_M per seed. In the body frame (x to their right, y forward, z up;
-#: :func:`mftool.sim.hand.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's edge
+#: :func:`mftool.sim.skin.torso_mesh`'s frame) the shoulders, and where each hand rests, on the table's edge
 #: in front of the body (m).
 DEMONSTRATOR_M = (-0.50, 0.10, -0.16)
 DEMONSTRATOR_JITTER_M = 0.03
@@ -113,7 +114,7 @@ def _forearm_yaw(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
 def _palm_up_roll(R_table_from_tool: np.ndarray, grip: hand.Grip) -> float:
     """The roll (rad) about a power grip's rod that turns its palm side (+y) most nearly up with the tool at
     rotation ``R_table_from_tool`` (3, 3): a hand takes a knife lying flat from above, palm down, forearm
-    level (0 for a hook, which holds its loop as it is)."""
+    level (0 for a pinch or hook, which holds its loop as it is)."""
     if grip.style != "power":
         return 0.0
     up = (R_table_from_tool @ grip.T_obj_from_grip[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
@@ -135,6 +136,14 @@ def _grip_track(T_tool: np.ndarray, grip: hand.Grip, carried: int) -> np.ndarray
     full = float(np.linalg.norm(so3.log(R0.T @ T_tool[carried, :3, :3])))
     turned = np.array([np.linalg.norm(so3.log(R0.T @ T[:3, :3])) for T in T_tool])
     w = np.clip(1.0 - turned / full, 0.0, 1.0) if full > 1e-3 else np.ones(len(T_tool))
+    if grip.style == "pinch":
+        # The back of the hand turned up toward the camera while the tool stands; as the tool tips toward
+        # 90 degrees (a pour) the wrist turns it the other way, so the back still faces the camera.
+        bar = np.einsum("nij,j->ni", T_tool[:, :3, :3], grip.T_obj_from_grip[:3, 0])
+        w = np.clip(1.0 - np.arccos(np.clip(bar[:, 2], -1.0, 1.0)) / (np.pi / 2), 0.0, 1.0)
+        roll = hand.PINCH_ROLL_RAD * w + hand.PINCH_TIPPED_ROLL_RAD * (1.0 - w)
+        turn = [se3.make(so3.exp(np.array([0.0, 0.0, r])), np.zeros(3)) for r in roll]
+        return np.array([T @ grip.T_obj_from_grip @ Ti for T, Ti in zip(T_tool, turn, strict=True)])
     roll = _palm_up_roll(R0, grip)
     return np.array([T @ _rolled(grip, roll * wi).T_obj_from_grip for T, wi in zip(T_tool, w, strict=True)])
 
@@ -210,7 +219,7 @@ def _hand_track(
 ) -> _HandTrack:
     """A hand that waits at ``home`` (3,), reaches during frames ``reach`` = (start, grasp start), closes by
     ``hold[0]``, follows the grip poses ``T_grip`` (N, 4, 4) until ``hold[1]``, then opens and withdraws.
-    It closes in from PREGRASP_M away: off the palm for a power grip, back along the forearm for a hook
+    It closes in from PREGRASP_M away: off the palm for a power grip, back along the fingers for a pinch or hook
     (its fingers slide into the loop). At rest it is turned about the vertical from its grasp orientation
     so that its palm or back faces the camera at ``eye`` (3,), as a relaxed open hand lies, not edge-on."""
     T_home = se3.make(_facing(T_grip[hold[0], :3, :3], np.asarray(home) - eye), np.asarray(home, dtype=float))
@@ -330,8 +339,8 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
     T_grip = _grip_track(T_tool, grip, carried)
-    skin = hand.skin_tone(config.seed)
-    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, skin)]
+    tone = skin.skin_tone(config.seed)
+    hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, tone)]
     second = config.second_hand
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
@@ -342,7 +351,7 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
         rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
-        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, skin))
+        hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, tone))
     keyframes = {"t_0": 0, "t_g": kf["t_g"], "t_f": kf["t_f"], "t_end": t_release}
     return DemoPlan(tool, target, T_tool, T_target, keyframes, tuple(hands), T_body, T_world_from_cam)
 
@@ -464,7 +473,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     K, T_world_from_cam = config.intrinsics(), plan.T_world_from_cam
     T_cam_from_world = se3.inverse(T_world_from_cam)
     tool_mesh, target_mesh = assets.render_mesh(tool), assets.render_mesh(target)
-    torso = hand.torso_mesh(plan.T_body)
+    torso = skin.torso_mesh(plan.T_body)
     particles = _particle_track(config.function, tool, target, T_tool, T_target, config.fps, config.particles)
     arms_xy = [backdrop.sweep_xy(h.track.T_world_from_grip[:, :3, 3], h.shoulder) for h in plan.hands]
     avoid_xy = np.concatenate([T_tool[:, :2, 3], T_target[None, :2, 3], *arms_xy])
