@@ -154,6 +154,7 @@ class ToolTracker:
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._joints: dict[int, np.ndarray | None] = {}  # the holding hand's joints per frame, for bridging
+        self._held: dict[int, bool] = {}  # whether a hand held the tool at each frame
         self._gray_prev = _gray(rgb0)
         self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
         self._tracks = FeatureTracks(self.K, self._shape, c)
@@ -293,6 +294,7 @@ class ToolTracker:
         M_last = self._good[-1][1]
         M_pred = self._predict()
         M_hand, palm_moved = self._hand_prediction(joints, M_last)
+        self._held[index] = self._grip is not None
         static = self._scene.static(depth_m)
         fg = self._scene.foreground(depth_m)
         uv_before = self._tracks.uv.copy()
@@ -456,14 +458,14 @@ class ToolTracker:
         J_a, J_i = self._joints.get(a), self._joints.get(i)
         if J_a is None or J_i is None:
             return None
-        if fit.hand_distance(J_a, se3.apply(good[a], self._check)) >= c.hold_distance_m:
+        if not (self._held.get(a) or self._held.get(i)):
             return None
-        T = fit.hand_motion(J_a, J_i, c.hand_max_error_m, c.seed)
+        T = fit.hand_motion(J_a, J_i, 2 * c.hand_max_error_m, c.seed)
         if T is None:
             return None
         M = T @ good[a]
         J_b = None if b is None else self._joints.get(b)
-        T_b = None if J_b is None else fit.hand_motion(J_a, J_b, c.hand_max_error_m, c.seed)
+        T_b = None if J_b is None else fit.hand_motion(J_a, J_b, 2 * c.hand_max_error_m, c.seed)
         if T_b is not None:  # close the loop on the next measured pose
             D = good[b] @ se3.inverse(T_b @ good[a])
             M = se3.interpolate(np.eye(4), D, (i - a) / (b - a)) @ M
@@ -475,6 +477,7 @@ class ToolTracker:
         frames either side (held from the last tracked frame at the end)."""
         good = dict(self._good)
         idx = np.array(sorted(good))
+        carried: tuple[int, int, np.ndarray] | None = None  # (tracked frame, frame, motion) of the last carry
         out = []
         for step in self._steps:
             if step.status != "bridged" or step.frame_index in good:
@@ -487,6 +490,10 @@ class ToolTracker:
             M = self._carried(good, a, i, b)
             if M is not None:
                 how = f"carried by the holding hand's palm from tracked frame {a}"
+                carried = (a, i, M)
+            elif carried is not None and carried[0] == a and self._joints.get(i) is None:
+                M = carried[2]  # the hand went unseen for a moment: it holds the tool where it was last seen
+                how = f"held where the holding hand was last seen (frame {carried[1]})"
             elif b is not None:
                 M = se3.interpolate(good[a], good[b], (i - a) / (b - a))
                 how = f"interpolated in SE(3) between tracked frames {a} and {b}"
