@@ -237,7 +237,7 @@ def extract(
 
     M_cam = np.stack([s.M for s in track])
     M = T_tgt_from_cam @ M_cam @ T_cam_from_target
-    tool_points0 = object_cloud(se3.apply(T_tgt_from_cam, tracker.model_points))
+    tool_points0 = object_cloud(se3.apply(T_tgt_from_cam, pinhole.depth_points(K, first.depth_m, tool0)[0]))
     floor_m = float(se3.apply(T_tgt_from_cam, support_point)[2])
     target_points = se3.apply(T_tgt_from_cam, target_cam)
     used = [_nearest_hand(h, se3.apply(M_cam[i], tracker.model_points)) for i, h in enumerate(hands)]

@@ -101,7 +101,9 @@ def test_unknown_function_and_no_use_are_errors():
 
 def test_a_motion_without_the_hand_near_is_not_a_use():
     t, M, tool, target, hands, _, _ = _demo("cut", np.random.default_rng(5))
-    far = [h + np.array([0.0, 0.0, 0.3]) for h in hands]  # the video shows a hand, but never at the tool: a tracking error
+    far = [
+        h + np.array([0.0, 0.0, 0.3]) for h in hands
+    ]  # the video shows a hand, but never at the tool: a tracking error
     with pytest.raises(InputError, match="no use found"):
         function_plan(evidence_curves(t, M, tool, target, far), ["cut"])
     (step,) = function_plan(evidence_curves(t, M, tool, target, [None] * len(t)), ["cut"])  # no hands: motion

@@ -222,3 +222,17 @@ def test_tracks_left_on_the_background_do_not_hold_a_moving_tool(video):
         assert step.note != "still", step.note
     rot, trans = _errors(tracker.finish(), frames[:6], centre)
     assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
+
+
+def test_lost_frames_are_carried_by_the_holding_hand():
+    frames, centre = _video(10, blank=(5, 6, 7))  # the camera saw nothing: no depth, no features
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    for rgb, depth, _, M in frames[1:]:
+        tracker.update(rgb, depth, hand=_hand_joints(M, centre))
+    steps = tracker.finish()
+    bridged = [s for s in steps if s.status == "bridged"]
+    assert [s.frame_index for s in bridged] == [5, 6, 7]
+    assert all("carried by the holding hand" in s.note for s in bridged), [s.note for s in bridged]
+    rot, trans = _errors(steps, frames, centre)
+    assert rot.max() < 3.0 and trans.max() < 0.008, (rot, trans)
