@@ -4,7 +4,8 @@ The paper discovers keyframes with VideoCLIP. The default here reads them off th
 contact with the hand and the target, and keeps the curves it read them from (:class:`Evidence`, the stage's
 /extract/evidence) so a viewer can show why each keyframe was chosen:
 
-- a *use* is an episode between two rests of the tool (still, at its rest height and upright); t_g is where
+- a *use* is an episode between two rests of the tool (still, at its rest height, upright and not in the
+  hand: a tool that starts on the target dwells there in the hand mid-use); t_g is where
   the tool starts to move (the hand has closed on it: the hand-tool distance says how sure that is, and
   no hand falls back to the motion onset alone), t_end where it rests again;
 - t_f, per function: pour, the end of the tilt up to the pour (the start of the dwell at the peak tilt);
@@ -45,6 +46,8 @@ CONTACT_M = 0.006
 HAND_CONTACT_M = 0.02
 HAND_CLOSE_S = 0.2
 HAND_PLATEAU_M = 0.01
+#: A tool with a hand this near (m) is held, not resting (a dwell on the target is part of the use).
+HELD_M = 0.03
 #: Where a video shows hands, a use needs a hand within HOLD_M (m) of the tool from HOLD_LEAD_S (s) before the
 #: tool moves until it rests: a tool that seems to move with no hand near is a tracking error, not a use.
 HOLD_M = 0.10
@@ -193,7 +196,8 @@ def _episodes(c: _Curves) -> list[tuple[int, int]]:
     v_still = max(STILL_MPS, 2.0 * float(np.percentile(c.speed, 10)))
     still = c.speed < v_still
     upright = (c.tilt < REST_TILT_DEG) | (c.tilt > 180.0 - REST_TILT_DEG)
-    rest = still & upright & (np.abs(c.h - c.h[0]) < REST_HEIGHT_M)
+    held = c.hand < HELD_M  # NaN (no hand seen) compares False: then stillness and pose decide alone
+    rest = still & upright & (np.abs(c.h - c.h[0]) < REST_HEIGHT_M) & ~held
     runs = [r for r in _runs(rest) if r[1] - r[0] + 1 >= REST_S * fps or r[0] == 0 or r[1] == n - 1]
     if not runs or runs[0][0] != 0:
         runs.insert(0, (0, 0))

@@ -108,3 +108,10 @@ def test_a_motion_without_the_hand_near_is_not_a_use():
         function_plan(evidence_curves(t, M, tool, target, far), ["cut"])
     (step,) = function_plan(evidence_curves(t, M, tool, target, [None] * len(t)), ["cut"])  # no hands: motion
     assert step.t_0 == 0 < step.t_g
+
+
+@pytest.mark.parametrize("function", ["cut", "brush"])
+def test_a_tool_that_starts_resting_on_the_target(function):
+    t, M, tool, target, hands, t_g, t_f = _demo(function, np.random.default_rng(6), start_on_target=True)
+    (step,) = function_plan(evidence_curves(t, M, tool, target, hands), [function])
+    assert abs(step.t_g - t_g) <= 3 and abs(step.t_f - t_f) <= 3, (step, t_g, t_f)
