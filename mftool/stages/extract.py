@@ -35,6 +35,7 @@ from mftool.perception.keypoints import (
     contact_points,
     function_point,
     grasp_point,
+    nearest_distances,
 )
 from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, object_cloud
 from mftool.perception.track import TrackConfig, TrackStep
@@ -43,7 +44,8 @@ Progress = Callable[[Iterable, int], Iterable]
 DEFAULT_TRACKER = "klt-icp"
 
 
-def _no_progress(items: Iterable, total: int) -> Iterable:
+def no_progress(items: Iterable, total: int) -> Iterable:
+    """The default ``progress``: the items as they are (the CLI passes a progress bar)."""
     return items
 
 
@@ -172,10 +174,11 @@ def _exclude(hands: Sequence[Hand], shape: tuple[int, int], radius_px: float) ->
 
 
 def _nearest_hand(hands: Sequence[Hand], tool_points: np.ndarray) -> Hand | None:
-    """The hand whose joints come nearest the tool's points (camera frame)."""
+    """The hand whose joints come nearest the tool's points (camera frame); None when no hand has joints."""
     best, best_d = None, np.inf
     for h in hands:
-        d = np.min(np.linalg.norm(h.joints[:, None, :] - tool_points[None, ::8, :], axis=-1))
+        joints = h.joints[np.isfinite(h.joints).all(axis=1)]
+        d = nearest_distances(joints, tool_points).min() if len(joints) else np.inf
         if d < best_d:
             best, best_d = h, d
     return best
@@ -187,7 +190,7 @@ def extract(
     masks0: dict[str, np.ndarray] | None = None,
     config: ExtractConfig | None = None,
     *,
-    progress: Progress = _no_progress,
+    progress: Progress = no_progress,
 ) -> Extraction:
     """Run stage 1 on ``video`` for the task's ``functions``; ``masks0`` holds frame-0 masks by role (H, W)
     bool, or None to segment from depth."""

@@ -29,7 +29,7 @@ from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints, hands_answer
-from mftool.stages.extract import ExtractConfig, Extraction, Frame, Progress, _no_progress, extract
+from mftool.stages.extract import ExtractConfig, Extraction, Frame, Progress, extract, no_progress
 
 #: Input topics carried into the extract log unchanged (so the next stage and `mftool view` need only it).
 CARRIED = ("/camera/calibration", "/camera/color", "/camera/depth", "/camera/extrinsics", "/task", "/masks")
@@ -130,7 +130,8 @@ class LogVideo:
         raise InputError(f"{self.reader.path}: no frame {index}")
 
 
-def _masks(reader: LogReader) -> dict[str, np.ndarray] | None:
+def first_masks(reader: LogReader) -> dict[str, np.ndarray] | None:
+    """The frame-0 masks of /masks by role (H, W) bool, or None when the log has none."""
     if "/masks" not in reader.topics():
         return None
     out = {}
@@ -190,7 +191,7 @@ def run_extract(
     config: ExtractConfig | None = None,
     *,
     function: str | None = None,
-    progress: Progress = _no_progress,
+    progress: Progress = no_progress,
 ) -> ExtractSummary:
     """Read the demo at ``log_path``, run :func:`extract`, write the extract log to ``out_path``."""
     config = config or ExtractConfig()
@@ -199,7 +200,7 @@ def run_extract(
         raise InputError(f"{out_path}: the output would overwrite the input; give another -o")
     with LogReader(log_path) as reader:
         functions = task_functions(reader, function)
-        masks0 = _masks(reader)
+        masks0 = first_masks(reader)
         video = LogVideo(reader)
         result = extract(video, functions, masks0, config, progress=progress)
         prov = Provenance(

@@ -17,8 +17,8 @@ from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.sim.demo import DemoConfig, write_demo
-from mftool.stages.extract import ExtractConfig
-from mftool.stages.extract_log import run_extract
+from mftool.stages.extract import ExtractConfig, extract
+from mftool.stages.extract_log import LogVideo, first_masks, run_extract
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "hrt1_whiteboard_eraser"
 EXTRACT_TOPICS = {
@@ -102,6 +102,48 @@ def test_extract_is_close_to_the_truth_on_a_small_demo(cut_demo: Path, cut_extra
     assert s["trans_err_median_m"] < 0.01
     assert s["t_g_err_15fps"] <= 6 and s["t_f_err_15fps"] <= 6
     assert s["target_z_err_deg"] < 5.0
+
+
+class MemoryVideo:
+    """A video held in memory: the typed stage runs without any file."""
+
+    def __init__(self, K: np.ndarray, frames: list) -> None:
+        self.K, self._frames = K, frames
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def frames(self):
+        return iter(self._frames)
+
+    def frame(self, index: int):
+        return self._frames[index]
+
+    def times_s(self) -> np.ndarray:
+        return np.array([(f.t_ns - self._frames[0].t_ns) / 1e9 for f in self._frames])
+
+    def has_hands(self) -> bool:
+        return any(f.hands for f in self._frames)
+
+
+def test_the_stage_is_a_function_of_typed_inputs(cut_demo: Path, cut_extract: Path) -> None:
+    with LogReader(cut_demo) as reader:
+        video = LogVideo(reader)
+        memory = MemoryVideo(video.K, list(video.frames()))
+        masks = first_masks(reader)
+    result = extract(memory, ["cut"], masks)
+    n = len(memory)
+    assert result.M.shape == (n, 4, 4) and result.p_func.shape == result.p_grasp.shape == (n, 3)
+    assert len(result.normal_source) == n and result.frames.n.shape == (n, 3)
+    # The same numbers as the log the adapter wrote.
+    with LogReader(cut_extract) as ext:
+        p_func = np.stack([convert.from_vec3(m.proto.p_func) for m in ext.read("/extract/keypoints")])
+        (plan,) = ext.read("/extract/function_plan")
+    np.testing.assert_allclose(result.p_func, p_func, atol=1e-9)
+    assert (result.plan[0].t_g, result.plan[0].t_f) == (plan.proto.steps[0].t_g, plan.proto.steps[0].t_f)
+    # Function frames are orthonormal, with n normal to the function plane through p_func.
+    R = result.frames.R
+    np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), (n, 3, 3)), atol=1e-9)
 
 
 def test_extract_is_deterministic(cut_demo: Path, cut_extract: Path, tmp_path: Path) -> None:
