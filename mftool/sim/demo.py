@@ -65,6 +65,12 @@ PARTICLE_SETTLE_S = 0.5
 #: heap then costs nothing (scoop demo physics 14 s -> 6.5 s; at the default 1e-3 the heap never sleeps).
 PARTICLE_SLEEP_TOLERANCE = 0.01
 PARTICLE_RGB = {"pour": (74, 46, 28), "scoop": (132, 80, 44), "brush": (222, 196, 150)}
+#: A scoop's fist, once the spoon is LIFT_ROLL_M off the table, turns this far about the handle from palm
+#: down (rad): the back of the hand faces out from the body and the forearm rises toward the shoulder, as a
+#: person scoops with the wrist turned out; a level overhand fist seen end-on from the back is not found by a
+#: hand detector (issue 7: MediaPipe missed the scoop's drag through the target).
+SCOOP_ROLL_RAD = np.deg2rad(25.0)
+LIFT_ROLL_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -127,11 +133,14 @@ def _rolled(grip: hand.Grip, roll_rad: float) -> hand.Grip:
     return dataclasses.replace(grip, T_obj_from_grip=T)
 
 
-def _grip_track(T_tool: np.ndarray, grip: hand.Grip, carried: int) -> np.ndarray:
+def _grip_track(
+    T_tool: np.ndarray, grip: hand.Grip, carried: int, lifted_roll_rad: float = 0.0
+) -> np.ndarray:
     """T_world_from_grip (N, 4, 4) of the hand on a tool at poses ``T_tool`` (N, 4, 4): palm up
     (:func:`_palm_up_roll`) while the tool rests, rolling to ``grip`` as the tool turns to the pose it is
     carried in (frame ``carried``), and back as it returns: the fingers roll the handle as a wrist turns a
-    knife from flat onto its edge."""
+    knife from flat onto its edge. ``lifted_roll_rad`` turns the palm-up fist further about the handle as
+    the tool, still as it lay, is lifted off the table (SCOOP_ROLL_RAD)."""
     R0 = T_tool[0, :3, :3]
     full = float(np.linalg.norm(so3.log(R0.T @ T_tool[carried, :3, :3])))
     turned = np.array([np.linalg.norm(so3.log(R0.T @ T[:3, :3])) for T in T_tool])
@@ -144,8 +153,12 @@ def _grip_track(T_tool: np.ndarray, grip: hand.Grip, carried: int) -> np.ndarray
         roll = hand.PINCH_ROLL_RAD * w + hand.PINCH_TIPPED_ROLL_RAD * (1.0 - w)
         turn = [se3.make(so3.exp(np.array([0.0, 0.0, r])), np.zeros(3)) for r in roll]
         return np.array([T @ grip.T_obj_from_grip @ Ti for T, Ti in zip(T_tool, turn, strict=True)])
-    roll = _palm_up_roll(R0, grip)
-    return np.array([T @ _rolled(grip, roll * wi).T_obj_from_grip for T, wi in zip(T_tool, w, strict=True)])
+    # Lifted off the table but still held as it lay, the fist may turn further about the handle
+    # (``lifted_roll_rad``), in full once the tool is LIFT_ROLL_M above where it rested: on the table the
+    # fingers wrap under the handle.
+    lift = np.clip((T_tool[:, 2, 3] - T_tool[0, 2, 3]) / LIFT_ROLL_M, 0.0, 1.0)
+    roll = (_palm_up_roll(R0, grip) + lifted_roll_rad * lift) * w
+    return np.array([T @ _rolled(grip, r).T_obj_from_grip for T, r in zip(T_tool, roll, strict=True)])
 
 
 def _yaw_toward(p: np.ndarray, shoulder: np.ndarray) -> float:
@@ -338,7 +351,8 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     )
     home = se3.apply(T_body, np.array(RIGHT_HOME_M))
     carried = len(motion.phase) - 1 - motion.phase[::-1].index("transport")
-    T_grip = _grip_track(T_tool, grip, carried)
+    lifted_roll = SCOOP_ROLL_RAD if config.function == "scoop" and grip.style == "power" else 0.0
+    T_grip = _grip_track(T_tool, grip, carried, lifted_roll)
     tone = skin.skin_tone(config.seed)
     hands = [_Hand(_hand_track(T_grip, grip, home, **timing), grip, right_shoulder, True, tone)]
     second = config.second_hand
