@@ -69,7 +69,7 @@ PARTICLE_RGB = {"pour": (74, 46, 28), "scoop": (132, 80, 44), "brush": (222, 196
 #: down (rad): the back of the hand faces out from the body and the forearm rises toward the shoulder, as a
 #: person scoops with the wrist turned out; a level overhand fist seen end-on from the back is not found by a
 #: hand detector (issue 7: MediaPipe missed the scoop's drag through the target).
-SCOOP_ROLL_RAD = np.deg2rad(25.0)
+SCOOP_ROLL_RAD = np.deg2rad(35.0)
 LIFT_ROLL_M = 0.03
 
 
