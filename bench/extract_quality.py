@@ -74,14 +74,7 @@ def without_hands(src: Path, dst: Path) -> Path:
         with LogReader(src) as r, LogWriter(dst) as w:
             for raw in r.iter_raw():
                 if raw.channel.topic != "/hand/keypoints":
-                    w.write_raw(
-                        raw.channel.topic,
-                        raw.schema.name,
-                        raw.schema.data,
-                        dict(raw.channel.metadata),
-                        raw.data,
-                        raw.log_time_ns,
-                    )
+                    w.copy(raw)
     return dst
 
 

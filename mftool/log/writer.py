@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from google.protobuf.message import Message as ProtoMessage
 from mcap.writer import CompressionType, Writer
@@ -18,6 +18,9 @@ from mcap_protobuf.schema import build_file_descriptor_set
 import mftool
 from mftool.errors import InputError, LogError
 from mftool.log.channels import channel_for
+
+if TYPE_CHECKING:  # reader imports this module
+    from mftool.log.reader import RawMessage
 
 PROFILE = "mftool"
 PROVENANCE = "mftool.provenance"
@@ -156,6 +159,22 @@ class LogWriter:
         publish = log_time_ns if publish_time_ns is None else publish_time_ns
         self._writer.add_message(
             channel_id, log_time=log_time_ns, data=data, publish_time=publish, sequence=seq
+        )
+
+    def copy(self, raw: RawMessage) -> None:
+        """Write a message read with ``LogReader.iter_raw`` unchanged: its schema, channel metadata, encodings,
+        bytes and times (how a stage carries its input's channels along)."""
+        schema = raw.schema
+        self.write_raw(
+            raw.channel.topic,
+            schema.name if schema else "",
+            schema.data if schema else b"",
+            dict(raw.channel.metadata),
+            raw.data,
+            raw.log_time_ns,
+            raw.publish_time_ns,
+            schema_encoding=schema.encoding if schema else "protobuf",
+            message_encoding=raw.channel.message_encoding,
         )
 
     def add_metadata(self, name: str, record: dict[str, str]) -> None:

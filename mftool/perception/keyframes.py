@@ -152,9 +152,10 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b) - 1) for a, b in zip(d[::2], d[1::2], strict=True)]
 
 
-def _move_end(rate: np.ndarray, i_peak: int, lo: int, hi: int) -> float:
-    """Where a rest-to-rest move whose rate ``rate`` (N,) peaks at ``i_peak`` ends, from where its rate crosses
-    10% of the peak on both sides (a minimum-jerk move crosses at 8.6% and 91.4% of its duration)."""
+def _move_span(rate: np.ndarray, i_peak: int, lo: int, hi: int) -> tuple[float, float]:
+    """Where a rest-to-rest move whose rate ``rate`` (N,) peaks at ``i_peak`` starts and ends, from where its
+    rate crosses 10% of the peak on both sides within [lo, hi] (a minimum-jerk move crosses at 8.6% and 91.4%
+    of its duration)."""
     thr = 0.1 * rate[i_peak]
     a = i_peak
     while a > lo and rate[a - 1] > thr:
@@ -162,20 +163,8 @@ def _move_end(rate: np.ndarray, i_peak: int, lo: int, hi: int) -> float:
     b = i_peak
     while b < hi and rate[b + 1] > thr:
         b += 1
-    span = (b - a + 1) / 0.828
-    return (a + b) / 2 + span / 2
-
-
-def _move_start(rate: np.ndarray, i_peak: int, lo: int, hi: int) -> float:
-    thr = 0.1 * rate[i_peak]
-    a = i_peak
-    while a > lo and rate[a - 1] > thr:
-        a -= 1
-    b = i_peak
-    while b < hi and rate[b + 1] > thr:
-        b += 1
-    span = (b - a + 1) / 0.828
-    return (a + b) / 2 - span / 2
+    half = (b - a + 1) / 0.828 / 2
+    return (a + b) / 2 - half, (a + b) / 2 + half
 
 
 @dataclass(frozen=True)
@@ -215,7 +204,7 @@ def _episodes(c: _Curves) -> list[tuple[int, int]]:
         j = lo + int(above[0])
         while j < hi and c.speed[j + 1] >= c.speed[j]:
             j += 1
-        t_move = int(np.clip(round(_move_start(c.speed, j, lo, hi)), lo, hi - 1))
+        t_move = int(np.clip(round(_move_span(c.speed, j, lo, hi)[0]), lo, hi - 1))
         # The hand closes on the tool before it moves: where its contact began, if a hand is known.
         hand = c.hand[: t_move + 1]
         t_g = t_move
@@ -247,7 +236,7 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         i_max = lo + int(np.argmax(c.tilt[lo : hi + 1]))
         first = lo + int(np.flatnonzero(c.tilt[lo : i_max + 1] >= c.tilt[i_max] - 5.0)[0])
         i_rate = lo + int(np.argmax(rate[lo : first + 1]))
-        est = _move_end(rate, i_rate, lo, hi)
+        est = _move_span(rate, i_rate, lo, hi)[1]
         return int(np.clip(round(est), first - 4, i_max))
     # The search starts at the top of the lift after the grasp.
     s0 = lo
@@ -271,7 +260,7 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
     back = max(s0, first - 20)
     i_rate = back + int(np.argmax(down[back : first + 1]))
-    est = _move_end(down, i_rate, back, hi) if down[i_rate] > 0 else first
+    est = _move_span(down, i_rate, back, hi)[1] if down[i_rate] > 0 else first
     return int(np.clip(round(est), first - 3, first + 3))
 
 

@@ -161,9 +161,7 @@ def carry(w: LogWriter, path: str | os.PathLike[str], skip: Callable[[str], bool
     with LogReader(path) as r:
         raws = [m for m in r.iter_raw() if not skip(m.channel.topic)]
     for m in raws:
-        schema_name, schema_data = (m.schema.name, m.schema.data) if m.schema else ("", b"")
-        meta = dict(m.channel.metadata)
-        w.write_raw(m.channel.topic, schema_name, schema_data, meta, m.data, m.log_time_ns, m.publish_time_ns)
+        w.copy(m)
     return {m.channel.topic for m in raws}
 
 

@@ -214,15 +214,7 @@ def run_extract(
             if not result.hands_estimated and "/hand/keypoints" in topics:
                 carried.append("/hand/keypoints")
             for raw in reader.iter_raw(carried):
-                writer.write_raw(
-                    raw.channel.topic,
-                    raw.schema.name,
-                    raw.schema.data,
-                    dict(raw.channel.metadata),
-                    raw.data,
-                    raw.log_time_ns,
-                    raw.publish_time_ns,
-                )
+                writer.copy(raw)
             _write(writer, result, video, config.hand_backend)
     bridged = sum(s.status == "bridged" for s in result.track)
     return ExtractSummary(

@@ -60,14 +60,7 @@ def _copy(src: Path, dst: Path, drop: set[str]) -> Path:
     with LogReader(src) as r, LogWriter(dst) as w:
         for raw in r.iter_raw():
             if raw.channel.topic not in drop:
-                w.write_raw(
-                    raw.channel.topic,
-                    raw.schema.name,
-                    raw.schema.data,
-                    dict(raw.channel.metadata),
-                    raw.data,
-                    raw.log_time_ns,
-                )
+                w.copy(raw)
     return dst
 
 
