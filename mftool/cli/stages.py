@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--function",
         metavar="WORD",
-        help="the function the demo performs, when /task does not say (pour, cut, scoop, brush, pound, or an "
+        help="the function the demo performs, over what /task says (pour, cut, scoop, brush, pound, or an "
         "everyday word: wipe, sweep, hit, slice, ladle ...)",
     )
     p.add_argument(

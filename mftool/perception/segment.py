@@ -14,6 +14,7 @@ import open3d as o3d
 from mftool.errors import InputError
 from mftool.geometry import pinhole
 from mftool.geometry.target_frame import largest_cluster
+from mftool.perception.keypoints import nearest_distances
 
 #: Points this far or more on the camera's side of the support plane stand out of it (m).
 STANDOUT_M = 0.012
@@ -90,8 +91,9 @@ def _clusters(mask: np.ndarray) -> list[np.ndarray]:
 
 def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane) -> dict[str, np.ndarray]:
     """Frame-0 ``"tool"`` and ``"target"`` masks (H, W) bool from depth alone: the regions standing out of the
-    support ``plane`` at frame 0 (``depths[0]``, m); the tool is the one whose depth changes most over the
-    later frames (the hand moves it), the target the remaining one that the changes come nearest to.
+    support ``plane`` at frame 0 (``depths[0]``, m); the tool is the one whose place is most often vacated
+    over the later frames (the depth there grows: the hand took it away; an arm passing in front only makes
+    depth shrink), the target the remaining one that the changes come nearest to.
     Regions touching the image border (a person's arm or body) are passed over while others remain.
     InputError when fewer than two regions stand out, or nothing moves."""
     if len(depths) < 2:
@@ -111,14 +113,15 @@ def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane)
     for d in depths[1:]:
         d = np.asarray(d)
         moved = (d0 > 0) & (d > 0) & (np.abs(d - d0) > 0.01)
+        vacated = (d0 > 0) & (d > d0 + 0.01)  # farther than at frame 0: what stood there has left
         for k, r in enumerate(regions):
-            change[k] += np.count_nonzero(moved & r) / np.count_nonzero(r)
+            change[k] += np.count_nonzero(vacated & r)  # pixels, not a share: noise empties small specks
         new = standout_mask(K, d, plane) & moved
         pts, _ = pinhole.depth_points(K, d, new)
         if len(pts):
             new_points.append(pts[:: max(1, len(pts) // 500)])
     t = int(np.argmax(change))
-    if change[t] / (len(depths) - 1) < 0.02:
+    if change[t] / (len(depths) - 1) < 0.02 * np.count_nonzero(regions[t]):
         raise InputError(
             "auto masks: nothing that stands out of the support plane moves; pass --mask tool=..."
         )
@@ -129,8 +132,7 @@ def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane)
     for k in others:
         pts = pinhole.depth_points(K, d0, regions[k])[0]
         pts = pts[:: max(1, len(pts) // 500)]
-        dist = np.min(np.linalg.norm(pts[:, None] - moved_pts[None, ::4], axis=-1), axis=0)
-        score.append(float(np.count_nonzero(dist < 0.05)))
+        score.append(float(np.count_nonzero(nearest_distances(moved_pts[::4], pts) < 0.05)))
     target = others[int(np.argmax(score))]
     return {"tool": regions[t], "target": regions[target]}
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -70,3 +72,21 @@ def test_auto_masks_refuse_an_empty_table():
 def test_plane_fit_refuses_an_image_without_depth():
     with pytest.raises(InputError, match="support plane"):
         fit_support_plane(K, np.zeros((H, W), np.float32))
+
+
+def test_auto_masks_find_the_mug_and_the_bowl_of_the_sample_pour():
+    # A person's arm at the image edge, clutter on the table, shelves behind: the mug is the object whose place
+    # empties when the hand takes it away, the bowl the one it comes to.
+    from mftool.log.reader import LogReader
+    from mftool.stages.extract_log import LogVideo, first_masks
+
+    path = Path(__file__).resolve().parents[2] / "sample_logs" / "pour_demo.mcap"
+    with LogReader(path) as reader:
+        video, truth = LogVideo(reader), first_masks(reader)
+        n = len(video)
+        depths = [video.frame(round(i * (n - 1) / 15)).depth_m for i in range(16)]  # as the stage samples
+    plane = fit_support_plane(video.K, depths[0])
+    found = auto_masks(video.K, depths, plane)
+    for role in ("tool", "target"):
+        iou = np.count_nonzero(found[role] & truth[role]) / np.count_nonzero(found[role] | truth[role])
+        assert iou > 0.4, (role, iou)  # /masks are detector-like: a few pixels wider than the objects
