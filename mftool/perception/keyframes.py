@@ -243,9 +243,11 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     while s0 < hi and c.h[s0 + 1] >= c.h[s0] - 1e-4:
         s0 += 1
     d = c.d[s0 : hi + 1]
-    if function == "pound":
-        first = s0 + int(np.flatnonzero(d <= d.min() + CONTACT_M)[0])
-        return first
+    if function == "pound":  # the first strike: a contact reached fast (a slow pass near the target is not one)
+        touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
+        fast = 0.5 * c.speed[s0 : hi + 1].max()
+        strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]
+        return int(strikes[0] if strikes else touch[0])
     near = np.flatnonzero(d <= d.min() + NEAR_M)
     near = near[: 1 + int(np.argmax(np.append(np.diff(near) > 1, True)))]  # the first approach only
     if function == "scoop":  # the dip: where the first descent into the target comes to a stop
