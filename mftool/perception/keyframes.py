@@ -41,6 +41,8 @@ USE_M = 0.08
 #: How near (m) the function's frames are to the closest approach of the episode.
 NEAR_M = 0.015
 CONTACT_M = 0.006
+#: The stroke's height band (m) above the lowest height in contact (cut, brush).
+STROKE_BAND_M = 0.01
 #: The hand touches the tool within this (m), and its fingers take this long (s) to close from first touch;
 #: the tool starts to move once they have (its minimum-jerk start is too gentle to time from motion alone).
 HAND_CONTACT_M = 0.02
@@ -256,9 +258,12 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         while i < hi and down[i] > 0.2 * down[s0 : hi + 1].max():
             i += 1
         return i
+    # cut, brush: the first frame in contact with the target and down at the stroke's height (the lowest
+    # height while in contact, within a centimetre: a tracked pose jitters by millimetres)
     h = c.h[s0 : hi + 1]
-    h_min = h[near].min()
-    first = s0 + int(near[np.flatnonzero(h[near] <= h_min + 0.004)[0]])
+    touch = np.flatnonzero(d <= d.min() + CONTACT_M)
+    low = touch[h[touch] <= h[touch].min() + STROKE_BAND_M]
+    first = s0 + int(low[0])
     down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
     back = max(s0, first - 20)
     i_rate = back + int(np.argmax(down[back : first + 1]))
