@@ -245,7 +245,9 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     while s0 < hi and c.h[s0 + 1] >= c.h[s0] - 1e-4:
         s0 += 1
     d = c.d[s0 : hi + 1]
-    if function == "pound":  # the first strike: a contact reached fast (a slow pass near the target is not one)
+    if (
+        function == "pound"
+    ):  # the first strike: a contact reached fast (a slow pass near the target is not one)
         touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
         fast = 0.5 * c.speed[s0 : hi + 1].max()
         strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]
@@ -262,8 +264,12 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     # height while in contact, within a centimetre: a tracked pose jitters by millimetres)
     h = c.h[s0 : hi + 1]
     touch = np.flatnonzero(d <= d.min() + CONTACT_M)
-    low = touch[h[touch] <= h[touch].min() + STROKE_BAND_M]
-    first = s0 + int(low[0])
+    if c.d[t_g] <= d.min() + CONTACT_M:  # it starts touching the target (an eraser on a board's ledge)
+        first = s0 + int(
+            near[np.flatnonzero(h[near] <= h[near].min() + 0.004)[0]]
+        )  # the lowest of the approach
+    else:
+        first = s0 + int(touch[h[touch] <= h[touch].min() + STROKE_BAND_M][0])
     down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
     back = max(s0, first - 20)
     i_rate = back + int(np.argmax(down[back : first + 1]))
