@@ -23,7 +23,7 @@ from pathlib import Path
 
 from mftool.sim import assets
 from mftool.sim.demo import DemoConfig, plan_demo, write_demo
-from mftool.stages.extract_log import run_extract
+from mftool.stages.extract import run_extract
 
 
 def demo_config(function: str, tool: str, seed: int, frames: int) -> DemoConfig:

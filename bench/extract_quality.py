@@ -34,8 +34,7 @@ from mftool.log.writer import LogWriter
 from mftool.perception.track import ToolTracker, TrackStep
 from mftool.sim import assets
 from mftool.sim.demo import DemoConfig, write_demo
-from mftool.stages.extract import ExtractConfig
-from mftool.stages.extract_log import run_extract
+from mftool.stages.extract import ExtractConfig, run_extract
 
 TARGETS = {
     "t_g": 3,

@@ -67,8 +67,7 @@ def _bar(items: Iterable, total: int) -> Iterable:
 
 
 def run_extract_cmd(args: argparse.Namespace) -> int:
-    from mftool.stages.extract import ExtractConfig
-    from mftool.stages.extract_log import run_extract
+    from mftool.stages.extract import ExtractConfig, run_extract
 
     config = ExtractConfig(hand_backend=args.hand_backend, tracker=args.tracker)
     summary = run_extract(args.log, args.output, config, function=args.function, progress=_bar)

@@ -78,7 +78,7 @@ def test_auto_masks_find_the_mug_and_the_bowl_of_the_sample_pour():
     # A person's arm at the image edge, clutter on the table, shelves behind: the mug is the object whose place
     # empties when the hand takes it away, the bowl the one it comes to.
     from mftool.log.reader import LogReader
-    from mftool.stages.extract_log import LogVideo, first_masks
+    from mftool.stages.extract import LogVideo, first_masks
 
     path = Path(__file__).resolve().parents[2] / "sample_logs" / "pour_demo.mcap"
     with LogReader(path) as reader:

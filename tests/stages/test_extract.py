@@ -17,8 +17,7 @@ from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.sim.demo import DemoConfig, write_demo
-from mftool.stages.extract import ExtractConfig, extract
-from mftool.stages.extract_log import LogVideo, first_masks, run_extract
+from mftool.stages.extract import ExtractConfig, LogVideo, extract, first_masks, run_extract
 
 ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT.parent / "shared" / "data" / "hrt1_whiteboard_eraser"

@@ -208,6 +208,7 @@ EXPECTED: dict[str, tuple[str | None, set[str]]] = {
     "/plots/evidence/tool_speed_cm_s": ("/extract/evidence", {"Scalars:scalars"}),
     "/plots/evidence/tool_target_cm": ("/extract/evidence", {"Scalars:scalars"}),
     "/plots/evidence/tilt_deg": ("/extract/evidence", {"Scalars:scalars"}),
+    "/plots/evidence/tool_height_cm": ("/extract/evidence", {"Scalars:scalars"}),
     "/plots/evidence/hand_tool_cm": (None, {"Scalars:scalars"}),
     "/plots/track/inlier_ratio": ("/extract/track", {"Scalars:scalars"}),
     "/plots/track/rmse_mm": ("/extract/track", {"Scalars:scalars"}),

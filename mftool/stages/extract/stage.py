@@ -3,7 +3,7 @@ the functional keypoints K_H^t = [p_func, p_grasp, p_center] and the function fr
 object's frame (appendix B).
 
 ``extract`` is a function of typed inputs (a :class:`Video`, the task's functions, optional first-frame masks)
-to a typed :class:`Extraction`; :mod:`mftool.stages.extract_log` reads those inputs from a log and writes the
+to a typed :class:`Extraction`; :mod:`mftool.stages.extract.log` reads those inputs from a log and writes the
 result's channels. Steps, in order: segmentation (given masks, or from depth), the support plane and the target
 frame, hands and tool tracking in one pass over the video, the evidence curves and the function plan, then the
 keypoints at the keyframes, carried to every frame by the tool's motion, and the function frames.

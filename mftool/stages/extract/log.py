@@ -29,7 +29,7 @@ from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints, hands_answer
-from mftool.stages.extract import ExtractConfig, Extraction, Frame, Progress, extract, no_progress
+from mftool.stages.extract.stage import ExtractConfig, Extraction, Frame, Progress, extract, no_progress
 
 #: Input topics carried into the extract log unchanged (so the next stage and `mftool view` need only it).
 CARRIED = ("/camera/calibration", "/camera/color", "/camera/depth", "/camera/extrinsics", "/task", "/masks")
