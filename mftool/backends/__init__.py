@@ -14,7 +14,8 @@ in, looked up in this order:
    Entry points are read lazily, on the first miss of the two ways above.
 
 Each kind has a protocol (``hand``: ``mftool.backends.hand``; ``tracker``: ``mftool.perception.track.ToolTracker``'s
-constructor, ``update`` and ``finish``). See docs/backends.md.
+constructor, ``update`` and ``finish``; ``keyframes`` and ``function_point``: the classes their defaults are,
+``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``). See docs/backends.md.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ ENTRY_POINT_GROUP = "mftool.backends"
 _BUILTIN: dict[tuple[str, str], str] = {
     ("hand", "mediapipe"): "mftool.backends.mediapipe_hands:MediaPipeHands",
     ("tracker", "klt-icp"): "mftool.perception.track:ToolTracker",
+    ("keyframes", "evidence"): "mftool.perception.keyframes:EvidenceKeyframes",
+    ("function_point", "geometric"): "mftool.perception.keypoints:GeometricFunctionPoint",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}
 

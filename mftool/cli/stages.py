@@ -58,6 +58,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="klt-icp",
         help="the tool tracker: a registered backend of kind tracker (docs/backends.md; default: klt-icp)",
     )
+    p.add_argument(
+        "--keyframes",
+        metavar="NAME",
+        default="evidence",
+        help="the keyframe detector: a backend of kind keyframes (default: evidence, the hand-tool contact and "
+        "tool-motion curves)",
+    )
+    p.add_argument(
+        "--function-point",
+        metavar="NAME",
+        default="geometric",
+        help="the function point's finder: a backend of kind function_point, e.g. a VLM plug-in (default: "
+        "geometric, from the tool and target at t_f)",
+    )
     add_json_flag(p)
     p.set_defaults(func=run_extract_cmd)
 
@@ -69,7 +83,12 @@ def _bar(items: Iterable, total: int) -> Iterable:
 def run_extract_cmd(args: argparse.Namespace) -> int:
     from mftool.stages.extract import ExtractConfig, run_extract
 
-    config = ExtractConfig(hand_backend=args.hand_backend, tracker=args.tracker)
+    config = ExtractConfig(
+        hand_backend=args.hand_backend,
+        tracker=args.tracker,
+        keyframes=args.keyframes,
+        function_point=args.function_point,
+    )
     summary = run_extract(args.log, args.output, config, function=args.function, progress=_bar)
     if args.json:
         emit_json(asdict(summary))

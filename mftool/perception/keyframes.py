@@ -328,3 +328,18 @@ def function_plan(
         )
         t_0 = t_end  # the next use starts from the state this one left
     return steps
+
+
+class EvidenceKeyframes:
+    """The default "keyframes" backend: :func:`function_plan` from the evidence curves.
+
+    A backend of this kind is called with ``evidence`` (:class:`Evidence`), ``functions`` and keywords
+    ``reliable`` (N,) bool and ``video`` (the stage's video: ``frame(i)`` gives RGB-D frames), and returns the
+    steps. A video-language model (VideoCLIP, as in the paper) fits here; put what it answered in
+    ``self.answer`` (JSON-ready) and the stage records it on /extract/backend_answers.
+    """
+
+    answer = None
+
+    def __call__(self, evidence: Evidence, functions: Sequence[str], *, reliable=None, **_: object):
+        return function_plan(evidence, functions, reliable=reliable)

@@ -178,3 +178,21 @@ def carry(p: np.ndarray, M: np.ndarray, k: int) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     p0 = se3.apply(se3.inverse(M[k]), np.asarray(p, dtype=float))
     return se3.apply(M, p0)
+
+
+class GeometricFunctionPoint:
+    """The default "function_point" backend: :func:`function_point` from the tool-target geometry at t_f.
+
+    A backend of this kind is called with keywords ``function``, ``tool_points`` (M, 3) and ``target_points``
+    (P, 3) in the target frame at t_f, ``rgb`` (H, W, 3) and ``depth_m`` (H, W) of the t_f frame, ``K`` (3, 3)
+    and ``T_cam_from_target`` (4, 4), and returns a :class:`Keypoint`. A VLM fits here: ask it for the pixel
+    of the function point on the t_f frame and lift it onto the tool's points; put what it answered in
+    ``self.answer`` (JSON-ready) and the stage records it on /extract/backend_answers.
+    """
+
+    answer = None
+
+    def __call__(
+        self, *, function: str, tool_points: np.ndarray, target_points: np.ndarray, **_: object
+    ) -> Keypoint:
+        return function_point(function, tool_points, target_points)

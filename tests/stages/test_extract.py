@@ -248,3 +248,29 @@ def test_extract_on_the_real_whiteboard_recording(tmp_path: Path) -> None:
         T = convert.from_frame_transform(ext.read("/extract/target_frame")[0].proto)
     # The board hangs on a wall facing the camera: its z points out of the wall, toward the camera.
     assert T[:3, 2] @ (-T[:3, 3] / np.linalg.norm(T[:3, 3])) > 0.7
+
+
+def test_a_function_point_plugin_is_used_and_its_answer_recorded(cut_demo: Path, tmp_path: Path) -> None:
+    from mftool import backends
+    from mftool.perception.keypoints import Keypoint
+
+    class FakeVLM:  # stands for a VLM asked for the function point on the t_f frame
+        answer = None
+
+        def __call__(self, *, function, tool_points, rgb, **_):
+            assert rgb is not None and rgb.ndim == 3  # a learned finder gets the t_f image
+            self.answer = {"pixel": [12, 34], "text": f"the {function} edge"}
+            return Keypoint(tool_points[0], 0.9, "vlm")
+
+    backends.register("function_point", "fake-vlm", FakeVLM)
+    try:
+        out = tmp_path / "vlm.extract.mcap"
+        run_extract(cut_demo, out, ExtractConfig(function_point="fake-vlm"))
+    finally:
+        backends.unregister("function_point", "fake-vlm")
+    with LogReader(out) as ext:
+        assert ext.read("/extract/keypoints")[0].proto.source_func == "vlm"
+        (answer,) = [
+            a.proto for a in ext.read("/extract/backend_answers") if a.proto.step == "function_point"
+        ]
+        assert answer.backend == "fake-vlm" and json.loads(answer.answer_json)["text"] == "the cut edge"

@@ -27,13 +27,12 @@ from mftool.geometry.function_frame import FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes, target_frame
 from mftool.perception import hands as hand_est
 from mftool.perception.hands import Hand
-from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves, function_plan
+from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves
 from mftool.perception.keypoints import (
     Keypoint,
     carry,
     center_point,
     contact_points,
-    function_point,
     grasp_point,
     nearest_distances,
 )
@@ -89,6 +88,8 @@ class ExtractConfig:
     :mod:`mftool.backends` under kind "hand", or "none" for the depth-and-motion fallback alone).
     ``tracker``: the tool tracker (kind "tracker"; the default follows image features, the hand's palm and the
     tool's depth, with ``track`` its options; a learned point tracker such as CoTracker fits as a plug-in).
+    ``keyframes``, ``function_point``: the keyframe detector (default: the evidence curves; VideoCLIP in the
+    paper) and the function point's finder (default: the tool-target geometry at t_f; a VLM in the paper).
     ``hand_radius_px``: half-width of the hand's silhouette around its bones, kept out of the tool's points.
     ``contact_radius_m``: how near the tool the non-tool foreground must come to count as the hand touching it.
     ``auto_mask_frames``: depth frames sampled to find the tool and target when the log has no /masks.
@@ -96,6 +97,8 @@ class ExtractConfig:
 
     hand_backend: str = "mediapipe"
     tracker: str = DEFAULT_TRACKER
+    keyframes: str = "evidence"
+    function_point: str = "geometric"
     hand_radius_px: float = 9.0
     contact_radius_m: float = 0.012
     auto_mask_frames: int = 16
@@ -111,7 +114,8 @@ class Extraction:
     ``p_center`` (N, 3) with their :class:`Keypoint` at the keyframe they were found at; ``frames`` the
     function frames Pi_H^t (batched, (N, 3) fields) and ``normal_source`` per frame; ``hands`` the hand used
     per frame (empty where none was found), whether extract estimated them (then they go on /hand/keypoints)
-    and the estimator's raw answers per frame (for /extract/backend_answers).
+    and the estimator's raw answers per frame; ``backend_answers`` (step, backend, request, answer) of any other
+    backend that gave one (both go on /extract/backend_answers).
     """
 
     functions: tuple[str, ...]
@@ -133,6 +137,7 @@ class Extraction:
     hands: list[tuple[Hand, ...]]
     hands_estimated: bool
     hand_answers: list[list[Hand2D]]
+    backend_answers: list[tuple[str, str, dict, object]]
 
 
 def _check_functions(functions: Sequence[str]) -> tuple[str, ...]:
@@ -184,6 +189,42 @@ def _nearest_hand(hands: Sequence[Hand], tool_points: np.ndarray) -> Hand | None
     return best
 
 
+def _answer(answers: list, step: str, backend: str, request: dict, instance: object) -> list:
+    """``answers`` with ``instance``'s answer appended when it gave one (a learned backend's, for replay)."""
+    answer = getattr(instance, "answer", None)
+    if answer is not None:
+        answers.append((step, backend, request, answer))
+    return answers
+
+
+def _function_point(
+    video: Video,
+    step: FunctionStep,
+    tool_points: np.ndarray,
+    target_points: np.ndarray,
+    T_cam_from_target: np.ndarray,
+    config: ExtractConfig,
+    answers: list,
+) -> Keypoint:
+    finder = backends.create("function_point", config.function_point)
+    frame = (
+        video.frame(step.t_f) if config.function_point != "geometric" else None
+    )  # the default needs no image
+    kp = finder(
+        function=step.function,
+        tool_points=tool_points,
+        target_points=target_points,
+        rgb=None if frame is None else frame.rgb,
+        depth_m=None if frame is None else frame.depth_m,
+        K=np.asarray(video.K, float),
+        T_cam_from_target=T_cam_from_target,
+    )
+    _answer(
+        answers, "function_point", config.function_point, {"function": step.function, "t_f": step.t_f}, finder
+    )
+    return kp
+
+
 def extract(
     video: Video,
     functions: Sequence[str],
@@ -220,11 +261,11 @@ def extract(
     tracker = backends.create(
         "tracker", config.tracker, K=K, rgb0=first.rgb, depth0_m=first.depth_m, tool_mask0=tool0, **options
     )
-    hands, answers = [], []
+    hands, hand_answers = [], []
     for frame in itertools.chain([first], progress(frames, n - 1)):
         found, answer = _hands_of(frame, estimator, K, config.hand_backend)
         hands.append(found)
-        answers.append(answer)
+        hand_answers.append(answer)
         if frame is first:
             continue
         near = _nearest_hand(hands[-1], se3.apply(tracker.last_pose, tracker.model_points))
@@ -248,7 +289,10 @@ def extract(
     evidence = evidence_curves(
         np.asarray(video.times_s(), float), M, tool_points0, target_points, hand_joints
     )
-    plan = function_plan(evidence, functions, reliable=np.array([s.status != "bridged" for s in track]))
+    keyframer = backends.create("keyframes", config.keyframes)
+    reliable = np.array([s.status != "bridged" for s in track])
+    plan = keyframer(evidence, functions, reliable=reliable, video=video)
+    answers = _answer([], "keyframes", config.keyframes, {"functions": list(functions)}, keyframer)
     if not plan:
         raise InputError("no function step found: the tool never moved with the hand toward the target")
 
@@ -266,7 +310,9 @@ def extract(
     kp = {
         "p_center": center_point(tool_points0, up=np.array([0.0, 0.0, 1.0]), floor_m=floor_m),
         "p_grasp": grasp_point(tool_at(step.t_g), hand_joints[step.t_g], contact, t_g=step.t_g),
-        "p_func": function_point(step.function, tool_at(step.t_f), target_points),
+        "p_func": _function_point(
+            video, step, tool_at(step.t_f), target_points, T_cam_from_target, config, answers
+        ),
     }
     at = {"p_center": 0, "p_grasp": step.t_g, "p_func": step.t_f}
     carried = {k: carry(kp[k].p, M, at[k]) for k in kp}
@@ -297,5 +343,6 @@ def extract(
         target_points=target_points,
         hands=hands,
         hands_estimated=estimator is not None,
-        hand_answers=answers,
+        hand_answers=hand_answers,
+        backend_answers=answers,
     )
