@@ -41,6 +41,9 @@ USE_M = 0.08
 #: How near (m) the function's frames are to the closest approach of the episode.
 NEAR_M = 0.015
 CONTACT_M = 0.006
+#: The tool is clearly lifted this far (m) above its grasp height; the top of the lift tolerates dips this small.
+LIFT_M = 0.03
+TOP_TOL_M = 0.002
 #: The stroke's height band (m) above the lowest height in contact (cut, brush).
 STROKE_BAND_M = 0.01
 #: The hand touches the tool within this (m), and its fingers take this long (s) to close from first touch;
@@ -240,9 +243,11 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         i_rate = lo + int(np.argmax(rate[lo : first + 1]))
         est = _move_span(rate, i_rate, lo, hi)[1]
         return int(np.clip(round(est), first - 4, i_max))
-    # The search starts at the top of the lift after the grasp.
-    s0 = lo
-    while s0 < hi and c.h[s0 + 1] >= c.h[s0] - 1e-4:
+    # The search starts at the top of the lift after the grasp: from where the tool is clearly up (a tracked
+    # pose's millimetre jitter ends a strict climb at once), up while it does not come down by TOP_TOL_M.
+    up = np.flatnonzero(c.h[lo : hi + 1] > c.h[t_g] + LIFT_M)
+    s0 = lo + int(up[0]) if len(up) else lo
+    while s0 < hi and c.h[s0 + 1] >= c.h[s0] - TOP_TOL_M:
         s0 += 1
     d = c.d[s0 : hi + 1]
     if (
