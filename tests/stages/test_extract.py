@@ -274,3 +274,13 @@ def test_a_function_point_plugin_is_used_and_its_answer_recorded(cut_demo: Path,
             a.proto for a in ext.read("/extract/backend_answers") if a.proto.step == "function_point"
         ]
         assert answer.backend == "fake-vlm" and json.loads(answer.answer_json)["text"] == "the cut edge"
+
+
+def test_without_masks_the_tool_and_target_are_segmented_from_depth(tmp_path: Path) -> None:
+    bare = _copy(SAMPLES / "pour_demo.mcap", tmp_path / "nomasks.mcap", {"/masks"})
+    out = tmp_path / "nomasks.extract.mcap"
+    summary = run_extract(bare, out)
+    assert summary.masks == "from depth" and summary.steps[0]["function"] == "pour"
+    s = score_extract(SAMPLES / "pour_demo.mcap", out).summary()
+    assert s["target_origin_err_m"] < 0.02 and s["target_z_err_deg"] < 5.0, s  # the bowl, not the mug
+    assert s["keypoint_err_t0_m"]["p_center"] < 0.03, s  # the mug, not the bowl
