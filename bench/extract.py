@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import pstats
 import subprocess
@@ -41,15 +42,7 @@ def demo_config(function: str, tool: str, seed: int, frames: int) -> DemoConfig:
     duration_s = len(plan_demo(probe).T_tool) / 15.0
     fps = round(frames / duration_s, 4)
     for _ in range(20):  # frame counts round; nudge the rate until the demo has exactly ``frames``
-        config = DemoConfig(
-            function=function,
-            tool=tool,
-            target=target,
-            seed=seed,
-            preset="kinect-720p",
-            fps=fps,
-            hand_keypoints=False,
-        )
+        config = dataclasses.replace(probe, fps=fps)
         n = len(plan_demo(config).T_tool)
         if n == frames:
             return config
