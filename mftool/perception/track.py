@@ -324,7 +324,7 @@ class ToolTracker:
         src = self._source(depth_m, excl, [M for M, _ in starts], fg)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
-            cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in starts]
+            cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in self._distinct(starts)]
         best, notes = None, []
         held = self._grip is not None and joints is not None
         for M, f, r, how in cands:
@@ -387,6 +387,16 @@ class ToolTracker:
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
+
+    def _distinct(self, starts: list[tuple[np.ndarray, str]]) -> list[tuple[np.ndarray, str]]:
+        """``starts`` without those within 1 mm and 0.5 degrees of an earlier one (ICP from there lands on
+        the same fit: half the ICP time on a steadily tracked frame)."""
+        kept: list[tuple[np.ndarray, str]] = []
+        for M, how in starts:
+            gaps = [fit.pose_gap(M, K, self._centre()) for K, _ in kept]
+            if all(ang > 0.5 or dist > 0.001 for ang, dist in gaps):
+                kept.append((M, how))
+        return kept
 
     def _icp(self, src: o3d.geometry.PointCloud, M0: np.ndarray, M_last: np.ndarray):
         """ICP from ``M0``: (M, fitness, rmse). A start far from the last pose (a coarse video, a fast tool)
