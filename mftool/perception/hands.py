@@ -89,6 +89,14 @@ def lift_hand(
     return joints, confidence
 
 
+def hand_distance(joints: np.ndarray, points: np.ndarray) -> float:
+    """The distance (m) from the nearest known hand joint to the nearest of ``points`` (N, 3); inf if none."""
+    j = joints[np.isfinite(joints).all(axis=1)]
+    if len(j) == 0 or len(points) == 0:
+        return float("inf")
+    return float(np.min(np.linalg.norm(j[:, None, :] - points[None, :, :], axis=-1)))
+
+
 def hand_mask(pixels: np.ndarray, shape: tuple[int, int], radius_px: float) -> np.ndarray:
     """The hand's silhouette (H, W) bool approximated from its 21 joint pixels: the bones drawn as lines
     2 ``radius_px`` thick with round ends, and the palm polygon filled."""

@@ -27,7 +27,7 @@ from scipy.spatial import cKDTree
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
-from mftool.perception.keypoints import nearest_distances
+from mftool.perception.hands import hand_distance
 
 #: The tool at rest moves slower than this (m/s) at least; the noise floor can raise it.
 STILL_MPS = 0.025
@@ -125,7 +125,7 @@ def evidence_curves(
         tool_target[i] = target_tree.query(p)[0].min()
         j = hand_joints[i]
         if j is not None and np.all(np.isfinite(j)):
-            hand_tool[i] = nearest_distances(np.asarray(j, dtype=float).reshape(-1, 3), p).min()
+            hand_tool[i] = hand_distance(np.asarray(j, dtype=float).reshape(-1, 3), p)
     return Evidence(t_s, hand_tool, speed, tool_target, tilt, c[:, 2])
 
 

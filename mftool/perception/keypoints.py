@@ -20,8 +20,7 @@ from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
 from mftool.geometry.target_frame import box_in_frame, principal_axes
 
-#: MANO joint indices: the fingertips (thumb, index, middle, ring, pinky) and each finger's two distal joints.
-FINGERTIPS = (4, 8, 12, 16, 20)
+#: MANO joint indices: each finger's two distal joints (thumb, index, middle, ring, pinky).
 FINGER_DISTAL = (3, 4, 7, 8, 11, 12, 15, 16, 19, 20)
 #: A hand joint this close to a tool point (m) touches it; a wider reach when no fingertip touches.
 TOUCH_M = 0.02
@@ -89,6 +88,7 @@ def contact_points(tool_points: np.ndarray, other_points: np.ndarray, radius_m: 
 
 
 def _within(tool: np.ndarray, other: np.ndarray, radius_m: float) -> np.ndarray:
+    # grasp_point's ``contact_points`` argument shadows the public name: it calls this.
     return tool[nearest_distances(tool, other) <= radius_m]
 
 

@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 from mftool.errors import InputError
 from mftool.geometry import pinhole, se3
 from mftool.perception import track_fit as fit
+from mftool.perception.hands import hand_distance
 from mftool.perception.segment import SupportPlane, fit_support_plane
 from mftool.perception.track_config import TrackConfig, TrackStep
 from mftool.perception.track_features import FeatureTracks, box
@@ -185,7 +186,7 @@ class ToolTracker:
                 self._grip = None
             return None, 0.0
         moved = 0.0
-        near = fit.hand_distance(hand, se3.apply(M_last, self._check)) < c.hold_distance_m
+        near = hand_distance(hand, se3.apply(M_last, self._check)) < c.hold_distance_m
         if self._grip is not None and self._good[-1][0] != len(self._steps) - 1:
             near = True  # the tool was lost last frame: its last pose says nothing about the grip now
         self._grip_away = 0 if near else self._grip_away + 1
@@ -265,7 +266,7 @@ class ToolTracker:
                 continue  # no fit without depth evidence, unless the held tool is hidden in the hand
             if how.endswith("alone") and chk.support < c.alone_support and not hidden:
                 continue  # an unrefined fit needs more evidence than ICP's
-            if held and fit.hand_distance(joints, se3.apply(M, self._check)) > c.held_gate_m:
+            if held and hand_distance(joints, se3.apply(M, self._check)) > c.held_gate_m:
                 continue  # a held tool stays in the hand
             if how.startswith("ICP") and r > c.icp_max_rmse_m:
                 continue

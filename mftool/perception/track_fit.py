@@ -56,14 +56,6 @@ def palm_shift(P_a: np.ndarray, P_b: np.ndarray) -> float:
     return float(np.linalg.norm(P_a[idx][ok].mean(axis=0) - P_b[idx][ok].mean(axis=0)))
 
 
-def hand_distance(joints: np.ndarray, points: np.ndarray) -> float:
-    """The distance (m) from the nearest known hand joint to the nearest of ``points`` (N, 3); inf if none."""
-    j = joints[np.isfinite(joints).all(axis=1)]
-    if len(j) == 0 or len(points) == 0:
-        return float("inf")
-    return float(np.min(np.linalg.norm(j[:, None, :] - points[None, :, :], axis=-1)))
-
-
 @dataclass(frozen=True)
 class DepthCheck:
     """How the frame's depth sees a posed model: of the ``n`` model points projected into the image, ``agree``

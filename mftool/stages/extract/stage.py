@@ -34,7 +34,6 @@ from mftool.perception.keypoints import (
     center_point,
     contact_points,
     grasp_point,
-    nearest_distances,
 )
 from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, object_cloud
 from mftool.perception.track import TrackConfig, TrackStep
@@ -182,8 +181,7 @@ def _nearest_hand(hands: Sequence[Hand], tool_points: np.ndarray) -> Hand | None
     """The hand whose joints come nearest the tool's points (camera frame); None when no hand has joints."""
     best, best_d = None, np.inf
     for h in hands:
-        joints = h.joints[np.isfinite(h.joints).all(axis=1)]
-        d = nearest_distances(joints, tool_points).min() if len(joints) else np.inf
+        d = hand_est.hand_distance(h.joints, tool_points)
         if d < best_d:
             best, best_d = h, d
     return best
