@@ -191,6 +191,7 @@ class GeometricFunctionPoint:
     """
 
     answer = None
+    needs_image = False  # the stage reads the t_f frame again only for a finder that needs it
 
     def __call__(
         self, *, function: str, tool_points: np.ndarray, target_points: np.ndarray, **_: object

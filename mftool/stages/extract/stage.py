@@ -206,8 +206,8 @@ def _function_point(
 ) -> Keypoint:
     finder = backends.create("function_point", config.function_point)
     frame = (
-        video.frame(step.t_f) if config.function_point != "geometric" else None
-    )  # the default needs no image
+        video.frame(step.t_f) if getattr(finder, "needs_image", True) else None
+    )  # a second pass over the log
     kp = finder(
         function=step.function,
         tool_points=tool_points,
