@@ -118,6 +118,9 @@ class MemoryVideo:
     def frame(self, index: int):
         return self._frames[index]
 
+    def frames_at(self, indices):
+        return (self._frames[i] for i in indices)
+
     def times_s(self) -> np.ndarray:
         return np.array([(f.t_ns - self._frames[0].t_ns) / 1e9 for f in self._frames])
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -91,9 +91,12 @@ class LogVideo:
         if t is not None:
             yield t, group, hands
 
-    def _iter(self, only: int | None = None) -> Iterator[Frame]:
-        index = 0
+    def _iter(self, only: set[int] | None = None) -> Iterator[Frame]:
+        """The frames in order (only those at the indices ``only``, decoding no other), in one pass."""
+        index, last = 0, None if only is None else max(only, default=-1)
         for t, group, hands in self._groups():
+            if last is not None and index > last:
+                return
             if len(group) == 1:
                 (topic,) = group
                 raise LogError(
@@ -103,11 +106,9 @@ class LogVideo:
                 )
             if not group:  # hands without a frame at this time
                 continue
-            if only is None or index == only:
+            if only is None or index in only:
                 yield self._frame(index, group["/camera/color"], group["/camera/depth"], hands)
             index += 1
-            if only is not None and index > only:
-                return
 
     def _frame(self, index: int, color, depth, hands: list[Hand]) -> Frame:
         rgb, d = convert.decode_image(color.proto), convert.depth_m(depth.proto)
@@ -125,8 +126,11 @@ class LogVideo:
     def frames(self) -> Iterator[Frame]:
         return self._iter()
 
+    def frames_at(self, indices: Sequence[int]) -> Iterator[Frame]:
+        return self._iter(only=set(indices))
+
     def frame(self, index: int) -> Frame:
-        for f in self._iter(only=index):
+        for f in self._iter(only={index}):
             return f
         raise InputError(f"{self.reader.path}: no frame {index}")
 

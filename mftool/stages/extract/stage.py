@@ -70,6 +70,10 @@ class Video(Protocol):
 
     def frame(self, index: int) -> Frame: ...
 
+    def frames_at(self, indices: Sequence[int]) -> Iterator[Frame]:
+        """The frames at ``indices`` (sorted, distinct), in one pass."""
+        ...
+
     def times_s(self) -> np.ndarray:
         """(N,) each frame's time in seconds since the first."""
         ...
@@ -157,7 +161,7 @@ def _masks(video: Video, first: Frame, masks0: dict[str, np.ndarray] | None, con
     picks = sorted(
         {round(i * (n - 1) / max(config.auto_mask_frames - 1, 1)) for i in range(config.auto_mask_frames)}
     )
-    depths = [first.depth_m if i == 0 else video.frame(i).depth_m for i in picks]
+    depths = [f.depth_m for f in video.frames_at(picks)]
     plane = fit_support_plane(video.K, first.depth_m)
     found = auto_masks(video.K, depths, plane)
     return {**found, **(masks0 or {})}
