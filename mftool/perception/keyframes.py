@@ -250,17 +250,16 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     while s0 < hi and c.h[s0 + 1] >= c.h[s0] - TOP_TOL_M:
         s0 += 1
     d = c.d[s0 : hi + 1]
-    if (
-        function == "pound"
-    ):  # the first strike: a contact reached fast (a slow pass near the target is not one)
+    if function == "pound":
+        # The first strike: a contact reached fast (a slow pass near the target is not one).
         touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
         fast = 0.5 * c.speed[s0 : hi + 1].max()
         strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]
         return int(strikes[0] if strikes else touch[0])
     near = np.flatnonzero(d <= d.min() + NEAR_M)
     near = near[: 1 + int(np.argmax(np.append(np.diff(near) > 1, True)))]  # the first approach only
+    down = np.clip(-np.gradient(c.h, c.t), 0.0, None)  # the descent rate
     if function == "scoop":  # the dip: where the first descent into the target comes to a stop
-        down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
         i = s0 + int(near[0])
         while i < hi and down[i] > 0.2 * down[s0 : hi + 1].max():
             i += 1
@@ -269,13 +268,11 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     # height while in contact, within a centimetre: a tracked pose jitters by millimetres)
     h = c.h[s0 : hi + 1]
     touch = np.flatnonzero(d <= d.min() + CONTACT_M)
-    if c.d[t_g] <= d.min() + CONTACT_M:  # it starts touching the target (an eraser on a board's ledge)
-        first = s0 + int(
-            near[np.flatnonzero(h[near] <= h[near].min() + 0.004)[0]]
-        )  # the lowest of the approach
+    if c.d[t_g] <= d.min() + CONTACT_M:
+        # It starts touching the target (an eraser on a board's ledge): the lowest point of the approach.
+        first = s0 + int(near[np.flatnonzero(h[near] <= h[near].min() + 0.004)[0]])
     else:
         first = s0 + int(touch[h[touch] <= h[touch].min() + STROKE_BAND_M][0])
-    down = np.clip(-np.gradient(c.h, c.t), 0.0, None)
     back = max(s0, first - 20)
     i_rate = back + int(np.argmax(down[back : first + 1]))
     est = _move_span(down, i_rate, back, hi)[1] if down[i_rate] > 0 else first
