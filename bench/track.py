@@ -37,6 +37,7 @@ from mftool.functions import FUNCTIONS
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.reader import LogReader
+from mftool.perception.hands import hand_distance
 from mftool.perception.track import ToolTracker, TrackConfig
 
 #: The 21 MediaPipe hand joints' bones.
@@ -99,7 +100,7 @@ def nearest_hand(hands: list, tool_points: np.ndarray) -> np.ndarray | None:
     best, best_d = None, np.inf
     for msg in hands:
         j = np.array([[p.x, p.y, p.z] for p in msg.joints], float)
-        d = np.nanmin(np.linalg.norm(j[:, None, :] - tool_points[None, :, :], axis=-1))
+        d = hand_distance(j, tool_points)
         if d < best_d:
             best, best_d = j, d
     return best
