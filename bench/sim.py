@@ -27,7 +27,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mftool.log import convert
-from mftool.sim import assets, camera, checks, oracle
+from mftool.sim import assets, camera, checks, controls, oracle
 from mftool.sim.physics import PhysicsConfig
 from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
@@ -44,7 +44,7 @@ def _one_core() -> None:
 
 def _report(function: str, scene_path: Path, plan: oracle.Plan, kind: str, dt_s: float):
     scene, _ = oracle.read_scene(scene_path)
-    p = plan if kind == "oracle" else oracle.perturb(plan, kind)
+    p = plan if kind == "oracle" else controls.control(plan, kind)
     grasp = oracle.grasp_message(p, 0)
     traj = oracle.trajectory_message(p.t_s, p.T_base_from_ee, p.keyframes, "base", "end_effector", 0)
     return checks.check(function, scene, grasp, traj, config=PhysicsConfig(dt_s=dt_s))
@@ -107,7 +107,7 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
 
 def sweep(layouts: int, jobs: int, negatives: bool, dt_s: float, functions: tuple[str, ...]) -> list[dict]:
     """Every tool x ``layouts`` layout seeds: the oracle and (optionally) its negative controls."""
-    kinds = ("oracle", *oracle.PERTURBATIONS) if negatives else ("oracle",)
+    kinds = ("oracle", *controls.CONTROLS) if negatives else ("oracle",)
     tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
     work = [(e.function, e.name, e.default_target, s, kinds, dt_s) for e in tools for s in range(layouts)]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -123,7 +123,7 @@ def sweep_table(trials: list[dict]) -> list[dict]:
         )
         row["layouts"] += 1
         row["oracle"] += t["oracle"]["success"]
-        for kind in oracle.PERTURBATIONS:
+        for kind in controls.CONTROLS:
             if kind in t:
                 row[f"{kind}_failed"] = row.get(f"{kind}_failed", 0) + (not t[kind]["success"])
     return list(rows.values())
@@ -150,7 +150,7 @@ def main() -> int:
         if args.json:
             print(json.dumps({"table": table, "trials": trials}, indent=2))
             return 0
-        kinds = [k for k in oracle.PERTURBATIONS if f"{k}_failed" in table[0]] if table else []
+        kinds = [k for k in controls.CONTROLS if f"{k}_failed" in table[0]] if table else []
         print(
             f"{'function':<9} {'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>14}" for k in kinds)
         )

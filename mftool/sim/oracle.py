@@ -6,15 +6,14 @@ its grasp point: the end effector approaches along the tool's -up axis (from abo
 name another approach, as the sponge does: from behind), fingers closing across the handle along the tool's
 side axis, origin on the handle's centre line. Same scene, same plan, byte for byte.
 
-``perturb`` makes the negative controls used by tests and the sweep: the same plan shifted 5 cm sideways,
-never tilted, or stopping 5 cm short of the function keyframe.
+The negative controls made from this plan live in ``mftool.sim.controls``.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,13 +28,10 @@ from mftool.log.convert import pose, stamp
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim.assets import ObjectModel
-from mftool.sim.motions import function_motion, min_jerk
+from mftool.sim.motions import function_motion
 from mftool.sim.physics import scene_layout
 
 PLAN_FPS = 50.0
-PERTURBATIONS = ("shift", "untilted", "short")
-SHIFT_M = 0.05
-SHORT_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -93,31 +89,6 @@ def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
         keyframes={k: motion.keyframes[k] for k in ("t_0", "t_g", "t_f")},
         T_target_from_func=se3.inverse(T_target) @ motion.T_world_from_tool @ Pi,
     )
-
-
-def perturb(plan: Plan, kind: str) -> Plan:
-    """A negative control from ``plan``: "shift" moves the tool 5 cm sideways (horizontally across its long
-    axis at t_f, ramped in after the grasp); "untilted" keeps the end effector's starting orientation
-    throughout; "short" stops and holds where the function point first comes within 5 cm of its t_f
-    position."""
-    T = plan.T_base_from_ee.copy()
-    n, t_g, t_f = len(T), plan.keyframes["t_g"], plan.keyframes["t_f"]
-    if kind == "shift":
-        R_tool = T[t_f, :3, :3] @ plan.T_tool_from_ee[:3, :3].T
-        side = np.array([R_tool[0, 1], R_tool[1, 1], 0.0])
-        side /= np.linalg.norm(side)
-        ramp = min_jerk((np.arange(n) - t_g) / max(1, (t_f - t_g) // 2))
-        T[:, :3, 3] += SHIFT_M * ramp[:, None] * side
-    elif kind == "untilted":
-        T[:, :3, :3] = T[0, :3, :3]
-    elif kind == "short":
-        p_f = plan.T_target_from_func[:, :3, 3]  # distances do not depend on the frame
-        near = np.flatnonzero(np.linalg.norm(p_f - p_f[t_f], axis=1) <= SHORT_M)
-        stop = int(near[near > t_g][0])
-        T[stop:] = T[stop]
-    else:
-        raise InputError(f"unknown perturbation {kind!r}; known: {', '.join(PERTURBATIONS)}")
-    return replace(plan, T_base_from_ee=T)
 
 
 def grasp_message(plan: Plan, t_ns: int) -> GraspPose:

@@ -5,7 +5,7 @@ import pytest
 from sim_scenes import PAIRS, make_scene
 
 from mftool.log._generated.sim_scene_pb2 import SimScene
-from mftool.sim import checks, oracle
+from mftool.sim import checks, controls, oracle
 from mftool.sim.physics import PhysicsConfig
 
 FAST = PhysicsConfig(dt_s=0.004)
@@ -29,7 +29,7 @@ def _marks(function: str, kind: str) -> list:
 CASES = [
     pytest.param(f, kind, marks=_marks(f, kind), id=f"{f}-{kind}")
     for f in PAIRS
-    for kind in ("oracle", *oracle.PERTURBATIONS)
+    for kind in ("oracle", *controls.CONTROLS)
 ]
 
 
@@ -39,7 +39,7 @@ def test_oracle_succeeds_and_negative_controls_fail(function, kind):
     plan = oracle.oracle_plan(scene)
     # Negative controls of scoop fail with a smaller heap as well; it keeps the suite fast.
     config = PhysicsConfig(dt_s=0.004, particles=100) if function == "scoop" and kind != "oracle" else FAST
-    report = run(function, plan if kind == "oracle" else oracle.perturb(plan, kind), scene, config)
+    report = run(function, plan if kind == "oracle" else controls.control(plan, kind), scene, config)
     assert report.function == function and report.tool == PAIRS[function][0]
     assert report.reason.endswith(".")
     assert report.success is (kind == "oracle"), report.reason
@@ -66,7 +66,7 @@ def test_pound_reports_impact_speed_and_nail_displacement():
     assert m["impact_speed"] >= checks.POUND_MIN_SPEED_MPS
     assert m["nail_displacement"] >= checks.POUND_MIN_DEPTH_M
     assert m["strikes"] == 3  # the motion strikes three times; each contact onset counts once
-    short = metrics(run("pound", oracle.perturb(oracle.oracle_plan(scene), "short"), scene))
+    short = metrics(run("pound", controls.control(oracle.oracle_plan(scene), "short"), scene))
     assert short["nail_displacement"] == pytest.approx(0.0, abs=1e-4)  # a miss leaves the nail where it is
 
 

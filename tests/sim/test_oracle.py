@@ -12,7 +12,7 @@ from mftool.geometry import se3
 from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
-from mftool.sim import assets, oracle
+from mftool.sim import assets, controls, oracle
 from mftool.sim.motions import cavity
 
 
@@ -53,10 +53,10 @@ def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
     assert np.linalg.norm(origin - block_top) < 0.01
 
 
-@pytest.mark.parametrize("kind", oracle.PERTURBATIONS)
-def test_perturbations_change_the_plan_after_the_grasp_only(kind):
+@pytest.mark.parametrize("kind", controls.CONTROLS)
+def test_controls_change_the_plan_after_the_grasp_only(kind):
     plan = oracle.oracle_plan(make_scene("brush"))
-    bad = oracle.perturb(plan, kind)
+    bad = controls.control(plan, kind)
     np.testing.assert_allclose(bad.T_base_from_ee[0], plan.T_base_from_ee[0], atol=1e-12)
     assert not np.allclose(bad.T_base_from_ee, plan.T_base_from_ee)
     if kind == "shift":
@@ -64,24 +64,24 @@ def test_perturbations_change_the_plan_after_the_grasp_only(kind):
             bad.T_base_from_ee[plan.keyframes["t_f"], :3, 3]
             - plan.T_base_from_ee[plan.keyframes["t_f"], :3, 3]
         )
-        assert np.linalg.norm(d) == pytest.approx(oracle.SHIFT_M) and abs(d[2]) < 1e-12
+        assert np.linalg.norm(d) == pytest.approx(controls.SHIFT_M) and abs(d[2]) < 1e-12
 
 
 def test_pour_shift_is_sideways_across_the_stream_and_off_the_bowl():
     scene = make_scene("pour")
     plan = oracle.oracle_plan(scene)
     t_f = plan.keyframes["t_f"]
-    d = oracle.perturb(plan, "shift").T_base_from_ee[t_f, :3, 3] - plan.T_base_from_ee[t_f, :3, 3]
+    d = controls.control(plan, "shift").T_base_from_ee[t_f, :3, 3] - plan.T_base_from_ee[t_f, :3, 3]
     R_tool = plan.T_base_from_ee[t_f, :3, :3] @ plan.T_tool_from_ee[:3, :3].T
     pour = np.array([R_tool[0, 0], R_tool[1, 0], 0.0])  # the lip leads along the tool's +x
     assert abs(d @ pour) < 1e-9 * np.linalg.norm(pour) and abs(d[2]) < 1e-12
     _, r_in, _, _ = cavity(assets.build("bowl", scene.objects[1].shape_seed))
-    assert oracle.SHIFT_M > 0.9 * r_in  # the stream lands on or beyond the rim, not inside
+    assert controls.SHIFT_M > 0.9 * r_in  # the stream lands on or beyond the rim, not inside
 
 
-def test_unknown_perturbation_is_refused():
-    with pytest.raises(InputError, match="unknown perturbation"):
-        oracle.perturb(oracle.oracle_plan(make_scene("cut")), "sideways")
+def test_unknown_control_is_refused():
+    with pytest.raises(InputError, match="unknown negative control"):
+        controls.control(oracle.oracle_plan(make_scene("cut")), "sideways")
 
 
 def test_oracle_command_writes_a_self_contained_deterministic_plan(tmp_path):
