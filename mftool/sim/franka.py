@@ -1,8 +1,17 @@
 """The robot the plans are judged for: a Franka Emika Panda with the Franka Hand.
 
 Cartesian limits of the end effector, from Franka's datasheet (robot and interface specifications); the
-execution gates of ``mftool sim check`` and the expert's time scaling both read them from here.
+execution gates of ``mftool sim check`` and the expert's time scaling both read them from here, and both
+measure a path with :func:`ee_rates`.
 """
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mftool.geometry import so3
 
 #: Largest translational speed of the end effector (m/s).
 MAX_SPEED_MPS = 1.7
@@ -14,3 +23,44 @@ MAX_ACCEL_MPS2 = 13.0
 MAX_ANGULAR_ACCEL_RPS2 = 25.0
 #: The Franka Hand's finger opening (m): fully closed to fully open.
 HAND_OPENING_M = (0.0, 0.08)
+
+
+@dataclass(frozen=True)
+class EeRates:
+    """How fast a sampled end-effector path moves, by finite differences of its own samples.
+
+    ``speed_mps`` and ``turn_rps`` (N-1,) hold each interval's mean translational and rotational speed,
+    stamped at the interval's midpoint ``t_mid_s`` (N-1,); ``accel_mps2`` and ``angular_accel_rps2`` (N-2,)
+    hold the change of those mean velocities (world-frame vectors) from one interval to the next over the
+    time between their midpoints, stamped at the inner samples ``t_inner_s`` (N-2,).
+    """
+
+    t_mid_s: np.ndarray
+    speed_mps: np.ndarray
+    turn_rps: np.ndarray
+    t_inner_s: np.ndarray
+    accel_mps2: np.ndarray
+    angular_accel_rps2: np.ndarray
+
+
+def ee_rates(t_s: np.ndarray, T: np.ndarray) -> EeRates:
+    """The rates of the path of poses ``T`` (N, 4, 4) at strictly increasing times ``t_s`` (N,) s.
+
+    Interval i: linear velocity (p[i+1] - p[i]) / dt[i] and angular velocity Log(R[i+1] R[i]^T) / dt[i]
+    (world frame); their differences between consecutive intervals over the spacing of the intervals'
+    midpoints give the accelerations. A path of one sample has empty rates.
+    """
+    t_s, T = np.asarray(t_s, dtype=float), np.asarray(T, dtype=float)
+    dt = np.diff(t_s)
+    v = np.diff(T[:, :3, 3], axis=0) / dt[:, None]
+    w = so3.log(T[1:, :3, :3] @ np.swapaxes(T[:-1, :3, :3], -1, -2)) / dt[:, None]
+    t_mid = t_s[:-1] + 0.5 * dt
+    gap = np.diff(t_mid)[:, None]
+    return EeRates(
+        t_mid_s=t_mid,
+        speed_mps=np.linalg.norm(v, axis=1),
+        turn_rps=np.linalg.norm(w, axis=1),
+        t_inner_s=t_s[1:-1],
+        accel_mps2=np.linalg.norm(np.diff(v, axis=0) / gap, axis=1),
+        angular_accel_rps2=np.linalg.norm(np.diff(w, axis=0) / gap, axis=1),
+    )

@@ -12,7 +12,8 @@ from the tool's start toward the target (for cut: across the target's long axis)
 Each function then adds its own tilt about the tool's side axis (+y; a positive angle lowers the
 functional end).
 
-The robot path keeps fixed segment durations. A human demo is time-scaled instead: each segment lasts as
+The robot path keeps fixed segment durations (the expert then slows it to the arm's limits:
+mftool.sim.retime). A human demo is time-scaled instead: each segment lasts as
 long as a :class:`HumanPace` (peak tool speed, peak rotation rate, drawn per demo from careful to brisk
 human ranges) needs for its distance and rotation, pauses are scaled by the pace, and the clearances above
 targets are those of a person (a few centimetres, not a robot's safety margins).
@@ -277,6 +278,13 @@ def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float =
     return float(rng.uniform(lo, hi)) if human else 1.0
 
 
+#: Pound: the tilt a strike winds up by (degrees, the head raised) and how far below the nail's head it aims
+#: (m), for a person and for the robot. The robot strikes straight down and aims deeper: a tilt would spend the
+#: arm's turn-rate limit and slow the strike, and a minimum-jerk strike slows to a stop at its aim, so a deeper
+#: aim meets the nail while still fast.
+POUND_STRIKE = {"human": (30.0, 0.01), "robot": (0.0, 0.03)}
+
+
 @dataclass(frozen=True)
 class _Setting:
     """What a function script needs: the tool's render vertices relative to p_func (V, 3) in the tool frame,
@@ -424,11 +432,11 @@ def _function_keys(
     elif function == "pound":
         # Raise the head and strike the nail head with the striking face, three times, driving it in (a
         # strike is as fast for a person as for the robot: it is not paced).
-        R_up = tilt(R_hold, -np.deg2rad(30.0 * var["angle"]))
+        R_up = tilt(R_hold, -np.deg2rad(var["wind_up_deg"] * var["angle"]))
         s.to(R_hold, p_goal + UP * 0.08 * clear, 1.0 * speed, "transport")
         for i in range(3):
             s.to(R_up, p_goal + UP * 0.12 * var["height"], 0.35 * speed, "function")
-            p_hit = p_goal - UP * (0.01 + 0.006 * i)
+            p_hit = p_goal - UP * (var["aim_below_m"] + 0.006 * i)
             s.to(R_hold, p_hit, 0.12, "function", "t_f" if i == 0 else None, paced=False)
             s.hold(0.1, "function")
         s.to(R_hold, p_goal + UP * 0.10 * clear, 0.6 * speed, "retreat")
@@ -483,6 +491,7 @@ def function_motion(
     st = _Setting(_edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom, tool_dam_deg=_dam_deg(tool))
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
+    var["wind_up_deg"], var["aim_below_m"] = POUND_STRIKE["human" if human else "robot"]
 
     s = _Script(R0, p0)
     if human:

@@ -4,7 +4,9 @@ It reads only /gt/scene, rebuilds the tool and the target from their names and s
 function's robot motion (mftool.sim.motions, ``human=False``) from the tool's pose, and holds the tool at
 its grasp point: the end effector approaches along the tool's -up axis (from above, as held; a spec may
 name another approach, as the sponge does: from behind), fingers closing across the handle along the tool's
-side axis, origin on the handle's centre line. Same scene, same plan, byte for byte.
+side axis, origin on the handle's centre line. The end effector's path is then time-scaled to the Franka
+Panda's Cartesian limits (``mftool.sim.retime``): the expert obeys the execution gates it is judged by.
+Same scene, same plan, byte for byte.
 
 The negative controls made from this plan live in ``mftool.sim.controls``.
 """
@@ -30,6 +32,7 @@ from mftool.log.writer import LogWriter, Provenance
 from mftool.sim.assets import ObjectModel
 from mftool.sim.motions import function_motion
 from mftool.sim.physics import scene_layout
+from mftool.sim.retime import retime
 
 PLAN_FPS = 50.0
 
@@ -79,15 +82,22 @@ def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
         scene.function, tool, target, T_tool0, T_target, rng=np.random.default_rng(0), fps=fps, human=False
     )
     T_tool_from_ee, width = grasp_hold(tool)
+    names = ("t_0", "t_g", "t_f")
+    t_s, T_ee, frames = retime(
+        motion.t_s,
+        motion.T_world_from_tool @ T_tool_from_ee,
+        [motion.keyframes[k] for k in names],
+        fps=fps,
+    )
     K = tool.keypoints
     Pi = function_frame(K["function"], K["grasp"], K["center"]).T
     return Plan(
-        t_s=motion.t_s,
-        T_base_from_ee=motion.T_world_from_tool @ T_tool_from_ee,
+        t_s=t_s,
+        T_base_from_ee=T_ee,
         T_tool_from_ee=T_tool_from_ee,
         width_m=width,
-        keyframes={k: motion.keyframes[k] for k in ("t_0", "t_g", "t_f")},
-        T_target_from_func=se3.inverse(T_target) @ motion.T_world_from_tool @ Pi,
+        keyframes=dict(zip(names, frames, strict=True)),
+        T_target_from_func=se3.inverse(T_target) @ T_ee @ se3.inverse(T_tool_from_ee) @ Pi,
     )
 
 

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from sim_scenes import make_scene
+from sim_scenes import PAIRS, make_scene
 
 from mftool.cli.main import main
 from mftool.errors import InputError
@@ -12,7 +12,7 @@ from mftool.geometry import se3
 from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
-from mftool.sim import assets, controls, oracle
+from mftool.sim import assets, controls, franka, oracle
 from mftool.sim.motions import cavity
 
 
@@ -51,6 +51,18 @@ def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
     origin = plan.T_target_from_func[plan.keyframes["t_f"], :3, 3]
     block_top = assets.build("cutting_board", 0).keypoints["interaction"]
     assert np.linalg.norm(origin - block_top) < 0.01
+
+
+@pytest.mark.parametrize("function", sorted(PAIRS))
+def test_the_expert_moves_within_the_pandas_cartesian_limits(function):
+    plan = oracle.oracle_plan(make_scene(function))
+    r = franka.ee_rates(plan.t_s, plan.T_base_from_ee)
+    assert r.speed_mps.max() <= franka.MAX_SPEED_MPS
+    assert r.turn_rps.max() <= franka.MAX_ANGULAR_SPEED_RPS
+    assert r.accel_mps2.max() <= franka.MAX_ACCEL_MPS2
+    assert r.angular_accel_rps2.max() <= franka.MAX_ANGULAR_ACCEL_RPS2
+    np.testing.assert_allclose(np.diff(plan.t_s), 1 / oracle.PLAN_FPS)
+    assert 0 == plan.keyframes["t_0"] < plan.keyframes["t_g"] < plan.keyframes["t_f"] < len(plan.t_s) - 1
 
 
 @pytest.mark.parametrize("kind", controls.CONTROLS)
