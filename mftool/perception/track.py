@@ -2,8 +2,9 @@
 
 Each frame: a constant-velocity prediction; pyramidal LK feature tracks (forward-backward checked, on a crop
 round the tool) whose frame-0 3D points are paired with the current depth and fitted by pycolmap's LO-RANSAC
-rigid estimator; then point-to-plane ICP (Open3D, Tukey loss) of the frame's points inside the predicted
-silhouette (minus ``exclude``, e.g. the hand) against the tool's frame-0 cloud. Features are re-seeded on the
+rigid estimator; then coloured ICP (Open3D, Tukey loss: point-to-plane plus a photometric term, so a textured
+tool does not slide along a symmetric surface) of the frame's points inside the predicted silhouette (minus
+``exclude``, e.g. the hand) against the tool's frame-0 cloud. Features are re-seeded on the
 tool when they thin out. A frame where neither the features nor ICP give a trustworthy fit is lost; ``finish``
 bridges lost frames (carried by the holding hand's palm, else interpolated in SE(3) between tracked
 neighbours, held at the end) and says so. Options and results: :mod:`mftool.perception.track_config`.
@@ -35,6 +36,12 @@ def _gray(rgb: np.ndarray) -> np.ndarray:
 
 def _disk(px: int) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))
+
+
+def _colours(rgb: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Colours (N, 3) in [0, 1] of the pixels ``uv`` (N, 2) int of an RGB (or grey) image."""
+    c = rgb[uv[:, 1], uv[:, 0]].astype(float) / 255.0
+    return c if c.ndim == 2 else np.repeat(c[:, None], 3, axis=1)
 
 
 def _subsample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -70,7 +77,7 @@ class ToolTracker:
         z = points[:, 2]
         near = np.abs(z - np.median(z)) < max(0.05, 3 * np.median(np.abs(z - np.median(z))) + 0.02)
         self._points, self._uv0 = points[near], uv[near]
-        self._model = self._model_cloud(self._points)
+        self._model = self._model_cloud(self._points, _colours(rgb0, self._uv0))
         try:
             self._plane: SupportPlane | None = fit_support_plane(
                 self.K, depth0_m, cv2.dilate(mask0.astype(np.uint8), _disk(15)).astype(bool), seed=c.seed
@@ -105,8 +112,8 @@ class ToolTracker:
         """The tool's points (M, 3) in the camera frame at frame 0, from the frame-0 mask and depth."""
         return self._points
 
-    def _model_cloud(self, points: np.ndarray) -> o3d.geometry.PointCloud:
-        pc = fit.cloud(points)
+    def _model_cloud(self, points: np.ndarray, colours: np.ndarray) -> o3d.geometry.PointCloud:
+        pc = fit.cloud(points, colours)
         extent = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
         voxel = max(extent / 80.0, 0.001)
         while True:
@@ -141,22 +148,29 @@ class ToolTracker:
         return img.astype(bool)
 
     def _source(
-        self, depth_m: np.ndarray, exclude: np.ndarray | None, starts: list[np.ndarray], fg: np.ndarray
+        self,
+        rgb: np.ndarray,
+        depth_m: np.ndarray,
+        exclude: np.ndarray | None,
+        starts: list[np.ndarray],
+        fg: np.ndarray,
     ) -> o3d.geometry.PointCloud | None:
         """The frame's foreground points ``fg`` inside the union of the silhouettes predicted by ``starts``,
-        minus ``exclude`` and the support plane, subsampled, as ICP's source cloud; None when there are too
-        few."""
+        minus ``exclude`` and the support plane, subsampled and coloured from ``rgb``, as ICP's source cloud;
+        None when there are too few."""
         c = self.config
         region = fg & np.logical_or.reduce(
             [self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) for M in starts]
         )
         if exclude is not None:
             region &= ~exclude
-        pts, _ = pinhole.depth_points(self.K, depth_m, region)
-        pts = self._off_plane(pts)
+        pts, uv = pinhole.depth_points(self.K, depth_m, region)
+        off = self._off_plane(pts)
+        pts, uv = pts[off], uv[off]
         if len(pts) < 10:
             return None
-        return fit.cloud(_subsample(pts, c.frame_points_max, self._rng))
+        keep = _subsample(np.arange(len(pts)), c.frame_points_max, self._rng)
+        return fit.cloud(pts[keep], _colours(rgb, uv[keep]))
 
     # -- per frame -------------------------------------------------------------------------------------
 
@@ -251,7 +265,7 @@ class ToolTracker:
             shift = se3.apply(M_hand, self._centre()) - se3.apply(M_last, self._centre())
             starts.append((M_hand, "hand"))
             starts.append((se3.make(np.eye(3), shift) @ M_last, "hand translation"))
-        src = self._source(depth_m, excl, [M for M, _ in starts], fg)
+        src = self._source(rgb, depth_m, excl, [M for M, _ in starts], fg)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
             cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in self._distinct(starts)]
@@ -336,7 +350,7 @@ class ToolTracker:
         if step > c.icp_max_distance_m / 2:
             reach = min(c.icp_coarse_m, max(c.icp_max_distance_m, 1.5 * step))
             M0 = fit.icp(src, self._model, M0, reach, c.icp_iterations // 2)[0]
-        return fit.icp(src, self._model, M0, c.icp_max_distance_m, c.icp_iterations)
+        return fit.icp(src, self._model, M0, c.icp_max_distance_m, c.icp_iterations, c.icp_lambda_geometric)
 
     def _is_still(
         self,
@@ -364,9 +378,10 @@ class ToolTracker:
         return bool(on.mean() >= c.still_on_tool) if len(on) else False
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
+        """(N,) True for the points (N, 3) clear of the support plane."""
         if self._plane is None:
-            return pts
-        return pts[self._plane.distance(pts) > self.config.plane_clear_m]
+            return np.ones(len(pts), bool)
+        return self._plane.distance(pts) > self.config.plane_clear_m
 
     def _centre(self) -> np.ndarray:
         return self._points.mean(axis=0)

@@ -16,13 +16,18 @@ from mftool.geometry import pinhole, se3, so3
 
 #: The hand joints that move rigidly with the palm: wrist, thumb CMC, index/middle/ring/pinky MCP.
 PALM = (0, 1, 5, 9, 13, 17)
+#: Coloured ICP is a local refinement: a fit that turned further than this from its start ran off.
+COLOUR_MAX_TURN_DEG = 15.0
 #: The joints that touch a held tool: the palm's and the fingers' (MCP to tip).
 GRIP = tuple(range(21))
 
 
-def cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
+def cloud(points: np.ndarray, colours: np.ndarray | None = None) -> o3d.geometry.PointCloud:
+    """An Open3D cloud of ``points`` (N, 3), with ``colours`` (N, 3) in [0, 1] when given."""
     pc = o3d.geometry.PointCloud()
     pc.points = o3d.utility.Vector3dVector(np.asarray(points, dtype=float))
+    if colours is not None:
+        pc.colors = o3d.utility.Vector3dVector(np.asarray(colours, dtype=float))
     return pc
 
 
@@ -121,22 +126,43 @@ def icp(
     M0: np.ndarray,
     max_distance_m: float,
     iterations: int,
+    lambda_geometric: float = 1.0,
 ) -> tuple[np.ndarray, float, float]:
     """Point-to-plane ICP (Tukey loss) of the frame's points ``src`` onto the ``model`` (with normals) from the
-    motion ``M0``: (M, fitness = share of ``src`` matched, inlier rmse m)."""
+    motion ``M0``: (M, fitness = share of ``src`` matched, inlier rmse m). With ``lambda_geometric`` < 1 and
+    colours on both clouds, Open3D's coloured ICP (Park et al. 2017) instead: the photometric term, weighted
+    1 - ``lambda_geometric``, holds a textured tool that the geometry alone lets slide (a mug about its axis).
+    Where coloured ICP finds no match or runs off (the model's centre moved more than ``max_distance_m``, or it
+    turned more than COLOUR_MAX_TURN_DEG), the geometric fit is returned."""
     reg = o3d.pipelines.registration
-    est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=max_distance_m / 2))
+    kernel = reg.TukeyLoss(k=max_distance_m / 2)
+    if lambda_geometric < 1.0 and src.has_colors() and model.has_colors():
+        est = reg.TransformationEstimationForColoredICP(lambda_geometric, kernel)
+        try:
+            out = _registration(reg.registration_colored_icp, src, model, max_distance_m, M0, est, iterations)
+        except RuntimeError:  # no source point within reach of the model
+            out = None
+        c = np.asarray(model.points).mean(axis=0)
+        if out is not None:
+            ang, dist = pose_gap(out[0], M0, c)
+            if dist < max_distance_m and ang < COLOUR_MAX_TURN_DEG:
+                return out
+    est = reg.TransformationEstimationPointToPlane(kernel)
+    return _registration(reg.registration_icp, src, model, max_distance_m, M0, est, iterations)
+
+
+def _registration(run, src, model, max_distance_m, M0, est, iterations) -> tuple[np.ndarray, float, float]:
     # Open3D's parallel reductions sum in a varying order: on one thread the same input gives the same fit.
     threads = o3d.utility.get_max_threads()
     o3d.utility.set_max_threads(1)
     try:
-        out = reg.registration_icp(
+        out = run(
             src,
             model,
             max_distance_m,
             se3.inverse(M0),
             est,
-            reg.ICPConvergenceCriteria(max_iteration=iterations),
+            o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=iterations),
         )
     finally:
         o3d.utility.set_max_threads(threads)

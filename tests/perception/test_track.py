@@ -54,7 +54,7 @@ def _render(points: np.ndarray, grey: np.ndarray) -> tuple[np.ndarray, np.ndarra
     depth[uv[:, 1], uv[:, 0]] = z
     rgb[uv[:, 1], uv[:, 0]] = g[:, None]
     mask[uv[:, 1], uv[:, 0]] = True
-    return rgb, depth, mask
+    return cv2.GaussianBlur(rgb, (0, 0), 1.0), depth, mask  # a camera's optics soften the texture's edges
 
 
 def _motion(i: int, centre: np.ndarray) -> np.ndarray:
@@ -94,17 +94,27 @@ def video():
     return _video(12, blank=())
 
 
-def test_tracks_a_known_rigid_motion(video):
+#: Geometric ICP, and the default coloured ICP: on this box, whose faces pin its pose, the photometric term of
+#: the hard-edged checkerboard costs up to 3 degrees (it earns its place on tools the geometry lets slide:
+#: test_track_fit, bench/track.py).
+GEOMETRIC = TrackConfig(icp_lambda_geometric=1.0)
+ICP = pytest.mark.parametrize(
+    ("lambda_geometric", "max_deg"), [(1.0, 2.0), (TrackConfig().icp_lambda_geometric, 3.5)]
+)
+
+
+@ICP
+def test_tracks_a_known_rigid_motion(video, lambda_geometric, max_deg):
     frames, centre = video
     rgb0, depth0, mask0, _ = frames[0]
-    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig(icp_lambda_geometric=lambda_geometric))
     assert tracker.model_points.shape[1] == 3 and len(tracker.model_points) > 1000
     for rgb, depth, _, _ in frames[1:]:
         tracker.update(rgb, depth)
     steps = tracker.finish()
     assert [s.status for s in steps] == ["reference"] + ["tracked"] * (len(frames) - 1)
     rot, trans = _errors(steps, frames, centre)
-    assert rot.max() < 2.0 and trans.max() < 0.005, (rot, trans)
+    assert rot.max() < max_deg and trans.max() < 0.005, (rot, trans)
     # The tracked mask covers the box where it really is.
     last_mask = frames[-1][2]
     iou = np.count_nonzero(steps[-1].mask & last_mask) / np.count_nonzero(steps[-1].mask | last_mask)
@@ -115,7 +125,7 @@ def test_tracks_a_known_rigid_motion(video):
 def test_blank_frames_are_bridged_by_interpolation():
     frames, centre = _video(10, blank=(4, 5))
     rgb0, depth0, mask0, _ = frames[0]
-    tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig())
+    tracker = ToolTracker(K, rgb0, depth0, mask0, GEOMETRIC)  # the bridge on the exact fits
     for rgb, depth, _, _ in frames[1:]:
         tracker.update(rgb, depth)
     steps = tracker.finish()
@@ -179,7 +189,7 @@ def test_a_still_tool_keeps_its_pose_exactly():
         rgb, depth, mask = _render(se3.apply(M, box), grey)
         depth = (depth + np.random.default_rng(i).normal(0, 0.001, depth.shape)).astype(np.float32)
         frames.append((rgb, depth, mask, M))
-    tracker = ToolTracker(K, frames[0][0], frames[0][1], frames[0][2])
+    tracker = ToolTracker(K, frames[0][0], frames[0][1], frames[0][2], GEOMETRIC)  # the hold, on exact fits
     for rgb, depth, _, _ in frames[1:]:
         tracker.update(rgb, depth)
     steps = tracker.finish()
@@ -210,7 +220,7 @@ def test_the_unchanged_scene_is_static_and_the_moved_tool_foreground():
 def test_tracks_left_on_the_background_do_not_hold_a_moving_tool(video):
     frames, centre = video
     rgb0, depth0, mask0, _ = frames[0]
-    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    tracker = ToolTracker(K, rgb0, depth0, mask0, GEOMETRIC)  # the features' effect on the exact fits
     # Features wrongly seeded on the table all round the box (as from a wrong pose): they do not move.
     table = np.zeros((H, W), bool)
     table[20:220, 20:300] = True
