@@ -5,9 +5,10 @@
 2. ``mftool.sim.checks.check`` of the oracle plan for each function's demo tool on its default target
    (layout seed 0), wall time in s, pinned to one core (target: pour < 3 s).
 3. ``--sweep``: for every tool of ``mftool sim tools`` and its default target, ``--layouts`` scene logs
-   (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and its negative controls (shifted
-   5 cm sideways, never tilted, stopped 5 cm short): a table of oracle successes and negative failures per
-   tool. Done means the oracle succeeds in >= 9 of 10 layouts for every tool and every negative fails.
+   (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and the negative controls of
+   ``mftool.sim.controls`` that apply to the tool's function: one table per function of oracle successes and,
+   per control, failures per tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and
+   every control fails in every layout.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
@@ -27,7 +28,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mftool.log import convert
-from mftool.sim import assets, camera, checks, controls, oracle
+from mftool.sim import assets, camera, checks, controls, oracle, scenelog
 from mftool.sim.physics import PhysicsConfig
 from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
@@ -43,7 +44,7 @@ def _one_core() -> None:
 
 
 def _report(function: str, scene_path: Path, plan: oracle.Plan, kind: str, dt_s: float):
-    scene, _ = oracle.read_scene(scene_path)
+    scene, _ = scenelog.read_scene(scene_path)
     p = plan if kind == "oracle" else controls.control(plan, kind)
     grasp = oracle.grasp_message(p, 0)
     traj = oracle.trajectory_message(p.t_s, p.T_base_from_ee, p.keyframes, "base", "end_effector", 0)
@@ -53,7 +54,7 @@ def _report(function: str, scene_path: Path, plan: oracle.Plan, kind: str, dt_s:
 def _scene(folder: Path, function: str, tool: str, target: str, seed: int) -> tuple[Path, oracle.Plan]:
     path = folder / f"{tool}_{seed}.mcap"
     write_scene(path, SceneConfig(function=function, tool=tool, target=target, layout_seed=seed))
-    return path, oracle.oracle_plan(oracle.read_scene(path)[0])
+    return path, oracle.oracle_plan(scenelog.read_scene(path)[0])
 
 
 def bench_render(repeat: int) -> dict[str, float]:
@@ -61,7 +62,7 @@ def bench_render(repeat: int) -> dict[str, float]:
     tool, target = assets.build("mug"), assets.build("bowl")
     with tempfile.TemporaryDirectory() as tmp:
         path, _ = _scene(Path(tmp), "pour", "mug", "bowl", 0)
-        scene, _ = oracle.read_scene(path)
+        scene, _ = scenelog.read_scene(path)
     poses = [convert.from_pose(o.pose) for o in scene.objects]
     meshes = [(assets.render_mesh(tool), poses[0]), (assets.render_mesh(target), poses[1])]
     out = {}
@@ -105,11 +106,20 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
     }
 
 
+def _kinds(function: str, negatives: bool) -> tuple[str, ...]:
+    """The oracle and, with ``negatives``, every control that applies to ``function``."""
+    kinds = [k for k in controls.CONTROLS if controls.applies(k, function)] if negatives else []
+    return ("oracle", *kinds)
+
+
 def sweep(layouts: int, jobs: int, negatives: bool, dt_s: float, functions: tuple[str, ...]) -> list[dict]:
     """Every tool x ``layouts`` layout seeds: the oracle and (optionally) its negative controls."""
-    kinds = ("oracle", *controls.CONTROLS) if negatives else ("oracle",)
     tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
-    work = [(e.function, e.name, e.default_target, s, kinds, dt_s) for e in tools for s in range(layouts)]
+    work = [
+        (e.function, e.name, e.default_target, s, _kinds(e.function, negatives), dt_s)
+        for e in tools
+        for s in range(layouts)
+    ]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         return list(tqdm(pool.map(_trial, work), total=len(work), desc="sweep", file=sys.stderr))
 
@@ -150,13 +160,14 @@ def main() -> int:
         if args.json:
             print(json.dumps({"table": table, "trials": trials}, indent=2))
             return 0
-        kinds = [k for k in controls.CONTROLS if f"{k}_failed" in table[0]] if table else []
-        print(
-            f"{'function':<9} {'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>14}" for k in kinds)
-        )
-        for r in table:
-            cells = " ".join(f"{r[f'{k}_failed']:>11}/{r['layouts']:<2}" for k in kinds)
-            print(f"{r['function']:<9} {r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+        for function in dict.fromkeys(r["function"] for r in table):
+            rows = [r for r in table if r["function"] == function]
+            kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
+            print(f"{'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>15}" for k in kinds))
+            for r in rows:
+                cells = " ".join(f"{r[f'{k}_failed']:>12}/{r['layouts']:<2}" for k in kinds)
+                print(f"{r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+            print()
         return 0
     _one_core()
     result = {**bench_render(args.repeat), **bench_checks(args.dt)}

@@ -340,7 +340,9 @@ def register_check(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scene", help="scene log with /gt/scene")
     p.add_argument("plan", help="plan log with /plan/grasp and /plan/ee_trajectory")
     p.add_argument("-o", "--output", help="also write scene + plan + /sim/success to this log (.mcap)")
-    p.add_argument("--dt", type=float, default=0.002, help="physics time step (s; default 0.002)")
+    p.add_argument(
+        "--dt", type=float, default=0.002, help="physics time step (s; 0.001 to 0.004, default 0.002)"
+    )
     add_json_flag(p)
     p.set_defaults(func=_run_check)
 
@@ -349,8 +351,9 @@ def _run_check(args: argparse.Namespace) -> int:
     from mftool.errors import InputError
     from mftool.sim import checks
 
-    if not 0.0 < args.dt <= 0.01:
-        raise InputError(f"--dt {args.dt}: expected a time step in (0, 0.01] seconds")
+    lo, hi = checks.DT_RANGE_S
+    if not lo <= args.dt <= hi:
+        raise InputError(f"--dt {args.dt}: expected a time step in [{lo:g}, {hi:g}] seconds")
     report = checks.check_logs(
         args.scene, args.plan, out_path=args.output, config=checks.PhysicsConfig(dt_s=args.dt)
     )

@@ -334,10 +334,11 @@ def _closest(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.
     return scene.compute_closest_points(query)["points"].numpy().astype(np.float64)
 
 
-def surface_distance(model: ObjectModel, points: np.ndarray) -> np.ndarray:
-    """Distance (N,) in metres from ``points`` (N, 3) in the object frame to the render mesh surface."""
+def surface_distance(model: ObjectModel, points: np.ndarray, part: str | None = None) -> np.ndarray:
+    """Distance (N,) in metres from ``points`` (N, 3) in the object frame to the render mesh surface (of
+    the part called ``part`` alone, if given)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
-    mesh = render_mesh(model)
+    mesh = render_mesh(model) if part is None else parts_mesh([model.part(part)], (model.shape_seed,))
     return np.linalg.norm(_closest(mesh.vertices, mesh.faces, points) - points, axis=1)
 
 

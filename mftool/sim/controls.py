@@ -13,7 +13,8 @@ from dataclasses import replace
 import numpy as np
 
 from mftool.errors import InputError
-from mftool.sim.motions import min_jerk
+from mftool.geometry import se3, so3
+from mftool.sim.motions import CUT_PRESS_M, min_jerk
 from mftool.sim.oracle import Plan
 
 SHIFT_M = 0.05
@@ -59,3 +60,218 @@ def control(plan: Plan, kind: str) -> Plan:
     if kind not in CONTROLS:
         raise InputError(f"unknown negative control {kind!r}; known: {', '.join(CONTROLS)}")
     return CONTROLS[kind](plan)
+
+
+# --- judge controls: each breaks one condition of a function's judge (mftool.sim.judges) ------------------
+
+#: How slowly a push moves (m/s), how fast a light tap lands at most (m/s), how far above the block a stroke in
+#: the air passes (m), how deep a shallow cut saws (m) and how far a touch goes into the block (m).
+PUSH_MPS = 0.02
+TAP_MPS = 0.05
+AIR_M = 0.02
+SHALLOW_M = 0.004
+TOUCH_M = 0.0005
+#: Where a dab sets the brush down: this far ahead of where the expert sets it down (m), over the crumbs.
+DAB_AHEAD_M = 0.08
+
+
+def _moves(T0: np.ndarray, keys: list[tuple[np.ndarray, float]], dt_s: float) -> np.ndarray:
+    """End-effector poses (M, 4, 4) every ``dt_s`` after ``T0`` (4, 4) through ``keys`` [(pose (4, 4),
+    duration s)], each a minimum-jerk move (position on a line, rotation on the geodesic) from rest to rest."""
+    out, T_prev = [], T0
+    for T_key, dur_s in keys:
+        s = min_jerk(np.arange(1, max(1, round(dur_s / dt_s)) + 1) / max(1, round(dur_s / dt_s)))
+        w = so3.log(T_prev[:3, :3].T @ T_key[:3, :3])
+        for si in s:
+            out.append(
+                se3.make(
+                    T_prev[:3, :3] @ so3.exp(si * w), T_prev[:3, 3] + si * (T_key[:3, 3] - T_prev[:3, 3])
+                )
+            )
+        T_prev = T_key
+    return np.array(out)
+
+
+def _then(plan: Plan, head: int, keys: list[tuple[np.ndarray, float]]) -> Plan:
+    """The plan up to frame ``head`` (where it is at rest), then the moves ``keys`` (see :func:`_moves`). The
+    function frames past ``head`` repeat the one at it: a control edits the end effector's path only."""
+    dt_s = float(plan.t_s[1] - plan.t_s[0])
+    tail = _moves(plan.T_base_from_ee[head], keys, dt_s)
+    T = np.concatenate([plan.T_base_from_ee[: head + 1], tail])
+    n = len(T)
+    func = np.concatenate(
+        [
+            plan.T_target_from_func[: head + 1],
+            np.repeat(plan.T_target_from_func[head : head + 1], len(tail), 0),
+        ]
+    )
+    keyframes = {k: min(v, n - 1) for k, v in plan.keyframes.items()}
+    return replace(
+        plan,
+        t_s=plan.t_s[0] + dt_s * np.arange(n),
+        T_base_from_ee=T,
+        T_target_from_func=func,
+        keyframes=keyframes,
+    )
+
+
+def _raised(T: np.ndarray, dz_m: float) -> np.ndarray:
+    """``T`` (4, 4) moved up by ``dz_m``."""
+    out = T.copy()
+    out[2, 3] += dz_m
+    return out
+
+
+def _last_above(plan: Plan, dz_m: float) -> int:
+    """The last frame before t_f at which the end effector is ``dz_m`` or more above its t_f height with its
+    t_f orientation: where the expert's approach to the function keyframe comes to rest."""
+    T, t_f = plan.T_base_from_ee, plan.keyframes["t_f"]
+    same = np.linalg.norm(T[:t_f, :3, :3] - T[t_f, :3, :3], axis=(1, 2)) < 1e-3
+    return int(np.flatnonzero(same & (T[:t_f, 2, 3] >= T[t_f, 2, 3] + dz_m - 1e-4))[-1])
+
+
+def _clamped(plan: Plan, start: int, z_min: float) -> Plan:
+    """The end effector kept at or above height ``z_min`` from frame ``start`` on."""
+    T = plan.T_base_from_ee.copy()
+    T[start:, 2, 3] = np.maximum(T[start:, 2, 3], z_min)
+    return replace(plan, T_base_from_ee=T)
+
+
+def touch(plan: Plan) -> Plan:
+    """Cut: the edge comes down 0.5 mm into the block at 1 cm/s and lifts straight off (no stroke)."""
+    i0, T_f = _last_above(plan, CUT_PRESS_M + 0.01), plan.T_base_from_ee[plan.keyframes["t_f"]]
+    T_touch = _raised(T_f, CUT_PRESS_M - TOUCH_M)
+    return _then(plan, i0, [(T_touch, (0.01 + TOUCH_M) / 0.01 * 1.875), (_raised(T_f, 0.1), 0.7)])
+
+
+def plunge(plan: Plan) -> Plan:
+    """Cut: the edge presses in as the expert's does and lifts straight out (no stroke)."""
+    t_f = plan.keyframes["t_f"]
+    return _then(plan, t_f, [(_raised(plan.T_base_from_ee[t_f], 0.1), 0.7)])
+
+
+def shallow(plan: Plan) -> Plan:
+    """Cut: the expert's stroke, but only SHALLOW_M into the block."""
+    t_f = plan.keyframes["t_f"]
+    z = plan.T_base_from_ee[t_f, 2, 3] + CUT_PRESS_M - SHALLOW_M
+    return _clamped(plan, _last_above(plan, CUT_PRESS_M + 0.01), z)
+
+
+def _air(deep_m: float) -> Callable[[Plan], Plan]:
+    def air(plan: Plan) -> Plan:
+        t_f = plan.keyframes["t_f"]
+        z_f = plan.T_base_from_ee[t_f, 2, 3]
+        return _clamped(plan, _last_above(plan, deep_m + AIR_M), z_f + deep_m + AIR_M)
+
+    return air
+
+
+air_cut = _air(CUT_PRESS_M)
+air_cut.__doc__ = """Cut: the expert's saw strokes, AIR_M above the block."""
+air_brush = _air(0.0)
+air_brush.__doc__ = """Brush: the expert's strokes, AIR_M above the plate."""
+
+
+def flat(plan: Plan) -> Plan:
+    """Cut: the saw strokes turned 90 degrees about the vertical, so the blade moves flat-first through the
+    block: the edge does not lead."""
+    t_f = plan.keyframes["t_f"]
+    T = plan.T_base_from_ee.copy()
+    d = T[t_f:, :2, 3] - T[t_f, :2, 3]
+    T[t_f:, :2, 3] = T[t_f, :2, 3] + np.c_[-d[:, 1], d[:, 0]]
+    return replace(plan, T_base_from_ee=T)
+
+
+def _strike_start(plan: Plan) -> int:
+    """Pound: the frame where the expert comes to rest above the nail, before its first strike."""
+    return _last_above(plan, 0.08)
+
+
+def push_tap(plan: Plan) -> Plan:
+    """Pound: the face pushed slowly (PUSH_MPS) onto the nail head and down as far as the expert's last
+    strike reaches, then one light tap (landing at under TAP_MPS)."""
+    T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]  # the first strike's end: 1 cm below the head
+    above, deep = _raised(T_f, 0.015), _raised(T_f, -0.012)
+    tap_s = 0.02 / TAP_MPS * 1.875
+    keys = [
+        (above, 1.0),
+        (deep, 0.027 / PUSH_MPS),
+        (above, 1.0),
+        (_raised(T_f, 0.0), tap_s),
+        (_raised(T_f, 0.1), 0.8),
+    ]
+    return _then(plan, _strike_start(plan), keys)
+
+
+def tap(plan: Plan) -> Plan:
+    """Pound: three light taps on the nail head (landing at under TAP_MPS) instead of strikes."""
+    T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]
+    above = _raised(T_f, 0.02)
+    tap_s = 0.02 / TAP_MPS * 1.875
+    keys = [(above, 1.0)] + [(T_f, tap_s), (above, 0.5)] * 3 + [(_raised(T_f, 0.1), 0.8)]
+    return _then(plan, _strike_start(plan), keys)
+
+
+def single(plan: Plan) -> Plan:
+    """Pound: the expert's first strike only, then away."""
+    t_f = plan.keyframes["t_f"]
+    T = plan.T_base_from_ee
+    rest = t_f + int(np.argmax(np.linalg.norm(np.diff(T[t_f:, :3, 3], axis=0), axis=1) > 1e-9))
+    return _then(plan, rest, [(_raised(T[t_f], 0.1), 0.8)])
+
+
+def dab(plan: Plan) -> Plan:
+    """Brush: the face set down on the crumbs and lifted, without sliding."""
+    t_f = plan.keyframes["t_f"]
+    T = plan.T_base_from_ee
+    ahead = T[t_f + 1 :, :2, 3] - T[t_f, :2, 3]
+    h = ahead[np.argmax(np.linalg.norm(ahead, axis=1))]
+    h = np.r_[h / np.linalg.norm(h), 0.0]
+    on = T[t_f].copy()
+    on[:3, 3] += h * DAB_AHEAD_M
+    return _then(
+        plan,
+        t_f,
+        [
+            (_raised(T[t_f], 0.02), 0.4),
+            (_raised(on, 0.02), 0.8),
+            (on, 0.5),
+            (on, 0.3),
+            (_raised(on, 0.08), 0.6),
+        ],
+    )
+
+
+#: The judge controls by name, in the order the sweep prints them (after the controls above).
+JUDGE_CONTROLS: dict[str, Callable[[Plan], Plan]] = {
+    "touch": touch,
+    "plunge": plunge,
+    "shallow": shallow,
+    "air_cut": air_cut,
+    "flat": flat,
+    "tap": tap,
+    "push_tap": push_tap,
+    "single": single,
+    "dab": dab,
+    "air_brush": air_brush,
+}
+CONTROLS.update(JUDGE_CONTROLS)
+
+#: The functions a control applies to (a control not named here applies to all).
+APPLIES: dict[str, tuple[str, ...]] = {
+    "touch": ("cut",),
+    "plunge": ("cut",),
+    "shallow": ("cut",),
+    "air_cut": ("cut",),
+    "flat": ("cut",),
+    "tap": ("pound",),
+    "push_tap": ("pound",),
+    "single": ("pound",),
+    "dab": ("brush",),
+    "air_brush": ("brush",),
+}
+
+
+def applies(kind: str, function: str) -> bool:
+    """Whether the control ``kind`` is a test of ``function``'s judge."""
+    return function in APPLIES.get(kind, (function,))

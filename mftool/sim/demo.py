@@ -32,9 +32,10 @@ from mftool.log import convert
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes, skin
+from mftool.sim import assets, backdrop, camera, hand, noise, physics, recording, shapes, skin
 from mftool.sim.motions import function_motion, human_pace, min_jerk
 from mftool.sim.render import Table, render
+from mftool.sim.trajectory import ee_path
 
 #: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
 #: frame (m; x = -0.50 at the camera's left, facing +x, or mirrored, +0.50 facing -x), moved by up to
@@ -415,7 +416,7 @@ def _particle_track(
     t_frames = np.arange(len(T_tool)) / fps
     n_settle = round(PARTICLE_SETTLE_S / PARTICLE_DT_S)
     k_frames = n_settle + np.round(t_frames / PARTICLE_DT_S).astype(int)
-    pos, quat = checks.ee_path(t_frames, T_tool, (np.arange(1, k_frames[-1] + 1) - n_settle) * PARTICLE_DT_S)
+    pos, quat = ee_path(t_frames, T_tool, (np.arange(1, k_frames[-1] + 1) - n_settle) * PARTICLE_DT_S)
     positions = np.empty((len(T_tool), len(bodies), 3))
     rotations = np.empty((len(T_tool), len(bodies), 3, 3))
     k = 0

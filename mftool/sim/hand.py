@@ -28,7 +28,7 @@ import numpy as np
 from mftool.geometry import se3, so3
 from mftool.sim import skin
 from mftool.sim.assets import ObjectModel, RenderMesh
-from mftool.sim.motions import container
+from mftool.sim.cavity import container
 
 JOINT_NAMES = (
     "wrist",

@@ -13,11 +13,15 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from mftool.errors import InputError
+
+if TYPE_CHECKING:
+    from mftool.sim.assets import RenderMesh
 
 DECOMPOSITION_VERSION = "grid-bisect-1"
 GRID_CELLS = 40  # inside samples per longest bounding-box side
@@ -125,3 +129,15 @@ def convex_pieces(vertices: np.ndarray, faces: np.ndarray) -> list[np.ndarray]:
         np.savez(tmp, points=np.concatenate(pieces), counts=np.array([len(p) for p in pieces]))
     os.replace(tmp.name, path)
     return pieces
+
+
+def edge_samples(mesh: RenderMesh, step_m: float = 0.005) -> np.ndarray:
+    """Points (P, 3) along every edge of ``mesh`` at most ``step_m`` apart: long thin parts (a spoon's
+    handle) have vertices only at their ends, and clearance tests need points in between."""
+    v = mesh.vertices
+    edges = np.unique(np.sort(mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    a, b = v[edges[:, 0]], v[edges[:, 1]]
+    n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(int))
+    long = n > 1
+    extra = [a[i] + (b[i] - a[i]) * (np.arange(1, n[i])[:, None] / n[i]) for i in np.flatnonzero(long)]
+    return np.concatenate([v, *extra]) if extra else v

@@ -28,7 +28,9 @@ import numpy as np
 from mftool.errors import ConfigError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import se3, so3
-from mftool.sim.assets import ObjectModel, Part, RenderMesh, render_mesh
+from mftool.sim.assets import ObjectModel, parts_mesh, render_mesh
+from mftool.sim.cavity import cavity
+from mftool.sim.meshes import edge_samples
 
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
 UP = np.array([0.0, 0.0, 1.0])
@@ -194,22 +196,6 @@ class _Script:
         self.to(self.R, self.p, dur_s, phase, label, pause=True)
 
 
-def container(model: ObjectModel) -> Part | None:
-    """The largest tube with a bottom: the cavity that holds particles (a mug's body, a container)."""
-    tubes = [p for p in model.parts if p.shape == "tube" and p.size[3] > 0.5]
-    return max(tubes, key=lambda p: p.size[0] ** 2 * p.size[2], default=None)
-
-
-def cavity(model: ObjectModel) -> tuple[np.ndarray, float, float, float] | None:
-    """The particle-holding cavity of ``model``: (T_obj_from_part (4, 4), inner radius, z of the inner
-    bottom, z of the rim) in the part frame (m), or None when it has no tube with a bottom."""
-    part = container(model)
-    if part is None:
-        return None
-    r_out, wall, hh, _ = part.size
-    return part.T_obj_from_part, r_out - wall, -hh + wall, hh
-
-
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk time law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 for tau in [0, 1], shape preserved."""
     tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
@@ -247,18 +233,6 @@ def _sample(script: _Script, fps: float, f: np.ndarray) -> tuple[np.ndarray, np.
     return np.arange(len(ps)) / fps, T, phases, labels
 
 
-def _edge_samples(mesh: RenderMesh, step_m: float = 0.005) -> np.ndarray:
-    """Points (P, 3) along every edge of ``mesh`` at most ``step_m`` apart: long thin parts (a spoon's
-    handle) have vertices only at their ends, and clearance tests need points in between."""
-    v = mesh.vertices
-    edges = np.unique(np.sort(mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
-    a, b = v[edges[:, 0]], v[edges[:, 1]]
-    n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step_m).astype(int))
-    long = n > 1
-    extra = [a[i] + (b[i] - a[i]) * (np.arange(1, n[i])[:, None] / n[i]) for i in np.flatnonzero(long)]
-    return np.concatenate([v, *extra]) if extra else v
-
-
 def _dam_deg(tool: ObjectModel) -> float:
     """Extra pouring tilt (degrees) for a tool whose opening is narrower than its cavity: three times the angle
     of the shoulder, from the top of the cavity's wall in to p_func (0 for a mug's rim or a spout beyond the
@@ -291,6 +265,7 @@ class _Setting:
     floor_z: float
     rim_z: float
     tool_dam_deg: float = 0.0
+    saw: tuple[float, float, int] | None = None
 
     def front(self) -> float:
         """How far the tool's working face (what lies within 1 cm of its lowest point, held upright) reaches
@@ -320,6 +295,11 @@ SCOOP_DIG_DEG = 90.0
 SCOOP_FRONT_GAP_M = 0.01
 SCOOP_DRAG_MPS = 0.07
 SCOOP_LIFT_DEG = -5.0
+#: The robot's cut: how deep the edge presses into the block (m), the longest saw stroke (m) and how far the
+#: edge saws along itself in all (m).
+CUT_PRESS_M = 0.012
+CUT_SAW_AMPLITUDE_M = 0.03
+CUT_SAW_M = 0.12
 
 
 def _clear_angle(st: _Setting, R_hold: np.ndarray, p: np.ndarray, z: float, lo: float, hi: float) -> float:
@@ -367,6 +347,25 @@ def _scoop_keys(s: _Script, R_hold: np.ndarray, st: _Setting, speed: float, clea
     s.hold(0.5 * speed, "retreat")
 
 
+def _robot_saw(tool: ObjectModel, target: ObjectModel, f: np.ndarray) -> tuple[float, float, int]:
+    """The robot's cut: (press depth m, saw amplitude m, saw cycles). The edge presses CUT_PRESS_M into
+    the block and saws +a, -2a, +a per cycle, CUT_SAW_M of travel in all, with the amplitude a (at most
+    CUT_SAW_AMPLITUDE_M) small enough that no other part of the tool low enough to meet the block (the
+    handle of a short knife) comes over it: the block's half width across the target (its side axis) plus
+    3 mm clear of it."""
+    mesh = render_mesh(tool)
+    blade = [i for i, p in enumerate(tool.parts) if p.name == tool.interaction_part]
+    other = np.unique(mesh.faces[~np.isin(mesh.face_part, blade)])
+    v = mesh.vertices[other] - f
+    low = v[v[:, 2] < CUT_PRESS_M + 0.003]
+    block = target.part(target.interaction_part)
+    bv = parts_mesh([block], (0,)).vertices - target.keypoints["interaction"]
+    half = float(np.abs(bv @ target.axes[:, 2]).max())
+    room = float(np.abs(low[:, 0]).min()) - half - 0.003 if len(low) else CUT_SAW_AMPLITUDE_M
+    a = float(np.clip(room, 0.005, CUT_SAW_AMPLITUDE_M))
+    return CUT_PRESS_M, a, int(np.ceil(CUT_SAW_M / (4.0 * a) - 1e-9))
+
+
 def _function_keys(
     function: str,
     s: _Script,
@@ -398,14 +397,17 @@ def _function_keys(
         s.to(R_hold, p_up, 0.8 * speed, "function", back=True)
         s.to(R_hold, p_up + UP * 0.10 * clear, 0.7 * speed, "retreat")
     elif function == "cut":
-        # Edge down onto the block from above, press in a few millimetres, a short saw stroke, lift off.
-        stroke = 0.03 * var["amplitude"]
+        # Edge down onto the block from above, press in, saw back and forth along the edge, lift off: a
+        # person presses a few millimetres and saws once; the robot (st.saw) as set by :func:`_robot_saw`.
+        press, stroke, cycles = st.saw or (0.004, 0.03 * var["amplitude"], 1)
+        pace = stroke / 0.03
         s.to(R_hold, p_goal + UP * 0.08 * clear, 1.0 * speed, "transport")
         s.to(R_hold, p_goal + UP * 0.01, 0.6 * speed, "transport")
-        s.to(R_hold, p_goal - UP * 0.004, 0.4 * speed, "function", "t_f")
-        s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
-        s.to(R_hold, s.p - 2 * h * stroke, 0.6 * speed, "function")
-        s.to(R_hold, s.p + h * stroke, 0.4 * speed, "function")
+        s.to(R_hold, p_goal - UP * press, 0.4 * speed, "function", "t_f")
+        for _ in range(cycles):
+            s.to(R_hold, s.p + h * stroke, max(0.15, 0.4 * pace) * speed, "function")
+            s.to(R_hold, s.p - 2 * h * stroke, max(0.2, 0.6 * pace) * speed, "function")
+            s.to(R_hold, s.p + h * stroke, max(0.15, 0.4 * pace) * speed, "function")
         s.to(R_hold, s.p + UP * 0.10 * clear, 0.7 * speed, "retreat")
     elif function == "scoop":
         _scoop_keys(s, R_hold, st, speed, clear)
@@ -480,7 +482,8 @@ def function_motion(
             float(se3.apply(T_cav, [0, 0, cav[2]])[2]),
             float(se3.apply(T_cav, [0, 0, cav[3]])[2]),
         )
-    st = _Setting(_edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom, tool_dam_deg=_dam_deg(tool))
+    saw = _robot_saw(tool, target, f) if function == "cut" and not human else None
+    st = _Setting(edge_samples(render_mesh(tool)) - f, p_goal, *cav_geom, _dam_deg(tool), saw)
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
 

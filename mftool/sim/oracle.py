@@ -12,24 +12,23 @@ The negative controls made from this plan live in ``mftool.sim.controls``.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from mftool.errors import InputError
 from mftool.geometry import se3
 from mftool.geometry.function_frame import function_frame
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.convert import pose, stamp
-from mftool.log.reader import LogReader, file_sha256
+from mftool.log.reader import file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim.assets import ObjectModel
 from mftool.sim.motions import function_motion
 from mftool.sim.physics import scene_layout
+from mftool.sim.scenelog import carry, read_scene
 
 PLAN_FPS = 50.0
 
@@ -113,27 +112,6 @@ def trajectory_message(
         msg.points.add(t_s=float(t), pose=pose(Ti), frame_index=i)
     msg.keyframes.extend([keyframes["t_0"], keyframes["t_g"], keyframes["t_f"]])
     return msg
-
-
-def read_scene(path: str | os.PathLike[str]) -> tuple[SimScene, int]:
-    """The /gt/scene message of a scene log and its log time (ns)."""
-    with LogReader(path) as r:
-        msg = r.read("/gt/scene")[0]
-    if msg.proto.frame_id != "base":
-        raise InputError(
-            f"{path}: /gt/scene is in frame {msg.proto.frame_id!r}; the oracle needs a robot scene (base)"
-        )
-    return msg.proto, msg.log_time_ns
-
-
-def carry(w: LogWriter, path: str | os.PathLike[str], skip: Callable[[str], bool]) -> set[str]:
-    """Copy every channel of the log at ``path`` into ``w`` unchanged, except topics where ``skip`` is true;
-    returns the topics copied."""
-    with LogReader(path) as r:
-        raws = [m for m in r.iter_raw() if not skip(m.channel.topic)]
-    for m in raws:
-        w.copy(m)
-    return {m.channel.topic for m in raws}
 
 
 def write_plan(

@@ -22,7 +22,7 @@ from mftool.geometry import se3, so3
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log.convert import from_pose
 from mftool.sim.assets import Geom, ObjectModel, build, physics_geoms
-from mftool.sim.motions import cavity
+from mftool.sim.cavity import cavity
 
 #: Particle setup per function: (count, radius m, mass kg).
 PARTICLES = {"pour": (80, 0.0035, 0.0006), "scoop": (200, 0.0035, 0.0004), "brush": (30, 0.003, 0.0003)}
@@ -43,8 +43,20 @@ TOOL_CONTACT = {"brush": ' solref="0.02 1"'}
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'
 TOOL_COLLISION = ' contype="3" conaffinity="3"'
-NAIL_STIFFNESS_N_PER_M = 4000.0
+NAIL_STIFFNESS_N_PER_M = 20000.0
+#: The nail's moving mass (kg): heavy enough for its stiff spring to stay stable at the largest time step.
+NAIL_MASS_KG = 0.05
 NAIL_YIELD_N = 15.0
+#: The nail slides only under a contact that began with the tool moving toward it this fast (m/s): an impact
+#: drives it, a push does not.
+NAIL_SLIP_MPS = 0.1
+#: A strike lasts through bounces shorter than this (s).
+NAIL_BOUNCE_S = 0.02
+#: Collision bits for cut: the block being cut (the target's interaction part) lets the blade (the tool's
+#: interaction part) through, along its path, and stops every other part of the tool; the board under it
+#: stops the blade too.
+CUT_BLOCK_COLLISION = ' contype="2" conaffinity="2"'
+BLADE_COLLISION = ' contype="5" conaffinity="5"'
 
 
 @dataclass(frozen=True)
@@ -74,6 +86,8 @@ class World:
     tool_model: ObjectModel
     target_model: ObjectModel
     nail_driven_to: float = 0.0  # the nail joint's deepest yielded position (m, <= 0)
+    nail_apart_s: float = float("inf")  # how long the tool has not touched the nail
+    nail_struck: bool = False  # the tool's contact with the nail began as a strike
 
     def set_ee(self, T_base_from_ee: np.ndarray) -> None:
         """Move the mocap end effector to ``T_base_from_ee`` (4, 4)."""
@@ -81,19 +95,44 @@ class World:
         self.data.mocap_quat[self.mocap] = _wxyz(T_base_from_ee[:3, :3])
 
     def step(self) -> None:
-        """One time step. The nail yields plastically: when its spring would push back with more than
+        """One time step. The nail sticks and slips: the wood holds it elastically on its spring (static
+        friction: a push, however slow or hard, only bends it, and it springs back) unless the tool struck
+        it, its contact with the nail head starting at NAIL_SLIP_MPS or faster toward it; then, for as
+        long as that contact lasts (through bounces shorter than NAIL_BOUNCE_S), the nail slides: when its spring would push back with more than
         NAIL_YIELD_N, the spring's rest position follows it down, and once it is released (moving up
-        again) the rest position drops to the deepest point the strike reached, so a strike drives it in
-        for good without springing back."""
+        again) the rest position drops to the deepest point it slid to, so a strike drives it in for good."""
+        approach = self._approach_mps() if self.nail_joint >= 0 else 0.0
         mujoco.mj_step(self.model, self.data)
-        if self.nail_joint >= 0:
-            adr = self.model.jnt_qposadr[self.nail_joint]
-            q, rest = self.data.qpos[adr], self.model.qpos_spring[adr]
-            if q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M < rest:
-                self.model.qpos_spring[adr] = q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M
-                self.nail_driven_to = min(self.nail_driven_to, float(q))
-            elif self.data.qvel[self.model.jnt_dofadr[self.nail_joint]] > 0:
-                self.model.qpos_spring[adr] = min(rest, self.nail_driven_to)
+        if self.nail_joint < 0:
+            return
+        touching = self._tool_on_nail()
+        if touching and self.nail_apart_s >= NAIL_BOUNCE_S:
+            self.nail_struck = approach >= NAIL_SLIP_MPS
+        self.nail_apart_s = 0.0 if touching else self.nail_apart_s + self.model.opt.timestep
+        self.nail_struck &= self.nail_apart_s < NAIL_BOUNCE_S
+        adr = self.model.jnt_qposadr[self.nail_joint]
+        q, rest = self.data.qpos[adr], self.model.qpos_spring[adr]
+        v = self.data.qvel[self.model.jnt_dofadr[self.nail_joint]]
+        if self.nail_struck and q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M < rest:
+            self.model.qpos_spring[adr] = q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M
+            self.nail_driven_to = min(self.nail_driven_to, float(q))
+        elif v > 0:
+            self.model.qpos_spring[adr] = min(rest, self.nail_driven_to)
+
+    def _tool_on_nail(self) -> bool:
+        """Whether any tool geom touches the nail now."""
+        d, m = self.data, self.model
+        b1, b2 = m.geom_bodyid[d.contact.geom1[: d.ncon]], m.geom_bodyid[d.contact.geom2[: d.ncon]]
+        nail = m.jnt_bodyid[self.nail_joint]
+        return bool(np.any(((b1 == nail) & (b2 == self.tool_body)) | ((b2 == nail) & (b1 == self.tool_body))))
+
+    def _approach_mps(self) -> float:
+        """How fast the tool's point over the nail head moves down now (m/s)."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.tool_body, res, 0)
+        nail = self.model.jnt_bodyid[self.nail_joint]
+        r = self.data.xpos[nail] - self.data.xipos[self.tool_body]
+        return float(-(res[3:] + np.cross(res[:3], r))[2])
 
     def tool_pose(self) -> np.ndarray:
         """T_base_from_tool (4, 4) now."""
@@ -108,6 +147,11 @@ class World:
         if self.nail_joint < 0:
             return 0.0
         return float(-self.data.qpos[self.model.jnt_qposadr[self.nail_joint]])
+
+    def nail_set_m(self) -> float:
+        """How far the nail has been driven in for good (m): the deepest point it slid to; 0 without a
+        nail."""
+        return -self.nail_driven_to
 
     def geoms_of(self, role: str, part: str) -> list[int]:
         """Geom ids of ``part`` of the tool or the target."""
@@ -160,7 +204,7 @@ class _Xml:
         vols = np.array([_geom_volume(g) for g in geoms])
         out = []
         for i, g in enumerate(geoms):
-            attrs = extra + (part_extra or {}).get(g.part, "")
+            attrs = (part_extra or {}).get(g.part, extra)  # a part's own attributes replace the common ones
             name = f"{role}_{len(self.names)}"
             self.names.append((name, role, g.part))
             T = T_body_from_obj @ g.T_obj_from_geom
@@ -258,9 +302,15 @@ def build_world(
             '<body name="nail" pos="0 0 0">'
             f'<joint name="nail" type="slide" axis="0 0 1" stiffness="{NAIL_STIFFNESS_N_PER_M}" '
             f'damping="30" range="-0.05 0.005" limited="true"/>'
-            f"{x.geoms(moving, 'target', np.eye(4), 0.01, NAIL_COLLISION)}</body>"
+            f"{x.geoms(moving, 'target', np.eye(4), NAIL_MASS_KG, NAIL_COLLISION)}</body>"
         )
-    soft = {tool.interaction_part: TOOL_CONTACT[function]} if function in TOOL_CONTACT else {}
+    tool_part = (
+        {tool.interaction_part: TOOL_COLLISION + TOOL_CONTACT[function]} if function in TOOL_CONTACT else {}
+    )
+    target_part = {}
+    if function == "cut":
+        tool_part = {tool.interaction_part: BLADE_COLLISION}
+        target_part = {target.interaction_part: CUT_BLOCK_COLLISION}
     owner, pts, r, m = particle_start(function, tool, target, config)
     T_owner = T_base_from_tool0 if owner == "tool" else T_base_from_target
     particles = []
@@ -278,11 +328,11 @@ def build_world(
 <worldbody>
 <geom name="table" type="plane" size="2 2 0.1" pos="0 0 0"/>
 <body name="target" {_pose_attr(T_base_from_target)}>
-{x.geoms(fixed, "target", np.eye(4))}
+{x.geoms(fixed, "target", np.eye(4), part_extra=target_part)}
 {nail_body}
 </body>
 <body name="tool" {_pose_attr(T_base_from_tool0)} gravcomp="1"><freejoint/>
-{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg, TOOL_COLLISION, soft)}
+{x.geoms(physics_geoms(tool), "tool", np.eye(4), tool.mass_kg, TOOL_COLLISION, tool_part)}
 </body>
 <body name="ee" mocap="true" {_pose_attr(T_base_from_ee0)}/>
 {"".join(particles)}

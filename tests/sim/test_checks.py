@@ -1,11 +1,14 @@
-"""Physics checks: the oracle succeeds, and the same plan shifted, untilted or stopped short fails, for every
-function; a run is exactly repeatable. Scenes are written here as plain SimScene messages."""
+"""Physics checks: the oracle succeeds, and every negative control of its function (the plan shifted,
+untilted, stopped short, and each judge's own: a touch, a plunge, a tap, a push, a dab, a stroke in the
+air, ...) fails, for a representative tool per function; a run is exactly repeatable and its verdicts hold
+across the accepted time steps. Scenes are written here as plain SimScene messages."""
 
 import pytest
 from sim_scenes import PAIRS, make_scene
 
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.sim import checks, controls, oracle
+from mftool.sim.judges import brush, cut, pound, pour, scoop
 from mftool.sim.physics import PhysicsConfig
 
 FAST = PhysicsConfig(dt_s=0.004)
@@ -30,6 +33,7 @@ CASES = [
     pytest.param(f, kind, marks=_marks(f, kind), id=f"{f}-{kind}")
     for f in PAIRS
     for kind in ("oracle", *controls.CONTROLS)
+    if kind == "oracle" or controls.applies(kind, f)
 ]
 
 
@@ -50,24 +54,64 @@ def test_a_ladle_scoops_the_same_way_as_the_spoon():
     scene = make_scene("scoop", tool="ladle")
     report = run("scoop", oracle.oracle_plan(scene), scene)
     assert report.success, report.reason
-    assert metrics(report)["held"] >= checks.SCOOP_MIN_PARTICLES
+    assert metrics(report)["held"] >= scoop.SCOOP_MIN_PARTICLES
 
 
 def test_pour_reports_the_transferred_fraction():
     scene = make_scene("pour")
     m = metrics(run("pour", oracle.oracle_plan(scene), scene, PhysicsConfig(dt_s=0.004, particles=30)))
-    assert m["transferred_fraction"] >= checks.POUR_MIN_FRACTION and m["transferred"] <= 30
+    assert m["transferred_fraction"] >= pour.POUR_MIN_FRACTION and m["transferred"] <= 30
 
 
-def test_pound_reports_impact_speed_and_nail_displacement():
+def test_pound_judges_each_strike_on_its_own():
     scene = make_scene("pound")
-    report = run("pound", oracle.oracle_plan(scene), scene)
-    m = metrics(report)
-    assert m["impact_speed"] >= checks.POUND_MIN_SPEED_MPS
-    assert m["nail_displacement"] >= checks.POUND_MIN_DEPTH_M
-    assert m["strikes"] == 3  # the motion strikes three times; each contact onset counts once
-    short = metrics(run("pound", controls.control(oracle.oracle_plan(scene), "short"), scene))
-    assert short["nail_displacement"] == pytest.approx(0.0, abs=1e-4)  # a miss leaves the nail where it is
+    plan = oracle.oracle_plan(scene)
+    m = metrics(run("pound", plan, scene))
+    assert m["impact_speed"] >= 2 * pound.POUND_MIN_SPEED_MPS
+    assert m["min_strike_drive"] >= 2 * pound.POUND_MIN_DRIVE_M
+    assert m["driving_strikes"] == 3  # the motion strikes three times; each drives the nail
+    # A slow push as deep as the strikes reach, then a light tap: the nail does not move at all.
+    push = metrics(run("pound", controls.control(plan, "push_tap"), scene))
+    assert push["nail_displacement"] == pytest.approx(0.0, abs=1e-4) and push["driving_strikes"] == 0
+    single = metrics(run("pound", controls.control(plan, "single"), scene))  # one strike drives, not enough
+    assert single["driving_strikes"] == 1 and single["nail_displacement"] >= pound.POUND_MIN_DRIVE_M
+
+
+def test_cut_needs_depth_and_a_stroke_with_the_edge_leading():
+    scene = make_scene("cut")
+    plan = oracle.oracle_plan(scene)
+    m = metrics(run("cut", plan, scene))
+    assert m["cut_depth"] >= 2 * cut.CUT_MIN_DEPTH_M and m["stroke_length"] >= 2 * cut.CUT_MIN_STROKE_M
+    plunge = metrics(run("cut", controls.control(plan, "plunge"), scene))  # deep enough, no stroke
+    assert plunge["cut_depth"] >= cut.CUT_MIN_DEPTH_M and plunge["stroke_length"] < 0.01
+    flat = metrics(run("cut", controls.control(plan, "flat"), scene))  # strokes across the blade
+    assert flat["cut_depth"] >= cut.CUT_MIN_DEPTH_M and flat["stroke_length"] < 0.01
+    shallow = metrics(run("cut", controls.control(plan, "shallow"), scene))  # strokes, not deep enough
+    assert shallow["stroke_length"] >= cut.CUT_MIN_STROKE_M and shallow["cut_depth"] < cut.CUT_MIN_DEPTH_M
+
+
+def test_brush_credits_crumbs_moved_by_the_sliding_face():
+    scene = make_scene("brush")
+    plan = oracle.oracle_plan(scene)
+    m = metrics(run("brush", plan, scene))
+    assert (
+        m["slide_length"] >= 2 * brush.BRUSH_MIN_SLIDE_M and m["moved_fraction"] >= 2 * brush.BRUSH_MIN_MOVED
+    )
+    dab = metrics(run("brush", controls.control(plan, "dab"), scene))  # pressed onto the crumbs, no slide
+    assert dab["slide_length"] < 0.01 and dab["moved_fraction"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("function", ["cut", "pound", "brush"])
+@pytest.mark.parametrize("dt_s", checks.DT_RANGE_S)
+def test_verdicts_hold_across_the_accepted_time_steps(function, dt_s):
+    scene = make_scene(function)
+    plan = oracle.oracle_plan(scene)
+    config = PhysicsConfig(dt_s=dt_s)
+    assert run(function, plan, scene, config).success
+    for kind in controls.JUDGE_CONTROLS:
+        if controls.applies(kind, function):
+            assert not run(function, controls.control(plan, kind), scene, config).success, kind
 
 
 def test_check_is_exactly_repeatable():

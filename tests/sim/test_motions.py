@@ -7,6 +7,7 @@ from sim_scenes import PAIRS
 from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim import assets
+from mftool.sim.cavity import cavity
 from mftool.sim.checks import MAX_TILT_DEG
 from mftool.sim.motions import (
     FUNCTIONS,
@@ -16,7 +17,6 @@ from mftool.sim.motions import (
     HUMAN_SPEED_MPS,
     HUMAN_TURN_DPS,
     PHASES,
-    cavity,
     function_motion,
     holding_rotation,
     human_pace,

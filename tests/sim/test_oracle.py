@@ -13,7 +13,7 @@ from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.sim import assets, controls, oracle
-from mftool.sim.motions import cavity
+from mftool.sim.cavity import cavity
 
 
 def write_scene_log(path, function: str):
@@ -55,7 +55,7 @@ def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
 
 @pytest.mark.parametrize("kind", controls.CONTROLS)
 def test_controls_change_the_plan_after_the_grasp_only(kind):
-    plan = oracle.oracle_plan(make_scene("brush"))
+    plan = oracle.oracle_plan(make_scene(controls.APPLIES.get(kind, ("brush",))[0]))
     bad = controls.control(plan, kind)
     np.testing.assert_allclose(bad.T_base_from_ee[0], plan.T_base_from_ee[0], atol=1e-12)
     assert not np.allclose(bad.T_base_from_ee, plan.T_base_from_ee)

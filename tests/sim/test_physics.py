@@ -7,7 +7,7 @@ from sim_scenes import make_scene
 
 from mftool.geometry import se3
 from mftool.sim import assets, physics
-from mftool.sim.motions import cavity
+from mftool.sim.cavity import cavity
 
 TOOLS = [e for e in assets.catalog() if e.role == "tool"]
 

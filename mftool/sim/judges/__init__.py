@@ -1,0 +1,14 @@
+"""The judges of ``mftool sim check``: one module per function, each an observer of the physics run that
+decides from its outcome whether the function was performed (see each module for its conditions)."""
+
+from mftool.sim.judges import brush, cut, pound, pour, scoop
+from mftool.sim.judges.trace import Observer
+
+#: The judge of each function, by name.
+JUDGES: dict[str, type[Observer]] = {
+    "pour": pour.Judge,
+    "cut": cut.Judge,
+    "scoop": scoop.Judge,
+    "brush": brush.Judge,
+    "pound": pound.Judge,
+}
