@@ -1,9 +1,12 @@
 """The MuJoCo world of a physics check: table, target, held tool, and the function's particles or nail.
 
 The target stands still on the table (its geoms are fixed to the world), except a pound target's nail,
-which sits on a vertical slide joint with a stiff spring that yields plastically (``World.step`` moves the
-spring's rest position down when its force passes NAIL_YIELD_N, and to the deepest point reached once the
-strike is over), so a strike drives it in for good and a miss leaves it. The tool is a free body of
+which sits on a vertical slide joint with a stiff spring and sticks or slips (``World.step``): the wood holds
+it elastically against any push, and only a contact that begins as a strike (the tool arriving at
+NAIL_SLIP_MPS or faster) lets it slide, yielding plastically above NAIL_YIELD_N, so strikes drive it in for
+good and a push or a tap leaves it. A cut target's block (its interaction part) yields along the blade: the
+tool's interaction part passes into it while every other part of the tool meets it as a solid and the board
+under it stops the blade; the cut judge measures the kerf the edge sweeps. The tool is a free body of
 realistic mass with gravity compensation, welded to a mocap body that follows the end effector; contacts
 therefore see the tool's real velocity. Particles: beads in the tool for pour, a heap of small cubes in the
 container for scoop, small cubes (crumbs) on the plate for brush. Settings follow the measured ones (CG
