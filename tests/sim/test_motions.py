@@ -8,7 +8,7 @@ from mftool.errors import ConfigError
 from mftool.geometry import se3, so3
 from mftool.sim import assets
 from mftool.sim.cavity import cavity
-from mftool.sim.checks import MAX_TILT_DEG
+from mftool.sim.judges.trace import MAX_TILT_DEG
 from mftool.sim.motions import (
     FUNCTIONS,
     HUMAN_HOLD,

@@ -14,6 +14,7 @@ from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.sim import assets, controls, oracle
 from mftool.sim.cavity import cavity
+from mftool.sim.motions import CUT_PRESS_M
 
 
 def write_scene_log(path, function: str):
@@ -50,7 +51,7 @@ def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
     # At t_f the function frame's origin (p_func) is on the block's top, in the target frame.
     origin = plan.T_target_from_func[plan.keyframes["t_f"], :3, 3]
     block_top = assets.build("cutting_board", 0).keypoints["interaction"]
-    assert np.linalg.norm(origin - block_top) < 0.01
+    assert np.linalg.norm(origin - block_top) < CUT_PRESS_M + 0.002  # the edge pressed into the block
 
 
 @pytest.mark.parametrize("kind", controls.CONTROLS)
@@ -58,7 +59,9 @@ def test_controls_change_the_plan_after_the_grasp_only(kind):
     plan = oracle.oracle_plan(make_scene(controls.APPLIES.get(kind, ("brush",))[0]))
     bad = controls.control(plan, kind)
     np.testing.assert_allclose(bad.T_base_from_ee[0], plan.T_base_from_ee[0], atol=1e-12)
-    assert not np.allclose(bad.T_base_from_ee, plan.T_base_from_ee)
+    assert bad.T_base_from_ee.shape != plan.T_base_from_ee.shape or not np.allclose(
+        bad.T_base_from_ee, plan.T_base_from_ee
+    )
     if kind == "shift":
         d = (
             bad.T_base_from_ee[plan.keyframes["t_f"], :3, 3]
@@ -119,7 +122,7 @@ def test_check_command_json_and_report_log(tmp_path, capsys):
         == 0
     )
     result = json.loads(capsys.readouterr().out)
-    assert result["success"] is True and result["metrics"]["blade_contact"]["unit"] == "s"
+    assert result["success"] is True and result["metrics"]["cut_depth"]["unit"] == "m"
     with LogReader(out) as r:
         assert r.read("/sim/success")[0].proto.success
         assert {"/gt/scene", "/plan/ee_trajectory"} <= set(r.topics())

@@ -56,22 +56,23 @@ def test_scoop_particles_heap_in_the_container_and_brush_crumbs_lie_on_the_plate
     assert len(p) == physics.PARTICLES["brush"][0] and np.all(np.abs(p[:, 2] - top[2]) < 0.01)
 
 
-def test_nail_is_driven_in_by_force_and_stays():
+def test_nail_holds_against_a_push_and_does_not_creep():
+    """A push far above the yield force only bends the nail, which springs back; strikes are tested through
+    the pound judge (tests/sim/test_checks.py)."""
     world, _, _ = _world("pound", "hammer", "nail_block")
-    adr = world.model.jnt_qposadr[world.nail_joint]
     for _ in range(50):
         world.step()
     assert world.nail_depth_m() == pytest.approx(0.0, abs=1e-4)  # it does not creep under gravity
     dof = world.model.jnt_dofadr[world.nail_joint]
-    for _ in range(10):  # a blow: twice the yield force for a few steps
-        world.data.qfrc_applied[dof] = -2 * physics.NAIL_YIELD_N
+    for _ in range(50):  # a steady push: ten times the yield force
+        world.data.qfrc_applied[dof] = -10 * physics.NAIL_YIELD_N
         world.step()
+    pressed = world.nail_depth_m()
     world.data.qfrc_applied[dof] = 0.0
-    driven = world.nail_depth_m()
     for _ in range(100):
         world.step()
-    assert 0.005 < driven < 0.05 and world.nail_depth_m() == pytest.approx(driven, abs=5e-4)  # no spring-back
-    assert world.data.qpos[adr] < 0
+    assert pressed > 0.005 and world.nail_set_m() == 0.0  # bent in, not driven
+    assert world.nail_depth_m() == pytest.approx(0.0, abs=5e-4)  # and back
 
 
 def test_scene_layout_rebuilds_the_objects_from_gt_scene():
