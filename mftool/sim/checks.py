@@ -5,8 +5,8 @@ The tool is held rigidly at the plan's grasp (``tool_from_ee``) and follows the 
 ``mftool.sim.physics``'s (a block that yields along a blade, a nail that slides only under impacts, crumbs,
 beads or a heap). Each function's judge (``mftool.sim.judges``) watches the run step by step:
 
-- pour: >= POUR_MIN_FRACTION of the particles end in the target container, none of them touched by a tool
-  part other than the function part;
+- pour: >= POUR_MIN_FRACTION of the particles end in the target container (they start in the tool's vessel,
+  whose only way out is its function part);
 - cut: the edge goes >= CUT_MIN_DEPTH_M into the block edge first and strokes >= CUT_MIN_STROKE_M along
   itself while in it (a touch, a plunge without a stroke, a stroke in the air or a blade moved flat fail);
 - scoop: after lifting, >= SCOOP_MIN_PARTICLES particles rest on the tool's function part above the rim;
