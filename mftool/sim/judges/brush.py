@@ -13,7 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from mftool.sim.judges.trace import Observer, Step, Verdict, contacts, metric, tool_parts, touched_by
+from mftool.sim.judges.trace import (
+    Observer,
+    Step,
+    Verdict,
+    contacts,
+    geom_mask,
+    metric,
+    tool_parts,
+    touched_by,
+)
 from mftool.sim.physics import World
 
 BRUSH_MIN_SLIDE_M = 0.05
@@ -26,8 +35,8 @@ BRUSH_FLUNG_M = 0.5
 class Judge(Observer):
     def __init__(self, world: World) -> None:
         super().__init__(world)
-        self.face = world.geoms_of("tool", world.tool_model.interaction_part)
-        self.surface = world.geoms_of("target", world.target_model.interaction_part)
+        self.face = tool_parts(world, function_part=True)
+        self.surface = geom_mask(world, world.geoms_of("target", world.target_model.interaction_part))
         self.others = tool_parts(world, function_part=False)
         self.p0 = world.particle_positions()
         self.p_prev = self.p0

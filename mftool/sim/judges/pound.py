@@ -19,8 +19,10 @@ from mftool.sim.judges.trace import (
     Step,
     Verdict,
     contacts,
+    geom_mask,
     metric,
     tilt_deg,
+    tool_parts,
     vertical_normal,
 )
 from mftool.sim.physics import World
@@ -42,8 +44,8 @@ class _Strike:
 class Judge(Observer):
     def __init__(self, world: World) -> None:
         super().__init__(world)
-        self.head = world.geoms_of("tool", world.tool_model.interaction_part)
-        self.nail = world.geoms_of("target", world.target_model.interaction_part)
+        self.head = tool_parts(world, function_part=True)
+        self.nail = geom_mask(world, world.geoms_of("target", world.target_model.interaction_part))
         self.strikes: list[_Strike] = []
         self.apart_s = float("inf")
 

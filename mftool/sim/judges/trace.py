@@ -61,17 +61,26 @@ def tilt_deg(T_base_from_tool: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(T_base_from_tool[2, 2], -1.0, 1.0))))
 
 
-def tool_parts(world: World, *, function_part: bool) -> list[int]:
-    """Geom ids of the tool's interaction (function) part, or of all its other parts."""
+def geom_mask(world: World, geoms: list[int]) -> np.ndarray:
+    """(ngeom,) True for the geoms ``geoms``: the form the contact tests take (a lookup, not a search)."""
+    mask = np.zeros(world.model.ngeom, bool)
+    mask[np.asarray(geoms, dtype=int)] = True
+    return mask
+
+
+def tool_parts(world: World, *, function_part: bool) -> np.ndarray:
+    """(ngeom,) True for the geoms of the tool's interaction (function) part, or of all its other parts."""
     part = world.tool_model.interaction_part
-    return [g for name, ids in world.tool_geoms.items() if (name == part) is function_part for g in ids]
+    return geom_mask(
+        world, [g for name, ids in world.tool_geoms.items() if (name == part) is function_part for g in ids]
+    )
 
 
-def contacts(world: World, a: list[int] | np.ndarray, b: list[int] | np.ndarray) -> np.ndarray:
-    """(ncon,) True for this step's contacts between a geom in ``a`` and a geom in ``b``."""
+def contacts(world: World, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(ncon,) True for this step's contacts between a geom of mask ``a`` and one of mask ``b`` (ngeom,)."""
     d = world.data
     g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
-    return (np.isin(g1, a) & np.isin(g2, b)) | (np.isin(g2, a) & np.isin(g1, b))
+    return (a[g1] & b[g2]) | (a[g2] & b[g1])
 
 
 def vertical_normal(world: World, hit: np.ndarray) -> bool:
@@ -80,10 +89,11 @@ def vertical_normal(world: World, hit: np.ndarray) -> bool:
     return bool(np.any(normal_z >= np.cos(np.radians(MAX_TILT_DEG))))
 
 
-def touched_by(world: World, geoms: list[int]) -> np.ndarray:
-    """(P,) True for the particles in contact with any of ``geoms`` this step."""
+def touched_by(world: World, geoms: np.ndarray) -> np.ndarray:
+    """(P,) True for the particles in contact with a geom of mask ``geoms`` (ngeom,) this step."""
     d = world.data
     g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
-    pg = world.particle_geoms
-    hit = np.concatenate([g2[np.isin(g1, geoms)], g1[np.isin(g2, geoms)]])
-    return np.isin(pg, hit)
+    hit = np.zeros(world.model.ngeom, bool)
+    hit[g2[geoms[g1]]] = True
+    hit[g1[geoms[g2]]] = True
+    return hit[world.particle_geoms]
