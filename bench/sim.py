@@ -163,10 +163,11 @@ def main() -> int:
         for function in dict.fromkeys(r["function"] for r in table):
             rows = [r for r in table if r["function"] == function]
             kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
-            print(f"{'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>15}" for k in kinds))
+            head = f"{'function':<9} {'tool':<18} {'oracle ok':>9} "
+            print(head + " ".join(f"{k + ' fails':>15}" for k in kinds))
             for r in rows:
                 cells = " ".join(f"{r[f'{k}_failed']:>12}/{r['layouts']:<2}" for k in kinds)
-                print(f"{r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+                print(f"{function:<9} {r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
             print()
         return 0
     _one_core()
