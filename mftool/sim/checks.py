@@ -3,7 +3,8 @@ function by its outcome, as a person would call it success (appendix A of the pa
 
 The tool is held rigidly at the plan's grasp (``tool_from_ee``) and follows the trajectory; the world is
 ``mftool.sim.physics``'s (a block that yields along a blade, a nail that slides only under impacts, crumbs,
-beads or a heap). Each function's judge (``mftool.sim.judges``) watches the run step by step:
+beads or a heap). Each function's judge (``mftool.sim.judges``; the thresholds are named in its module)
+watches the run step by step:
 
 - pour: >= POUR_MIN_FRACTION of the particles end in the target container (they start in the tool's vessel,
   whose only way out is its function part);
