@@ -67,7 +67,7 @@ def control(plan: Plan, kind: str) -> Plan:
 #: How slowly a push moves (m/s), how fast a light tap lands at most (m/s), how far above the block a stroke in
 #: the air passes (m), how deep a shallow cut saws (m) and how far a touch goes into the block (m).
 PUSH_MPS = 0.02
-TAP_MPS = 0.05
+TAP_MPS = 0.04
 AIR_M = 0.02
 SHALLOW_M = 0.004
 TOUCH_M = 0.0005

@@ -27,7 +27,7 @@ from mftool.sim.judges.trace import (
 )
 from mftool.sim.physics import World
 
-POUND_MIN_SPEED_MPS = 0.15
+POUND_MIN_SPEED_MPS = 0.12
 POUND_MIN_DRIVE_M = 0.001
 POUND_MIN_STRIKES = 2
 STRIKE_GAP_S = 0.05
