@@ -14,7 +14,7 @@ import numpy as np
 
 from mftool.errors import InputError
 from mftool.geometry import se3, so3
-from mftool.sim.motions import CUT_PRESS_M, min_jerk
+from mftool.sim.motions import CUT_PRESS_M, POUND_STRIKE, min_jerk
 from mftool.sim.oracle import Plan
 
 SHIFT_M = 0.05
@@ -71,6 +71,10 @@ TAP_MPS = 0.04
 AIR_M = 0.02
 SHALLOW_M = 0.004
 TOUCH_M = 0.0005
+#: Slower than this (m/s) the end effector is at rest.
+REST_MPS = 0.01
+#: How far below the nail's head the expert's first strike aims (m): its t_f pose is that far below the head.
+AIM_M = POUND_STRIKE["robot"][1]
 #: Where a dab sets the brush down: this far ahead of where the expert sets it down (m), over the crumbs.
 DAB_AHEAD_M = 0.08
 
@@ -123,11 +127,13 @@ def _raised(T: np.ndarray, dz_m: float) -> np.ndarray:
 
 
 def _last_above(plan: Plan, dz_m: float) -> int:
-    """The last frame before t_f at which the end effector is ``dz_m`` or more above its t_f height with its
-    t_f orientation: where the expert's approach to the function keyframe comes to rest."""
+    """The last frame before t_f at which the end effector rests (moving under REST_MPS) ``dz_m`` or more above
+    its t_f height with its t_f orientation: where the expert's approach to the function keyframe pauses."""
     T, t_f = plan.T_base_from_ee, plan.keyframes["t_f"]
+    dt_s = float(plan.t_s[1] - plan.t_s[0])
     same = np.linalg.norm(T[:t_f, :3, :3] - T[t_f, :3, :3], axis=(1, 2)) < 1e-3
-    return int(np.flatnonzero(same & (T[:t_f, 2, 3] >= T[t_f, 2, 3] + dz_m - 1e-4))[-1])
+    still = np.linalg.norm(T[1 : t_f + 1, :3, 3] - T[:t_f, :3, 3], axis=1) < REST_MPS * dt_s
+    return int(np.flatnonzero(same & still & (T[:t_f, 2, 3] >= T[t_f, 2, 3] + dz_m - 1e-4))[-1])
 
 
 def _clamped(plan: Plan, start: int, z_min: float) -> Plan:
@@ -189,26 +195,26 @@ def _strike_start(plan: Plan) -> int:
 
 def push_tap(plan: Plan) -> Plan:
     """Pound: the face pushed slowly (PUSH_MPS) onto the nail head and down as far as the expert's last
-    strike reaches, then one light tap (landing at under TAP_MPS)."""
-    T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]  # the first strike's end: 1 cm below the head
-    above, deep = _raised(T_f, 0.015), _raised(T_f, -0.012)
-    tap_s = 0.02 / TAP_MPS * 1.875
+    strike aims, then one light tap (landing at TAP_MPS)."""
+    T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]  # the first strike's aim, AIM_M below the head
+    above, deep = _raised(T_f, AIM_M + 0.005), _raised(T_f, -0.012)
+    tap_s = 0.02 / TAP_MPS * 1.875  # a minimum-jerk move peaks at 1.875 times its mean speed, mid-way
     keys = [
         (above, 1.0),
-        (deep, 0.027 / PUSH_MPS),
-        (above, 1.0),
-        (_raised(T_f, 0.0), tap_s),
+        (deep, (AIM_M + 0.017) / PUSH_MPS),
+        (_raised(above, 0.005), 1.0),
+        (_raised(T_f, AIM_M - 0.01), tap_s),
         (_raised(T_f, 0.1), 0.8),
     ]
     return _then(plan, _strike_start(plan), keys)
 
 
 def tap(plan: Plan) -> Plan:
-    """Pound: three light taps on the nail head (landing at under TAP_MPS) instead of strikes."""
+    """Pound: three light taps on the nail head (landing at TAP_MPS) instead of strikes."""
     T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]
-    above = _raised(T_f, 0.02)
+    above, below = _raised(T_f, AIM_M + 0.01), _raised(T_f, AIM_M - 0.01)
     tap_s = 0.02 / TAP_MPS * 1.875
-    keys = [(above, 1.0)] + [(T_f, tap_s), (above, 0.5)] * 3 + [(_raised(T_f, 0.1), 0.8)]
+    keys = [(above, 1.0)] + [(below, tap_s), (above, 0.5)] * 3 + [(_raised(T_f, 0.1), 0.8)]
     return _then(plan, _strike_start(plan), keys)
 
 

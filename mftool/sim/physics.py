@@ -3,8 +3,8 @@
 The target stands still on the table (its geoms are fixed to the world), except a pound target's nail,
 which sits on a vertical slide joint with a stiff spring and sticks or slips (``World.step``): the wood holds
 it elastically against any push, and only a contact that begins as a strike (the tool arriving at
-NAIL_SLIP_MPS or faster) lets it slide, yielding plastically above NAIL_YIELD_N, so strikes drive it in for
-good and a push or a tap leaves it. A cut target's block (its interaction part) yields along the blade: the
+NAIL_SLIP_MPS or faster) lets it slide, as far as the strike's kinetic energy drives it against NAIL_SLIDE_N,
+so each strike drives it in for good by its own energy and a push or a tap leaves it. A cut target's block (its interaction part) yields along the blade: the
 tool's interaction part passes into it while every other part of the tool meets it as a solid and the board
 under it stops the blade; the cut judge measures the kerf the edge sweeps. The tool is a free body of
 realistic mass with gravity compensation, welded to a mocap body that follows the end effector; contacts
@@ -53,6 +53,8 @@ NAIL_YIELD_N = 15.0
 #: The nail slides only under a contact that began with the tool moving toward it this fast (m/s): an impact
 #: drives it, a push does not.
 NAIL_SLIP_MPS = 0.1
+#: The wood's resistance to a sliding nail (N): a strike drives it (kinetic energy) / this far.
+NAIL_SLIDE_N = 40.0
 #: A strike lasts through bounces shorter than this (s).
 NAIL_BOUNCE_S = 0.02
 #: Collision bits for cut: the block being cut (the target's interaction part) lets the blade (the tool's
@@ -90,7 +92,7 @@ class World:
     target_model: ObjectModel
     nail_driven_to: float = 0.0  # the nail joint's deepest yielded position (m, <= 0)
     nail_apart_s: float = float("inf")  # how long the tool has not touched the nail
-    nail_struck: bool = False  # the tool's contact with the nail began as a strike
+    nail_slide_to: float = 0.0  # how deep the present strike's energy can drive the nail (m, <= 0)
 
     def set_ee(self, T_base_from_ee: np.ndarray) -> None:
         """Move the mocap end effector to ``T_base_from_ee`` (4, 4)."""
@@ -100,25 +102,34 @@ class World:
     def step(self) -> None:
         """One time step. The nail sticks and slips: the wood holds it elastically on its spring (static
         friction: a push, however slow or hard, only bends it, and it springs back) unless the tool struck
-        it, its contact with the nail head starting at NAIL_SLIP_MPS or faster toward it; then, for as
-        long as that contact lasts (through bounces shorter than NAIL_BOUNCE_S), the nail slides: when its spring would push back with more than
-        NAIL_YIELD_N, the spring's rest position follows it down, and once it is released (moving up
-        again) the rest position drops to the deepest point it slid to, so a strike drives it in for good."""
+        it, its contact with the nail head starting at NAIL_SLIP_MPS or faster toward it. A strike's kinetic
+        energy (the tool's mass, its speed at contact) is then spent driving the nail against the wood's
+        sliding resistance NAIL_SLIDE_N: the nail slides (its spring's rest position follows it down, the
+        spring pushing back with NAIL_YIELD_N) until it has gone that far, the contact ends (bounces shorter
+        than NAIL_BOUNCE_S do not end it) or it stops; what the arm pushes after the impact does not drive it.
+        Once released (moving up again) the rest position drops to the deepest point it slid to, so a strike
+        drives it in for good."""
         approach = self._approach_mps() if self.nail_joint >= 0 else 0.0
         mujoco.mj_step(self.model, self.data)
         if self.nail_joint < 0:
             return
         touching = self._tool_on_nail()
-        if touching and self.nail_apart_s >= NAIL_BOUNCE_S:
-            self.nail_struck = approach >= NAIL_SLIP_MPS
+        if touching and self.nail_apart_s >= NAIL_BOUNCE_S and approach >= NAIL_SLIP_MPS:
+            energy_j = 0.5 * self.model.body_mass[self.tool_body] * approach**2
+            self.nail_slide_to = self.nail_driven_to - energy_j / NAIL_SLIDE_N
         self.nail_apart_s = 0.0 if touching else self.nail_apart_s + self.model.opt.timestep
-        self.nail_struck &= self.nail_apart_s < NAIL_BOUNCE_S
+        if self.nail_apart_s >= NAIL_BOUNCE_S:
+            self.nail_slide_to = self.nail_driven_to
         adr = self.model.jnt_qposadr[self.nail_joint]
         q, rest = self.data.qpos[adr], self.model.qpos_spring[adr]
         v = self.data.qvel[self.model.jnt_dofadr[self.nail_joint]]
-        if self.nail_struck and q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M < rest:
+        sliding = q > self.nail_slide_to and q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M < rest
+        if sliding:
             self.model.qpos_spring[adr] = q + NAIL_YIELD_N / NAIL_STIFFNESS_N_PER_M
             self.nail_driven_to = min(self.nail_driven_to, float(q))
+        elif q <= self.nail_slide_to < self.nail_driven_to:  # the strike's energy is spent: it sticks there
+            self.nail_driven_to = self.nail_slide_to
+            self.model.qpos_spring[adr] = self.nail_slide_to
         elif v > 0:
             self.model.qpos_spring[adr] = min(rest, self.nail_driven_to)
 
