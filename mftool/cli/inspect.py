@@ -58,8 +58,8 @@ def register_diff(sub: argparse._SubParsersAction) -> None:
             "Compare log A with log B per channel: message counts, log time stamps, and every decoded "
             "field (numbers within |a - b| <= atol + rtol * |b|, strings, bools and bytes exactly, repeated fields "
             "by length then element-wise). Images are decoded and summarised (shape, dtype, max |pixel diff|, "
-            "fraction of pixels differing). Provenance and other metadata differences are listed but do NOT make "
-            "the logs unequal.\n\nExit status: 0 equal within tolerance, 1 different, 2 error."
+            "fraction of pixels differing). --topic-atol gives a channel a tolerance of its own. Provenance and "
+            "other metadata differences are listed but do NOT make the logs unequal.\n\nExit status: 0 equal within tolerance, 1 different, 2 error."
         ),
         formatter_class=help_formatter,
     )
@@ -74,14 +74,38 @@ def register_diff(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rtol", type=float, default=0.0, help="relative tolerance, a fraction of |b| (default: 0)"
     )
+    p.add_argument(
+        "--topic-atol",
+        action="append",
+        default=[],
+        metavar="TOPIC=ATOL",
+        help="an absolute tolerance of one channel's own (rtol 0), e.g. /camera/depth=1 (16-bit depth in "
+        "mm: within 1 mm); repeat for several",
+    )
     add_json_flag(p)
     p.set_defaults(func=_run_diff)
 
 
 def _run_diff(args: argparse.Namespace) -> int:
+    from mftool.errors import InputError
     from mftool.log.diff import Tolerance, diff_logs
 
-    result = diff_logs(args.a, args.b, tolerance=Tolerance(args.atol, args.rtol), progress=progress)
+    per_topic = {}
+    for item in args.topic_atol:
+        topic, sep, value = item.rpartition("=")
+        try:
+            per_topic[topic] = Tolerance(float(value))
+        except ValueError:
+            sep = ""
+        if not (sep and topic):
+            raise InputError(f"--topic-atol {item!r}: expected TOPIC=ATOL, e.g. /camera/depth=1")
+    result = diff_logs(
+        args.a,
+        args.b,
+        tolerance=Tolerance(args.atol, args.rtol),
+        topic_tolerances=per_topic,
+        progress=progress,
+    )
     if args.json:
         emit_json(result.to_dict())
     else:

@@ -2,8 +2,9 @@
 
 Messages are paired by their order on each channel. Decoded protobuf fields are walked recursively: numbers
 compare within ``atol + rtol * |b|``, strings, bools, enums and bytes exactly, repeated fields by length and then
-element-wise. Images are decoded and summarised instead. Provenance and other metadata differences are reported
-but never make two logs unequal.
+element-wise. Images are decoded and summarised instead. One tolerance holds for every channel unless a channel
+is given its own (``topic_tolerances``: e.g. depth in millimetres within 1, everything else as given).
+Provenance and other metadata differences are reported but never make two logs unequal.
 """
 
 from __future__ import annotations
@@ -138,6 +139,11 @@ class LogDiff:
     tolerance: Tolerance
     channels: list[ChannelDiff] = field(default_factory=list)
     metadata_differences: list[str] = field(default_factory=list)
+    topic_tolerances: dict[str, Tolerance] = field(default_factory=dict)
+
+    def tolerance_of(self, topic: str) -> Tolerance:
+        """The tolerance that holds on ``topic``: its own, or the one for every channel."""
+        return self.topic_tolerances.get(topic, self.tolerance)
 
     @property
     def equal(self) -> bool:
@@ -149,6 +155,7 @@ class LogDiff:
             "b": self.b,
             "atol": self.tolerance.atol,
             "rtol": self.tolerance.rtol,
+            "topic_tolerances": {t: asdict(tol) for t, tol in sorted(self.topic_tolerances.items())},
             "equal": self.equal,
             "channels": [c.to_dict() for c in self.channels],
             "metadata_differences": self.metadata_differences,
@@ -189,6 +196,8 @@ class LogDiff:
         for m in self.metadata_differences:
             lines.append(f"metadata (does not affect equality): {m}")
         tol = f"atol {self.tolerance.atol:g}, rtol {self.tolerance.rtol:g}"
+        for topic, t in sorted(self.topic_tolerances.items()):
+            tol += f"; {topic}: atol {t.atol:g}, rtol {t.rtol:g}"
         lines.append(f"logs are {'equal' if self.equal else 'different'} within {tol}")
         return "\n".join(lines)
 
@@ -300,15 +309,16 @@ def diff_logs(
     b: str | os.PathLike[str],
     *,
     tolerance: Tolerance | None = None,
+    topic_tolerances: dict[str, Tolerance] | None = None,
     progress: Progress = no_progress,
 ) -> LogDiff:
-    """Compare log ``a`` with log ``b`` (paths); a LogError when either cannot be read.
+    """Compare log ``a`` with log ``b`` (paths); a LogError when either cannot be read. ``tolerance`` holds
+    on every channel but those named in ``topic_tolerances`` (topic -> its own tolerance).
 
     Both logs are read once, side by side, and messages wait in a per-topic queue until their partner
     arrives, so logs with the same layout compare in bounded memory.
     """
-    tol = tolerance or Tolerance()
-    result = LogDiff(str(a), str(b), tol)
+    result = LogDiff(str(a), str(b), tolerance or Tolerance(), topic_tolerances=dict(topic_tolerances or {}))
     with LogReader(Path(a)) as ra, LogReader(Path(b)) as rb:
         queues: dict[str, dict[str, deque[Message]]] = {}
         diffs: dict[str, ChannelDiff] = {}
@@ -326,7 +336,9 @@ def diff_logs(
             if q["a"] and q["b"]:
                 index = min(cd.count_a, cd.count_b) - 1
                 try:
-                    _compare_pair(cd, index, q["a"].popleft(), q["b"].popleft(), tol)
+                    _compare_pair(
+                        cd, index, q["a"].popleft(), q["b"].popleft(), result.tolerance_of(msg.topic)
+                    )
                 except LogError as exc:
                     raise LogError(f"{a} / {b}", f"message {index}: {exc}", channel=msg.topic) from None
         for topic in sorted(set(ra.topics()) | set(rb.topics())):

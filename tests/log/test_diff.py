@@ -146,3 +146,17 @@ def test_raw_and_compressed_images_compare_by_pixels(tmp_path: Path) -> None:
     assert (ch.schema_a, ch.schema_b) == ("foxglove.RawImage", "foxglove.CompressedImage")
     assert not ch.equal  # the schemas differ...
     assert ch.image.max_abs_pixel_diff == 0 and ch.messages_differing == 0  # ...but PNG is lossless
+
+
+def test_a_channel_can_have_a_tolerance_of_its_own(
+    pair: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a, b = pair  # b's /extract/keypoints moved by 1 mm
+    tight = Tolerance(atol=0.0)
+    assert not diff_logs(a, b, tolerance=tight).equal
+    assert diff_logs(a, b, tolerance=tight, topic_tolerances={"/extract/keypoints": Tolerance(2e-3)}).equal
+    assert not diff_logs(a, b, topic_tolerances={"/camera/color": Tolerance(1.0)}).equal
+    assert main(["diff", str(a), str(b), "--atol", "0", "--topic-atol", "/extract/keypoints=2e-3"]) == 0
+    assert "/extract/keypoints: atol 0.002" in capsys.readouterr().out
+    assert main(["diff", str(a), str(b), "--topic-atol", "/extract/keypoints"]) == 2
+    assert "expected TOPIC=ATOL" in capsys.readouterr().err
