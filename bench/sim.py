@@ -5,12 +5,15 @@
 2. ``mftool.sim.checks.check`` of the oracle plan for each function's demo tool on its default target
    (layout seed 0), wall time in s, pinned to one core (target: pour < 3 s).
 3. ``--sweep``: for every tool of ``mftool sim tools`` and its default target, ``--layouts`` scene logs
-   (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and its negative controls (shifted
-   5 cm sideways, never tilted, stopped 5 cm short): a table of oracle successes and negative failures per
-   tool. Done means the oracle succeeds in >= 9 of 10 layouts for every tool and every negative fails.
+   (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and every negative control of
+   ``mftool.sim.controls.CONTROLS`` (the judges': shifted 5 cm sideways, never tilted, stopped 5 cm short; the
+   execution gates': played 4x too fast, a late grasp, a spun hold, off the tool, held by the function part,
+   a closed hand, a hand open beyond its range): a table of oracle successes and negative failures per
+   tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and every negative fails.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
+        [--control too_fast]
 """
 
 from __future__ import annotations
@@ -105,9 +108,11 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
     }
 
 
-def sweep(layouts: int, jobs: int, negatives: bool, dt_s: float, functions: tuple[str, ...]) -> list[dict]:
-    """Every tool x ``layouts`` layout seeds: the oracle and (optionally) its negative controls."""
-    kinds = ("oracle", *controls.CONTROLS) if negatives else ("oracle",)
+def sweep(
+    layouts: int, jobs: int, negatives: tuple[str, ...], dt_s: float, functions: tuple[str, ...]
+) -> list[dict]:
+    """Every tool x ``layouts`` layout seeds: the oracle and the negative controls named in ``negatives``."""
+    kinds = ("oracle", *negatives)
     tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
     work = [(e.function, e.name, e.default_target, s, kinds, dt_s) for e in tools for s in range(layouts)]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -139,24 +144,40 @@ def main() -> int:
     parser.add_argument("--layouts", type=int, default=10, help="layout seeds per tool in the sweep")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for the sweep (one core each)")
     parser.add_argument("--no-negatives", action="store_true", help="sweep the oracle only")
+    parser.add_argument(
+        "--control",
+        choices=list(controls.CONTROLS),
+        action="append",
+        help="sweep only these negative controls",
+    )
     parser.add_argument("--function", choices=FUNCTIONS, action="append", help="sweep only these functions")
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     args = parser.parse_args()
     if args.sweep:
         trials = sweep(
-            args.layouts, args.jobs, not args.no_negatives, args.dt, tuple(args.function or FUNCTIONS)
+            args.layouts,
+            args.jobs,
+            () if args.no_negatives else tuple(args.control or controls.CONTROLS),
+            args.dt,
+            tuple(args.function or FUNCTIONS),
         )
         table = sweep_table(trials)
         if args.json:
             print(json.dumps({"table": table, "trials": trials}, indent=2))
             return 0
         kinds = [k for k in controls.CONTROLS if f"{k}_failed" in table[0]] if table else []
+        widths = [max(len(k), 5) for k in kinds]
+        print("oracle: successes; each negative control: failures, out of the layouts run")
         print(
-            f"{'function':<9} {'tool':<18} {'oracle ok':>9} " + " ".join(f"{k + ' fails':>14}" for k in kinds)
+            f"{'function':<9} {'tool':<18} {'oracle':>6} "
+            + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
         )
         for r in table:
-            cells = " ".join(f"{r[f'{k}_failed']:>11}/{r['layouts']:<2}" for k in kinds)
-            print(f"{r['function']:<9} {r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+            frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
+            cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
+            print(
+                f"{r['function']:<9} {r['tool']:<18} {str(r['oracle']) + '/' + str(r['layouts']):>6} {cells}"
+            )
         return 0
     _one_core()
     result = {**bench_render(args.repeat), **bench_checks(args.dt)}

@@ -255,8 +255,10 @@ def register_samples(sub: argparse._SubParsersAction) -> None:
         "samples",
         help="regenerate the sample logs (F_demo.mcap, F_scene.mcap per function)",
         description=textwrap.fill(
-            "Write the sample logs of sample_logs/ into a folder, byte for byte: per function a demo "
-            "with the demo tool and a scene with a category variant, at 320x180 pixels and 7 fps.",
+            "Write the sample logs of sample_logs/ into a folder: per function a demo with the demo tool "
+            "and a scene with a category variant, at 320x180 pixels and 7 fps. Byte for byte on the machine "
+            "that made them; on another, depth may differ by 1 mm (compare with mftool diff --topic-atol "
+            "/camera/depth=1).",
             100,
         ),
         formatter_class=help_formatter,
@@ -332,7 +334,11 @@ def register_check(sub: argparse._SubParsersAction) -> None:
         description="Rebuild the scene's layout from /gt/scene, execute the plan's /plan/ee_trajectory with "
         "the tool held rigidly at /plan/grasp, and judge the scene's function with measurable conditions "
         "(pour: fraction of particles transferred; cut: blade contact from above; scoop: particles held "
-        "after lifting; pound: strike speed and nail displacement; brush: crumbs displaced). Exit status 0 "
+        "after lifting; pound: strike speed and nail displacement; brush: crumbs displaced). First, without "
+        "physics, execution gates fail a plan a Franka Panda with the Franka Hand could not run: the "
+        "end effector over the arm's Cartesian limits (1.7 m/s, 2.5 rad/s, 13 m/s^2, 25 rad/s^2, from the "
+        "trajectory's samples), a grasp that is not the trajectory's first pose, does not hold the tool "
+        "where it lies, is not on its handle, or puts a finger inside it. Exit status 0 "
         "whether or not the task succeeded (success is data: see `success` in --json); non-zero only when "
         "the inputs cannot be used.",
         formatter_class=help_formatter,

@@ -34,7 +34,7 @@ from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.convert import from_pose, stamp_ns
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
-from mftool.sim import assets
+from mftool.sim import assets, gates
 from mftool.sim.motions import cavity
 from mftool.sim.oracle import carry, read_scene
 from mftool.sim.physics import PhysicsConfig, World, build_world, scene_layout
@@ -51,7 +51,6 @@ BRUSH_MOVED_M = 0.01
 BRUSH_FLUNG_M = 0.5
 BRUSH_MIN_CONTACT_S = 0.2
 MAX_TILT_DEG = 35.0
-GRASP_TOLERANCE_M = 0.02
 SETTLE_S = 0.5
 STRIKE_GAP_S = 0.05
 
@@ -243,22 +242,20 @@ def check(
     config: PhysicsConfig | None = None,
 ) -> SuccessReport:
     """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded at
-    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``. Deterministic."""
+    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``; a plan that fails an execution
+    gate (``mftool.sim.gates``) fails without physics. Deterministic."""
     if function not in JUDGES:
         raise ConfigError(f"/gt/scene: unknown function {function!r}; known: {', '.join(JUDGES)}")
     config = config or PhysicsConfig()
     tool, target, T_tool0, T_target = scene_layout(scene)
     t_s, T_ee = ee_samples(ee_traj)
-    T_tool_from_ee = from_pose(grasp.tool_from_ee)
-    T_held0 = T_ee[0] @ se3.inverse(T_tool_from_ee)
-    offset_m = float(np.linalg.norm(T_held0[:3, 3] - T_tool0[:3, 3]))
+    T_held0 = T_ee[0] @ se3.inverse(from_pose(grasp.tool_from_ee))
     report = SuccessReport(timestamp=scene.timestamp, function=function, tool=tool.name, target=target.name)
     report.checker = f"mftool.sim.checks (MuJoCo {mujoco.__version__}, dt {config.dt_s} s)"
-    if offset_m > GRASP_TOLERANCE_M:
-        report.reason = (
-            f"the plan's first end-effector pose holds the tool {offset_m * 100:.1f} cm from where it lies"
-        )
-        report.metrics.append(_metric("grasp_offset", offset_m, "m"))
+    gate = gates.run_gates(gates.Execution(tool, T_tool0, grasp, t_s, T_ee))
+    report.metrics.extend(gate.metrics)
+    if not gate.ok:
+        report.reason = f"Not executable ({gate.gate}): {gate.reason}."
         return report
     world = build_world(function, tool, target, T_held0, T_target, T_ee[0], config)
     p0 = world.particle_positions()
@@ -277,7 +274,7 @@ def check(
     ok, reason, metrics = JUDGES[function](world, tr, p0)
     report.success = ok
     report.reason = reason[0].upper() + reason[1:] + "."
-    report.metrics.extend([*metrics, _metric("grasp_offset", offset_m, "m")])
+    report.metrics.extend(metrics)
     return report
 
 

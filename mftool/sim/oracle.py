@@ -40,8 +40,9 @@ PLAN_FPS = 50.0
 @dataclass(frozen=True)
 class Plan:
     """A robot plan in the base frame: ``t_s`` (N,) s, ``T_base_from_ee`` (N, 4, 4), the rigid hold
-    ``T_tool_from_ee`` (4, 4) and gripper opening ``width_m``, keyframe indices "t_0", "t_g", "t_f", and the
-    tool's function frames Pi_R^t in the target frame ``T_target_from_func`` (N, 4, 4)."""
+    ``T_tool_from_ee`` (4, 4) and gripper opening ``width_m``, keyframe indices "t_0", "t_g", "t_f", the
+    tool's function frames Pi_R^t in the target frame ``T_target_from_func`` (N, 4, 4), and the ``tool`` it
+    was planned for."""
 
     t_s: np.ndarray
     T_base_from_ee: np.ndarray
@@ -49,15 +50,19 @@ class Plan:
     width_m: float
     keyframes: dict[str, int]
     T_target_from_func: np.ndarray
+    tool: ObjectModel
 
 
-def grasp_hold(tool: ObjectModel) -> tuple[np.ndarray, float]:
+def grasp_hold(
+    tool: ObjectModel, part_name: str | None = None, point: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
     """T_tool_from_ee (4, 4) for a grasp at the tool's grasp point, and the handle width across the
     fingers (m). EE +z (approach) = the tool's ``grasp_approach`` (-z, from above as held, unless its spec
-    says otherwise), EE +y (closing) = tool +y, origin on the handle's centre line nearest p_grasp."""
-    part = tool.part(tool.handle_part)
+    says otherwise), EE +y (closing) = tool +y, origin on the handle's centre line nearest p_grasp.
+    ``part_name`` and ``point`` (3,) in the tool frame grasp another part near another point the same way."""
+    part = tool.part(tool.handle_part if part_name is None else part_name)
     T = part.T_obj_from_part
-    q = se3.apply(se3.inverse(T), tool.keypoints["grasp"])
+    q = se3.apply(se3.inverse(T), tool.keypoints["grasp"] if point is None else point)
     if part.shape in ("cylinder", "capsule", "tube", "ring"):
         centre = np.array(
             [0.0, 0.0, np.clip(q[2], -part.size[-2 if part.shape == "tube" else 1], part.size[1])]
@@ -98,6 +103,7 @@ def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
         width_m=width,
         keyframes=dict(zip(names, frames, strict=True)),
         T_target_from_func=se3.inverse(T_target) @ T_ee @ se3.inverse(T_tool_from_ee) @ Pi,
+        tool=tool,
     )
 
 

@@ -1,6 +1,8 @@
 """Physics checks: the oracle succeeds, and the same plan shifted, untilted or stopped short fails, for every
 function; a run is exactly repeatable. Scenes are written here as plain SimScene messages."""
 
+import dataclasses
+
 import pytest
 from sim_scenes import PAIRS, make_scene
 
@@ -82,11 +84,5 @@ def test_a_plan_that_does_not_start_at_the_tool_fails_without_simulating():
     plan = oracle.oracle_plan(scene)
     moved = plan.T_base_from_ee.copy()
     moved[:, 0, 3] += 0.1
-    report = run(
-        "cut",
-        oracle.Plan(
-            plan.t_s, moved, plan.T_tool_from_ee, plan.width_m, plan.keyframes, plan.T_target_from_func
-        ),
-        scene,
-    )
+    report = run("cut", dataclasses.replace(plan, T_base_from_ee=moved), scene)
     assert not report.success and "from where it lies" in report.reason

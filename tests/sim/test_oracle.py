@@ -65,7 +65,7 @@ def test_the_expert_moves_within_the_pandas_cartesian_limits(function):
     assert 0 == plan.keyframes["t_0"] < plan.keyframes["t_g"] < plan.keyframes["t_f"] < len(plan.t_s) - 1
 
 
-@pytest.mark.parametrize("kind", controls.CONTROLS)
+@pytest.mark.parametrize("kind", [k for k in controls.CONTROLS if k not in controls.GATE_CONTROLS])
 def test_controls_change_the_plan_after_the_grasp_only(kind):
     plan = oracle.oracle_plan(make_scene("brush"))
     bad = controls.control(plan, kind)

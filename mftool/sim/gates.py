@@ -1,0 +1,269 @@
+"""Execution gates: what a Franka Panda with the Franka Hand must be able to do before a plan is simulated.
+
+``mftool sim check`` runs them in order before any physics; the first that fails decides the report, with a
+reason that names what and when. A plan passes when:
+
+1. **limits**: its end-effector path keeps within the Panda's Cartesian limits (``mftool.sim.franka``),
+   measured from the trajectory's own samples by finite differences (:func:`mftool.sim.franka.ee_rates`):
+   each interval's speed and turn rate, and the change of those velocities between neighbouring intervals.
+   The arm is at rest before the first sample and after the last (the check holds the pose there), so the
+   samples are padded with one still interval at each end: a path that starts or stops moving accelerates.
+2. **planned grasp**: /plan/grasp's end-effector pose is the trajectory's first pose (within
+   PLAN_GRASP_TOLERANCE_M and PLAN_GRASP_TOLERANCE_DEG);
+3. **hold**: the hold it executes (``tool_from_ee``) puts the tool, at t = 0, where it lies on the table:
+   within GRASP_TOLERANCE_M and GRASP_TOLERANCE_DEG of its resting pose (else the tool would jump);
+4. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
+   is the tool's handle part (the spec's ground truth);
+5. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
+6. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
+   HAND_OPENING_M and that of the section between the pads (within WIDTH_TOLERANCE_M: the pads touch what
+   they hold), and there neither finger is inside the tool by more than FINGER_TOLERANCE_M, nor passes
+   through it on its way in along the approach.
+
+Gates 4-6 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
+resting tool. Deterministic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from mftool.geometry import se3, so3
+from mftool.log._generated.grasp_pb2 import GraspPose
+from mftool.log._generated.success_pb2 import Metric
+from mftool.log.convert import from_pose
+from mftool.sim import franka, grip
+from mftool.sim.assets import ObjectModel
+
+GRASP_TOLERANCE_M = 0.02
+GRASP_TOLERANCE_DEG = 5.0
+PLAN_GRASP_TOLERANCE_M = 0.001
+PLAN_GRASP_TOLERANCE_DEG = 1.0
+HANDLE_MIN_SHARE = 0.75
+FINGER_TOLERANCE_M = 0.0015
+WIDTH_TOLERANCE_M = 0.004
+
+
+@dataclass(frozen=True)
+class Execution:
+    """What the gates judge: the tool (``tool``, resting at ``T_base_from_tool`` (4, 4)), the plan's grasp
+    and its end-effector samples ``t_s`` (N,) s and ``T_base_from_ee`` (N, 4, 4)."""
+
+    tool: ObjectModel
+    T_base_from_tool: np.ndarray
+    grasp: GraspPose
+    t_s: np.ndarray
+    T_base_from_ee: np.ndarray
+
+    @property
+    def T_tool_from_ee0(self) -> np.ndarray:
+        """Where the hand is on the resting tool at t = 0 (4, 4)."""
+        return se3.inverse(self.T_base_from_tool) @ self.T_base_from_ee[0]
+
+    @cached_property
+    def section(self) -> grip.HeldSection:
+        """What the finger pads close on at t = 0."""
+        return grip.held_section(self.tool, self.T_tool_from_ee0)
+
+
+@dataclass
+class GateReport:
+    """The gates' verdict: ``ok``, the first failing gate's ``gate`` name and ``reason`` (empty when all
+    pass), and the measurements of every gate that ran."""
+
+    ok: bool = True
+    gate: str = ""
+    reason: str = ""
+    metrics: list[Metric] = field(default_factory=list)
+
+
+Verdict = tuple[str | None, list[Metric]]
+
+
+def _metric(name: str, value: float, unit: str) -> Metric:
+    return Metric(name=name, value=float(value), unit=unit)
+
+
+def _at_rest_at_both_ends(t_s: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples with one still interval before the first and after the last, as long as its neighbour."""
+    if len(t_s) < 2:
+        return t_s, T
+    t = np.concatenate([[2 * t_s[0] - t_s[1]], t_s, [2 * t_s[-1] - t_s[-2]]])
+    return t, np.concatenate([T[:1], T, T[-1:]])
+
+
+def limits(x: Execution) -> Verdict:
+    """Gate 1: the end effector's peak speed, turn rate and accelerations within the Panda's limits."""
+    t, T = _at_rest_at_both_ends(x.t_s, x.T_base_from_ee)
+    r = franka.ee_rates(t, T)
+    checks = (
+        ("ee_peak_speed", "moves at {:.2f} m/s", r.speed_mps, r.t_mid_s, franka.MAX_SPEED_MPS, "m/s"),
+        (
+            "ee_peak_turn_rate",
+            "turns at {:.2f} rad/s",
+            r.turn_rps,
+            r.t_mid_s,
+            franka.MAX_ANGULAR_SPEED_RPS,
+            "rad/s",
+        ),
+        (
+            "ee_peak_accel",
+            "accelerates at {:.1f} m/s^2",
+            r.accel_mps2,
+            r.t_inner_s,
+            franka.MAX_ACCEL_MPS2,
+            "m/s^2",
+        ),
+        (
+            "ee_peak_angular_accel",
+            "speeds up its turn at {:.1f} rad/s^2",
+            r.angular_accel_rps2,
+            r.t_inner_s,
+            franka.MAX_ANGULAR_ACCEL_RPS2,
+            "rad/s^2",
+        ),
+    )
+    metrics, reason = [], None
+    for name, what, values, times, limit, unit in checks:
+        i = int(np.argmax(values)) if len(values) else -1
+        peak = float(values[i]) if i >= 0 else 0.0
+        metrics.append(_metric(name, peak, unit))
+        if reason is None and peak > limit:
+            when = min(max(float(times[i]), float(x.t_s[0])), float(x.t_s[-1]))
+            reason = (
+                f"the end effector {what.format(peak)} at t = {when:.2f} s, above the Panda's"
+                f" {limit:g} {unit}"
+            )
+    return reason, metrics
+
+
+def _pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """Distance (m) and angle (degrees) between two poses (4, 4)."""
+    return (
+        float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])),
+        float(np.degrees(so3.angle(T_a[:3, :3], T_b[:3, :3]))),
+    )
+
+
+def planned_grasp(x: Execution) -> Verdict:
+    """Gate 2: /plan/grasp's end-effector pose is the trajectory's first pose."""
+    d, a = _pose_error(from_pose(x.grasp.ee_pose), x.T_base_from_ee[0])
+    metrics = [_metric("planned_grasp_offset", d, "m"), _metric("planned_grasp_rotation", a, "deg")]
+    if d > PLAN_GRASP_TOLERANCE_M or a > PLAN_GRASP_TOLERANCE_DEG:
+        return (
+            f"the planned grasp (/plan/grasp) is {d * 100:.1f} cm and {a:.0f} degrees from the trajectory's"
+            f" first pose at t = {x.t_s[0]:.2f} s",
+            metrics,
+        )
+    return None, metrics
+
+
+def hold(x: Execution) -> Verdict:
+    """Gate 3: the executed hold puts the tool where it lies, at t = 0."""
+    T_held = x.T_base_from_ee[0] @ se3.inverse(from_pose(x.grasp.tool_from_ee))
+    d, a = _pose_error(T_held, x.T_base_from_tool)
+    metrics = [_metric("grasp_offset", d, "m"), _metric("grasp_rotation", a, "deg")]
+    if d > GRASP_TOLERANCE_M or a > GRASP_TOLERANCE_DEG:
+        return (
+            f"at t = {x.t_s[0]:.2f} s the plan's hold (tool_from_ee) puts the {x.tool.name} {d * 100:.1f} cm"
+            f" and {a:.0f} degrees from where it lies (at most {GRASP_TOLERANCE_M * 100:g} cm and"
+            f" {GRASP_TOLERANCE_DEG:g} degrees)",
+            metrics,
+        )
+    return None, metrics
+
+
+def handle(x: Execution) -> Verdict:
+    """Gate 4: the fingers close on the tool's handle part."""
+    names = [p.name for p in x.tool.parts]
+    section = x.section
+    share = section.share(names.index(x.tool.handle_part))
+    metrics = [_metric("handle_share", share, "1")]
+    if not len(section.parts):
+        return (
+            f"at t = {x.t_s[0]:.2f} s the fingers close on nothing: no part of the {x.tool.name} lies between them",
+            metrics,
+        )
+    if share < HANDLE_MIN_SHARE:
+        held = max(range(len(names)), key=section.share)
+        return (
+            f"at t = {x.t_s[0]:.2f} s the fingers hold the {x.tool.name} by its {names[held]}, not its handle"
+            f" ({x.tool.handle_part}: {share:.0%} of what lies between them, at least {HANDLE_MIN_SHARE:.0%})",
+            metrics,
+        )
+    return None, metrics
+
+
+def opening(x: Execution) -> Verdict:
+    """Gate 5: the hand opens wide enough for the section it closes on."""
+    section = x.section
+    widest = franka.HAND_OPENING_M[1]
+    metrics = [_metric("held_section", section.opening_m, "m")]
+    if section.opening_m > widest:
+        at_least = "at least " if section.reaches_edge else ""
+        return (
+            f"at t = {x.t_s[0]:.2f} s the fingers close across {at_least}{section.opening_m * 100:.1f} cm of the"
+            f" {x.tool.name}, wider than the Franka Hand's {widest * 100:g} cm opening",
+            metrics,
+        )
+    return None, metrics
+
+
+def fingers(x: Execution) -> Verdict:
+    """Gate 6: the plan's opening is within the hand's range and that of the held section, and there neither
+    finger is inside the tool."""
+    lo, hi = franka.HAND_OPENING_M
+    width = x.grasp.width_m
+    metrics = [_metric("planned_opening", width, "m")]
+    if not lo <= width <= hi:
+        return (
+            f"the planned opening (/plan/grasp width_m) {width * 1000:.0f} mm is outside the Franka Hand's"
+            f" {lo * 1000:g}-{hi * 1000:g} mm",
+            metrics,
+        )
+    depth, side = grip.finger_depth(x.tool, x.T_tool_from_ee0, width)
+    metrics.append(_metric("finger_depth", depth, "m"))
+    section = x.section.opening_m
+    if abs(width - section) > WIDTH_TOLERANCE_M:
+        where = "inside the" if width < section else "wider than the"
+        return (
+            f"at t = {x.t_s[0]:.2f} s the fingers, opened {width * 1000:.0f} mm, are {where}"
+            f" {section * 1000:.0f} mm section of the {x.tool.name} they are to hold (within"
+            f" {WIDTH_TOLERANCE_M * 1000:g} mm)",
+            metrics,
+        )
+    if depth > FINGER_TOLERANCE_M:
+        finger = "+y" if side > 0 else "-y"
+        return (
+            f"at t = {x.t_s[0]:.2f} s, opened {width * 1000:.0f} mm, the {finger} finger is (or passes on its way"
+            f" in) {depth * 1000:.1f} mm inside the {x.tool.name} (at most {FINGER_TOLERANCE_M * 1000:g} mm)",
+            metrics,
+        )
+    return None, metrics
+
+
+#: Every gate by name, in the order they run.
+GATES: dict[str, Callable[[Execution], Verdict]] = {
+    "limits": limits,
+    "planned_grasp": planned_grasp,
+    "hold": hold,
+    "handle": handle,
+    "opening": opening,
+    "fingers": fingers,
+}
+
+
+def run_gates(x: Execution) -> GateReport:
+    """Run GATES in order until one fails; the report holds the metrics of every gate that ran."""
+    report = GateReport()
+    for name, gate in GATES.items():
+        reason, metrics = gate(x)
+        report.metrics.extend(metrics)
+        if reason is not None:
+            report.ok, report.gate, report.reason = False, name, reason
+            break
+    return report

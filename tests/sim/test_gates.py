@@ -1,0 +1,111 @@
+"""Execution gates: the expert passes them all; each gate's negative control fails that gate, with a reason
+that names what and when, for a representative tool of every function; a failing plan is not simulated."""
+
+import dataclasses
+import time
+
+import numpy as np
+import pytest
+from sim_scenes import PAIRS, make_scene
+
+from mftool.geometry import se3, so3
+from mftool.sim import checks, controls, franka, gates, oracle
+from mftool.sim.physics import scene_layout
+
+#: The gate each control of controls.GATE_CONTROLS breaks.
+GATE_OF = {
+    "too_fast": "limits",
+    "late_grasp": "planned_grasp",
+    "spun_hold": "hold",
+    "off_tool": "hold",
+    "by_function_part": "handle",
+    "closed_hand": "fingers",
+    "wide_open": "fingers",
+}
+
+
+def execution(scene, plan: oracle.Plan) -> gates.Execution:
+    tool, _, T_tool0, _ = scene_layout(scene)
+    grasp = oracle.grasp_message(plan, 0)
+    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    return gates.Execution(tool, T_tool0, grasp, *checks.ee_samples(traj))
+
+
+def metrics(report: gates.GateReport) -> dict[str, float]:
+    return {m.name: m.value for m in report.metrics}
+
+
+def test_every_gate_control_is_mapped_to_its_gate():
+    assert set(GATE_OF) == set(controls.GATE_CONTROLS)
+    assert set(GATE_OF.values()) <= set(gates.GATES)
+
+
+@pytest.mark.parametrize("function", sorted(PAIRS))
+def test_the_expert_passes_every_gate(function):
+    scene = make_scene(function)
+    report = gates.run_gates(execution(scene, oracle.oracle_plan(scene)))
+    assert report.ok, report.reason
+    m = metrics(report)
+    assert m["ee_peak_turn_rate"] <= franka.MAX_ANGULAR_SPEED_RPS
+    assert m["handle_share"] >= gates.HANDLE_MIN_SHARE
+    assert m["grasp_offset"] < 1e-9 and m["planned_grasp_offset"] < 1e-9
+
+
+@pytest.mark.parametrize("function", sorted(PAIRS))
+@pytest.mark.parametrize("kind", sorted(GATE_OF))
+def test_each_gate_control_fails_its_gate(function, kind):
+    scene = make_scene(function)
+    report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), kind)))
+    assert not report.ok and report.gate == GATE_OF[kind], report.reason
+
+
+def test_a_fast_plan_is_told_what_and_when():
+    scene = make_scene("pour")
+    report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), "too_fast")))
+    assert "the end effector moves at" in report.reason or "turns at" in report.reason
+    assert " at t = " in report.reason and "above the Panda's" in report.reason
+
+
+def test_a_plan_that_starts_moving_accelerates_from_rest():
+    """A path already moving at 0.5 m/s at its first sample: at 50 fps, 25 m/s^2 from rest."""
+    scene = make_scene("cut")
+    plan = oracle.oracle_plan(scene)
+    moving = plan.T_base_from_ee.copy()
+    t, end = plan.t_s, plan.t_s[-1]
+    moving[:, 0, 3] += 0.5 * (t - t**2 / (2 * end))  # a drift from 0.5 m/s at the start to rest at the end
+    x = execution(scene, dataclasses.replace(plan, T_base_from_ee=moving))
+    reason, m = gates.limits(x)
+    assert "accelerates at" in reason and "t = 0.00 s" in reason
+    assert m[2].name == "ee_peak_accel" and m[2].value == pytest.approx(25.0, rel=0.01)
+
+
+def test_fingers_across_a_long_handle_need_more_than_the_hand_opens():
+    scene = make_scene("cut")
+    plan = oracle.oracle_plan(scene)
+    spin = se3.make(so3.exp(np.array([0.0, 0.0, np.pi / 2])), np.zeros(3))
+    turned = dataclasses.replace(
+        plan, T_base_from_ee=plan.T_base_from_ee @ spin, T_tool_from_ee=plan.T_tool_from_ee @ spin
+    )
+    report = gates.run_gates(execution(scene, turned))
+    assert report.gate == "opening" and "wider than the Franka Hand's 8 cm" in report.reason
+
+
+def test_a_held_tool_turned_at_the_start_is_caught_by_its_angle():
+    scene = make_scene("brush")
+    x = execution(scene, controls.control(oracle.oracle_plan(scene), "spun_hold"))
+    reason, m = gates.hold(x)
+    assert m[1].name == "grasp_rotation" and m[1].value == pytest.approx(controls.SPUN_DEG)
+    assert "and 90 degrees from where it lies" in reason
+
+
+def test_a_plan_that_fails_a_gate_is_not_simulated():
+    scene = make_scene("scoop")  # the slowest physics
+    plan = controls.control(oracle.oracle_plan(scene), "by_function_part")
+    grasp = oracle.grasp_message(plan, 0)
+    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    t0 = time.perf_counter()
+    report = checks.check("scoop", scene, grasp, traj)
+    assert time.perf_counter() - t0 < 2.0
+    assert not report.success and report.reason.startswith("Not executable (handle): at t = 0.00 s")
+    assert "by its bowl, not its handle" in report.reason
+    assert {"ee_peak_speed", "grasp_offset", "handle_share"} <= {m.name for m in report.metrics}
