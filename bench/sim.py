@@ -8,8 +8,9 @@
    (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and every negative control of
    ``mftool.sim.controls.CONTROLS`` (the judges': shifted 5 cm sideways, never tilted, stopped 5 cm short; the
    execution gates': played 4x too fast, a late grasp, a spun hold, off the tool, held by the function part,
-   a closed hand, a hand open beyond its range): a table of oracle successes and negative failures per
-   tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and every negative fails.
+   a closed hand, a hand open beyond its range): a table of oracle successes (with its peak end-effector
+   speed, turn rate and accelerations) and negative failures per tool. Done means the oracle succeeds in 10
+   of 10 layouts for every tool and every negative fails.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
@@ -36,6 +37,13 @@ from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
+#: The expert's peak end-effector rates (the limits gate's metrics) the sweep reports, with their headings.
+PEAKS = {
+    "ee_peak_speed": "m/s",
+    "ee_peak_turn_rate": "rad/s",
+    "ee_peak_accel": "m/s^2",
+    "ee_peak_angular_accel": "rad/s^2",
+}
 SIZES = ((640, 480), (1280, 720))
 
 
@@ -100,11 +108,13 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path, plan = _scene(Path(tmp), function, tool, target, seed)
         reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
+    peaks = {m.name: m.value for m in reports["oracle"].metrics if m.name in PEAKS}
     return {
         "function": function,
         "tool": tool,
         "seed": seed,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
+        "oracle_peaks": peaks,
     }
 
 
@@ -128,6 +138,8 @@ def sweep_table(trials: list[dict]) -> list[dict]:
         )
         row["layouts"] += 1
         row["oracle"] += t["oracle"]["success"]
+        for name, value in t["oracle_peaks"].items():
+            row[name] = max(row.get(name, 0.0), value)
         for kind in controls.CONTROLS:
             if kind in t:
                 row[f"{kind}_failed"] = row.get(f"{kind}_failed", 0) + (not t[kind]["success"])
@@ -167,16 +179,23 @@ def main() -> int:
             return 0
         kinds = [k for k in controls.CONTROLS if f"{k}_failed" in table[0]] if table else []
         widths = [max(len(k), 5) for k in kinds]
-        print("oracle: successes; each negative control: failures, out of the layouts run")
+        print(
+            "oracle: successes and its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s, 13 m/s^2,"
+            " 25 rad/s^2); each negative control: failures, out of the layouts run"
+        )
         print(
             f"{'function':<9} {'tool':<18} {'oracle':>6} "
+            + " ".join(f"{u:>7}" for u in PEAKS.values())
+            + " "
             + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
         )
         for r in table:
             frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
             cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
+            peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
             print(
-                f"{r['function']:<9} {r['tool']:<18} {str(r['oracle']) + '/' + str(r['layouts']):>6} {cells}"
+                f"{r['function']:<9} {r['tool']:<18} {str(r['oracle']) + '/' + str(r['layouts']):>6}"
+                f" {peaks} {cells}"
             )
         return 0
     _one_core()

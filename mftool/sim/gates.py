@@ -120,7 +120,7 @@ def limits(x: Execution) -> Verdict:
         ),
         (
             "ee_peak_angular_accel",
-            "speeds up its turn at {:.1f} rad/s^2",
+            "turns with an angular acceleration of {:.1f} rad/s^2",
             r.angular_accel_rps2,
             r.t_inner_s,
             franka.MAX_ANGULAR_ACCEL_RPS2,
