@@ -6,12 +6,16 @@
    (layout seed 0), wall time in s, pinned to one core (target: pour < 3 s).
 3. ``--sweep``: for every tool of ``mftool sim tools`` and its default target, ``--layouts`` scene logs
    (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and the negative controls of
-   ``mftool.sim.controls`` that apply to the tool's function: one table per function of oracle successes and,
-   per control, failures per tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and
-   every control fails in every layout.
+   ``mftool.sim.controls`` that apply to the tool's function (the judges': a touch, a plunge, a tap, a dab,
+   a stroke in the air, ...; the execution gates': played 4x too fast, a late grasp, a spun hold, off the
+   tool, held by the function part, a closed hand, a hand open beyond its range): one table per function of
+   oracle successes (with its peak end-effector speed, turn rate and accelerations) and, per control,
+   failures per tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and every control
+   fails in every layout.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
+        [--control too_fast]
 """
 
 from __future__ import annotations
@@ -34,6 +38,13 @@ from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
+#: The expert's peak end-effector rates (the limits gate's metrics) the sweep reports, with their headings.
+PEAKS = {
+    "ee_peak_speed": "m/s",
+    "ee_peak_turn_rate": "rad/s",
+    "ee_peak_accel": "m/s^2",
+    "ee_peak_angular_accel": "rad/s^2",
+}
 SIZES = ((640, 480), (1280, 720))
 
 
@@ -98,25 +109,31 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path, plan = _scene(Path(tmp), function, tool, target, seed)
         reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
+    peaks = {m.name: m.value for m in reports["oracle"].metrics if m.name in PEAKS}
     return {
         "function": function,
         "tool": tool,
         "seed": seed,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
+        "oracle_peaks": peaks,
     }
 
 
-def _kinds(function: str, negatives: bool) -> tuple[str, ...]:
-    """The oracle and, with ``negatives``, every control that applies to ``function``."""
-    kinds = [k for k in controls.CONTROLS if controls.applies(k, function)] if negatives else []
-    return ("oracle", *kinds)
-
-
-def sweep(layouts: int, jobs: int, negatives: bool, dt_s: float, functions: tuple[str, ...]) -> list[dict]:
-    """Every tool x ``layouts`` layout seeds: the oracle and (optionally) its negative controls."""
+def sweep(
+    layouts: int, jobs: int, negatives: tuple[str, ...], dt_s: float, functions: tuple[str, ...]
+) -> list[dict]:
+    """Every tool x ``layouts`` layout seeds: the oracle and those of the negative controls named in
+    ``negatives`` that apply to the tool's function."""
     tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
     work = [
-        (e.function, e.name, e.default_target, s, _kinds(e.function, negatives), dt_s)
+        (
+            e.function,
+            e.name,
+            e.default_target,
+            s,
+            ("oracle", *(k for k in negatives if controls.applies(k, e.function))),
+            dt_s,
+        )
         for e in tools
         for s in range(layouts)
     ]
@@ -133,6 +150,8 @@ def sweep_table(trials: list[dict]) -> list[dict]:
         )
         row["layouts"] += 1
         row["oracle"] += t["oracle"]["success"]
+        for name, value in t["oracle_peaks"].items():
+            row[name] = max(row.get(name, 0.0), value)
         for kind in controls.CONTROLS:
             if kind in t:
                 row[f"{kind}_failed"] = row.get(f"{kind}_failed", 0) + (not t[kind]["success"])
@@ -149,25 +168,49 @@ def main() -> int:
     parser.add_argument("--layouts", type=int, default=10, help="layout seeds per tool in the sweep")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for the sweep (one core each)")
     parser.add_argument("--no-negatives", action="store_true", help="sweep the oracle only")
+    parser.add_argument(
+        "--control",
+        choices=list(controls.CONTROLS),
+        action="append",
+        help="sweep only these negative controls",
+    )
     parser.add_argument("--function", choices=FUNCTIONS, action="append", help="sweep only these functions")
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     args = parser.parse_args()
     if args.sweep:
         trials = sweep(
-            args.layouts, args.jobs, not args.no_negatives, args.dt, tuple(args.function or FUNCTIONS)
+            args.layouts,
+            args.jobs,
+            () if args.no_negatives else tuple(args.control or controls.CONTROLS),
+            args.dt,
+            tuple(args.function or FUNCTIONS),
         )
         table = sweep_table(trials)
         if args.json:
             print(json.dumps({"table": table, "trials": trials}, indent=2))
             return 0
+        print(
+            "oracle: successes and its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s, 13 m/s^2,"
+            " 25 rad/s^2); each negative control: failures, out of the layouts run"
+        )
         for function in dict.fromkeys(r["function"] for r in table):
             rows = [r for r in table if r["function"] == function]
             kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
-            head = f"{'function':<9} {'tool':<18} {'oracle ok':>9} "
-            print(head + " ".join(f"{k + ' fails':>15}" for k in kinds))
+            widths = [max(len(k), 5) for k in kinds]
+            print(
+                f"{'function':<9} {'tool':<18} {'oracle':>6} "
+                + " ".join(f"{u:>7}" for u in PEAKS.values())
+                + " "
+                + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
+            )
             for r in rows:
-                cells = " ".join(f"{r[f'{k}_failed']:>12}/{r['layouts']:<2}" for k in kinds)
-                print(f"{function:<9} {r['tool']:<18} {r['oracle']:>6}/{r['layouts']:<2} {cells}")
+                frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
+                cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
+                peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
+                print(
+                    f"{function:<9} {r['tool']:<18} {str(r['oracle']) + '/' + str(r['layouts']):>6}"
+                    f" {peaks} {cells}"
+                )
             print()
         return 0
     _one_core()

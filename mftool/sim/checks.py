@@ -1,5 +1,6 @@
 """Physics checks (`mftool sim check`): execute a plan's end-effector trajectory in MuJoCo and judge the
 function by its outcome, as a person would call it success (appendix A of the paper, made measurable).
+Before any physics, the execution gates (``mftool.sim.gates``: the Panda's limits, the grasp) must pass.
 
 The tool is held rigidly at the plan's grasp (``tool_from_ee``) and follows the trajectory; the world is
 ``mftool.sim.physics``'s (a block that yields along a blade, a nail that slides only under impacts, crumbs,
@@ -38,15 +39,15 @@ from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.convert import from_pose, stamp_ns
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
+from mftool.sim import gates
 from mftool.sim.judges import JUDGES
-from mftool.sim.judges.trace import Step, metric
+from mftool.sim.judges.trace import Step
 from mftool.sim.physics import PhysicsConfig, build_world, scene_layout
 from mftool.sim.scenelog import carry, read_scene
 from mftool.sim.trajectory import ee_path, ee_samples
 
 #: The physics time steps (s) the verdicts are stable for; the CLI accepts these.
 DT_RANGE_S = (0.001, 0.004)
-GRASP_TOLERANCE_M = 0.02
 SETTLE_S = 0.5
 
 
@@ -59,22 +60,20 @@ def check(
     config: PhysicsConfig | None = None,
 ) -> SuccessReport:
     """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded at
-    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``. Deterministic."""
+    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``; a plan that fails an execution
+    gate (``mftool.sim.gates``) fails without physics. Deterministic."""
     if function not in JUDGES:
         raise ConfigError(f"/gt/scene: unknown function {function!r}; known: {', '.join(JUDGES)}")
     config = config or PhysicsConfig()
     tool, target, T_tool0, T_target = scene_layout(scene)
     t_s, T_ee = ee_samples(ee_traj)
-    T_tool_from_ee = from_pose(grasp.tool_from_ee)
-    T_held0 = T_ee[0] @ se3.inverse(T_tool_from_ee)
-    offset_m = float(np.linalg.norm(T_held0[:3, 3] - T_tool0[:3, 3]))
+    T_held0 = T_ee[0] @ se3.inverse(from_pose(grasp.tool_from_ee))
     report = SuccessReport(timestamp=scene.timestamp, function=function, tool=tool.name, target=target.name)
     report.checker = f"mftool.sim.checks (MuJoCo {mujoco.__version__}, dt {config.dt_s} s)"
-    if offset_m > GRASP_TOLERANCE_M:
-        report.reason = (
-            f"the plan's first end-effector pose holds the tool {offset_m * 100:.1f} cm from where it lies"
-        )
-        report.metrics.append(metric("grasp_offset", offset_m, "m"))
+    gate = gates.run_gates(gates.Execution(tool, T_tool0, grasp, t_s, T_ee))
+    report.metrics.extend(gate.metrics)
+    if not gate.ok:
+        report.reason = f"Not executable ({gate.gate}): {gate.reason}."
         return report
     world = build_world(function, tool, target, T_held0, T_target, T_ee[0], config)
     judge = JUDGES[function](world)
@@ -93,7 +92,7 @@ def check(
     ok, reason, metrics = judge.verdict()
     report.success = ok
     report.reason = reason[0].upper() + reason[1:] + "."
-    report.metrics.extend([*metrics, metric("grasp_offset", offset_m, "m")])
+    report.metrics.extend(metrics)
     return report
 
 
