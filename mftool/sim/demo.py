@@ -11,8 +11,9 @@ hand reaches from its rest at the table's edge, closes on the handle at t_g (a p
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
-then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim from
-the approach to the release. The world is the "table" frame (table top z = 0, y from the camera toward the
+then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim on its
+own side of the table from the approach to the release. The scene is lit from the camera's side
+(:func:`front_lit`). The world is the "table" frame (table top z = 0, y from the camera toward the
 far side of the table); all ground truth is written in the camera frame.
 """
 
@@ -34,7 +35,7 @@ from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, backdrop, camera, checks, hand, noise, physics, recording, shapes, skin
 from mftool.sim.motions import function_motion, human_pace, min_jerk
-from mftool.sim.render import Table, render
+from mftool.sim.render import Light, Table, render
 
 #: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
 #: frame (m; x = -0.50 at the camera's left, facing +x, or mirrored, +0.50 facing -x), moved by up to
@@ -359,9 +360,11 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
     if second:
-        # The left hand holds the target's rim on the far side of the table, toward the demonstrator, so its
-        # arm stays behind the tool rather than across it.
-        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3, left_shoulder[2]])
+        # The left hand holds the target's rim on the left shoulder's side of the table, toward the
+        # demonstrator: the far side when they stand at the camera's left, so its arm stays behind the tool;
+        # the near side when they stand at its right, so the arm does not cross in front of the right hand.
+        near = np.sign(left_shoulder[1] - T_body[1, 3])
+        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3 * near, left_shoulder[2]])
         rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
@@ -434,6 +437,15 @@ def _particle_track(
     return _ParticleTrack(positions, rotations, template, rgb)
 
 
+def front_lit(light: Light) -> Light:
+    """``light`` moved, if it shines from beyond the table (+y, toward the camera), to the camera's side of it
+    (its direction's y mirrored): people film a demonstration with the light behind or beside the camera, and
+    a hand lit from behind shows the camera only its flat ambient side, which a hand detector misses
+    (issue 7: MediaPipe found seed 1's right hand in 15-45 % of frames, 40-68 % lit from the front)."""
+    x, y, z = light.direction
+    return dataclasses.replace(light, direction=(x, -abs(y), z))
+
+
 def _release_index(T_tool: np.ndarray, t_f: int) -> int:
     """The first frame after ``t_f`` from which the tool stays at its final pose."""
     moving = np.flatnonzero(np.any(np.abs(T_tool - T_tool[-1]) > 1e-9, axis=(1, 2)))
@@ -492,6 +504,7 @@ def write_demo(path: str | os.PathLike[str], config: DemoConfig, *, progress: bo
     arms_xy = [backdrop.sweep_xy(h.track.T_world_from_grip[:, :3, 3], h.shoulder) for h in plan.hands]
     avoid_xy = np.concatenate([T_tool[:, :2, 3], T_target[None, :2, 3], *arms_xy])
     scenery = backdrop.backdrop(config.seed, Table(), (0.0, 1.0), avoid_xy=avoid_xy)
+    scenery = dataclasses.replace(scenery, light=front_lit(scenery.light))
     # The table's pose is ground truth: it goes on /gt/scene only, not into the provenance stages can read.
     provenance = Provenance(stage="sim demo", params=_settings(config))
     settings = {**_settings(config), "T_camera_from_table": np.round(T_cam_from_world, 12).tolist()}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import filecmp
 import json
 
@@ -14,8 +15,8 @@ from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.sim import assets, camera
-from mftool.sim.demo import DemoConfig, plan_demo, write_demo
-from mftool.sim.render import render
+from mftool.sim.demo import DemoConfig, front_lit, plan_demo, write_demo
+from mftool.sim.render import Light, render
 
 SMALL = dict(fps=4.0, width=192, height=108)
 STAGE_FACING = {"/camera/color", "/camera/depth", "/camera/calibration", "/task", "/masks", "/hand/keypoints"}
@@ -213,6 +214,26 @@ def test_the_second_hand_steadies_the_target_in_some_demos_unless_forced():
         assert len(_plan("cut", "knife", seed=seed, second_hand=False).hands) == 1
     left = _plan("cut", "knife", seed=0, second_hand=True).hands[1]
     assert not left.right and left.track.closure.max() == 1.0
+
+
+@pytest.mark.parametrize(("function", "tool"), [("pour", "mug"), ("cut", "knife")])
+def test_the_second_hand_holds_the_rim_on_its_own_side_so_the_arms_do_not_cross(function, tool):
+    plan = _plan(function, tool, seed=0, second_hand=True)
+    right, left = plan.hands
+    g = plan.keyframes["t_g"]
+    rim_y, target_y = left.track.T_world_from_grip[g, 1, 3], plan.T_target[1, 3]
+    # The rim held lies on the left shoulder's side of the target (far from the camera for pour, near for
+    # cut), the side away from the right shoulder.
+    assert np.sign(rim_y - target_y) == np.sign(left.shoulder[1] - plan.T_body[1, 3])
+    assert np.sign(left.shoulder[1] - right.shoulder[1]) == np.sign(rim_y - target_y)
+
+
+def test_a_demo_is_lit_from_the_cameras_side():
+    behind = Light(direction=(0.3, 0.5, 0.8), intensity=0.6, ambient=0.4, colour_temperature_k=5000.0)
+    lit = front_lit(behind)
+    assert lit.direction == (0.3, -0.5, 0.8) and lit.intensity == 0.6 and lit.ambient == 0.4
+    front = dataclasses.replace(behind, direction=(0.3, -0.2, 0.8))
+    assert front_lit(front) == front
 
 
 @pytest.mark.parametrize(("function", "tool", "side"), [("pour", "mug", -1), ("cut", "knife", 1)])
