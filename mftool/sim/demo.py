@@ -11,8 +11,8 @@ hand reaches from its rest at the table's edge, closes on the handle at t_g (a p
 fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follows the scripted human
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
-then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim on its
-own side of the table from the approach to the release. The scene is lit from the camera's side
+then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim from
+the approach to the release. The scene is lit from the camera's side
 (:func:`front_lit`). The world is the "table" frame (table top z = 0, y from the camera toward the
 far side of the table); all ground truth is written in the camera frame.
 """
@@ -360,11 +360,9 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
     if second:
-        # The left hand holds the target's rim on the left shoulder's side of the table, toward the
-        # demonstrator: the far side when they stand at the camera's left, so its arm stays behind the tool;
-        # the near side when they stand at its right, so the arm does not cross in front of the right hand.
-        near = np.sign(left_shoulder[1] - T_body[1, 3])
-        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3 * near, left_shoulder[2]])
+        # The left hand holds the target's rim on the far side of the table, toward the demonstrator, so its
+        # arm stays behind the tool rather than across it.
+        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3, left_shoulder[2]])
         rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))

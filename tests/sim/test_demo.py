@@ -216,18 +216,6 @@ def test_the_second_hand_steadies_the_target_in_some_demos_unless_forced():
     assert not left.right and left.track.closure.max() == 1.0
 
 
-@pytest.mark.parametrize(("function", "tool"), [("pour", "mug"), ("cut", "knife")])
-def test_the_second_hand_holds_the_rim_on_its_own_side_so_the_arms_do_not_cross(function, tool):
-    plan = _plan(function, tool, seed=0, second_hand=True)
-    right, left = plan.hands
-    g = plan.keyframes["t_g"]
-    rim_y, target_y = left.track.T_world_from_grip[g, 1, 3], plan.T_target[1, 3]
-    # The rim held lies on the left shoulder's side of the target (far from the camera for pour, near for
-    # cut), the side away from the right shoulder.
-    assert np.sign(rim_y - target_y) == np.sign(left.shoulder[1] - plan.T_body[1, 3])
-    assert np.sign(left.shoulder[1] - right.shoulder[1]) == np.sign(rim_y - target_y)
-
-
 def test_a_demo_is_lit_from_the_cameras_side():
     behind = Light(direction=(0.3, 0.5, 0.8), intensity=0.6, ambient=0.4, colour_temperature_k=5000.0)
     lit = front_lit(behind)
