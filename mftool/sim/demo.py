@@ -12,9 +12,9 @@ fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follo
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
 then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim from
-the approach to the release. The scene is lit from the camera's side
-(:func:`front_lit`). The world is the "table" frame (table top z = 0, y from the camera toward the
-far side of the table); all ground truth is written in the camera frame.
+the approach to the release. The scene is lit from the camera's side (:func:`front_lit`). The world is the
+"table" frame (table top z = 0, y from the camera toward the far side of the table); all ground truth is
+written in the camera frame.
 """
 
 from __future__ import annotations
@@ -439,7 +439,8 @@ def front_lit(light: Light) -> Light:
     """``light`` moved, if it shines from beyond the table (+y, toward the camera), to the camera's side of it
     (its direction's y mirrored): people film a demonstration with the light behind or beside the camera, and
     a hand lit from behind shows the camera only its flat ambient side, which a hand detector misses
-    (issue 7: MediaPipe found seed 1's right hand in 15-45 % of frames, 40-68 % lit from the front)."""
+    (issue 7: MediaPipe found seed 1's right hand in 15-68 % of frames per function, 73-92 % lit from the
+    front)."""
     x, y, z = light.direction
     return dataclasses.replace(light, direction=(x, -abs(y), z))
 
