@@ -137,15 +137,18 @@ def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane)
     return {"tool": regions[t], "target": regions[target]}
 
 
-def object_cloud(points: np.ndarray, *, neighbours: int = 20, std_ratio: float = 1.0) -> np.ndarray:
+def object_cloud(
+    points: np.ndarray, *, neighbours: int = 20, std_ratio: float = 1.0, cluster_m: float | None = 0.02
+) -> np.ndarray:
     """An object's back-projected mask points (N, 3) without the flying pixels a time-of-flight camera leaves
     along the rays at the mask's edge: Open3D's statistical outlier removal (a point whose mean distance to its
     ``neighbours`` nearest is more than ``std_ratio`` standard deviations above the average goes), then the
-    largest 2 cm-connected cluster. Thin parts (a ladle's or a mallet's handle) stay, where a finer clustering
-    drops them."""
+    largest ``cluster_m``-connected cluster (None: no clustering). At 2 cm, thin parts (a ladle's or a
+    mallet's handle) stay, where a finer clustering drops them."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(p) <= neighbours:
         return p
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p))
     _, keep = cloud.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std_ratio)
-    return largest_cluster(p[np.asarray(keep, dtype=int)], voxel_m=0.02)
+    p = p[np.asarray(keep, dtype=int)]
+    return p if cluster_m is None else largest_cluster(p, voxel_m=cluster_m)

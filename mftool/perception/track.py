@@ -2,10 +2,10 @@
 
 Each frame: a constant-velocity prediction; pyramidal LK feature tracks (forward-backward checked, on a crop
 round the tool) whose frame-0 3D points are paired with the current depth and fitted by pycolmap's LO-RANSAC
-rigid estimator; then coloured ICP (Open3D, Tukey loss: point-to-plane plus a photometric term, so a textured
-tool does not slide along a symmetric surface) of the frame's points inside the predicted silhouette (minus
-``exclude``, e.g. the hand) against the tool's frame-0 cloud. Features are re-seeded on the
-tool when they thin out. A frame where neither the features nor ICP give a trustworthy fit is lost; ``finish``
+rigid estimator; then point-to-plane ICP (Open3D, Tukey loss; with ``TrackConfig.icp_lambda_geometric`` < 1,
+coloured ICP, whose photometric term keeps a textured tool from sliding along a symmetric surface) of the
+frame's points inside the predicted silhouette (minus ``exclude``, e.g. the hand) against the tool's frame-0
+cloud. Features are re-seeded on the tool when they thin out. A frame where neither the features nor ICP give a trustworthy fit is lost; ``finish``
 bridges lost frames (carried by the holding hand's palm, else interpolated in SE(3) between tracked
 neighbours, held at the end) and says so. Options and results: :mod:`mftool.perception.track_config`.
 

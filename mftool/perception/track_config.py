@@ -30,7 +30,9 @@ class TrackConfig:
     check_points_max: int = 600  # model points projected to check a candidate against depth
     icp_max_distance_m: float = 0.012
     icp_iterations: int = 25
-    icp_lambda_geometric: float = 0.9  # below 1: coloured ICP, the photometric term weighted 1 - this
+    # Below 1: coloured ICP, the photometric term weighted 1 - this (0.9 helps textured symmetric tools in the
+    # simulator, but on the real wipe it held the eraser on the ledge it had left: off by default).
+    icp_lambda_geometric: float = 1.0
     icp_coarse_m: float = 0.04  # the farthest reach of ICP's coarse pass when the predicted step is large
     icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
     icp_max_rmse_m: float = 0.006

@@ -94,13 +94,10 @@ def video():
     return _video(12, blank=())
 
 
-#: Geometric ICP, and the default coloured ICP: on this box, whose faces pin its pose, the photometric term of
+#: Geometric ICP (the default), and coloured ICP: on this box, whose faces pin its pose, the photometric term of
 #: the hard-edged checkerboard costs up to 3 degrees (it earns its place on tools the geometry lets slide:
 #: test_track_fit, bench/track.py).
-GEOMETRIC = TrackConfig(icp_lambda_geometric=1.0)
-ICP = pytest.mark.parametrize(
-    ("lambda_geometric", "max_deg"), [(1.0, 2.0), (TrackConfig().icp_lambda_geometric, 3.5)]
-)
+ICP = pytest.mark.parametrize(("lambda_geometric", "max_deg"), [(1.0, 2.0), (0.9, 3.5)])
 
 
 @ICP
@@ -125,7 +122,7 @@ def test_tracks_a_known_rigid_motion(video, lambda_geometric, max_deg):
 def test_blank_frames_are_bridged_by_interpolation():
     frames, centre = _video(10, blank=(4, 5))
     rgb0, depth0, mask0, _ = frames[0]
-    tracker = ToolTracker(K, rgb0, depth0, mask0, GEOMETRIC)  # the bridge on the exact fits
+    tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig())
     for rgb, depth, _, _ in frames[1:]:
         tracker.update(rgb, depth)
     steps = tracker.finish()
@@ -189,7 +186,7 @@ def test_a_still_tool_keeps_its_pose_exactly():
         rgb, depth, mask = _render(se3.apply(M, box), grey)
         depth = (depth + np.random.default_rng(i).normal(0, 0.001, depth.shape)).astype(np.float32)
         frames.append((rgb, depth, mask, M))
-    tracker = ToolTracker(K, frames[0][0], frames[0][1], frames[0][2], GEOMETRIC)  # the hold, on exact fits
+    tracker = ToolTracker(K, frames[0][0], frames[0][1], frames[0][2])
     for rgb, depth, _, _ in frames[1:]:
         tracker.update(rgb, depth)
     steps = tracker.finish()
@@ -220,7 +217,7 @@ def test_the_unchanged_scene_is_static_and_the_moved_tool_foreground():
 def test_tracks_left_on_the_background_do_not_hold_a_moving_tool(video):
     frames, centre = video
     rgb0, depth0, mask0, _ = frames[0]
-    tracker = ToolTracker(K, rgb0, depth0, mask0, GEOMETRIC)  # the features' effect on the exact fits
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
     # Features wrongly seeded on the table all round the box (as from a wrong pose): they do not move.
     table = np.zeros((H, W), bool)
     table[20:220, 20:300] = True

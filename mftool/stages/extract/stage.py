@@ -253,6 +253,9 @@ def extract(
             f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
         )
     support_point = -plane.offset * plane.normal
+    # Flying pixels at the target's edge stretch its box by up to 4-5 cm along the view. No clustering: at
+    # 320x180 a bowl's walls fall into separate 2 cm clusters.
+    target_cam = object_cloud(target_cam, std_ratio=2.0, cluster_m=None)
     T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)
     T_tgt_from_cam = se3.inverse(T_cam_from_target)
 
