@@ -270,8 +270,8 @@ def _strike_start(plan: Plan) -> int:
 
 
 def push_tap(plan: Plan) -> Plan:
-    """Pound: the face pushed slowly (PUSH_MPS) onto the nail head and down as far as the expert's last
-    strike aims, then one light tap (landing at TAP_MPS)."""
+    """Pound: the face pushed slowly (PUSH_MPS) onto the nail head and down 12 mm below the expert's first
+    strike's aim (as far as its third strike aims), then one light tap (landing at TAP_MPS)."""
     T_f = plan.T_base_from_ee[plan.keyframes["t_f"]]  # the first strike's aim, AIM_M below the head
     above, deep = _raised(T_f, AIM_M + 0.005), _raised(T_f, -0.012)
     tap_s = 0.02 / TAP_MPS * 1.875  # a minimum-jerk move peaks at 1.875 times its mean speed, mid-way

@@ -257,6 +257,9 @@ def _jitter(rng: np.random.Generator, human: bool, lo: float = 0.85, hi: float =
 #: arm's turn-rate limit and slow the strike, and a minimum-jerk strike slows to a stop at its aim, so a deeper
 #: aim meets the nail while still fast.
 POUND_STRIKE = {"human": (30.0, 0.01), "robot": (0.0, 0.03)}
+#: Pound: how many strikes a person and the robot make. The robot strikes 4 times, twice the judge's
+#: POUND_MIN_STRIKES (mftool.sim.judges.pound), so its verdict has a 2x margin on the strike count.
+POUND_STRIKES = {"human": 3, "robot": 4}
 
 
 @dataclass(frozen=True)
@@ -432,11 +435,11 @@ def _function_keys(
         s.to(R_hold, p_goal + h * stroke * 1.2 - edge, 0.7 * speed, "function")
         s.to(R_hold, s.p + UP * 0.08 * clear, 0.6 * speed, "retreat")
     elif function == "pound":
-        # Raise the head and strike the nail head with the striking face, three times, driving it in (a
-        # strike is as fast for a person as for the robot: it is not paced).
+        # Raise the head and strike the nail head with the striking face, var["strikes"] times (see
+        # POUND_STRIKES), driving it in (a strike is as fast for a person as for the robot: it is not paced).
         R_up = tilt(R_hold, -np.deg2rad(var["wind_up_deg"] * var["angle"]))
         s.to(R_hold, p_goal + UP * 0.08 * clear, 1.0 * speed, "transport")
-        for i in range(3):
+        for i in range(int(var["strikes"])):
             s.to(R_up, p_goal + UP * 0.12 * var["height"], 0.35 * speed, "function")
             p_hit = p_goal - UP * (var["aim_below_m"] + 0.006 * i)
             s.to(R_hold, p_hit, 0.12, "function", "t_f" if i == 0 else None, paced=False)
@@ -495,6 +498,7 @@ def function_motion(
     var = {k: _jitter(rng, human, 0.9, 1.1) for k in ("height", "angle", "amplitude")}
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
     var["wind_up_deg"], var["aim_below_m"] = POUND_STRIKE["human" if human else "robot"]
+    var["strikes"] = POUND_STRIKES["human" if human else "robot"]
 
     s = _Script(R0, p0)
     if human:

@@ -9,7 +9,7 @@ import pytest
 from sim_scenes import PAIRS, make_scene
 
 from mftool.log._generated.sim_scene_pb2 import SimScene
-from mftool.sim import checks, controls, oracle
+from mftool.sim import checks, controls, motions, oracle
 from mftool.sim.judges import brush, cut, pound, pour, scoop
 from mftool.sim.physics import PhysicsConfig
 
@@ -71,7 +71,8 @@ def test_pound_judges_each_strike_on_its_own():
     m = metrics(run("pound", plan, scene))
     assert m["impact_speed"] >= 2 * pound.POUND_MIN_SPEED_MPS
     assert m["min_strike_drive"] >= 2 * pound.POUND_MIN_DRIVE_M
-    assert m["driving_strikes"] == 3  # the motion strikes three times; each drives the nail
+    # The robot strikes POUND_STRIKES["robot"] times, each driving the nail: twice the strikes the judge needs.
+    assert m["driving_strikes"] == motions.POUND_STRIKES["robot"] >= 2 * pound.POUND_MIN_STRIKES
     # A slow push as deep as the strikes reach, then a light tap: the nail does not move at all.
     push = metrics(run("pound", controls.control(plan, "push_tap"), scene))
     assert push["nail_displacement"] == pytest.approx(0.0, abs=1e-4) and push["driving_strikes"] == 0
