@@ -1,5 +1,6 @@
 """Execution gates: the expert passes them all; each gate's negative control fails that gate, with a reason
-that names what and when, for a representative tool of every function; a failing plan is not simulated."""
+that names what and when, and every judge control passes them all, for a representative tool of every
+function; a failing plan is not simulated."""
 
 import dataclasses
 import time
@@ -57,6 +58,21 @@ def test_each_gate_control_fails_its_gate(function, kind):
     scene = make_scene(function)
     report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), kind)))
     assert not report.ok and report.gate == GATE_OF[kind], report.reason
+
+
+@pytest.mark.parametrize("function", sorted(PAIRS))
+def test_every_judge_control_passes_the_gates(function):
+    """A judge control breaks one condition of the judge only: the gates pass it, so its failure in
+    `sim check` is the judge's verdict, not "Not executable"."""
+    scene = make_scene(function)
+    plan = oracle.oracle_plan(scene)
+    judged = [
+        k for k in controls.CONTROLS if k not in controls.GATE_CONTROLS and controls.applies(k, function)
+    ]
+    assert {"shift", "untilted", "short"} <= set(judged)
+    for kind in judged:
+        report = gates.run_gates(execution(scene, controls.control(plan, kind)))
+        assert report.ok, f"{kind}: {report.reason}"
 
 
 def test_a_fast_plan_is_told_what_and_when():
