@@ -79,3 +79,11 @@ def test_contact_sheet_errors(tmp_path, capsys):
     assert main(["sim", "sheet", str(SAMPLE_DIR / "pour_scene.mcap"), "-o", str(tmp_path / "x.jpg")]) == 2
     assert "ending in .png" in capsys.readouterr().err
     assert main(["sim", "sheet", str(tmp_path / "missing.mcap"), "-o", str(tmp_path / "x.png")]) == 2
+
+
+def test_samples_help_states_the_samples_size_and_rate(capsys):
+    with pytest.raises(SystemExit):
+        main(["sim", "samples", "--help"])
+    w, h = samples.SAMPLE_SIZE
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"{w}x{h} pixels and {samples.SAMPLE_FPS:g} fps" in text
