@@ -14,6 +14,15 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mftool.errors import LogError
 from mftool.geometry import se3
 from mftool.log._generated.common_pb2 import Pose, Vec3
+from mftool.log._generated.success_pb2 import Metric
+
+# --- reports ------------------------------------------------------------------------------------------------
+
+
+def metric(name: str, value: float, unit: str) -> Metric:
+    """A SuccessReport metric: ``value`` in ``unit``."""
+    return Metric(name=name, value=float(value), unit=unit)
+
 
 # --- time ---------------------------------------------------------------------------------------------------
 

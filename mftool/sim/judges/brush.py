@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from mftool.log.convert import metric
 from mftool.sim.judges.trace import (
     Observer,
     Step,
     Verdict,
     contacts,
     geom_mask,
-    metric,
     tool_parts,
     touched_by,
 )

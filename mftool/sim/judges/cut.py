@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from mftool.geometry import se3
+from mftool.log.convert import metric
 from mftool.sim import assets
-from mftool.sim.judges.trace import MAX_TILT_DEG, Observer, Step, Verdict, metric, tilt_deg
+from mftool.sim.judges.trace import MAX_TILT_DEG, Observer, Step, Verdict, tilt_deg
 from mftool.sim.meshes import edge_samples
 from mftool.sim.physics import World
 

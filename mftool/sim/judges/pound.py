@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mftool.log.convert import metric
 from mftool.sim.judges.trace import (
     MAX_TILT_DEG,
     Observer,
@@ -20,7 +21,6 @@ from mftool.sim.judges.trace import (
     Verdict,
     contacts,
     geom_mask,
-    metric,
     tilt_deg,
     tool_parts,
     vertical_normal,

@@ -8,8 +8,9 @@ reaches the container was poured by it. Success: >= POUR_MIN_FRACTION of them.
 
 from __future__ import annotations
 
+from mftool.log.convert import metric
 from mftool.sim.cavity import cavity, in_cavity
-from mftool.sim.judges.trace import Observer, Verdict, metric
+from mftool.sim.judges.trace import Observer, Verdict
 
 POUR_MIN_FRACTION = 0.5
 

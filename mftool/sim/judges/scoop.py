@@ -8,9 +8,10 @@ container's rim. Success: >= SCOOP_MIN_PARTICLES of them.
 from __future__ import annotations
 
 from mftool.geometry import se3
+from mftool.log.convert import metric
 from mftool.sim import assets
 from mftool.sim.cavity import cavity
-from mftool.sim.judges.trace import Observer, Verdict, metric
+from mftool.sim.judges.trace import Observer, Verdict
 
 #: A spoonful: at least this many 7 mm cubes held in the tool after lifting (a scoop 5 cm off the heap grazes
 #: up to 3 of them; the expert holds 6 to 32 over all scoop tools and layouts).

@@ -51,11 +51,6 @@ class Observer:
         raise NotImplementedError
 
 
-def metric(name: str, value: float, unit: str) -> Metric:
-    """A SuccessReport metric."""
-    return Metric(name=name, value=float(value), unit=unit)
-
-
 def tilt_deg(T_base_from_tool: np.ndarray) -> float:
     """Angle between the tool's up axis (+z) and the world's up, in degrees."""
     return float(np.degrees(np.arccos(np.clip(T_base_from_tool[2, 2], -1.0, 1.0))))
