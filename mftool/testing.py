@@ -19,7 +19,6 @@ def assert_pose_close(
     T_a: np.ndarray, T_b: np.ndarray, *, atol_m: float = 1e-6, atol_deg: float = 1e-4
 ) -> None:
     """Raise AssertionError when two poses (4, 4) differ by more than ``atol_m`` or ``atol_deg``."""
-    dt = float(np.linalg.norm(np.asarray(T_a)[:3, 3] - np.asarray(T_b)[:3, 3]))
-    dr = float(np.degrees(so3.angle(np.asarray(T_a)[:3, :3], np.asarray(T_b)[:3, :3])))
+    dt, dr = se3.gap(T_a, T_b)
     if dt > atol_m or dr > atol_deg:
         raise AssertionError(f"poses differ by {dt:.3g} m and {dr:.3g} deg (atol {atol_m} m, {atol_deg} deg)")

@@ -53,3 +53,13 @@ def interpolate(T_a: np.ndarray, T_b: np.ndarray, s: float) -> np.ndarray:
     """Geodesic interpolation between two poses (4, 4) at fraction ``s`` in [0, 1]."""
     R = T_a[:3, :3] @ so3.exp(s * so3.log(T_a[:3, :3].T @ T_b[:3, :3]))
     return make(R, (1 - s) * T_a[:3, 3] + s * T_b[:3, 3])
+
+
+def gap(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """How far apart two poses (4, 4) are: the distance between their origins (m) and the angle between their
+    rotations (degrees)."""
+    T_a, T_b = np.asarray(T_a, dtype=float), np.asarray(T_b, dtype=float)
+    return (
+        float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])),
+        float(np.degrees(so3.angle(T_a[:3, :3], T_b[:3, :3]))),
+    )

@@ -32,10 +32,10 @@ from functools import cached_property
 
 import numpy as np
 
-from mftool.geometry import se3, so3
+from mftool.geometry import se3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.success_pb2 import Metric
-from mftool.log.convert import from_pose
+from mftool.log.convert import from_pose, metric
 from mftool.sim import franka, grip
 from mftool.sim.assets import ObjectModel
 
@@ -84,10 +84,6 @@ class GateReport:
 Verdict = tuple[str | None, list[Metric]]
 
 
-def _metric(name: str, value: float, unit: str) -> Metric:
-    return Metric(name=name, value=float(value), unit=unit)
-
-
 def _at_rest_at_both_ends(t_s: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The samples with one still interval before the first and after the last, as long as its neighbour."""
     if len(t_s) < 2:
@@ -131,7 +127,7 @@ def limits(x: Execution) -> Verdict:
     for name, what, values, times, limit, unit in checks:
         i = int(np.argmax(values)) if len(values) else -1
         peak = float(values[i]) if i >= 0 else 0.0
-        metrics.append(_metric(name, peak, unit))
+        metrics.append(metric(name, peak, unit))
         if reason is None and peak > limit:
             when = min(max(float(times[i]), float(x.t_s[0])), float(x.t_s[-1]))
             reason = (
@@ -141,18 +137,10 @@ def limits(x: Execution) -> Verdict:
     return reason, metrics
 
 
-def _pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
-    """Distance (m) and angle (degrees) between two poses (4, 4)."""
-    return (
-        float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3])),
-        float(np.degrees(so3.angle(T_a[:3, :3], T_b[:3, :3]))),
-    )
-
-
 def planned_grasp(x: Execution) -> Verdict:
     """Gate 2: /plan/grasp's end-effector pose is the trajectory's first pose."""
-    d, a = _pose_error(from_pose(x.grasp.ee_pose), x.T_base_from_ee[0])
-    metrics = [_metric("planned_grasp_offset", d, "m"), _metric("planned_grasp_rotation", a, "deg")]
+    d, a = se3.gap(from_pose(x.grasp.ee_pose), x.T_base_from_ee[0])
+    metrics = [metric("planned_grasp_offset", d, "m"), metric("planned_grasp_rotation", a, "deg")]
     if d > PLAN_GRASP_TOLERANCE_M or a > PLAN_GRASP_TOLERANCE_DEG:
         return (
             f"the planned grasp (/plan/grasp) is {d * 100:.1f} cm and {a:.0f} degrees from the trajectory's"
@@ -165,8 +153,8 @@ def planned_grasp(x: Execution) -> Verdict:
 def hold(x: Execution) -> Verdict:
     """Gate 3: the executed hold puts the tool where it lies, at t = 0."""
     T_held = x.T_base_from_ee[0] @ se3.inverse(from_pose(x.grasp.tool_from_ee))
-    d, a = _pose_error(T_held, x.T_base_from_tool)
-    metrics = [_metric("grasp_offset", d, "m"), _metric("grasp_rotation", a, "deg")]
+    d, a = se3.gap(T_held, x.T_base_from_tool)
+    metrics = [metric("grasp_offset", d, "m"), metric("grasp_rotation", a, "deg")]
     if d > GRASP_TOLERANCE_M or a > GRASP_TOLERANCE_DEG:
         return (
             f"at t = {x.t_s[0]:.2f} s the plan's hold (tool_from_ee) puts the {x.tool.name} {d * 100:.1f} cm"
@@ -182,7 +170,7 @@ def handle(x: Execution) -> Verdict:
     names = [p.name for p in x.tool.parts]
     section = x.section
     share = section.share(names.index(x.tool.handle_part))
-    metrics = [_metric("handle_share", share, "1")]
+    metrics = [metric("handle_share", share, "1")]
     if not len(section.parts):
         return (
             f"at t = {x.t_s[0]:.2f} s the fingers close on nothing: no part of the {x.tool.name} lies between them",
@@ -202,7 +190,7 @@ def opening(x: Execution) -> Verdict:
     """Gate 5: the hand opens wide enough for the section it closes on."""
     section = x.section
     widest = franka.HAND_OPENING_M[1]
-    metrics = [_metric("held_section", section.opening_m, "m")]
+    metrics = [metric("held_section", section.opening_m, "m")]
     if section.opening_m > widest:
         at_least = "at least " if section.reaches_edge else ""
         return (
@@ -218,7 +206,7 @@ def fingers(x: Execution) -> Verdict:
     finger is inside the tool."""
     lo, hi = franka.HAND_OPENING_M
     width = x.grasp.width_m
-    metrics = [_metric("planned_opening", width, "m")]
+    metrics = [metric("planned_opening", width, "m")]
     if not lo <= width <= hi:
         return (
             f"the planned opening (/plan/grasp width_m) {width * 1000:.0f} mm is outside the Franka Hand's"
@@ -226,7 +214,7 @@ def fingers(x: Execution) -> Verdict:
             metrics,
         )
     depth, side = grip.finger_depth(x.tool, x.T_tool_from_ee0, width)
-    metrics.append(_metric("finger_depth", depth, "m"))
+    metrics.append(metric("finger_depth", depth, "m"))
     section = x.section.opening_m
     if abs(width - section) > WIDTH_TOLERANCE_M:
         where = "inside the" if width < section else "wider than the"

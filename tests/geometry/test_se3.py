@@ -1,6 +1,6 @@
 import numpy as np
 
-from mftool.geometry import se3
+from mftool.geometry import se3, so3
 from mftool.testing import assert_pose_close, random_pose
 
 
@@ -27,3 +27,11 @@ def test_interpolate_endpoints_and_midpoint():
     assert_pose_close(se3.interpolate(A, B, 1.0), B, atol_m=1e-12, atol_deg=1e-7)
     M = se3.interpolate(A, B, 0.5)
     np.testing.assert_allclose(M[:3, 3], (A[:3, 3] + B[:3, 3]) / 2, atol=1e-12)
+
+
+def test_gap_is_origin_distance_and_rotation_angle():
+    A = se3.make(np.eye(3), [0.1, 0.0, 0.0])
+    B = se3.make(so3.exp(np.array([0.0, 0.0, np.radians(30.0)])), [0.1, 0.03, 0.04])
+    d, a = se3.gap(A, B)
+    assert np.isclose(d, 0.05) and np.isclose(a, 30.0)
+    assert se3.gap(B, B) == (0.0, 0.0)
