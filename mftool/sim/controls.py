@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from mftool.errors import InputError
 from mftool.geometry import se3, so3
-from mftool.sim.motions import CUT_PRESS_M, POUND_STRIKE, min_jerk
+from mftool.sim.motions import CUT_PRESS_M, POUND_STRIKE, min_jerk, min_jerk_move
 from mftool.sim.oracle import Plan, grasp_hold
 
 SHIFT_M = 0.05
@@ -157,17 +157,14 @@ DAB_AHEAD_M = 0.08
 
 def _moves(T0: np.ndarray, keys: list[tuple[np.ndarray, float]], dt_s: float) -> np.ndarray:
     """End-effector poses (M, 4, 4) every ``dt_s`` after ``T0`` (4, 4) through ``keys`` [(pose (4, 4),
-    duration s)], each a minimum-jerk move (position on a line, rotation on the geodesic) from rest to rest."""
+    duration s)], each a minimum-jerk move from rest to rest (:func:`mftool.sim.motions.min_jerk_move`)."""
     out, T_prev = [], T0
     for T_key, dur_s in keys:
-        s = min_jerk(np.arange(1, max(1, round(dur_s / dt_s)) + 1) / max(1, round(dur_s / dt_s)))
-        w = so3.log(T_prev[:3, :3].T @ T_key[:3, :3])
-        for si in s:
-            out.append(
-                se3.make(
-                    T_prev[:3, :3] @ so3.exp(si * w), T_prev[:3, 3] + si * (T_key[:3, 3] - T_prev[:3, 3])
-                )
-            )
+        n = max(1, round(dur_s / dt_s))
+        Rs, ps = min_jerk_move(
+            T_prev[:3, :3], T_prev[:3, 3], T_key[:3, :3], T_key[:3, 3], np.arange(1, n + 1) / n
+        )
+        out.extend(se3.make(R, p) for R, p in zip(Rs, ps, strict=True))
         T_prev = T_key
     return np.array(out)
 

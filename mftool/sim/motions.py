@@ -106,13 +106,22 @@ class _Key:
     rise: float = 0.0
 
 
+def min_jerk_move(
+    R_a: np.ndarray, p_a: np.ndarray, R_b: np.ndarray, p_b: np.ndarray, tau: np.ndarray
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Rotations [(3, 3)] and points [(3,)] of a minimum-jerk move from (R_a, p_a) to (R_b, p_b), from rest
+    to rest, at the times ``tau`` (n,) in [0, 1]: the point on the line, the rotation on the geodesic."""
+    w = so3.log(R_a.T @ R_b)
+    s = min_jerk(tau)
+    return [R_a @ so3.exp(si * w) for si in s], [p_a + si * (p_b - p_a) for si in s]
+
+
 def _segment(R_prev: np.ndarray, p_prev: np.ndarray, key: _Key, tau: np.ndarray):
     """Rotations (n, 3, 3) and p_func (n, 3) along the segment from (R_prev, p_prev) to ``key`` at the
     times ``tau`` (n,) in [0, 1], on the minimum-jerk law (see _Key.rise)."""
-    w = so3.log(R_prev.T @ key.R)
     if key.rise == 0.0:
-        s = min_jerk(tau)
-        return [R_prev @ so3.exp(si * w) for si in s], [p_prev + si * (key.p - p_prev) for si in s]
+        return min_jerk_move(R_prev, p_prev, key.R, key.p, tau)
+    w = so3.log(R_prev.T @ key.R)
     lead = 1.0 - abs(key.rise)
     first, last = min_jerk(tau / lead), min_jerk((tau - abs(key.rise)) / lead)
     s_z, s = (first, last) if key.rise > 0 else (last, first)
