@@ -8,10 +8,10 @@ import sys
 from collections.abc import Sequence
 
 import mftool
-from mftool.cli import evaluate, ingest, inspect, sim, stages, view
+from mftool.cli import evaluate, ingest, inspect, recipes, sim, stages, view
 from mftool.errors import MftoolError
 
-COMMAND_MODULES = (ingest, inspect, view, stages, evaluate, sim)
+COMMAND_MODULES = (ingest, inspect, view, stages, recipes, evaluate, sim)
 
 DESCRIPTION = """\
 mftool: imitate tool use from one RGB-D human video (MimicFunc, CoRL 2025).

@@ -23,6 +23,12 @@ def read_scene(path: str | os.PathLike[str]) -> tuple[SimScene, int]:
     return msg.proto, msg.log_time_ns
 
 
+def is_sim_scene(path: str | os.PathLike[str]) -> bool:
+    """Whether the log at ``path`` holds a /gt/scene, the layout the simulator's checks and expert rebuild."""
+    with LogReader(path) as r:
+        return "/gt/scene" in r.topics()
+
+
 def carry(w: LogWriter, path: str | os.PathLike[str], skip: Callable[[str], bool]) -> set[str]:
     """Copy every channel of the log at ``path`` into ``w`` unchanged, except topics where ``skip`` is true;
     returns the topics copied."""
