@@ -19,10 +19,26 @@ example:
   mftool extract pour.mcap -o pour.extract.mcap && mftool eval extract pour.mcap pour.extract.mcap
 """
 
+GT_EXTRACT_HELP = """\
+Write the extract log a perfect stage 1 would write for a simulated demo, from its ground truth (/gt/...):
+the true function plan, keypoints K_H^t and function frames Pi_H^t, the tool's true motion, the true target
+frame (the target model's axes, its bounding-box centre), and the tool's and target's surfaces in view at
+frame 0 (ray-cast from their models, exact depth), in the channels and frames of `mftool extract`, with the
+demo's camera channels carried along. An upper-bound input for the later stages (transfer, align, plan):
+ground truth, for simulated demos only; the tracker's state, masks, evidence and backend answers, which have no
+truth, are not written.
+
+example:
+  mftool eval gt-extract sample_logs/pour_demo.mcap -o pour.gt_extract.mcap
+  mftool eval extract sample_logs/pour_demo.mcap pour.gt_extract.mcap   # every error 0
+"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Register this module's commands."""
-    p = sub.add_parser("eval", help="score a stage's output against a simulated demo's ground truth")
+    p = sub.add_parser(
+        "eval", help="score a stage's output against a simulated demo's ground truth; ground-truth inputs"
+    )
     ev = p.add_subparsers(dest="eval_command", metavar="STAGE", required=True)
     e = ev.add_parser(
         "extract",
@@ -34,6 +50,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("extract", type=Path, metavar="EXTRACT.mcap", help="what `mftool extract DEMO` wrote")
     add_json_flag(e)
     e.set_defaults(func=run_eval_extract)
+    g = ev.add_parser(
+        "gt-extract",
+        help="an extract log from a simulated demo's ground truth (upper-bound input for later stages)",
+        description=GT_EXTRACT_HELP,
+        formatter_class=help_formatter,
+    )
+    g.add_argument("demo", type=Path, metavar="DEMO.mcap", help="the simulated demo (with /gt/ channels)")
+    g.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mcap", help="the log to write")
+    add_json_flag(g)
+    g.set_defaults(func=run_gt_extract)
 
 
 def run_eval_extract(args: argparse.Namespace) -> int:
@@ -57,4 +83,20 @@ def run_eval_extract(args: argparse.Namespace) -> int:
     print(
         f"  target z error {s['target_z_err_deg']:.2f} deg, origin error {s['target_origin_err_m'] * cm:.2f} cm"
     )
+    return 0
+
+
+def run_gt_extract(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from mftool.eval.gt_extract import write_gt_extract
+
+    summary = write_gt_extract(args.demo, args.output)
+    if args.json:
+        emit_json(asdict(summary))
+        return 0
+    print(f"{summary.output}: {summary.frames} frames of ground truth")
+    print(f"  frame 0 in view: {summary.tool_points} tool points, {summary.target_points} target points")
+    for s in summary.steps:
+        print(f"  {s['function']}: t_0 {s['t_0']}, t_g {s['t_g']}, t_f {s['t_f']}, t_end {s['t_end']}")
     return 0

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from mftool.errors import InputError
+from mftool.eval.gt_extract import scene_object, true_target_frame
 from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.reader import LogReader
-from mftool.sim import assets
 
 #: The frame rate the keyframe target is stated at: errors are also given in frames of this rate.
 REFERENCE_FPS = 15.0
@@ -84,12 +84,7 @@ def _fps(reader: LogReader) -> float:
 def _target_centre(reader: LogReader) -> np.ndarray:
     """The true target's 3-D bounding-box centre in the camera frame, from its model and /gt/scene."""
     scene = reader.read("/gt/scene")[0].proto
-    obj = next((o for o in scene.objects if o.role == "target"), None)
-    if obj is None:
-        raise InputError(f"{reader.path}: /gt/scene names no target")
-    vertices = assets.render_mesh(assets.build(obj.name, obj.shape_seed)).vertices
-    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
-    return se3.apply(convert.from_pose(obj.pose), centre)
+    return true_target_frame(scene_object(scene, "target", reader.path))[:3, 3]
 
 
 def score_extract(demo_path: str | os.PathLike[str], extract_path: str | os.PathLike[str]) -> ExtractScores:

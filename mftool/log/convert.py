@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import cv2
 import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.Pose_pb2 import Pose as FoxPose
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
@@ -84,6 +88,38 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
     """FrameTransform -> T_parent_from_child (4, 4)."""
     t, q = msg.translation, msg.rotation
     return se3.from_pq(np.array([t.x, t.y, t.z, q.x, q.y, q.z, q.w]))
+
+
+# --- point clouds -------------------------------------------------------------------------------------------
+
+ROLE_FIELDS = ("x", "y", "z", "role")
+
+
+def role_cloud(clouds: Sequence[np.ndarray], frame_id: str, t_ns: int) -> PointCloud:
+    """Point clouds (P_i, 3) as one float32 PointCloud with fields x, y, z, role, cloud i having role i (the
+    /extract/points layout: role 0 the tool, 1 the target)."""
+    pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 3) for c in clouds])
+    role = np.concatenate([np.full(len(np.reshape(c, (-1, 3))), float(i)) for i, c in enumerate(clouds)])
+    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
+    f32 = PackedElementField.FLOAT32
+    return PointCloud(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        pose=fox_pose(np.eye(4)),
+        point_stride=16,
+        fields=[PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate(ROLE_FIELDS)],
+        data=data.tobytes(),
+    )
+
+
+def from_role_cloud(msg: PointCloud) -> list[np.ndarray]:
+    """The clouds (P_i, 3) of a :func:`role_cloud` message, by role, in its own frame."""
+    names = [f.name for f in msg.fields]
+    if names != list(ROLE_FIELDS) or msg.point_stride != 16:
+        raise LogError("point cloud", f"fields {names} and stride {msg.point_stride}; expected x y z role")
+    data = np.frombuffer(msg.data, "<f4").reshape(-1, 4).astype(float)
+    n = int(data[:, 3].max()) + 1 if len(data) else 0
+    return [data[data[:, 3] == i, :3] for i in range(n)]
 
 
 # --- camera -------------------------------------------------------------------------------------------------
