@@ -16,7 +16,8 @@ reruns everything. `-p STEP.PARAM=VALUE` overrides a parameter of a step's confi
 -p check.dt_s=0.004, -p extract.hand_backend=none, -p extract.track.icp_iterations=40). The check step
 (`mftool sim check`) applies to simulated scenes only; on another scene it is reported as not run.
 
-RECIPE is a file (recipes/pour.yaml) or a bare name found in the clone's recipes/ folder ({names}).
+RECIPE is a file (recipes/pour.yaml) or a bare name found in the clone's recipes/ folder
+({names}).
 Stages a recipe can name: {stages}.
 
 Prints a table: step, ran / skipped / not run, seconds, key figures (a check's success and reason).

@@ -35,6 +35,8 @@ CAMERA = "camera"
 TARGET = "target"
 BASE = "base"
 WORLD = "world"
+#: What writes the extract channels a later stage reads: the stage, or ground truth for an upper bound.
+EXTRACTORS = "extract, eval gt-extract"
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,7 @@ CHANNELS: tuple[Channel, ...] = (
         (FrameTransform,),
         CAMERA,
         "m",
-        "extract",
+        EXTRACTORS,
         "target object frame in the camera frame (parent camera, child target)",
     ),
     _C(
@@ -98,13 +100,13 @@ CHANNELS: tuple[Channel, ...] = (
         (PoseInFrame,),
         TARGET,
         "m",
-        "extract",
+        EXTRACTORS,
         "per frame: tool pose at frame t relative to frame 0, in the target frame",
     ),
-    _C("/extract/function_plan", (FunctionPlan,), "", "frame index", "extract", "keyframes t_0 < t_g < t_f"),
-    _C("/extract/keypoints", (FunctionalKeypoints,), TARGET, "m", "extract", "K_H^t per frame"),
-    _C("/extract/function_frames", (FunctionFrame,), TARGET, "m", "extract", "Pi_H^t per frame"),
-    _C("/extract/points", (PointCloud,), TARGET, "m", "extract", "tool and target point clouds at frame 0"),
+    _C("/extract/function_plan", (FunctionPlan,), "", "frame index", EXTRACTORS, "keyframes t_0 < t_g < t_f"),
+    _C("/extract/keypoints", (FunctionalKeypoints,), TARGET, "m", EXTRACTORS, "K_H^t per frame"),
+    _C("/extract/function_frames", (FunctionFrame,), TARGET, "m", EXTRACTORS, "Pi_H^t per frame"),
+    _C("/extract/points", (PointCloud,), TARGET, "m", EXTRACTORS, "tool and target point clouds at frame 0"),
     _C(
         "/extract/track",
         (ToolTrackState,),

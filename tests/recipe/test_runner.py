@@ -35,6 +35,7 @@ class TagConfig:
     scale: float = 1.0
     loud: bool = False
     note: str | None = None
+    offset: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if self.repeat < 1:
@@ -136,12 +137,20 @@ def test_overrides_are_typed_by_the_config_fields(tmp_path: Path, demo: Path, ta
         "first.repeat=3",
         "first.scale=0.5",
         "first.loud=true",
+        "first.offset=[1, 2.5]",
         "second.suffix=7",
         "second.note=none",
     ]
     result = run_recipe(recipe, {"demo": demo}, out, overrides=overrides)
     params = json.loads((out / "first.json").read_text())["params"]
-    assert params == {"suffix": "!", "repeat": 3, "scale": 0.5, "loud": True, "note": None}
+    assert params == {
+        "suffix": "!",
+        "repeat": 3,
+        "scale": 0.5,
+        "loud": True,
+        "note": None,
+        "offset": [1.0, 2.5],
+    }
     second = json.loads((out / "second.json").read_text())["params"]
     assert second["suffix"] == "7" and second["note"] is None  # text stays text
     assert result.steps[1].summary["text"] == "pour!!!7"
@@ -160,6 +169,7 @@ def test_overrides_are_typed_by_the_config_fields(tmp_path: Path, demo: Path, ta
         ("first.repeat=1.5", "-p first.repeat: expected an integer, got 1.5"),
         ("first.loud=maybe", "-p first.loud: expected true or false"),
         ("first.scale=fast", "-p first.scale: expected a number"),
+        ("first.offset=[1]", "-p first.offset: expected 2 values, got 1"),
         ("first.repeat=0", "first: repeat 0: expected at least 1"),
         ("first", "-p first: expected STEP.PARAM=VALUE"),
     ],
