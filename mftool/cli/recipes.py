@@ -18,7 +18,9 @@ reruns everything. `-p STEP.PARAM=VALUE` overrides a parameter of a step's confi
 
 RECIPE is a file (recipes/pour.yaml) or a bare name found in the clone's recipes/ folder
 ({names}).
-Stages a recipe can name: {stages}.
+
+stages a recipe can name (the logs each reads):
+{stages}
 
 Prints a table: step, ran / skipped / not run, seconds, key figures (a check's success and reason).
 
@@ -35,7 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
         help="run a recipe's stages (extract, transfer, align, plan, check) with caching",
-        description=RUN_HELP.format(names=", ".join(recipe_names()) or "none", stages=", ".join(STAGES)),
+        description=RUN_HELP.format(
+            names=", ".join(recipe_names()) or "none",
+            stages="\n".join(f"  {s.name:<9} {', '.join(s.inputs):<16} {s.about}" for s in STAGES.values()),
+        ),
         formatter_class=help_formatter,
     )
     p.add_argument("recipe", metavar="RECIPE", help="a recipe file, or a bare name (pour, cut, ...)")

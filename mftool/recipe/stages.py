@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from mftool.errors import ConfigError
@@ -46,6 +46,7 @@ class Stage:
     ``run``, ``config``: the adapter and its config dataclass, or ``"module:attribute"`` names of them.
     ``figures``: the key figures of a summary (as a dict) for the run's table.
     ``takes_function``: whether the adapter is given the recipe's function (``function=``).
+    ``about``: what it does, in a few words (`mftool run --help`).
     """
 
     name: str
@@ -54,7 +55,7 @@ class Stage:
     config: type | str
     figures: Callable[[dict[str, Any]], str] = plain_figures
     takes_function: bool = False
-    about: str = field(default="", compare=False)
+    about: str = ""
 
     def resolve_run(self) -> Callable[..., Any]:
         return _resolve(self.run, self.name)
