@@ -73,7 +73,7 @@ class BoundStep:
 
     @property
     def params(self) -> dict[str, Any]:
-        return as_params(self.config)
+        return {} if self.config is None else as_params(self.config)
 
 
 def step_config(recipe: Recipe, step: Step, overrides: Sequence[Override] = ()) -> Any:
@@ -82,7 +82,13 @@ def step_config(recipe: Recipe, step: Step, overrides: Sequence[Override] = ()) 
     for o in overrides:
         if o.step == step.name:
             params = with_override(params, o)
-    return build_config(step.entry.resolve_config(), params, f"{recipe.path}: {step.name}")
+    where, cls = f"{recipe.path}: {step.name}", step.entry.resolve_config()
+    if cls is None:
+        if params:
+            o = next((o for o in overrides if o.step == step.name), None)
+            raise ConfigError(f"{o.where if o else where}: the {step.stage} stage takes no parameters")
+        return None
+    return build_config(cls, params, where)
 
 
 def bind(
@@ -186,9 +192,10 @@ def _run_step(b: BoundStep, function: str, force: bool) -> StepResult:
         )
     run = entry.resolve_run()
     kwargs = {"function": function} if entry.takes_function else {}
+    config = () if b.config is None else (b.config,)
     t0 = time.perf_counter()
     try:
-        summary_obj = run(*b.inputs.values(), b.output, b.config, **kwargs)
+        summary_obj = run(*b.inputs.values(), b.output, *config, **kwargs)
     except NotApplicable as exc:
         return StepResult(b.step.name, b.step.stage, NOT_RUN, 0.0, None, note=str(exc))
     except MftoolError as exc:

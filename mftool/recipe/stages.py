@@ -1,7 +1,7 @@
 """The steps a recipe can name: each a stage's log adapter, its config dataclass and the inputs it reads.
 
-A step's adapter is called as ``run(*input_paths, output_path, config)`` (plus ``function=`` where the stage
-takes the recipe's function) and returns a summary dataclass, whose fields the runner records and prints.
+A step's adapter is called as ``run(*input_paths, output_path, config)`` (``run(*input_paths, output_path)``
+for a stage without parameters; plus ``function=`` where the stage takes the recipe's function) and returns a summary dataclass, whose fields the runner records and prints.
 Adapters and configs are named ``"module:attribute"`` and imported when a recipe uses them, so listing the
 stages costs nothing and a stage that is not in this build is a one-line error, not an import failure.
 
@@ -43,7 +43,8 @@ class Stage:
 
     ``inputs``: the roles its adapter reads, in call order; each is a run input (:data:`RUN_INPUTS`) or the
     name of an earlier step, unless the recipe maps it to another (``inputs: {plan: oracle}``).
-    ``run``, ``config``: the adapter and its config dataclass, or ``"module:attribute"`` names of them.
+    ``run``, ``config``: the adapter and its config dataclass, or ``"module:attribute"`` names of them;
+    ``config`` None for a stage without parameters.
     ``figures``: the key figures of a summary (as a dict) for the run's table.
     ``takes_function``: whether the adapter is given the recipe's function (``function=``).
     ``about``: what it does, in a few words (`mftool run --help`).
@@ -52,7 +53,7 @@ class Stage:
     name: str
     inputs: tuple[str, ...]
     run: Callable[..., Any] | str
-    config: type | str
+    config: type | str | None
     figures: Callable[[dict[str, Any]], str] = plain_figures
     takes_function: bool = False
     about: str = ""
@@ -60,8 +61,8 @@ class Stage:
     def resolve_run(self) -> Callable[..., Any]:
         return _resolve(self.run, self.name)
 
-    def resolve_config(self) -> type:
-        return _resolve(self.config, self.name)
+    def resolve_config(self) -> type | None:
+        return None if self.config is None else _resolve(self.config, self.name)
 
 
 def _import(ref: Any) -> Any | None:
@@ -100,6 +101,11 @@ def register(stage: Stage) -> None:
     STAGES[stage.name] = stage
 
 
+def _gt_extract_figures(s: dict[str, Any]) -> str:
+    keyframes = "; ".join(f"{p['function']} t_g {p['t_g']} t_f {p['t_f']}" for p in s["steps"])
+    return f"{s['frames']} frames of ground truth; {keyframes}"
+
+
 def _extract_figures(s: dict[str, Any]) -> str:
     keyframes = "; ".join(f"{p['function']} t_g {p['t_g']} t_f {p['t_f']}" for p in s["steps"])
     return f"{s['frames']} frames ({s['tracked']} tracked, {s['bridged']} bridged); {keyframes}"
@@ -124,6 +130,14 @@ STAGES: dict[str, Stage] = {
             _extract_figures,
             takes_function=True,
             about="stage 1: function plan, keypoints and function frames from the demo",
+        ),
+        Stage(
+            "gt_extract",
+            ("demo",),
+            "mftool.eval.gt_extract:write_gt_extract",
+            None,
+            _gt_extract_figures,
+            about="extract's log from a simulated demo's ground truth (an upper bound)",
         ),
         Stage(
             "transfer",

@@ -91,3 +91,15 @@ def test_check_dt_outside_the_judges_range_is_an_error(tmp_path: Path, expert: t
         "step check: check.dt_s 0.01: expected a time step in [0.001, 0.004] seconds"
         in capsys.readouterr().err
     )
+
+
+def test_gt_extract_step_takes_no_parameters(tmp_path: Path, capsys):
+    recipe = _recipe(tmp_path, {"function": "cut", "steps": ["gt_extract"]})
+    argv = ["run", str(recipe), "--demo", str(SAMPLES / "cut_demo.mcap"), "-o", str(tmp_path / "out")]
+    assert main(argv) == 0
+    row = capsys.readouterr().out.splitlines()[3]
+    assert row.split()[:2] == ["gt_extract", "ran"] and row.endswith(
+        "83 frames of ground truth; cut t_g 11 t_f 49"
+    )
+    assert main([*argv, "-p", "gt_extract.x=1"]) == 2
+    assert "-p gt_extract.x: the gt_extract stage takes no parameters" in capsys.readouterr().err
