@@ -77,7 +77,8 @@ class BoundStep:
 
 
 def step_config(recipe: Recipe, step: Step, overrides: Sequence[Override] = ()) -> Any:
-    """The config dataclass of ``step``: the recipe's parameters, then ``overrides`` for this step."""
+    """The config dataclass of ``step``: the recipe's parameters, then ``overrides`` for this step (None for a
+    stage without parameters)."""
     params: Mapping[str, Any] = step.params
     for o in overrides:
         if o.step == step.name:

@@ -119,3 +119,5 @@ def test_cli_gt_extract_json(tmp_path: Path, capsys):
     assert doc["tool_points"] > 100 and doc["target_points"] > 100
     with LogReader(out) as r:
         assert r.provenance()["stage"] == "eval gt-extract"
+    write_gt_extract(ROOT / "sample_logs" / "cut_demo.mcap", tmp_path / "again.mcap")
+    assert (tmp_path / "again.mcap").read_bytes() == out.read_bytes()  # deterministic
