@@ -7,7 +7,7 @@
 3. ``--sweep``: for every tool of ``mftool sim tools`` and its default target, ``--layouts`` scene logs
    (``mftool.sim.scene.write_scene``, layout seeds 0..N-1), the oracle plan and the negative controls of
    ``mftool.sim.controls`` that apply to the tool's function (the judges': a touch, a plunge, a tap, a dab,
-   a stroke in the air, ...; the execution gates': played 4x too fast, a late grasp, a spun hold, off the
+   a stroke in the air, ...; the execution gates': played 4x too fast, a late grasp, a spun hand, off the
    tool, held by the function part, a closed hand, a hand open beyond its range): one table per function of
    oracle successes (with its peak end-effector speed, turn rate and accelerations) and, per control,
    failures per tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and every control

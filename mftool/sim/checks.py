@@ -2,7 +2,9 @@
 function by its outcome, as a person would call it success (appendix A of the paper, made measurable).
 Before any physics, the execution gates (``mftool.sim.gates``: the Panda's limits, the grasp) must pass.
 
-The tool is held rigidly at the plan's grasp (``tool_from_ee``) and follows the trajectory; the world is
+The tool is held rigidly where the fingers close on it at the trajectory's first pose (it is welded to the
+hand as it lies; the grasp's ``tool_from_ee`` is the planner's record, not executed) and follows the
+trajectory; the world is
 ``mftool.sim.physics``'s (a block that yields along a blade, a nail that slides only under impacts, crumbs,
 beads or a heap). Each function's judge (``mftool.sim.judges``; the thresholds are named in its module)
 watches the run step by step:
@@ -36,7 +38,7 @@ from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log._generated.success_pb2 import SuccessReport
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
-from mftool.log.convert import from_pose, stamp_ns
+from mftool.log.convert import stamp_ns
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import gates
@@ -59,15 +61,14 @@ def check(
     *,
     config: PhysicsConfig | None = None,
 ) -> SuccessReport:
-    """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded at
-    ``grasp.tool_from_ee`` on the layout of ``scene``, and judge ``function``; a plan that fails an execution
-    gate (``mftool.sim.gates``) fails without physics. Deterministic."""
+    """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded to the hand
+    as it lies where the first pose closes the fingers, on the layout of ``scene``, and judge ``function``;
+    a plan that fails an execution gate (``mftool.sim.gates``) fails without physics. Deterministic."""
     if function not in JUDGES:
         raise ConfigError(f"/gt/scene: unknown function {function!r}; known: {', '.join(JUDGES)}")
     config = config or PhysicsConfig()
     tool, target, T_tool0, T_target = scene_layout(scene)
     t_s, T_ee = ee_samples(ee_traj)
-    T_held0 = T_ee[0] @ se3.inverse(from_pose(grasp.tool_from_ee))
     report = SuccessReport(timestamp=scene.timestamp, function=function, tool=tool.name, target=target.name)
     report.checker = f"mftool.sim.checks (MuJoCo {mujoco.__version__}, dt {config.dt_s} s)"
     gate = gates.run_gates(gates.Execution(tool, T_tool0, grasp, t_s, T_ee))
@@ -75,7 +76,7 @@ def check(
     if not gate.ok:
         report.reason = f"Not executable ({gate.gate}): {gate.reason}."
         return report
-    world = build_world(function, tool, target, T_held0, T_target, T_ee[0], config)
+    world = build_world(function, tool, target, T_tool0, T_target, T_ee[0], config)
     judge = JUDGES[function](world)
     f = tool.keypoints["function"]
     dt = world.model.opt.timestep

@@ -72,10 +72,11 @@ def _stop_at(plan: Plan, stop: int) -> Plan:
 # --- Execution gates (mftool.sim.gates): each control breaks one gate and fails before any physics. ---------
 
 #: How much faster ``too_fast`` plays the plan; how far along its path ``late_grasp`` takes /plan/grasp
-#: from, and how far ``off_tool`` moves the whole path (m); how far ``spun_hold`` turns the hold (degrees).
+#: from, and how far back along the approach ``off_tool`` moves the whole path (m, the fingers' length);
+#: how far ``spun_grasp`` turns the hand about its approach (degrees).
 TOO_FAST = 4.0
 LATE_GRASP_M = 0.03
-OFF_TOOL_M = 0.03
+OFF_TOOL_M = 0.05
 SPUN_DEG = 90.0
 #: The opening ``wide_open`` plans, beyond the Franka Hand's 80 mm (m).
 WIDE_OPEN_M = 0.1
@@ -94,18 +95,20 @@ def late_grasp(plan: Plan) -> Plan:
     return replace(plan, keyframes={**plan.keyframes, "t_g": int(moved[0])})
 
 
-def spun_hold(plan: Plan) -> Plan:
-    """The hold (tool_from_ee) turned SPUN_DEG about the approach while the end effector's path stays as
-    planned: the tool would jump at the start (gate: hold)."""
+def spun_grasp(plan: Plan) -> Plan:
+    """The hand turned SPUN_DEG about its approach at the grasp, the tool's motion unchanged: the fingers close
+    along the handle instead of across it (gates: handle, opening or fingers, by the tool's shape)."""
     T_spin = se3.make(so3.exp(np.array([0.0, 0.0, np.radians(SPUN_DEG)])), np.zeros(3))
-    return replace(plan, T_tool_from_ee=plan.T_tool_from_ee @ T_spin)
+    return replace(
+        plan, T_base_from_ee=plan.T_base_from_ee @ T_spin, T_tool_from_ee=plan.T_tool_from_ee @ T_spin
+    )
 
 
 def off_tool(plan: Plan) -> Plan:
-    """The whole path moved OFF_TOOL_M along the end effector's first x axis, the hold unchanged: it grasps
-    beside the tool (gate: hold)."""
+    """The whole path moved OFF_TOOL_M back along the first pose's approach: the fingers close in the air
+    above the tool (gate: handle)."""
     T = plan.T_base_from_ee.copy()
-    T[:, :3, 3] += OFF_TOOL_M * T[0, :3, 0]
+    T[:, :3, 3] -= OFF_TOOL_M * T[0, :3, 2]
     return replace(plan, T_base_from_ee=T)
 
 
@@ -131,7 +134,7 @@ def wide_open(plan: Plan) -> Plan:
 GATE_CONTROLS: dict[str, Callable[[Plan], Plan]] = {
     "too_fast": too_fast,
     "late_grasp": late_grasp,
-    "spun_hold": spun_hold,
+    "spun_grasp": spun_grasp,
     "off_tool": off_tool,
     "by_function_part": by_function_part,
     "closed_hand": closed_hand,

@@ -10,18 +10,18 @@ reason that names what and when. A plan passes when:
    samples are padded with one still interval at each end: a path that starts or stops moving accelerates.
 2. **planned grasp**: /plan/grasp's end-effector pose is the trajectory's first pose (within
    PLAN_GRASP_TOLERANCE_M and PLAN_GRASP_TOLERANCE_DEG);
-3. **hold**: the hold it executes (``tool_from_ee``) puts the tool, at t = 0, where it lies on the table:
-   within GRASP_TOLERANCE_M and GRASP_TOLERANCE_DEG of its resting pose (else the tool would jump);
-4. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
+3. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
    is the tool's handle part (the spec's ground truth);
-5. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
-6. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
+4. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
+5. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
    HAND_OPENING_M and that of the section between the pads (within WIDTH_TOLERANCE_M: the pads touch what
    they hold), and there neither finger is inside the tool by more than FINGER_TOLERANCE_M, nor passes
    through it on its way in along the approach.
 
-Gates 4-6 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
-resting tool. Deterministic.
+Gates 3-5 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
+resting tool. That is also where the check holds the tool (it welds the tool to the hand there, as it lies):
+a plan cannot make the tool jump at the start, and the grasp's ``tool_from_ee`` is the planner's own record
+(in whatever tool frame it knows), never executed. Deterministic.
 """
 
 from __future__ import annotations
@@ -39,8 +39,6 @@ from mftool.log.convert import from_pose, metric
 from mftool.sim import franka, grip
 from mftool.sim.assets import ObjectModel
 
-GRASP_TOLERANCE_M = 0.02
-GRASP_TOLERANCE_DEG = 5.0
 PLAN_GRASP_TOLERANCE_M = 0.001
 PLAN_GRASP_TOLERANCE_DEG = 1.0
 HANDLE_MIN_SHARE = 0.75
@@ -150,23 +148,8 @@ def planned_grasp(x: Execution) -> Verdict:
     return None, metrics
 
 
-def hold(x: Execution) -> Verdict:
-    """Gate 3: the executed hold puts the tool where it lies, at t = 0."""
-    T_held = x.T_base_from_ee[0] @ se3.inverse(from_pose(x.grasp.tool_from_ee))
-    d, a = se3.gap(T_held, x.T_base_from_tool)
-    metrics = [metric("grasp_offset", d, "m"), metric("grasp_rotation", a, "deg")]
-    if d > GRASP_TOLERANCE_M or a > GRASP_TOLERANCE_DEG:
-        return (
-            f"at t = {x.t_s[0]:.2f} s the plan's hold (tool_from_ee) puts the {x.tool.name} {d * 100:.1f} cm"
-            f" and {a:.0f} degrees from where it lies (at most {GRASP_TOLERANCE_M * 100:g} cm and"
-            f" {GRASP_TOLERANCE_DEG:g} degrees)",
-            metrics,
-        )
-    return None, metrics
-
-
 def handle(x: Execution) -> Verdict:
-    """Gate 4: the fingers close on the tool's handle part."""
+    """Gate 3: the fingers close on the tool's handle part."""
     names = [p.name for p in x.tool.parts]
     section = x.section
     share = section.share(names.index(x.tool.handle_part))
@@ -187,7 +170,7 @@ def handle(x: Execution) -> Verdict:
 
 
 def opening(x: Execution) -> Verdict:
-    """Gate 5: the hand opens wide enough for the section it closes on."""
+    """Gate 4: the hand opens wide enough for the section it closes on."""
     section = x.section
     widest = franka.HAND_OPENING_M[1]
     metrics = [metric("held_section", section.opening_m, "m")]
@@ -202,7 +185,7 @@ def opening(x: Execution) -> Verdict:
 
 
 def fingers(x: Execution) -> Verdict:
-    """Gate 6: the plan's opening is within the hand's range and that of the held section, and there neither
+    """Gate 5: the plan's opening is within the hand's range and that of the held section, and there neither
     finger is inside the tool."""
     lo, hi = franka.HAND_OPENING_M
     width = x.grasp.width_m
@@ -238,7 +221,6 @@ def fingers(x: Execution) -> Verdict:
 GATES: dict[str, Callable[[Execution], Verdict]] = {
     "limits": limits,
     "planned_grasp": planned_grasp,
-    "hold": hold,
     "handle": handle,
     "opening": opening,
     "fingers": fingers,

@@ -5,6 +5,7 @@ across the accepted time steps. Scenes are written here as plain SimScene messag
 
 import dataclasses
 
+import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
@@ -130,4 +131,16 @@ def test_a_plan_that_does_not_start_at_the_tool_fails_without_simulating():
     moved = plan.T_base_from_ee.copy()
     moved[:, 0, 3] += 0.1
     report = run("cut", dataclasses.replace(plan, T_base_from_ee=moved), scene)
-    assert not report.success and "from where it lies" in report.reason
+    assert not report.success and report.reason.startswith("Not executable (handle)"), report.reason
+
+
+def test_the_tool_is_held_where_the_fingers_close_not_where_the_plan_says():
+    """/plan/grasp's tool_from_ee is the planner's record: a planner that knows the tool only by its points
+    (mftool plan) writes it in its own frame, and the check executes the same hold either way."""
+    scene = make_scene("pour")
+    plan = oracle.oracle_plan(scene)
+    config = PhysicsConfig(dt_s=0.004, particles=30)
+    expert = run("pour", plan, scene, config)
+    other = run("pour", dataclasses.replace(plan, T_tool_from_ee=np.eye(4)), scene, config)
+    assert expert.success, expert.reason
+    assert other.SerializeToString(deterministic=True) == expert.SerializeToString(deterministic=True)

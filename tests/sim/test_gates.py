@@ -5,23 +5,22 @@ function; a failing plan is not simulated."""
 import dataclasses
 import time
 
-import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
-from mftool.geometry import se3, so3
 from mftool.sim import checks, controls, franka, gates, oracle
 from mftool.sim.physics import scene_layout
 
-#: The gate each control of controls.GATE_CONTROLS breaks.
+#: The gates each control of controls.GATE_CONTROLS may break (a spun hand fails the one the tool's shape
+#: decides: a long handle is too wide across, a mug's body comes between the fingers).
 GATE_OF = {
-    "too_fast": "limits",
-    "late_grasp": "planned_grasp",
-    "spun_hold": "hold",
-    "off_tool": "hold",
-    "by_function_part": "handle",
-    "closed_hand": "fingers",
-    "wide_open": "fingers",
+    "too_fast": {"limits"},
+    "late_grasp": {"planned_grasp"},
+    "spun_grasp": {"handle", "opening", "fingers"},
+    "off_tool": {"handle"},
+    "by_function_part": {"handle"},
+    "closed_hand": {"fingers"},
+    "wide_open": {"fingers"},
 }
 
 
@@ -38,7 +37,7 @@ def metrics(report: gates.GateReport) -> dict[str, float]:
 
 def test_every_gate_control_is_mapped_to_its_gate():
     assert set(GATE_OF) == set(controls.GATE_CONTROLS)
-    assert set(GATE_OF.values()) <= set(gates.GATES)
+    assert set().union(*GATE_OF.values()) <= set(gates.GATES)
 
 
 @pytest.mark.parametrize("function", sorted(PAIRS))
@@ -49,7 +48,7 @@ def test_the_expert_passes_every_gate(function):
     m = metrics(report)
     assert m["ee_peak_turn_rate"] <= franka.MAX_ANGULAR_SPEED_RPS
     assert m["handle_share"] >= gates.HANDLE_MIN_SHARE
-    assert m["grasp_offset"] < 1e-9 and m["planned_grasp_offset"] < 1e-9
+    assert m["planned_grasp_offset"] < 1e-9
 
 
 @pytest.mark.parametrize("function", sorted(PAIRS))
@@ -57,7 +56,7 @@ def test_the_expert_passes_every_gate(function):
 def test_each_gate_control_fails_its_gate(function, kind):
     scene = make_scene(function)
     report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), kind)))
-    assert not report.ok and report.gate == GATE_OF[kind], report.reason
+    assert not report.ok and report.gate in GATE_OF[kind], report.reason
 
 
 @pytest.mark.parametrize("function", sorted(PAIRS))
@@ -97,21 +96,14 @@ def test_a_plan_that_starts_moving_accelerates_from_rest():
 
 def test_fingers_across_a_long_handle_need_more_than_the_hand_opens():
     scene = make_scene("cut")
-    plan = oracle.oracle_plan(scene)
-    spin = se3.make(so3.exp(np.array([0.0, 0.0, np.pi / 2])), np.zeros(3))
-    turned = dataclasses.replace(
-        plan, T_base_from_ee=plan.T_base_from_ee @ spin, T_tool_from_ee=plan.T_tool_from_ee @ spin
-    )
-    report = gates.run_gates(execution(scene, turned))
+    report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), "spun_grasp")))
     assert report.gate == "opening" and "wider than the Franka Hand's 8 cm" in report.reason
 
 
-def test_a_held_tool_turned_at_the_start_is_caught_by_its_angle():
+def test_fingers_above_the_tool_close_on_nothing():
     scene = make_scene("brush")
-    x = execution(scene, controls.control(oracle.oracle_plan(scene), "spun_hold"))
-    reason, m = gates.hold(x)
-    assert m[1].name == "grasp_rotation" and m[1].value == pytest.approx(controls.SPUN_DEG)
-    assert "and 90 degrees from where it lies" in reason
+    report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), "off_tool")))
+    assert report.gate == "handle" and "the fingers close on nothing" in report.reason
 
 
 def test_a_plan_that_fails_a_gate_is_not_simulated():
@@ -124,4 +116,4 @@ def test_a_plan_that_fails_a_gate_is_not_simulated():
     assert time.perf_counter() - t0 < 2.0
     assert not report.success and report.reason.startswith("Not executable (handle): at t = 0.00 s")
     assert "by its bowl, not its handle" in report.reason
-    assert {"ee_peak_speed", "grasp_offset", "handle_share"} <= {m.name for m in report.metrics}
+    assert {"ee_peak_speed", "planned_grasp_offset", "handle_share"} <= {m.name for m in report.metrics}
