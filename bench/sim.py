@@ -15,7 +15,7 @@
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
-        [--control too_fast]
+        [--control too_fast] [--no-oracle]
 """
 
 from __future__ import annotations
@@ -32,10 +32,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mftool.log import convert
-from mftool.sim import assets, camera, checks, controls, oracle, scenelog
-from mftool.sim.physics import PhysicsConfig
+from mftool.sim import assets, camera, checks, controls, gates, oracle, scenelog
+from mftool.sim.physics import PhysicsConfig, scene_layout
 from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
+from mftool.sim.trajectory import ee_samples
 
 FUNCTIONS = ("pour", "cut", "scoop", "brush", "pound")
 #: The expert's peak end-effector rates (the limits gate's metrics) the sweep reports, with their headings.
@@ -103,27 +104,40 @@ def bench_checks(dt_s: float) -> dict[str, float]:
     return out
 
 
+def _expert_gates(scene_path: Path, plan: oracle.Plan) -> gates.GateReport:
+    """The execution gates alone on the expert's plan (no physics): its peak rates, cheaply."""
+    tool, _, T_tool0, _ = scene_layout(scenelog.read_scene(scene_path)[0])
+    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    return gates.run_gates(gates.Execution(tool, T_tool0, oracle.grasp_message(plan, 0), *ee_samples(traj)))
+
+
 def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
     function, tool, target, seed, kinds, dt_s = args
     _one_core()
     with tempfile.TemporaryDirectory() as tmp:
         path, plan = _scene(Path(tmp), function, tool, target, seed)
         reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
-    peaks = {m.name: m.value for m in reports["oracle"].metrics if m.name in PEAKS}
+        expert = reports["oracle"].metrics if "oracle" in reports else _expert_gates(path, plan).metrics
     return {
         "function": function,
         "tool": tool,
         "seed": seed,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
-        "oracle_peaks": peaks,
+        "oracle_peaks": {m.name: m.value for m in expert if m.name in PEAKS},
     }
 
 
 def sweep(
-    layouts: int, jobs: int, negatives: tuple[str, ...], dt_s: float, functions: tuple[str, ...]
+    layouts: int,
+    jobs: int,
+    negatives: tuple[str, ...],
+    dt_s: float,
+    functions: tuple[str, ...],
+    run_oracle: bool = True,
 ) -> list[dict]:
-    """Every tool x ``layouts`` layout seeds: the oracle and those of the negative controls named in
-    ``negatives`` that apply to the tool's function."""
+    """Every tool x ``layouts`` layout seeds: the oracle (unless not ``run_oracle``: then only its gates,
+    for its peak rates) and those of the negative controls named in ``negatives`` that apply to the tool's
+    function."""
     tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
     work = [
         (
@@ -131,7 +145,10 @@ def sweep(
             e.name,
             e.default_target,
             s,
-            ("oracle", *(k for k in negatives if controls.applies(k, e.function))),
+            (
+                *(("oracle",) if run_oracle else ()),
+                *(k for k in negatives if controls.applies(k, e.function)),
+            ),
             dt_s,
         )
         for e in tools
@@ -149,7 +166,10 @@ def sweep_table(trials: list[dict]) -> list[dict]:
             t["tool"], {"function": t["function"], "tool": t["tool"], "layouts": 0, "oracle": 0}
         )
         row["layouts"] += 1
-        row["oracle"] += t["oracle"]["success"]
+        if "oracle" in t:
+            row["oracle"] += t["oracle"]["success"]
+        else:
+            row["oracle"] = None
         for name, value in t["oracle_peaks"].items():
             row[name] = max(row.get(name, 0.0), value)
         for kind in controls.CONTROLS:
@@ -169,6 +189,12 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for the sweep (one core each)")
     parser.add_argument("--no-negatives", action="store_true", help="sweep the oracle only")
     parser.add_argument(
+        "--no-oracle",
+        action="store_true",
+        help="do not simulate the oracle (its gates still give its peak rates): a quick sweep of the gate"
+        " controls, which fail before any physics",
+    )
+    parser.add_argument(
         "--control",
         choices=list(controls.CONTROLS),
         action="append",
@@ -184,6 +210,7 @@ def main() -> int:
             () if args.no_negatives else tuple(args.control or controls.CONTROLS),
             args.dt,
             tuple(args.function or FUNCTIONS),
+            run_oracle=not args.no_oracle,
         )
         table = sweep_table(trials)
         if args.json:
@@ -207,10 +234,8 @@ def main() -> int:
                 frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
                 cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
                 peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
-                print(
-                    f"{function:<9} {r['tool']:<18} {str(r['oracle']) + '/' + str(r['layouts']):>6}"
-                    f" {peaks} {cells}"
-                )
+                oracle_cell = "-" if r["oracle"] is None else f"{r['oracle']}/{r['layouts']}"
+                print(f"{function:<9} {r['tool']:<18} {oracle_cell:>6} {peaks} {cells}")
             print()
         return 0
     _one_core()
