@@ -1,5 +1,7 @@
 """Segmentation from depth: the support plane (a table or a wall), the frame-0 tool and target masks when no
-masks were given, and the tool's mask through the video from its tracked pose (see ``track.ToolTracker.mask``).
+masks were given, the tool's mask through the video from its tracked pose (see ``track.ToolTracker.mask``),
+and :func:`scene_clouds`: one RGB-D view's target frame and its tool and target points in that frame (the
+demo's frame 0 in extract, the robot's scene in transfer).
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ import numpy as np
 import open3d as o3d
 
 from mftool.errors import InputError
-from mftool.geometry import pinhole
-from mftool.geometry.target_frame import largest_cluster
+from mftool.geometry import pinhole, se3
+from mftool.geometry.target_frame import largest_cluster, target_frame
 from mftool.perception.keypoints import nearest_distances
 
 #: Points this far or more on the camera's side of the support plane stand out of it (m).
@@ -152,3 +154,48 @@ def object_cloud(
     _, keep = cloud.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std_ratio)
     p = p[np.asarray(keep, dtype=int)]
     return p if cluster_m is None else largest_cluster(p, voxel_m=cluster_m)
+
+
+@dataclass(frozen=True)
+class SceneClouds:
+    """One view's target frame and segmented points (paper appendix A, "Target Frame Detection").
+
+    ``plane`` the support plane (camera frame); ``T_cam_from_target`` (4, 4); ``tool_points`` (M, 3) and
+    ``target_points`` (P, 3) in the target frame, without flying pixels; ``floor_m`` the support's height
+    along the target frame's z (m)."""
+
+    plane: SupportPlane
+    T_cam_from_target: np.ndarray
+    tool_points: np.ndarray
+    target_points: np.ndarray
+    floor_m: float
+
+
+def scene_clouds(
+    K: np.ndarray, depth_m: np.ndarray, tool_mask: np.ndarray, target_mask: np.ndarray
+) -> SceneClouds:
+    """The target frame and the tool's and target's points of one depth image (H, W) m with pinhole ``K``
+    (3, 3) and the objects' masks (H, W) bool: the support plane fitted without the two objects, the target
+    frame of the target's points on it (:func:`mftool.geometry.target_frame.target_frame`), both clouds
+    taken to that frame. InputError when the target mask has fewer than 30 pixels with depth."""
+    tool_mask, target_mask = np.asarray(tool_mask, bool), np.asarray(target_mask, bool)
+    plane = fit_support_plane(K, depth_m, exclude=tool_mask | target_mask)
+    target_cam, _ = pinhole.depth_points(K, depth_m, target_mask)
+    if len(target_cam) < 30:
+        raise InputError(
+            f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
+        )
+    support_point = -plane.offset * plane.normal
+    # Flying pixels at the target's edge stretch its box by up to 4-5 cm along the view. No clustering: at
+    # 320x180 a bowl's walls fall into separate 2 cm clusters.
+    target_cam = object_cloud(target_cam, std_ratio=2.0, cluster_m=None)
+    T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)
+    T_tgt_from_cam = se3.inverse(T_cam_from_target)
+    tool = object_cloud(se3.apply(T_tgt_from_cam, pinhole.depth_points(K, depth_m, tool_mask)[0]))
+    return SceneClouds(
+        plane=plane,
+        T_cam_from_target=T_cam_from_target,
+        tool_points=tool,
+        target_points=se3.apply(T_tgt_from_cam, target_cam),
+        floor_m=float(se3.apply(T_tgt_from_cam, support_point)[2]),
+    )

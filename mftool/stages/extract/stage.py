@@ -24,7 +24,7 @@ from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import FunctionFrame, function_frame
-from mftool.geometry.target_frame import principal_axes, target_frame
+from mftool.geometry.target_frame import principal_axes
 from mftool.perception import hands as hand_est
 from mftool.perception.hands import Hand
 from mftool.perception.keyframes import Evidence, FunctionStep, evidence_curves
@@ -35,7 +35,7 @@ from mftool.perception.keypoints import (
     contact_points,
     grasp_point,
 )
-from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, object_cloud
+from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, scene_clouds
 from mftool.perception.track import TrackConfig, TrackStep
 
 Progress = Callable[[Iterable, int], Iterable]
@@ -246,17 +246,8 @@ def extract(
     first = next(frames)
     masks0 = _masks(video, first, masks0, config)
     tool0, target0 = masks0["tool"].astype(bool), masks0["target"].astype(bool)
-    plane = fit_support_plane(K, first.depth_m, exclude=tool0 | target0)
-    target_cam, _ = pinhole.depth_points(K, first.depth_m, target0)
-    if len(target_cam) < 30:
-        raise InputError(
-            f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
-        )
-    support_point = -plane.offset * plane.normal
-    # Flying pixels at the target's edge stretch its box by up to 4-5 cm along the view. No clustering: at
-    # 320x180 a bowl's walls fall into separate 2 cm clusters.
-    target_cam = object_cloud(target_cam, std_ratio=2.0, cluster_m=None)
-    T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)
+    scene = scene_clouds(K, first.depth_m, tool0, target0)
+    plane, T_cam_from_target = scene.plane, scene.T_cam_from_target
     T_tgt_from_cam = se3.inverse(T_cam_from_target)
 
     estimator = None
@@ -286,9 +277,7 @@ def extract(
 
     M_cam = np.stack([s.M for s in track])
     M = T_tgt_from_cam @ M_cam @ T_cam_from_target
-    tool_points0 = object_cloud(se3.apply(T_tgt_from_cam, pinhole.depth_points(K, first.depth_m, tool0)[0]))
-    floor_m = float(se3.apply(T_tgt_from_cam, support_point)[2])
-    target_points = se3.apply(T_tgt_from_cam, target_cam)
+    tool_points0, target_points, floor_m = scene.tool_points, scene.target_points, scene.floor_m
     used = [_nearest_hand(h, se3.apply(M_cam[i], tracker.model_points)) for i, h in enumerate(hands)]
     hand_joints = [None if h is None else se3.apply(T_tgt_from_cam, h.joints) for h in used]
     evidence = evidence_curves(
