@@ -184,3 +184,26 @@ def depth_m(msg: RawImage | CompressedImage) -> np.ndarray:
     if arr.dtype == np.uint16:
         return arr.astype(np.float32) / 1000.0
     return np.nan_to_num(arr.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+
+
+# --- masks --------------------------------------------------------------------------------------------------
+
+
+def first_masks(reader) -> dict[str, np.ndarray] | None:
+    """The frame-0 masks of a log's /masks by role (H, W) bool, or None when the log has none (``reader``: a
+    :class:`mftool.log.reader.LogReader`); LogError when a mask's size disagrees with its bytes."""
+    if "/masks" not in reader.topics():
+        return None
+    out = {}
+    for m in reader.iter_messages("/masks"):
+        pb = m.proto
+        if pb.frame_index != 0 or pb.role in out:
+            continue
+        if len(pb.mask) != pb.width * pb.height:
+            raise LogError(
+                reader.path,
+                f"mask {pb.role!r}: {len(pb.mask)} bytes for {pb.width}x{pb.height}",
+                channel="/masks",
+            )
+        out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
+    return out or None

@@ -27,6 +27,7 @@ from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
+from mftool.log.convert import first_masks
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints, hands_answer
@@ -133,25 +134,6 @@ class LogVideo:
         for f in self._iter(only={index}):
             return f
         raise InputError(f"{self.reader.path}: no frame {index}")
-
-
-def first_masks(reader: LogReader) -> dict[str, np.ndarray] | None:
-    """The frame-0 masks of /masks by role (H, W) bool, or None when the log has none."""
-    if "/masks" not in reader.topics():
-        return None
-    out = {}
-    for m in reader.iter_messages("/masks"):
-        pb = m.proto
-        if pb.frame_index != 0 or pb.role in out:
-            continue
-        if len(pb.mask) != pb.width * pb.height:
-            raise LogError(
-                reader.path,
-                f"mask {pb.role!r}: {len(pb.mask)} bytes for {pb.width}x{pb.height}",
-                channel="/masks",
-            )
-        out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
-    return out or None
 
 
 def task_functions(reader: LogReader, override: str | None) -> list[str]:
