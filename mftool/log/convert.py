@@ -7,6 +7,8 @@ import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.Pose_pb2 import Pose as FoxPose
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
@@ -207,3 +209,35 @@ def first_masks(reader) -> dict[str, np.ndarray] | None:
             )
         out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
     return out or None
+
+
+# --- point clouds -------------------------------------------------------------------------------------------
+
+#: The fields of a tool-and-target cloud (/extract/points, /transfer/points): float32 x, y, z, role.
+ROLE_FIELDS = ("x", "y", "z", "role")
+
+
+def role_points(tool: np.ndarray, target: np.ndarray, t_ns: int, frame_id: str) -> PointCloud:
+    """Tool (role 0) and target (role 1) points (M, 3), (P, 3) as one float32 cloud with fields x, y, z,
+    role."""
+    pts = np.concatenate([tool, target])
+    role = np.concatenate([np.zeros(len(tool)), np.ones(len(target))])
+    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
+    f32 = PackedElementField.FLOAT32
+    return PointCloud(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        pose=fox_pose(np.eye(4)),
+        point_stride=16,
+        fields=[PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate(ROLE_FIELDS)],
+        data=data.tobytes(),
+    )
+
+
+def from_role_points(msg: PointCloud) -> dict[int, np.ndarray]:
+    """The points (K, 3) float64 of a :func:`role_points` cloud by role (0 tool, 1 target)."""
+    names = [f.name for f in msg.fields]
+    if tuple(names) != ROLE_FIELDS or msg.point_stride != 16:
+        raise ValueError(f"expected float32 fields {', '.join(ROLE_FIELDS)}, got {', '.join(names)}")
+    data = np.frombuffer(msg.data, "<f4").reshape(-1, 4).astype(float)
+    return {r: data[data[:, 3] == r, :3] for r in (0, 1)}

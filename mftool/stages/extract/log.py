@@ -14,8 +14,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 
 from mftool.errors import InputError, LogError
@@ -225,31 +223,15 @@ def _hands_said(result: Extraction, config: ExtractConfig) -> str:
     return "none (the grasp comes from the foreground touching the tool)"
 
 
-def _points(result: Extraction, t_ns: int) -> PointCloud:
-    """Tool (role 0) and target (role 1) points at frame 0 as one float32 cloud with fields x, y, z, role."""
-    pts = np.concatenate([result.tool_points0, result.target_points])
-    role = np.concatenate([np.zeros(len(result.tool_points0)), np.ones(len(result.target_points))])
-    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
-    f32 = PackedElementField.FLOAT32
-    return PointCloud(
-        timestamp=convert.stamp(t_ns),
-        frame_id=TARGET,
-        pose=convert.fox_pose(np.eye(4)),
-        point_stride=16,
-        fields=[
-            PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate("x y z role".split())
-        ],
-        data=data.tobytes(),
-    )
-
-
 def _write(writer: LogWriter, result: Extraction, video: LogVideo, hand_backend: str) -> None:
     t_ns = video.times_ns
     t0 = t_ns[0]
     writer.write(
         "/extract/target_frame", convert.frame_transform(result.T_cam_from_target, CAMERA, TARGET, t0), t0
     )
-    writer.write("/extract/points", _points(result, t0), t0)
+    writer.write(
+        "/extract/points", convert.role_points(result.tool_points0, result.target_points, t0, TARGET), t0
+    )
     plan = FunctionPlan(timestamp=convert.stamp(t0), source=PLAN_SOURCE)
     for s in result.plan:
         plan.steps.append(
