@@ -15,7 +15,9 @@ in, looked up in this order:
 
 Each kind has a protocol (``hand``: ``mftool.backends.hand``; ``tracker``: ``mftool.perception.track.ToolTracker``'s
 constructor, ``update`` and ``finish``; ``keyframes`` and ``function_point``: the classes their defaults are,
-``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``). See docs/backends.md.
+``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``;
+``keypoint_transfer``: ``mftool.perception.correspondence.GeometricTransfer``; ``region``: no built-in, see
+docs/backends.md). See docs/backends.md.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ _BUILTIN: dict[tuple[str, str], str] = {
     ("tracker", "klt-icp"): "mftool.perception.track:ToolTracker",
     ("keyframes", "evidence"): "mftool.perception.keyframes:EvidenceKeyframes",
     ("function_point", "geometric"): "mftool.perception.keypoints:GeometricFunctionPoint",
+    ("keypoint_transfer", "geometric"): "mftool.perception.correspondence:GeometricTransfer",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}
 

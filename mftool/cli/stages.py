@@ -1,4 +1,4 @@
-"""Commands: the MimicFunc stages (extract; transfer, align and plan as they land)."""
+"""Commands: the MimicFunc stages (extract, transfer; align and plan as they land)."""
 
 from __future__ import annotations
 
@@ -24,6 +24,26 @@ the video.
 examples:
   mftool extract sample_logs/pour_demo.mcap -o out/pour.extract.mcap
   mftool extract wipe_demo.mcap --function wipe -o wipe.extract.mcap --json
+"""
+
+
+TRANSFER_HELP = """\
+Stage 2a of MimicFunc (paper section 3.3, algorithm 1): carry the demo's functional keypoints K_H^0 =
+[p_func, p_grasp, p_center] to the robot scene's test tool, K_R^0 = [q_func, q_grasp, q_center], in the
+scene's target frame (built from its target's points as extract builds the demo's).
+
+Reads the extract log (`mftool extract`) and a scene log with one RGB-D frame, /camera/calibration, /masks
+(tool, target) and /task, as `mftool sim scene` writes it; never /gt/. q_func and q_grasp: a region proposer
+(--region, a VLM in the paper; none by default) and a fine point transfer (--correspondence; the default,
+geometric, matches the two tools' shapes: handle end to handle end, extremities to extremities, e.g. a
+mug's lip to a teapot's spout tip). q_center: the 3D bounding-box centre of the test tool's points. Writes
+/transfer/target_frame, /transfer/points, /transfer/keypoints (with a confidence and source per keypoint) and
+/transfer/backend_answers, and carries the scene's /camera/*, /masks, /task and the demo's /extract/*
+channels that align and plan read.
+
+examples:
+  mftool extract sample_logs/pour_demo.mcap -o out/pour.extract.mcap
+  mftool transfer out/pour.extract.mcap sample_logs/pour_scene.mcap -o out/pour.transfer.mcap
 """
 
 
@@ -75,6 +95,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_json_flag(p)
     p.set_defaults(func=run_extract_cmd)
 
+    p = sub.add_parser(
+        "transfer",
+        help="stage 2a: carry the demo's functional keypoints to the test tool of a robot scene",
+        description=TRANSFER_HELP,
+        formatter_class=help_formatter,
+    )
+    p.add_argument("extract", type=Path, metavar="D.extract.mcap", help="the demo's extract log")
+    p.add_argument("scene", type=Path, metavar="SCENE.mcap", help="the robot's test scene (one RGB-D frame)")
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="OUT.mcap", help="the transfer log to write"
+    )
+    p.add_argument(
+        "--correspondence",
+        metavar="NAME",
+        default="geometric",
+        help="the fine point transfer: a backend of kind keypoint_transfer (docs/backends.md), e.g. a DINOv2 "
+        "plug-in (default: geometric, from the two tools' shapes)",
+    )
+    p.add_argument(
+        "--region",
+        metavar="NAME",
+        default="none",
+        help="the coarse region proposer: a backend of kind region, e.g. a VLM plug-in, or none to search the "
+        "whole tool (default: none)",
+    )
+    add_json_flag(p)
+    p.set_defaults(func=run_transfer_cmd)
+
 
 def _bar(items: Iterable, total: int) -> Iterable:
     return progress(items, desc="extract", total=total)
@@ -97,4 +145,19 @@ def run_extract_cmd(args: argparse.Namespace) -> int:
     print(f"  masks {summary.masks}; hands {summary.hands}")
     for s in summary.steps:
         print(f"  {s['function']}: t_0 {s['t_0']}, t_g {s['t_g']}, t_f {s['t_f']}, t_end {s['t_end']}")
+    return 0
+
+
+def run_transfer_cmd(args: argparse.Namespace) -> int:
+    from mftool.stages.transfer import TransferConfig, run_transfer
+
+    config = TransferConfig(correspondence=args.correspondence, region=args.region)
+    summary = run_transfer(args.extract, args.scene, args.output, config)
+    if args.json:
+        emit_json(asdict(summary))
+        return 0
+    print(f"{summary.output}: {summary.function}, {summary.tool_points} test tool points")
+    for k, kp in summary.keypoints.items():
+        x, y, z = kp["p"]
+        print(f"  {k}: ({x:+.3f}, {y:+.3f}, {z:+.3f}) m, confidence {kp['confidence']:.2f}, {kp['source']}")
     return 0

@@ -201,14 +201,18 @@ def first_masks(reader) -> dict[str, np.ndarray] | None:
         pb = m.proto
         if pb.frame_index != 0 or pb.role in out:
             continue
-        if len(pb.mask) != pb.width * pb.height:
-            raise LogError(
-                reader.path,
-                f"mask {pb.role!r}: {len(pb.mask)} bytes for {pb.width}x{pb.height}",
-                channel="/masks",
-            )
-        out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
+        try:
+            out[pb.role] = from_mask(pb)
+        except ValueError as e:
+            raise LogError(reader.path, str(e), channel="/masks") from None
     return out or None
+
+
+def from_mask(msg) -> np.ndarray:
+    """An ObjectMask's pixels (H, W) bool; ValueError when its bytes disagree with its size."""
+    if len(msg.mask) != msg.width * msg.height:
+        raise ValueError(f"mask {msg.role!r}: {len(msg.mask)} bytes for {msg.width}x{msg.height}")
+    return np.frombuffer(msg.mask, np.uint8).reshape(msg.height, msg.width) > 0
 
 
 # --- point clouds -------------------------------------------------------------------------------------------
