@@ -5,7 +5,8 @@ For each function, the demo tool's `mftool sim demo` (640x360, 7.5 fps, no parti
 two instance, two category) in ``--seeds`` layouts of `mftool sim scene`; ``--spatial`` adds the demo tool
 itself in new layouts. Each transfer is scored by `mftool.eval.transfer`: the 3D error of q_func and q_grasp
 (cm) and the AKD of q_func in pixels (q_func and its ground truth projected into the scene image), with
-AP@15/30/45, printed per function and tool and over all, next to the paper's table 1.
+AP@15/30/45, printed per function and tool and over all, next to the paper's table 1: at the scenes' own
+640x360 and, for the comparison with the paper's 1280x720 images, as the same camera would give at 1280 wide.
 
 ``--demo-keypoints truth`` replaces the extract log's frame-0 keypoints by the demo's /gt/keypoints, to score
 transfer apart from extract's errors. Logs are cached in ``--cache`` (default /tmp/transfer_cache).
@@ -120,11 +121,13 @@ def main() -> None:
     for name, rs in groups.items():
         if not rs:
             continue
-        s = summary([TransferScore(**{k: v for k, v in r.items() if k != "level"}) for r in rs])
-        print(
-            f"{name:27} {int(s['n']):6d} {s['akd_px']:7.1f} {s['ap15']:6.1f} {s['ap30']:6.1f} {s['ap45']:6.1f} "
-            f"{s['func_cm']:8.1f} {s['grasp_cm']:8.1f}"
-        )
+        scores = [TransferScore(**{k: v for k, v in r.items() if k != "level"}) for r in rs]
+        for width, label in ((None, "640"), (1280, "1280")):
+            s = summary(scores, at_width_px=width)
+            print(
+                f"{name + ' @' + label:27} {int(s['n']):6d} {s['akd_px']:7.1f} {s['ap15']:6.1f} {s['ap30']:6.1f} "
+                f"{s['ap45']:6.1f} {s['func_cm']:8.1f} {s['grasp_cm']:8.1f}"
+            )
     p = PAPER_DEMO_VLM_DSC
     print(
         f"{'paper table 1, Demo+VLM+DSC':27} {'150':>6} {p['akd_px']:7.1f} {p['ap15']:6.1f} {p['ap30']:6.1f} "

@@ -28,8 +28,8 @@ PAPER_DEMO_VLM_DSC = {"akd_px": 18.54, "ap15": 51.33, "ap30": 85.78, "ap45": 94.
 
 @dataclass(frozen=True)
 class TransferScore:
-    """One scene's errors: q_func, q_grasp and q_center in metres, q_func in pixels (``akd_px``), and the
-    confidences transfer gave."""
+    """One scene's errors: q_func, q_grasp and q_center in metres, q_func in pixels (``akd_px``) of the scene
+    image ``width_px`` wide, and the confidences transfer gave."""
 
     scene: str
     function: str
@@ -38,6 +38,7 @@ class TransferScore:
     err_grasp_m: float
     err_center_m: float
     akd_px: float
+    width_px: int
     confidence_func: float
     confidence_grasp: float
 
@@ -66,6 +67,7 @@ def score(result: Transfer, scene_path: str | os.PathLike[str]) -> TransferScore
     """Compare a :class:`Transfer` of the scene at ``scene_path`` with that scene's ground truth."""
     with LogReader(scene_path) as reader:
         tool, truth, K, _ = scene_truth(reader)
+        width = int(reader.read("/camera/calibration")[0].proto.width)
     q = {k: se3.apply(result.T_cam_from_target, kp.p) for k, kp in result.keypoints.items()}
     err = {k: float(np.linalg.norm(q[f"q_{k}"] - truth[f"p_{k}"])) for k in ("func", "grasp", "center")}
     px = float(np.linalg.norm(pinhole.project(K, q["q_func"]) - pinhole.project(K, truth["p_func"])))
@@ -77,6 +79,7 @@ def score(result: Transfer, scene_path: str | os.PathLike[str]) -> TransferScore
         err_grasp_m=err["grasp"],
         err_center_m=err["center"],
         akd_px=px,
+        width_px=width,
         confidence_func=result.keypoints["q_func"].confidence,
         confidence_grasp=result.keypoints["q_grasp"].confidence,
     )
@@ -101,11 +104,13 @@ def truth_demo(demo: DemoTool, demo_log: str | os.PathLike[str], T_cam_from_targ
     return DemoTool(function=demo.function, keypoints=kp, view=demo.view)
 
 
-def summary(scores: Sequence[TransferScore]) -> dict[str, float]:
-    """AKD (px), AP@15/30/45 (%) of q_func and median 3D errors (cm) over ``scores``."""
+def summary(scores: Sequence[TransferScore], *, at_width_px: int | None = None) -> dict[str, float]:
+    """AKD (px), AP@15/30/45 (%) of q_func and median 3D errors (cm) over ``scores``; with ``at_width_px``, the
+    pixels of the same camera at that image width (the paper's images are 1280 wide: a 640-wide scene's
+    pixel errors double)."""
     if not scores:
         return {}
-    px = np.array([s.akd_px for s in scores])
+    px = np.array([s.akd_px * (at_width_px / s.width_px if at_width_px else 1.0) for s in scores])
     out = {"n": float(len(scores)), "akd_px": float(px.mean())}
     for t in AP_THRESHOLDS_PX:
         out[f"ap{int(t)}"] = float(100.0 * np.mean(px <= t))
