@@ -9,7 +9,8 @@ AP@15/30/45, printed per function and tool and over all, next to the paper's tab
 640x360 and, for the comparison with the paper's 1280x720 images, as the same camera would give at 1280 wide.
 
 ``--demo-keypoints truth`` replaces the extract log's frame-0 keypoints by the demo's /gt/keypoints, to score
-transfer apart from extract's errors. Logs are cached in ``--cache`` (default /tmp/transfer_cache).
+transfer apart from extract's errors. The Spearman correlation of q_func's confidence with its 3D error says how
+far the confidence can be trusted. Logs are cached in ``--cache`` (default /tmp/transfer_cache).
 
     .venv/bin/python bench/transfer.py [--functions pour cut] [--seeds 0 1 2] [--spatial]
         [--demo-keypoints extract|truth] [--json]
@@ -23,6 +24,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import spearmanr
 
 from mftool.eval.transfer import PAPER_DEMO_VLM_DSC, TransferScore, score_scene, summary, truth_demo
 from mftool.functions import FUNCTIONS
@@ -128,6 +130,11 @@ def main() -> None:
                 f"{name + ' @' + label:27} {int(s['n']):6d} {s['akd_px']:7.1f} {s['ap15']:6.1f} {s['ap30']:6.1f} "
                 f"{s['ap45']:6.1f} {s['func_cm']:8.1f} {s['grasp_cm']:8.1f}"
             )
+    if len(ok) > 2:
+        rho = spearmanr([r["confidence_func"] for r in ok], [r["err_func_m"] for r in ok])[0]
+        print(
+            f"confidence_func vs q_func's 3D error: Spearman {rho:+.2f} (negative: higher confidence, smaller error)"
+        )
     p = PAPER_DEMO_VLM_DSC
     print(
         f"{'paper table 1, Demo+VLM+DSC':27} {'150':>6} {p['akd_px']:7.1f} {p['ap15']:6.1f} {p['ap30']:6.1f} "

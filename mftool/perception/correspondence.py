@@ -39,14 +39,16 @@ UP = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class ToolView:
-    """One RGB-D view of a resting tool: ``points`` (M, 3) in the target frame (z up), the camera's ``K``
-    (3, 3) and ``T_cam_from_target`` (4, 4), the colour image ``rgb`` (H, W, 3) uint8 and the tool's
-    ``mask`` (H, W) bool (for backends that work on pixels)."""
+    """One RGB-D view of a resting tool: ``points`` (M, 3) in the target frame (z up; the cloud without
+    flying pixels that extract and transfer log), the camera's ``K`` (3, 3) and ``T_cam_from_target`` (4, 4),
+    the colour image ``rgb`` (H, W, 3) uint8, the depth ``depth_m`` (H, W) m (0 = invalid; to lift a matched
+    pixel) and the tool's ``mask`` (H, W) bool, for backends that work on pixels."""
 
     points: np.ndarray
     K: np.ndarray
     T_cam_from_target: np.ndarray
     rgb: np.ndarray
+    depth_m: np.ndarray
     mask: np.ndarray
 
     def pixels(self, p: np.ndarray) -> np.ndarray:
@@ -198,6 +200,7 @@ class GeometricTransfer:
     ) -> Keypoint:
         allowed = None
         if region is not None:
+            region = np.asarray(region, bool)
             uv = np.round(scene.pixels(scene.points)).astype(int)
             h, w = region.shape
             inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)

@@ -18,7 +18,7 @@ world/camera/image/depth                       /camera/depth: DepthImage, meter 
 world/camera/image/masks/<role>                /masks: SegmentationImage; AnnotationContext on .../masks
 world/camera/image/hand                        /hand/keypoints: the joints' pixels, Points2D with joint names
 world/camera/hand/keypoints[/skeleton]         /hand/keypoints: Points3D with joint names; LineStrips3D
-world/target                                   /extract/target_frame: Transform3D + TransformAxes3D
+world/target                                   /extract/target_frame or /transfer/target_frame: Transform3D + axes
 <root>/<topic>[/axis]                          FunctionalKeypoints: Points3D p_func, p_grasp, p_center; Arrows3D
 <root>/<topic>                                 FunctionFrame: Arrows3D v, u, n
 <root>/align/function_keyframe/pi_func|pi_init /align/function_keyframe: Arrows3D v, u, n
@@ -27,6 +27,7 @@ world/target                                   /extract/target_frame: Transform3
 <root>/<topic>[/keyframes]                     SE3Trajectory: LineStrips3D of positions; Arrows3D at keyframes
 world/camera/image/extract/tool_mask           /extract/tool_masks: SegmentationImage, the tool through the video
 world/target/extract/points                    /extract/points: Points3D, tool orange, target blue (frame 0)
+world/target/transfer/points                   /transfer/points: the same, the robot scene's test tool and target
 plots/evidence/<curve>                         /extract/evidence: Scalars, hand-tool and tool-target cm, speed, tilt
 plots/track/<value>                            /extract/track: Scalars inlier ratio, rmse mm, fitness
 extract/function_plan, extract/track           FunctionPlan keyframes (also gt/...), bridged frames: TextLog
@@ -93,6 +94,8 @@ DRAWERS: dict[tuple[str | None, str], Drawer] = {
     ("/extract/target_frame", _name(FrameTransform)): scene.target_frame,
     ("/extract/tool_masks", _name(ObjectMask)): extract.tool_mask,
     ("/extract/points", _name(PointCloud)): extract.points,
+    ("/transfer/target_frame", _name(FrameTransform)): scene.target_frame,
+    ("/transfer/points", _name(PointCloud)): extract.points,
     (None, _name(FunctionEvidence)): extract.evidence,
     (None, _name(ToolTrackState)): extract.track,
     (None, _name(FunctionPlan)): extract.function_plan,

@@ -1,7 +1,7 @@
 """The transfer stage's channel adapter: an extract log and a robot scene log in, a transfer log out.
 
 Reads from the extract log /extract/function_plan, /extract/keypoints (frame 0), /extract/points,
-/extract/target_frame, /camera/calibration and the first /camera/color and /masks; from the scene log
+/extract/target_frame, /camera/calibration and the first /camera/color, /camera/depth and /extract/tool_masks; from the scene log
 /camera/color, /camera/depth, /camera/calibration, /masks and /task; never /gt/. Writes /transfer/* and
 carries the scene's camera channels, /masks and /task and the demo's /extract/* channels that align and plan
 read, so the next stage needs only this log. Writes atomically: a failure leaves no output file.
@@ -84,6 +84,7 @@ def read_demo(reader: LogReader) -> DemoTool:
         K=convert.intrinsics(_first(reader, "/camera/calibration", why).proto),
         T_cam_from_target=convert.from_frame_transform(_first(reader, "/extract/target_frame", why).proto),
         rgb=convert.decode_image(_first(reader, "/camera/color", why).proto),
+        depth_m=convert.depth_m(_first(reader, "/camera/depth", why).proto),
         mask=mask,
     )
     return DemoTool(

@@ -107,6 +107,7 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
         K=np.asarray(scene.K, float),
         T_cam_from_target=clouds.T_cam_from_target,
         rgb=scene.rgb,
+        depth_m=scene.depth_m,
         mask=np.asarray(scene.masks["tool"], bool),
     )
     proposer = None if config.region == NO_REGION else backends.create("region", config.region)
