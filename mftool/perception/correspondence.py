@@ -6,15 +6,18 @@ Both tools rest on a support and are seen in their own target frame (z up, away 
 canonical frame (:class:`ToolFrame`): z up, a1 the horizontal principal axis pointing from the handle end to
 the head end, a2 = z x a1, and the box of the tool's points in it. The demo's a1 points from its grasp point
 toward its function point (the hand held the handle end); the test tool's from its thinner end (the handle: a
-mug's or a teapot's loop, a spoon's or a hammer's shaft) to the other. A keypoint is described by its box coordinates u in [-1, 1]^3 (a1, a2, z). On the axes
-where it lies at the box's edge (|u| >= EXTREME) it is an extremity (a lip, a spout tip, a blade's edge, a
-hammer's face), on the others a position (the middle of the blade, the handle's middle): the test point is the
-test tool's point that goes farthest along the extremities while keeping the positions (:func:`match`).
+mug's or a teapot's loop, a spoon's or a hammer's shaft) to the other. A keypoint is described by its box
+coordinates u in [-1, 1]^3 (a1, a2, z). On the axes where it lies at the box's edge (|u| >= EXTREME) it is an
+extremity (a lip, a spout tip, a blade's edge, a hammer's face), on the others a position (the middle of the
+blade, the handle's middle): the test point is the test tool's point that goes farthest along the extremities
+while keeping the positions (:func:`match`).
 
-What this cannot see: which face of a symmetric block scrubs (a sponge), where a round bottle is held, a
-cavity's opening when the test tool lies with it sideways (a ladle on its side). The confidence says so: it
-drops with the mismatch of the two tools' width and height profiles along a1 (:func:`profile`) and with ends
-of about the same width, where the orientation is a guess.
+What this cannot see: what one view does not show (a handle behind a mug's body, a steel head or blade whose
+depth a time-of-flight camera drops, a thin handle seen end-on), which face of a symmetric block scrubs (a
+sponge), where a round bottle is held, a cavity's opening when the tool lies with it sideways (a ladle on its
+side). The confidence drops with the mismatch of the two tools' width and height profiles along a1
+(:func:`profile`) and with ends of about the same width, where the orientation is a guess; it ranks the
+errors only weakly (bench/transfer.py prints how well).
 """
 
 from __future__ import annotations
