@@ -92,6 +92,7 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
 
 # --- point clouds -------------------------------------------------------------------------------------------
 
+#: The fields of a tool-and-target cloud (/extract/points, /transfer/points): float32 x, y, z, role.
 ROLE_FIELDS = ("x", "y", "z", "role")
 
 
@@ -220,3 +221,30 @@ def depth_m(msg: RawImage | CompressedImage) -> np.ndarray:
     if arr.dtype == np.uint16:
         return arr.astype(np.float32) / 1000.0
     return np.nan_to_num(arr.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+
+
+# --- masks --------------------------------------------------------------------------------------------------
+
+
+def first_masks(reader) -> dict[str, np.ndarray] | None:
+    """The frame-0 masks of a log's /masks by role (H, W) bool, or None when the log has none (``reader``: a
+    :class:`mftool.log.reader.LogReader`); LogError when a mask's size disagrees with its bytes."""
+    if "/masks" not in reader.topics():
+        return None
+    out = {}
+    for m in reader.iter_messages("/masks"):
+        pb = m.proto
+        if pb.frame_index != 0 or pb.role in out:
+            continue
+        try:
+            out[pb.role] = from_mask(pb)
+        except ValueError as e:
+            raise LogError(reader.path, str(e), channel="/masks") from None
+    return out or None
+
+
+def from_mask(msg) -> np.ndarray:
+    """An ObjectMask's pixels (H, W) bool; ValueError when its bytes disagree with its size."""
+    if len(msg.mask) != msg.width * msg.height:
+        raise ValueError(f"mask {msg.role!r}: {len(msg.mask)} bytes for {msg.width}x{msg.height}")
+    return np.frombuffer(msg.mask, np.uint8).reshape(msg.height, msg.width) > 0
