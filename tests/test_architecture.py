@@ -15,6 +15,7 @@ FLOORS = {
     "errors": 1,
     "functions": 1,
     "testing": 1,
+    "robot": 1,
     "backends": 1,
     "ingest": 2,
     "sim": 2,

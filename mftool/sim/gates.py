@@ -3,8 +3,8 @@
 ``mftool sim check`` runs them in order before any physics; the first that fails decides the report, with a
 reason that names what and when. A plan passes when:
 
-1. **limits**: its end-effector path keeps within the Panda's Cartesian limits (``mftool.sim.franka``),
-   measured from the trajectory's own samples by finite differences (:func:`mftool.sim.franka.ee_rates`):
+1. **limits**: its end-effector path keeps within the Panda's Cartesian limits (``mftool.robot``),
+   measured from the trajectory's own samples by finite differences (:func:`mftool.robot.ee_rates`):
    each interval's speed and turn rate, and the change of those velocities between neighbouring intervals.
    The arm is at rest before the first sample and after the last (the check holds the pose there), so the
    samples are padded with one still interval at each end: a path that starts or stops moving accelerates.
@@ -32,11 +32,12 @@ from functools import cached_property
 
 import numpy as np
 
+from mftool import robot
 from mftool.geometry import se3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.success_pb2 import Metric
 from mftool.log.convert import from_pose, metric
-from mftool.sim import franka, grip
+from mftool.sim import grip
 from mftool.sim.assets import ObjectModel
 
 GRASP_TOLERANCE_M = 0.02
@@ -95,15 +96,15 @@ def _at_rest_at_both_ends(t_s: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, n
 def limits(x: Execution) -> Verdict:
     """Gate 1: the end effector's peak speed, turn rate and accelerations within the Panda's limits."""
     t, T = _at_rest_at_both_ends(x.t_s, x.T_base_from_ee)
-    r = franka.ee_rates(t, T)
+    r = robot.ee_rates(t, T)
     checks = (
-        ("ee_peak_speed", "moves at {:.2f} m/s", r.speed_mps, r.t_mid_s, franka.MAX_SPEED_MPS, "m/s"),
+        ("ee_peak_speed", "moves at {:.2f} m/s", r.speed_mps, r.t_mid_s, robot.MAX_SPEED_MPS, "m/s"),
         (
             "ee_peak_turn_rate",
             "turns at {:.2f} rad/s",
             r.turn_rps,
             r.t_mid_s,
-            franka.MAX_ANGULAR_SPEED_RPS,
+            robot.MAX_ANGULAR_SPEED_RPS,
             "rad/s",
         ),
         (
@@ -111,7 +112,7 @@ def limits(x: Execution) -> Verdict:
             "accelerates at {:.1f} m/s^2",
             r.accel_mps2,
             r.t_inner_s,
-            franka.MAX_ACCEL_MPS2,
+            robot.MAX_ACCEL_MPS2,
             "m/s^2",
         ),
         (
@@ -119,7 +120,7 @@ def limits(x: Execution) -> Verdict:
             "turns with an angular acceleration of {:.1f} rad/s^2",
             r.angular_accel_rps2,
             r.t_inner_s,
-            franka.MAX_ANGULAR_ACCEL_RPS2,
+            robot.MAX_ANGULAR_ACCEL_RPS2,
             "rad/s^2",
         ),
     )
@@ -189,7 +190,7 @@ def handle(x: Execution) -> Verdict:
 def opening(x: Execution) -> Verdict:
     """Gate 5: the hand opens wide enough for the section it closes on."""
     section = x.section
-    widest = franka.HAND_OPENING_M[1]
+    widest = robot.HAND_OPENING_M[1]
     metrics = [metric("held_section", section.opening_m, "m")]
     if section.opening_m > widest:
         at_least = "at least " if section.reaches_edge else ""
@@ -204,7 +205,7 @@ def opening(x: Execution) -> Verdict:
 def fingers(x: Execution) -> Verdict:
     """Gate 6: the plan's opening is within the hand's range and that of the held section, and there neither
     finger is inside the tool."""
-    lo, hi = franka.HAND_OPENING_M
+    lo, hi = robot.HAND_OPENING_M
     width = x.grasp.width_m
     metrics = [metric("planned_opening", width, "m")]
     if not lo <= width <= hi:

@@ -1,10 +1,8 @@
 """The Franka Hand on a tool: which of the tool's material lies between its fingers, and inside them.
 
-The hand is modelled simply, in the end-effector frame (+z the approach, +y the closing direction, origin
-midway between the finger pads): two fingers, each a box FINGER_WIDTH_M along x, FINGER_THICKNESS_M along
-y and FINGER_LENGTH_M along z from its tip at z = +PAD_LENGTH_M / 2 back toward the hand, their inner faces
-at y = +-opening / 2 (the fingers move symmetrically). The pads are the last PAD_LENGTH_M of the fingers.
-The hand comes in along +z, already open to its planned opening.
+The hand is modelled simply, as :mod:`mftool.robot` gives its geometry: two box fingers in the end-effector
+frame (+z the approach, +y the closing direction, origin midway between the finger pads), moving
+symmetrically. The hand comes in along +z, already open to its planned opening.
 
 The tool's material is its physics compound (``mftool.sim.assets.physics_geoms``: what MuJoCo collides
 with), tested point by point on grids of GRID_M (across the fingers: GRID_Y_M).
@@ -18,12 +16,9 @@ import numpy as np
 from scipy.spatial import Delaunay
 
 from mftool.geometry import se3
+from mftool.robot import FINGER_LENGTH_M, FINGER_THICKNESS_M, FINGER_WIDTH_M, PAD_LENGTH_M
 from mftool.sim import assets
 
-FINGER_WIDTH_M = 0.02
-FINGER_THICKNESS_M = 0.01
-FINGER_LENGTH_M = 0.05
-PAD_LENGTH_M = 0.02
 GRID_M = 0.002
 GRID_Y_M = 0.001
 #: How far across the fingers (each side of the centre) the held section is looked for (m): beyond the

@@ -10,7 +10,7 @@ smooth factor, and the slowed path is resampled at the plan's frame rate.
    and the last) are stretched a little more so that each lasts a whole number of frames: the kept samples
    land exactly on frames.
 3. The curve is sampled at the new frames through a monotone (PCHIP) map from new to original time, and
-   its rates measured as the gates measure them (:func:`mftool.sim.franka.ee_rates`). Where a rate exceeds
+   its rates measured as the gates measure them (:func:`mftool.robot.ee_rates`). Where a rate exceeds
    MARGIN times its limit, k grows there by the ratio (by its square root for an acceleration, which scales
    with the square of time), widened and smoothed over SMOOTH_S so the slowing fades in and out; repeat.
 
@@ -27,8 +27,8 @@ from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from scipy.spatial.transform import Rotation, RotationSpline
 
+from mftool import robot
 from mftool.geometry import se3
-from mftool.sim import franka
 
 #: The share of each Cartesian limit the retimed path may use.
 MARGIN = 0.9
@@ -39,17 +39,17 @@ OVERSHOOT = 1.02
 MAX_ITERATIONS = 30
 
 
-def excess(rates: franka.EeRates, margin: float = MARGIN) -> tuple[np.ndarray, np.ndarray]:
+def excess(rates: robot.EeRates, margin: float = MARGIN) -> tuple[np.ndarray, np.ndarray]:
     """How many times too fast the path is: per interval (N-1,), the larger of its speed and turn rate over
     ``margin`` times their limits; per inner sample (N-2,), the square root of the larger acceleration
     ratio (the slowing that would bring it to the limit)."""
     v = np.maximum(
-        rates.speed_mps / (margin * franka.MAX_SPEED_MPS),
-        rates.turn_rps / (margin * franka.MAX_ANGULAR_SPEED_RPS),
+        rates.speed_mps / (margin * robot.MAX_SPEED_MPS),
+        rates.turn_rps / (margin * robot.MAX_ANGULAR_SPEED_RPS),
     )
     a = np.maximum(
-        rates.accel_mps2 / (margin * franka.MAX_ACCEL_MPS2),
-        rates.angular_accel_rps2 / (margin * franka.MAX_ANGULAR_ACCEL_RPS2),
+        rates.accel_mps2 / (margin * robot.MAX_ACCEL_MPS2),
+        rates.angular_accel_rps2 / (margin * robot.MAX_ANGULAR_ACCEL_RPS2),
     )
     return v, np.sqrt(a)
 
@@ -93,7 +93,7 @@ def retime(
         T_new = se3.make(rot(orig_t).as_matrix(), pos(orig_t))
         index = np.round(tau[keep_all] * fps).astype(int)
         T_new[index] = T[keep_all]
-        v, a = excess(franka.ee_rates(new_t, T_new), margin)
+        v, a = excess(robot.ee_rates(new_t, T_new), margin)
         if max(v.max(initial=0.0), a.max(initial=0.0)) <= 1.0:
             return new_t, T_new, [int(index[np.searchsorted(keep_all, i)]) for i in keep]
         # Back to the original intervals: each new interval's and inner sample's ratio, at its original time.

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
+from mftool import robot
 from mftool.geometry import se3, so3
-from mftool.sim import checks, controls, franka, gates, oracle
+from mftool.sim import checks, controls, gates, oracle
 from mftool.sim.physics import scene_layout
 
 #: The gate each control of controls.GATE_CONTROLS breaks.
@@ -47,7 +48,7 @@ def test_the_expert_passes_every_gate(function):
     report = gates.run_gates(execution(scene, oracle.oracle_plan(scene)))
     assert report.ok, report.reason
     m = metrics(report)
-    assert m["ee_peak_turn_rate"] <= franka.MAX_ANGULAR_SPEED_RPS
+    assert m["ee_peak_turn_rate"] <= robot.MAX_ANGULAR_SPEED_RPS
     assert m["handle_share"] >= gates.HANDLE_MIN_SHARE
     assert m["grasp_offset"] < 1e-9 and m["planned_grasp_offset"] < 1e-9
 

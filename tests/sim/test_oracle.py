@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
+from mftool import robot
 from mftool.cli.main import main
 from mftool.errors import InputError
 from mftool.geometry import se3
 from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
-from mftool.sim import assets, controls, franka, oracle
+from mftool.sim import assets, controls, oracle
 from mftool.sim.cavity import cavity
 from mftool.sim.motions import CUT_PRESS_M
 
@@ -57,11 +58,11 @@ def test_plan_keeps_the_tool_at_the_grasp_and_reaches_the_target():
 @pytest.mark.parametrize("function", sorted(PAIRS))
 def test_the_expert_moves_within_the_pandas_cartesian_limits(function):
     plan = oracle.oracle_plan(make_scene(function))
-    r = franka.ee_rates(plan.t_s, plan.T_base_from_ee)
-    assert r.speed_mps.max() <= franka.MAX_SPEED_MPS
-    assert r.turn_rps.max() <= franka.MAX_ANGULAR_SPEED_RPS
-    assert r.accel_mps2.max() <= franka.MAX_ACCEL_MPS2
-    assert r.angular_accel_rps2.max() <= franka.MAX_ANGULAR_ACCEL_RPS2
+    r = robot.ee_rates(plan.t_s, plan.T_base_from_ee)
+    assert r.speed_mps.max() <= robot.MAX_SPEED_MPS
+    assert r.turn_rps.max() <= robot.MAX_ANGULAR_SPEED_RPS
+    assert r.accel_mps2.max() <= robot.MAX_ACCEL_MPS2
+    assert r.angular_accel_rps2.max() <= robot.MAX_ANGULAR_ACCEL_RPS2
     np.testing.assert_allclose(np.diff(plan.t_s), 1 / oracle.PLAN_FPS)
     assert 0 == plan.keyframes["t_0"] < plan.keyframes["t_g"] < plan.keyframes["t_f"] < len(plan.t_s) - 1
 

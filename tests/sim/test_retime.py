@@ -4,8 +4,8 @@ limits; the finite-difference rates it is measured by."""
 import numpy as np
 import pytest
 
+from mftool import robot
 from mftool.geometry import se3, so3
-from mftool.sim import franka
 from mftool.sim.motions import min_jerk
 from mftool.sim.retime import MARGIN, retime
 
@@ -19,19 +19,19 @@ def _path(duration_s: float, fps: float = 50.0, turn_rad: float = np.pi / 2, rea
 
 
 def _within(t, T, margin=1.0):
-    r = franka.ee_rates(t, T)
+    r = robot.ee_rates(t, T)
     return (
-        r.speed_mps.max() <= margin * franka.MAX_SPEED_MPS
-        and r.turn_rps.max() <= margin * franka.MAX_ANGULAR_SPEED_RPS
-        and r.accel_mps2.max() <= margin * franka.MAX_ACCEL_MPS2
-        and r.angular_accel_rps2.max() <= margin * franka.MAX_ANGULAR_ACCEL_RPS2
+        r.speed_mps.max() <= margin * robot.MAX_SPEED_MPS
+        and r.turn_rps.max() <= margin * robot.MAX_ANGULAR_SPEED_RPS
+        and r.accel_mps2.max() <= margin * robot.MAX_ACCEL_MPS2
+        and r.angular_accel_rps2.max() <= margin * robot.MAX_ANGULAR_ACCEL_RPS2
     )
 
 
 def test_rates_of_a_steady_screw_motion_are_exact():
     t = np.linspace(0.0, 1.0, 11)
     T = se3.make(so3.exp(np.outer(t, [0.0, 0.0, 2.0])), np.outer(t, [0.3, 0.4, 0.0]))
-    r = franka.ee_rates(t, T)
+    r = robot.ee_rates(t, T)
     np.testing.assert_allclose(r.speed_mps, 0.5)
     np.testing.assert_allclose(r.turn_rps, 2.0)
     np.testing.assert_allclose(r.accel_mps2, 0.0, atol=1e-9)

@@ -1,8 +1,13 @@
-"""The robot the plans are judged for: a Franka Emika Panda with the Franka Hand.
+"""The robot the plans are made and judged for: a Franka Emika Panda with the Franka Hand.
 
-Cartesian limits of the end effector, from Franka's datasheet (robot and interface specifications); the
-execution gates of ``mftool sim check`` and the expert's time scaling both read them from here, and both
-measure a path with :func:`ee_rates`.
+Cartesian limits of the end effector, from Franka's datasheet (robot and interface specifications), and the
+hand's opening and finger geometry. The planner (``mftool plan``), the execution gates of ``mftool sim check``
+and the expert's time scaling all read them from here, and measure a path with :func:`ee_rates`.
+
+The hand in the end-effector frame (+z the approach, +y the closing direction, origin midway between the
+finger pads): two fingers, each a box FINGER_WIDTH_M along x, FINGER_THICKNESS_M along y and FINGER_LENGTH_M
+along z from its tip at z = +PAD_LENGTH_M / 2 back toward the hand, their inner faces at y = +-opening / 2.
+The pads are the last PAD_LENGTH_M of the fingers.
 """
 
 from __future__ import annotations
@@ -23,6 +28,14 @@ MAX_ACCEL_MPS2 = 13.0
 MAX_ANGULAR_ACCEL_RPS2 = 25.0
 #: The Franka Hand's finger opening (m): fully closed to fully open.
 HAND_OPENING_M = (0.0, 0.08)
+#: Each finger's extent across the closing direction, along the end effector's x (m).
+FINGER_WIDTH_M = 0.02
+#: Each finger's thickness along the closing direction y (m).
+FINGER_THICKNESS_M = 0.01
+#: Each finger's length along the approach z, from its tip back toward the hand (m).
+FINGER_LENGTH_M = 0.05
+#: The finger pads: the last this much of each finger, at its tip (m).
+PAD_LENGTH_M = 0.02
 
 
 @dataclass(frozen=True)
