@@ -1,4 +1,4 @@
-"""Commands: the MimicFunc stages (extract; transfer, align and plan as they land)."""
+"""Commands: the MimicFunc stages (extract, plan; transfer and align as they land)."""
 
 from __future__ import annotations
 
@@ -27,8 +27,79 @@ examples:
 """
 
 
+PLAN_HELP = """\
+Stage 3 of MimicFunc (paper section 3.4, appendix C): from the aligned function keyframe to a robot plan.
+The demo's function frames Pi_H^t (from its grasp t_g on) are warped into the scene, and the tool's
+function frame trajectory Pi_R^t is optimised (CasADi, IPOPT): it tracks the demo (after the first 30 %%),
+starts at Pi_init and meets Pi_func at t_f exactly, keeps the end effector within the Franka Panda's
+Cartesian limits (speed, turn rate and their accelerations; the time step is chosen so it can), and keeps
+the tool clear of the target's bounding box (except while the demo's interaction brings it there) and
+of the table. A 6-DoF grasp for the Franka Hand is sampled around q_grasp and ranked; the end effector
+follows the tool rigidly from it.
+
+Reads the align log (`mftool align`; it carries the transfer and extract channels): /align/function_keyframe,
+/extract/function_frames, /extract/function_plan, /transfer/keypoints, /transfer/points,
+/transfer/target_frame, /camera/extrinsics. Writes /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory
+and /plan/grasp_candidates (every grasp, ranked) with every input channel carried along, the form
+`mftool sim check SCENE OUT` reads. An infeasible problem is an error naming the constraint that binds;
+--retries N relaxes it (slower, or less clearance) up to N times.
+
+examples:
+  mftool plan out/pour.align.mcap -o out/pour.plan.mcap
+  mftool plan pour.align.mcap -o pour.plan.mcap --clearance 0.02 --retries 2 --json
+"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Register this module's commands."""
+    p = sub.add_parser(
+        "plan",
+        help="stage 3: the tool's trajectory, a grasp and the end effector's path from an align log",
+        description=PLAN_HELP,
+        formatter_class=help_formatter,
+    )
+    p.add_argument("log", type=Path, metavar="ALIGN.mcap", help="the align log (`mftool align`'s output)")
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="OUT.mcap", help="the plan log to write"
+    )
+    p.add_argument(
+        "--clearance",
+        type=float,
+        default=0.01,
+        metavar="M",
+        help="how far (m) the tool keeps from the target's bounding box outside the interaction (default 0.01)",
+    )
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=0,
+        metavar="N",
+        help="relaxed retries of an infeasible problem: each slows the plan 1.5x when a limit binds, or "
+        "divides the binding clearance by 1.5 (default 0: an infeasible problem is an error)",
+    )
+    p.add_argument(
+        "--scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="trajectory warping: scale the demo's motion by S about the function keyframe (default 1)",
+    )
+    p.add_argument(
+        "--align-axis",
+        choices=("x", "y", "z"),
+        help="trajectory warping: turn the demo about this target axis by the angle between the initial "
+        "function points p_func^0 and q_func^0 (default: no turn)",
+    )
+    p.add_argument(
+        "--symmetry-deg",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="trajectory warping: reposition the demo by this turn about the target's z (a symmetric target)",
+    )
+    add_json_flag(p)
+    p.set_defaults(func=run_plan_cmd)
+
     p = sub.add_parser(
         "extract",
         help="stage 1: function plan, functional keypoints and function frames from a human demo",
@@ -97,4 +168,35 @@ def run_extract_cmd(args: argparse.Namespace) -> int:
     print(f"  masks {summary.masks}; hands {summary.hands}")
     for s in summary.steps:
         print(f"  {s['function']}: t_0 {s['t_0']}, t_g {s['t_g']}, t_f {s['t_f']}, t_end {s['t_end']}")
+    return 0
+
+
+def run_plan_cmd(args: argparse.Namespace) -> int:
+    from mftool.errors import InputError
+    from mftool.stages.plan import OptimiserConfig, PlanConfig, WarpConfig, run_plan
+
+    if args.retries < 0:
+        raise InputError(f"--retries {args.retries}: expected 0 or more")
+    if args.clearance < 0:
+        raise InputError(f"--clearance {args.clearance}: expected a distance >= 0 (m)")
+    config = PlanConfig(
+        warp=WarpConfig(symmetry_deg=args.symmetry_deg, align_axis=args.align_axis, scale=args.scale),
+        optimiser=OptimiserConfig(retries=args.retries),
+        clearance_m=args.clearance,
+    )
+    summary = run_plan(args.log, args.output, config)
+    if args.json:
+        emit_json(asdict(summary))
+        return 0
+    k = summary.keyframes
+    print(f"{summary.output}: {summary.steps} poses over {summary.duration_s:.1f} s (t_f at {k['t_f']})")
+    print(
+        f"  grasp: opening {summary.grasp_width_m * 1000:.0f} mm, score {summary.grasp_score:.2f}"
+        f" ({summary.grasps_kept} of {summary.grasps_sampled} candidates kept)"
+    )
+    print(
+        f"  trajectory: cost {summary.cost:.4f}, {summary.iterations} IPOPT iterations, {summary.solve_s * 1000:.0f} ms"
+    )
+    for r in summary.relaxations:
+        print(f"  relaxed: {r}")
     return 0

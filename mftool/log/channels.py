@@ -143,6 +143,14 @@ CHANNELS: tuple[Channel, ...] = (
     _C("/plan/tool_trajectory", (SE3Trajectory,), TARGET, "m, s", "plan", "Pi_R^t"),
     _C("/plan/grasp", (GraspPose,), BASE, "m", "plan", "grasp pose"),
     _C("/plan/ee_trajectory", (SE3Trajectory,), BASE, "m, s", "plan", "a_t, end-effector poses"),
+    _C(
+        "/plan/grasp_candidates",
+        (GraspPose,),
+        BASE,
+        "m",
+        "plan",
+        "every grasp sampled around q_grasp, best first (score -inf: rejected)",
+    ),
     _C("/sim/success", (SuccessReport,), "", "see metrics", "sim", "physics success report"),
     _C("/gt/tool_pose", (PoseInFrame,), "camera or base", "m", "sim", "ground truth: tool pose per frame"),
     _C(
