@@ -7,7 +7,9 @@ centre line from a circle fitted to the points across a (handles, a bottle's bod
 the circle through its corners), fitted within ``slice_m`` of q_grasp along a. The end-effector frame is
 :mod:`mftool.robot`'s (+z the approach, +y the closing direction, origin midway between the finger pads);
 candidates hold the centre line with the fingers closing across it, at ``offsets_m`` along it from
-q_grasp's foot, coming in from the side (every ``turns`` step about a) or along a from either end (the
+q_grasp's foot and ``backoffs_m`` back along the approach (the pads still span the centre line, so
+the section between them is the full diameter, and a fingertip stays off the table under a thin handle),
+coming in from the side (every ``turns`` step about a) or along a from either end (the
 fingers either side of the part, closing at every step), opened ``clearance_m`` wider than the fitted
 diameter. A candidate is kept when
 
@@ -41,6 +43,7 @@ class GraspConfig:
     held_radius_m: float = 0.08
     turns: int = 24
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
+    backoffs_m: tuple[float, ...] = (0.0, 0.004, 0.008)
     max_tilt_deg: float = 60.0
     clearance_m: float = 0.004
     approach_m: float = 0.1
@@ -114,7 +117,8 @@ def candidates(section: Section, config: GraspConfig) -> np.ndarray:
             frames.append(np.stack([np.cross(y, end), y, end], axis=-1))
         for R in frames:
             for d in config.offsets_m:
-                out.append(se3.make(R, section.centre + d * x))
+                for h in config.backoffs_m:
+                    out.append(se3.make(R, section.centre + d * x - h * R[:, 2]))
     return np.array(out)
 
 

@@ -1,0 +1,110 @@
+"""Trajectory warping (appendix C) and the Franka Hand grasp sampler of the plan stage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mftool import robot
+from mftool.geometry import se3, so3
+from mftool.stages.plan import GraspConfig, WarpConfig, sample_grasps, warp
+from mftool.stages.plan.grasp import fit_section
+from mftool.stages.plan.warp import align_angle
+
+
+def _demo(n: int = 20) -> np.ndarray:
+    s = np.linspace(0, 1, n)
+    p = np.stack([0.3 * np.cos(s), 0.3 * np.sin(s), 0.1 + 0.05 * s], axis=1)
+    return se3.make(so3.exp(np.stack([0 * s, 0.5 * s, s], axis=1)), p)
+
+
+def test_warp_lands_the_function_keyframe_and_keeps_the_motion():
+    T, t_f = _demo(), 12
+    T_func = se3.make(so3.exp([0.1, 0, 0]), [0.02, -0.03, 0.12])
+    out = warp(T, np.array([0.3, 0.0, 0.1]), T_func, t_f)
+    np.testing.assert_allclose(out[t_f, :3, 3], T_func[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, :3], T[:, :3, :3])  # rotations are the demo's
+    np.testing.assert_allclose(np.diff(out[:, :3, 3], axis=0), np.diff(T[:, :3, 3], axis=0), atol=1e-12)
+
+
+def test_warp_scale_scales_the_motion_about_the_keyframe():
+    T, t_f = _demo(), 12
+    out = warp(T, np.zeros(3), np.eye(4), t_f, WarpConfig(scale=0.5))
+    np.testing.assert_allclose(
+        out[:, :3, 3] - out[t_f, :3, 3], 0.5 * (T[:, :3, 3] - T[t_f, :3, 3]), atol=1e-12
+    )
+
+
+def test_align_rotation_turns_the_demo_start_towards_the_test_tool():
+    T = _demo()
+    q0 = so3.exp([0, 0, np.pi / 2]) @ T[0, :3, 3] + [0, 0, 0.07]  # a quarter turn round z, and higher
+    assert align_angle(T[0, :3, 3], q0, "z") == pytest.approx(np.pi / 2)
+    out = warp(T, q0, T[-1], len(T) - 1, WarpConfig(align_axis="z"))
+    start = out[0, :3, 3] - out[-1, :3, 3]
+    turned = so3.exp([0, 0, np.pi / 2]) @ (T[0, :3, 3] - T[-1, :3, 3])
+    np.testing.assert_allclose(start, turned, atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, :3], so3.exp([0, 0, np.pi / 2]) @ T[:, :3, :3], atol=1e-12)
+
+
+def test_symmetry_repositioning_turns_frames_and_points_alike():
+    T = _demo()
+    out = warp(T, np.zeros(3), np.eye(4), 5, WarpConfig(symmetry_deg=180.0))
+    R = so3.exp([0, 0, np.pi])
+    np.testing.assert_allclose(out[:, :3, :3], R @ T[:, :3, :3], atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, 3] - out[5, :3, 3], (T[:, :3, 3] - T[5, :3, 3]) @ R.T, atol=1e-12)
+
+
+def _handle(radius: float = 0.012, length: float = 0.12, seen_from=(0.0, -1.0, 1.0)) -> np.ndarray:
+    """The half of a horizontal cylinder (axis x, resting on the table z = 0) that a camera sees."""
+    rng = np.random.default_rng(0)
+    phi, x = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(-length / 2, length / 2, 3000)
+    normal = np.stack([0 * phi, np.cos(phi), np.sin(phi)], axis=1)
+    seen = normal @ np.asarray(seen_from) > 0
+    return (np.stack([x, radius * np.cos(phi), radius + radius * np.sin(phi)], axis=1))[seen]
+
+
+def test_section_fit_recovers_a_half_seen_cylinder():
+    pts = _handle()
+    section = fit_section(pts, np.array([0.0, 0.0, 0.012]), 0.03)
+    assert abs(abs(section.axis[0]) - 1) < 1e-3
+    assert section.radius_m == pytest.approx(0.012, abs=5e-4)
+    np.testing.assert_allclose(section.centre, [0.0, 0.0, 0.012], atol=1e-3)
+
+
+def test_grasps_hold_the_handle_from_above_and_reject_collisions():
+    handle = _handle()
+    q_grasp = np.array([0.0, 0.0, 0.012])
+    grasps = sample_grasps(handle, np.zeros((0, 3)), q_grasp, np.eye(4))
+    best = grasps[0]
+    assert not best.rejected and np.isfinite(best.score)
+    assert best.T_frame_from_ee[2, 2] < -0.99  # straight down
+    assert abs(best.T_frame_from_ee[:3, 0] @ [1.0, 0, 0]) > 0.99  # fingers close across the handle
+    assert best.width_m == pytest.approx(0.024 + GraspConfig().clearance_m, abs=1e-3)
+    assert [g.score for g in grasps if not g.rejected] == sorted(
+        (g.score for g in grasps if not g.rejected), reverse=True
+    )
+    # A few target points right where the best grasp's +y finger pad goes: that grasp, and every one whose
+    # fingers pass there, is now rejected.
+    pad = (best.width_m / 2 + robot.FINGER_THICKNESS_M / 2) * np.array([0.0, 1.0, 0.0])
+    cluster = se3.apply(best.T_frame_from_ee, pad + np.random.default_rng(1).uniform(-0.002, 0.002, (10, 3)))
+    blocked = sample_grasps(handle, cluster, q_grasp, np.eye(4))
+    same = [g for g in blocked if np.allclose(g.T_frame_from_ee, best.T_frame_from_ee)]
+    assert same and "through the target" in same[0].rejected
+    assert sum("through the target" in g.rejected for g in blocked) > 1
+    assert not any(np.allclose(g.T_frame_from_ee, best.T_frame_from_ee) for g in blocked if not g.rejected)
+
+
+def test_a_handle_wider_than_the_hand_is_rejected():
+    grasps = sample_grasps(_handle(radius=0.045), np.zeros((0, 3)), np.array([0.0, 0.0, 0.045]), np.eye(4))
+    assert all(g.rejected for g in grasps)
+    assert any(f"the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm" in g.rejected for g in grasps)
+
+
+def test_fingertips_keep_above_the_table():
+    # A handle lying on the table, thinner than the pads reach below its centre line: a grasp from the
+    # side would put a fingertip into the table.
+    grasps = sample_grasps(_handle(radius=0.004), np.zeros((0, 3)), np.array([0.0, 0.0, 0.004]), np.eye(4))
+    kept = [g for g in grasps if not g.rejected]
+    assert any("table" in g.rejected for g in grasps)
+    tips = [se3.apply(g.T_frame_from_ee, [0, 0, robot.PAD_LENGTH_M / 2])[2] for g in kept]
+    assert min(tips, default=1.0) > 0.0
