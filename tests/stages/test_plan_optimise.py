@@ -20,7 +20,7 @@ from mftool.stages.plan import (
     symbolic,
 )
 from mftool.stages.plan.collision import tool_points_at
-from mftool.stages.plan.optimise import farthest_points, held_path
+from mftool.stages.plan.reference import farthest_points, held_path
 
 N = 40
 

@@ -23,7 +23,7 @@ from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.channels import BASE, TARGET
 from mftool.log.reader import LogReader, Message, file_sha256
 from mftool.log.writer import LogWriter, Provenance
-from mftool.stages.plan.optimise import PlanInfeasible
+from mftool.stages.plan.problem import PlanInfeasible
 from mftool.stages.plan.stage import Plan, PlanConfig, PlanInputs, plan
 
 #: The channels the plan reads, and why.

@@ -21,166 +21,31 @@ is beyond (:mod:`mftool.stages.plan.collision`), re-chosen in a few rounds until
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-from mftool import robot
-from mftool.errors import MftoolError
 from mftool.geometry import se3, so3
 from mftool.stages.plan import symbolic
-from mftool.stages.plan.collision import Box, ClearanceRows, clearance_rows, tool_points_at
+from mftool.stages.plan.collision import ClearanceRows, clearance_rows
+from mftool.stages.plan.feasibility import (
+    binding_constraint,
+    check_keyframes,
+    check_reach,
+    clearance_violation,
+    infeasible_message,
+)
+from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
+from mftool.stages.plan.reference import farthest_points, free_steps, held_path, slowest_ratio, warm_start
 
 #: What a solve may leave of a constraint: limits as a share of their squared bound, clearance in metres.
 TOLERANCE = 1e-6
+
+
 #: Each relaxed retry slows the trajectory by this factor (a limit bound) or scales a clearance by its inverse.
 RELAX_FACTOR = 1.5
-
-
-class PlanInfeasible(MftoolError):
-    """The trajectory problem has no solution; ``constraint`` names the one that binds."""
-
-    def __init__(self, constraint: str, message: str) -> None:
-        super().__init__(message)
-        self.constraint = constraint
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The Cartesian limits of the held point (defaults: the Franka Panda's, :mod:`mftool.robot`) and the
-    share ``margin`` of each that a plan may use."""
-
-    speed_mps: float = robot.MAX_SPEED_MPS
-    angular_speed_rps: float = robot.MAX_ANGULAR_SPEED_RPS
-    accel_mps2: float = robot.MAX_ACCEL_MPS2
-    angular_accel_rps2: float = robot.MAX_ANGULAR_ACCEL_RPS2
-    margin: float = 0.95
-
-
-@dataclass(frozen=True)
-class TrajectoryProblem:
-    """One problem: the reference ``T_ref`` (N, 4, 4), the (warped) demo's function frames Pi_H^t, whose
-    origins are p_func^t; the keyframes ``T_init`` = Pi_init and ``T_func`` = Pi_func (4, 4) at step ``t_f``;
-    the demo's time step ``dt0_s``, or a fixed ``dt_s``; the held point ``control_point`` (3,) and the tool's
-    points ``tool_points`` (P, 3), both in the tool's function frame; and the obstacle ``boxes``."""
-
-    T_ref: np.ndarray
-    T_init: np.ndarray
-    T_func: np.ndarray
-    t_f: int
-    dt0_s: float
-    control_point: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    tool_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    boxes: tuple[Box, ...] = ()
-    dt_s: float | None = None
-
-
-@dataclass(frozen=True)
-class OptimiserConfig:
-    """How the trajectory is optimised.
-
-    ``free_share``: the first share of the steps carries no trajectory cost (appendix C); ``rotation_weight``
-    w_R (m^2 per rad^2); ``smoothness_weight``: weight of the held point's accelerations as shares of their
-    limits, squared; ``rows``: clearance rows per step; ``max_points``: tool points checked (farthest-point
-    subsample); ``screen_m``: pairs farther than this from their inflated box get no row; ``rounds``: most
-    solves to reach full clearance; ``headroom``: without a fixed ``dt_s`` the time step is chosen so that the
-    warm start moves at most 1 / headroom of each (margin) velocity limit and 1 / headroom^2 of each
-    acceleration limit, strictly inside them, which the interior-point solver needs to start well; ``retries``: relaxed retries of an infeasible problem (0: none, the
-    default): each slows the trajectory by RELAX_FACTOR when a limit binds, or divides the binding box's
-    clearance by it; ``max_iter``: IPOPT's iteration budget."""
-
-    limits: Limits = Limits()
-    free_share: float = 0.3
-    rotation_weight: float = 1.0
-    smoothness_weight: float = 1e-2
-    headroom: float = 1.2
-    rows: int = 8
-    max_points: int = 48
-    screen_m: float = 0.08
-    rounds: int = 4
-    retries: int = 0
-    max_iter: int = 300
-
-
-@dataclass(frozen=True)
-class ToolTrajectory:
-    """The optimised Pi_R^t: times ``t_s`` (N,) s and poses ``T`` (N, 4, 4); the objective ``cost``; IPOPT
-    ``iterations`` and wall time ``solve_s`` summed over ``rounds`` solves; the time step ``dt_s``; and the
-    ``relaxations`` a relaxed retry applied (empty when none)."""
-
-    t_s: np.ndarray
-    T: np.ndarray
-    cost: float
-    iterations: int
-    solve_s: float
-    rounds: int
-    dt_s: float
-    relaxations: tuple[str, ...] = ()
-
-
-def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
-    """At most ``k`` of ``points`` (P, 3), by farthest-point sampling from the one nearest their centroid."""
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    if len(points) <= k:
-        return points
-    chosen = [int(np.argmin(np.linalg.norm(points - points.mean(axis=0), axis=1)))]
-    d = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for _ in range(k - 1):
-        chosen.append(int(np.argmax(d)))
-        d = np.minimum(d, np.linalg.norm(points - points[chosen[-1]], axis=1))
-    return points[chosen]
-
-
-def _blend(T_a: np.ndarray, T_b: np.ndarray, s: float) -> np.ndarray:
-    R = T_a[:3, :3] @ so3.exp(s * so3.log(T_a[:3, :3].T @ T_b[:3, :3]))
-    return se3.make(R, (1 - s) * T_a[:3, 3] + s * T_b[:3, 3])
-
-
-def free_steps(n: int, share: float) -> int:
-    """How many of ``n`` steps, from the first, carry no trajectory cost."""
-    return int(np.ceil(share * n))
-
-
-def warm_start(problem: TrajectoryProblem, free_share: float) -> np.ndarray:
-    """A trajectory (N, 4, 4) through both keyframes: the reference moved rigidly onto Pi_func at t_f, into
-    which the tool blends from Pi_init over the cost-free steps (a minimum-jerk share along the geodesic)."""
-    T_ref, t_f = problem.T_ref, problem.t_f
-    moved = problem.T_func @ se3.inverse(T_ref[t_f]) @ T_ref
-    k = max(1, min(free_steps(len(T_ref), free_share), t_f))
-    out = moved.copy()
-    for t in range(k):
-        tau = t / k
-        out[t] = _blend(problem.T_init, moved[t], 10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-    out[0], out[t_f] = problem.T_init, problem.T_func
-    return out
-
-
-def held_path(T: np.ndarray, control_point: np.ndarray) -> np.ndarray:
-    """The poses (N, 4, 4) of the frame at ``control_point`` (3,) in the function frames ``T`` (N, 4, 4)."""
-    return T @ se3.make(np.eye(3), control_point)
-
-
-def _rates_at_rest(T_held: np.ndarray, dt: float) -> robot.EeRates:
-    """The held point's rates on the grid ``dt``, one still interval padded at each end (as the gates do)."""
-    T = np.concatenate([T_held[:1], T_held, T_held[-1:]])
-    return robot.ee_rates(dt * np.arange(len(T)), T)
-
-
-def slowest_ratio(T_held: np.ndarray, dt: float, limits: Limits) -> float:
-    """How many times slower the path ``T_held`` (N, 4, 4) on the grid ``dt`` must run to keep ``margin``
-    times the limits (velocities scale with 1 / k, accelerations with 1 / k^2)."""
-    r = _rates_at_rest(T_held, dt)
-    m = limits.margin
-    return float(
-        max(
-            r.speed_mps.max() / (m * limits.speed_mps),
-            r.turn_rps.max() / (m * limits.angular_speed_rps),
-            np.sqrt(r.accel_mps2.max() / (m * limits.accel_mps2)),
-            np.sqrt(r.angular_accel_rps2.max() / (m * limits.angular_accel_rps2)),
-        )
-    )
 
 
 @lru_cache(maxsize=8)
@@ -308,125 +173,11 @@ def _initial(T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros(6 * len(T_bar)), v.ravel(), s.ravel()])
 
 
-def _limit_names(lim: Limits) -> list[tuple[str, str, float]]:
-    return [
-        ("speed", f"the speed limit ({lim.speed_mps:g} m/s)", lim.speed_mps),
-        ("turn rate", f"the turn-rate limit ({lim.angular_speed_rps:g} rad/s)", lim.angular_speed_rps),
-        ("acceleration", f"the acceleration limit ({lim.accel_mps2:g} m/s^2)", lim.accel_mps2),
-        (
-            "angular acceleration",
-            f"the angular-acceleration limit ({lim.angular_accel_rps2:g} rad/s^2)",
-            lim.angular_accel_rps2,
-        ),
-    ]
-
-
-def binding_constraint(
-    g: np.ndarray, n: int, rows: int, clear: ClearanceRows, boxes: tuple[Box, ...]
-) -> tuple[str, str]:
-    """The constraint most violated by the constraint values ``g`` (as :func:`build_solver` lays them out):
-    its key ("speed", "turn rate", "acceleration", "angular acceleration" or "clearance:BOX") and where."""
-    sizes = [n - 1, n - 1, n, n]
-    groups, start = [], 0
-    for (key, _, _), size in zip(_limit_names(Limits()), sizes, strict=True):
-        part = g[start : start + size]
-        i = int(np.argmax(part))
-        groups.append((float(np.sqrt(max(part[i], 0.0))) - 1.0, key, i))
-        start += size
-    cl = g[start:].reshape(n, rows)
-    cl = np.where(clear.box >= 0, cl, np.inf)
-    if np.isfinite(cl).any():
-        t, r = np.unravel_index(int(np.argmin(cl)), cl.shape)
-        groups.append(
-            (
-                -float(cl[t, r]) / max(boxes[clear.box[t, r]].clearance_m, 1e-3),
-                f"clearance:{boxes[clear.box[t, r]].name}",
-                int(t),
-            )
-        )
-    worst = max(groups)
-    return worst[1], f"step {worst[2]}"
-
-
-def _clearance_violation(
-    T: np.ndarray, points: np.ndarray, boxes: tuple[Box, ...], free: np.ndarray
-) -> tuple[float, str, int]:
-    """The deepest clearance shortfall (m; <= 0 when every point clears), its box and step."""
-    worst = (0.0, "", -1)
-    if not len(points):
-        return worst
-    x = tool_points_at(T, points)
-    steps = np.arange(len(T))
-    for box in boxes:
-        on = free & box.active(steps)
-        if not on.any():
-            continue
-        short = box.clearance_m - box.distance(x[on]).min(axis=1)
-        i = int(np.argmax(short))
-        if short[i] > worst[0]:
-            worst = (float(short[i]), box.name, int(steps[on][i]))
-    return worst
-
-
-def _check_keyframes(problem: TrajectoryProblem, points: np.ndarray) -> None:
-    """A keyframe inside an obstacle's clearance makes the problem infeasible before any solve."""
-    for name, t, T in (("Pi_init", 0, problem.T_init), ("Pi_func", problem.t_f, problem.T_func)):
-        for box in problem.boxes:
-            if not len(points) or not box.active(np.array([t]))[0]:
-                continue
-            d = float(box.distance(tool_points_at(T[None], points)[0]).min())
-            if d < box.clearance_m - 1e-9:
-                raise PlanInfeasible(
-                    f"clearance:{box.name}",
-                    f"infeasible trajectory: the keyframe {name} (step {t}) puts the tool {d * 1000:.1f} mm from"
-                    f" obstacle {box.name!r}, inside its {box.clearance_m * 1000:g} mm clearance",
-                )
-
-
-def reach(steps: int, dt: float, speed: float, accel: float) -> float:
-    """How far a point at rest can move in ``steps`` steps of ``dt`` with at most ``speed`` and ``accel``
-    (the same bound holds for angles with the angular limits)."""
-    i = np.arange(1, steps + 1)
-    return float(np.minimum(i * accel * dt**2, speed * dt).sum())
-
-
-def _check_reach(problem: TrajectoryProblem, config: OptimiserConfig, dt: float) -> None:
-    """The keyframes too far apart for the limits in t_f steps make the problem infeasible before any solve."""
-    lim, m, k = config.limits, config.limits.margin, problem.t_f
-    H0, Hf = held_path(np.stack([problem.T_init, problem.T_func]), problem.control_point)
-    gaps = (
-        (
-            "speed",
-            "acceleration",
-            float(np.linalg.norm(Hf[:3, 3] - H0[:3, 3])),
-            lim.speed_mps,
-            lim.accel_mps2,
-            "m",
-        ),
-        (
-            "turn rate",
-            "angular acceleration",
-            float(so3.angle(Hf[:3, :3], H0[:3, :3])),
-            lim.angular_speed_rps,
-            lim.angular_accel_rps2,
-            "rad",
-        ),
-    )
-    for v_key, a_key, gap, v, a, unit in gaps:
-        if gap > reach(k, dt, m * v, m * a):
-            key = v_key if gap > k * m * v * dt else a_key
-            what = {name: text for name, text, _ in _limit_names(lim)}[key]
-            raise PlanInfeasible(
-                key,
-                f"infeasible trajectory: {what} binds: Pi_init to Pi_func is {gap:.3f} {unit} for the held point"
-                f" in {k} steps of {dt * 1000:.1f} ms, more than it reaches from rest"
-                f" ({reach(k, dt, m * v, m * a):.3f} {unit}); pass retries to relax it",
-            )
-
-
-def optimise(problem: TrajectoryProblem, config: OptimiserConfig = OptimiserConfig()) -> ToolTrajectory:
-    """Solve the trajectory problem; with ``config.retries`` > 0 an infeasible problem is retried relaxed (see
-    :class:`OptimiserConfig`). Raises :class:`PlanInfeasible` naming the binding constraint."""
+def optimise(problem: TrajectoryProblem, config: OptimiserConfig | None = None) -> ToolTrajectory:
+    """Solve the trajectory problem (``config`` default: :class:`OptimiserConfig`'s); with ``config.retries``
+    > 0 an infeasible problem is retried relaxed. Raises :class:`PlanInfeasible` naming the binding
+    constraint."""
+    config = config or OptimiserConfig()
     relaxations: list[str] = []
     for attempt in range(config.retries + 1):
         try:
@@ -455,13 +206,13 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
     if not 0 < t_f < n:
         raise ValueError(f"t_f = {t_f}: expected 0 < t_f < N = {n}")
     points = farthest_points(problem.tool_points, config.max_points)
-    _check_keyframes(problem, points)
+    check_keyframes(problem, points)
     T_bar = warm_start(problem, config.free_share)
     held = held_path(T_bar, problem.control_point)
     dt = problem.dt_s
     if dt is None:
         dt = problem.dt0_s * max(1.0, slowest_ratio(held, problem.dt0_s, config.limits) * config.headroom)
-    _check_reach(problem, config, dt)
+    check_reach(problem, config, dt)
     weights = np.zeros(n)
     weights[free_steps(n, config.free_share) :] = 1.0
     free = np.ones(n, bool)
@@ -485,10 +236,10 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         g = np.asarray(sol["g"]).ravel()[n_lift:]
         if not stats["success"]:
             key, where = binding_constraint(g, n, config.rows, clear, problem.boxes)
-            raise PlanInfeasible(key, _infeasible_message(key, where, stats["return_status"], config, dt))
+            raise PlanInfeasible(key, infeasible_message(key, where, stats["return_status"], config, dt))
         T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar)
         T[0], T[t_f] = problem.T_init, problem.T_func
-        short, box, step = _clearance_violation(T, points, problem.boxes, free)
+        short, box, step = clearance_violation(T, points, problem.boxes, free)
         T_bar = T
         if short <= 1e-4:
             return ToolTrajectory(
@@ -504,13 +255,4 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         f"clearance:{box}",
         f"infeasible trajectory: after {config.rounds} rounds the tool still comes {short * 1000:.1f} mm inside"
         f" its clearance from obstacle {box!r} at step {step}",
-    )
-
-
-def _infeasible_message(key: str, where: str, status: str, config: OptimiserConfig, dt: float) -> str:
-    names = {k: what for k, what, _ in _limit_names(config.limits)}
-    what = names.get(key, f"the clearance from obstacle {key.split(':', 1)[-1]!r}")
-    return (
-        f"infeasible trajectory ({status}): {what} binds at {where}, with a time step of {dt * 1000:.1f} ms"
-        f" (at {config.limits.margin:.0%} of each limit); pass retries to relax it"
     )

@@ -19,13 +19,8 @@ import numpy as np
 from mftool.geometry import se3
 from mftool.stages.plan.collision import Box, tool_points_at
 from mftool.stages.plan.grasp import Grasp, GraspConfig, sample_grasps
-from mftool.stages.plan.optimise import (
-    OptimiserConfig,
-    PlanInfeasible,
-    ToolTrajectory,
-    TrajectoryProblem,
-    optimise,
-)
+from mftool.stages.plan.optimise import optimise
+from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
 from mftool.stages.plan.warp import WarpConfig, warp
 
 #: Half the thickness of the table's obstacle box under its surface (m): thick, so that a point below the
@@ -134,8 +129,10 @@ def best_grasp(grasps: list[Grasp]) -> Grasp:
     )
 
 
-def plan(inputs: PlanInputs, config: PlanConfig = PlanConfig()) -> Plan:
-    """Plan the robot's execution of the demo in the scene (see the module docstring)."""
+def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
+    """Plan the robot's execution of the demo in the scene (see the module docstring; ``config`` default:
+    :class:`PlanConfig`'s)."""
+    config = config or PlanConfig()
     t_g, t_f = inputs.t_g, inputs.t_f
     if not 0 <= t_g < t_f < len(inputs.T_demo):
         raise ValueError(

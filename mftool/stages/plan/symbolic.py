@@ -31,7 +31,7 @@ def exp(w: ca.SX) -> ca.SX:
     a = ca.if_else(small, 1 - t2 / 6 + t2**2 / 120, ca.sin(t) / t)
     b = ca.if_else(small, 0.5 - t2 / 24 + t2**2 / 720, (1 - ca.cos(t)) / safe)
     K = hat(w)
-    return ca.SX.eye(3) + a * K + b * (K @ K)
+    return ca.DM.eye(3) + a * K + b * (K @ K)
 
 
 def log(R: ca.SX) -> ca.SX:
