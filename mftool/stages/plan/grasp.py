@@ -38,9 +38,8 @@ from mftool.geometry.target_frame import principal_axes
 class GraspConfig:
     """Sampling and checks; lengths in m, angles in degrees (see the module docstring)."""
 
-    held_points: int = 400
+    held_radius_m: float = 0.035
     slice_m: float = 0.03
-    held_radius_m: float = 0.08
     turns: int = 24
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
     backoffs_m: tuple[float, ...] = (0.0, 0.004, 0.008)
