@@ -7,7 +7,7 @@ import pytest
 
 from mftool import robot
 from mftool.geometry import se3, so3
-from mftool.stages.plan import GraspConfig, WarpConfig, sample_grasps, warp
+from mftool.stages.plan import GraspConfig, PlanInfeasible, WarpConfig, sample_grasps, warp
 from mftool.stages.plan.grasp import fit_section
 from mftool.stages.plan.warp import align_angle
 
@@ -108,3 +108,10 @@ def test_fingertips_keep_above_the_table():
     assert any("table" in g.rejected for g in grasps)
     tips = [se3.apply(g.T_frame_from_ee, [0, 0, robot.PAD_LENGTH_M / 2])[2] for g in kept]
     assert min(tips, default=1.0) > 0.0
+
+
+def test_a_part_out_of_view_has_no_grasp():
+    far = np.array([0.0, 0.0, 0.2])  # q_grasp 19 cm above a handle: what the human held is not in the points
+    with pytest.raises(PlanInfeasible, match="not in view") as e:
+        sample_grasps(_handle(), np.zeros((0, 3)), far, np.eye(4))
+    assert e.value.constraint == "grasp"

@@ -1,7 +1,8 @@
 """6-DoF grasps for the Franka Hand around q_grasp (paper section 3.4): sampled, checked, ranked.
 
 The part the human held is the tool's points within ``held_radius_m`` of the one nearest q_grasp (a
-single view may not see the point itself: a hand holds a bottle round its far side). A single view sees only
+single view may not see the point itself: a hand holds a bottle round its far side; with no point within
+``max_unseen_m`` the part is not in view, and there is no grasp). A single view sees only
 its near side, so its section is modelled: a cylinder along the points' principal axis a, its radius and
 centre line from a circle fitted to the points across a (handles, a bottle's body; a box-like handle gets
 the circle through its corners), fitted within ``slice_m`` of q_grasp along a. The end-effector frame is
@@ -32,6 +33,7 @@ from scipy.optimize import least_squares
 from mftool import robot
 from mftool.geometry import se3, so3
 from mftool.geometry.target_frame import principal_axes
+from mftool.stages.plan.problem import PlanInfeasible
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class GraspConfig:
     """Sampling and checks; lengths in m, angles in degrees (see the module docstring)."""
 
     held_radius_m: float = 0.035
+    max_unseen_m: float = 0.08
     slice_m: float = 0.03
     turns: int = 24
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
@@ -162,9 +165,17 @@ def sample_grasps(
     target = voxel_subsample(np.asarray(target_points, dtype=float).reshape(-1, 3), config.voxel_m)
     q_grasp = np.asarray(q_grasp, dtype=float)
     d = np.linalg.norm(tool - q_grasp, axis=1)
+    if not len(d) or d.min() > config.max_unseen_m:
+        raise PlanInfeasible(
+            "grasp",
+            f"no grasp: the nearest tool point is {d.min() * 100:.1f} cm from q_grasp (at most"
+            f" {config.max_unseen_m * 100:g} cm): the part the human held is not in view",
+        )
     held = tool[d <= d.min() + config.held_radius_m]
     if len(held) < 5:
-        raise ValueError(f"{len(held)} tool points near q_grasp: too few to grasp by (at least 5)")
+        raise PlanInfeasible(
+            "grasp", f"no grasp: {len(held)} tool points near q_grasp, too few to fit (at least 5)"
+        )
     section = fit_section(held, q_grasp, config.slice_m)
     width = 2 * section.radius_m + config.clearance_m
     T = candidates(section, config)
