@@ -101,10 +101,11 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     if not steps:
         raise LogError(reader.path, "the function plan has no steps", channel="/extract/function_plan")
     step = next((s for s in steps if s.t_f == key.t_f), steps[0])
-    if key.t_f >= len(T_demo):
+    if not 0 <= step.t_g < key.t_f < len(T_demo):
         raise LogError(
             reader.path,
-            f"t_f = {key.t_f} but the demo has {len(T_demo)} frames",
+            f"keyframes t_g = {step.t_g} (/extract/function_plan) and t_f = {key.t_f}: expected"
+            f" 0 <= t_g < t_f < {len(T_demo)} (the demo's frames)",
             channel="/align/function_keyframe",
         )
     kp = next((m.proto for m in reader.read("/transfer/keypoints") if m.proto.frame_index == 0), None)
