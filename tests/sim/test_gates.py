@@ -8,7 +8,8 @@ import time
 import pytest
 from sim_scenes import PAIRS, make_scene
 
-from mftool.sim import checks, controls, franka, gates, oracle
+from mftool import robot
+from mftool.sim import checks, controls, gates, oracle
 from mftool.sim.physics import scene_layout
 
 #: The gates each control of controls.GATE_CONTROLS may break (a spun hand fails the one the tool's shape
@@ -46,7 +47,7 @@ def test_the_expert_passes_every_gate(function):
     report = gates.run_gates(execution(scene, oracle.oracle_plan(scene)))
     assert report.ok, report.reason
     m = metrics(report)
-    assert m["ee_peak_turn_rate"] <= franka.MAX_ANGULAR_SPEED_RPS
+    assert m["ee_peak_turn_rate"] <= robot.MAX_ANGULAR_SPEED_RPS
     assert m["handle_share"] >= gates.HANDLE_MIN_SHARE
     assert m["planned_grasp_offset"] < 1e-9
 

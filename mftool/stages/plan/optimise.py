@@ -1,0 +1,258 @@
+"""The function frame trajectory optimiser (paper section 3.4 and appendix C), in CasADi, solved by IPOPT.
+
+    min  sum_{t >= 0.3 N}  |q_func^t - p_func^t|^2 + w_R |Log(R_R^t (R_H^t)^T)|^2   (+ a small smoothness term)
+    s.t. Pi_R^0 = Pi_init,  Pi_R^{t_f} = Pi_func,
+         velocity and acceleration of the held point within the robot's limits, at rest before and after,
+         every tool point at least its clearance from every obstacle box (outside the box's exempt steps).
+
+The held point is the end effector's origin, fixed in the tool's function frame (``control_point``): the
+limits bind what the robot moves, measured as ``mftool sim check`` measures them (:func:`mftool.robot.ee_rates`
+on a fixed time grid). Rotations stay on SO(3): pose t is R^t = Exp(delta^t) Rbar^t, p^t = pbar^t + dp^t
+about a reference (Rbar, pbar) that satisfies both keyframes exactly (the warm start), so the keyframe poses
+are fixed variables (delta = dp = 0), exact to the bit.
+
+Structure the solver exploits: each constraint touches at most three consecutive poses (a banded, sparse
+KKT system); the NLP is one SX graph (``expand``) with every datum a parameter, built once per (N, rows) and
+reused across solves; the warm start keeps the limits by construction (the time step is chosen for it), so
+IPOPT starts feasible in everything but clearance. Obstacles enter as linear rows on the face each tool point
+is beyond (:mod:`mftool.stages.plan.collision`), re-chosen in a few rounds until every point clears.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from mftool.geometry import se3, so3
+from mftool.stages.plan import symbolic
+from mftool.stages.plan.collision import ClearanceRows, clearance_rows
+from mftool.stages.plan.feasibility import (
+    binding_constraint,
+    check_keyframes,
+    check_reach,
+    clearance_violation,
+    infeasible_message,
+)
+from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
+from mftool.stages.plan.reference import farthest_points, free_steps, held_path, slowest_ratio, warm_start
+
+#: What a solve may leave of a constraint: limits as a share of their squared bound, clearance in metres.
+TOLERANCE = 1e-6
+
+
+#: Each relaxed retry slows the trajectory by this factor (a limit bound) or scales a clearance by its inverse.
+RELAX_FACTOR = 1.5
+
+
+@lru_cache(maxsize=8)
+def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
+    """The IPOPT solver for N = ``n`` steps and ``rows`` clearance rows per step (cached: built once).
+
+    Decision variables, in order: per step [dp (3), delta (3)] (6 N), then per interval the held point's
+    displacement v_i (3 (N-1)) and the step rotation w_i = Log(R^{i+1} (R^i)^T) (3 (N-1)), lifted into
+    variables by equality constraints so that each nonlinear term is differentiated once and couples at most
+    two steps. Parameters (see :func:`_parameters`): per step the reference pose (pbar, Rbar), the tracked
+    pose (p_H, R_H), the cost weight and the clearance rows; then the held point, w_R, the smoothness weight
+    and the four inverse squared bounds. Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turn
+    rates (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
+    step_w = 3 + 9 + 3 + 9 + 1 + rows * 7
+    x = ca.SX.sym("x", 6, n)
+    V = ca.SX.sym("v", 3, n - 1)
+    S = ca.SX.sym("s", 3, n - 1)
+    P = ca.SX.sym("P", step_w, n)
+    G = ca.SX.sym("G", 3 + 2 + 4)
+    c, w_rot, w_smooth = G[0:3], G[3], G[4]
+    inv_v2, inv_w2, inv_a2, inv_al2 = G[5], G[6], G[7], G[8]
+    held, Rs, cost, clear = [], [], 0, []
+    for t in range(n):
+        pbar, Rbar = P[0:3, t], ca.reshape(P[3:12, t], 3, 3)
+        pH, RH = P[12:15, t], ca.reshape(P[15:24, t], 3, 3)
+        R = symbolic.exp(x[3:6, t]) @ Rbar
+        p = pbar + x[0:3, t]
+        cost += P[24, t] * (ca.sumsqr(p - pH) + w_rot * ca.sumsqr(symbolic.log(R @ RH.T)))
+        held.append(p + R @ c)
+        Rs.append(R)
+        for r in range(rows):
+            o = 25 + 7 * r
+            clear.append(ca.dot(P[o + 3 : o + 6, t], p + R @ P[o : o + 3, t]) - P[o + 6, t])
+    lift = []
+    for i in range(n - 1):
+        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(Rs[i + 1] @ Rs[i].T)]
+    W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
+    zero = ca.SX.zeros(3, 1)
+    dV = ca.horzcat(V, zero) - ca.horzcat(zero, V)  # (3, N): at rest before the first and after the last
+    dW = ca.horzcat(W, zero) - ca.horzcat(zero, W)
+    acc, ang = ca.sum1(dV**2).T * inv_a2, ca.sum1(dW**2).T * inv_al2
+    cost += w_smooth * (ca.sum1(acc) + ca.sum1(ang))
+    g = ca.vertcat(
+        *lift,
+        ca.sum1(V**2).T * inv_v2,
+        ca.sum1(W**2).T * inv_w2,
+        acc,
+        ang,
+        *clear,
+    )
+    nlp = {"x": ca.vertcat(ca.vec(x), ca.vec(V), ca.vec(S)), "p": ca.vertcat(ca.vec(P), G), "f": cost, "g": g}
+    opts = {
+        "expand": True,
+        "print_time": False,
+        "ipopt": {
+            "print_level": 0,
+            "sb": "yes",
+            "max_iter": max_iter,
+            "tol": 1e-6,
+            "constr_viol_tol": TOLERANCE,
+            "bound_relax_factor": 0.0,  # fixed keyframes and bounds exactly as given
+            "mu_strategy": "adaptive",
+        },
+    }
+    return ca.nlpsol("mimicfunc_trajectory", "ipopt", nlp, opts)
+
+
+def _parameters(
+    T_bar: np.ndarray,
+    T_ref: np.ndarray,
+    weights: np.ndarray,
+    clear: ClearanceRows,
+    problem: TrajectoryProblem,
+    config: OptimiserConfig,
+    dt: float,
+) -> np.ndarray:
+    """The solver's parameter vector, laid out as :func:`build_solver` reads it."""
+    n, rows = len(T_bar), clear.d.shape[1]
+    per = [
+        T_bar[:, :3, 3],
+        T_bar[:, :3, :3].transpose(0, 2, 1).reshape(n, 9),  # column-major, as casadi reshapes
+        T_ref[:, :3, 3],
+        T_ref[:, :3, :3].transpose(0, 2, 1).reshape(n, 9),
+        weights[:, None],
+        np.concatenate([clear.c, clear.n, clear.d[..., None]], axis=-1).reshape(n, rows * 7),
+    ]
+    P = np.concatenate(per, axis=1).T  # (step_w, n)
+    lim = config.limits
+    m = lim.margin
+    G = [
+        *problem.control_point,
+        config.rotation_weight,
+        config.smoothness_weight,
+        1 / (m * lim.speed_mps * dt) ** 2,
+        1 / (m * lim.angular_speed_rps * dt) ** 2,
+        1 / (m * lim.accel_mps2 * dt**2) ** 2,
+        1 / (m * lim.angular_accel_rps2 * dt**2) ** 2,
+    ]
+    return np.concatenate([P.reshape(-1, order="F"), np.asarray(G, dtype=float)])
+
+
+def _poses(x: np.ndarray, T_bar: np.ndarray) -> np.ndarray:
+    """The poses (N, 4, 4) the variables ``x`` (6 N,) give about the reference ``T_bar`` (N, 4, 4)."""
+    X = x.reshape(-1, 6)
+    return se3.make(so3.exp(X[:, 3:]) @ T_bar[:, :3, :3], T_bar[:, :3, 3] + X[:, :3])
+
+
+def _bounds(n: int, fixed: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds: the keyframe steps ``fixed`` held at their reference, rotation increments within a
+    quarter turn of it (well inside the chart's injective ball), the lifted rates free."""
+    lb, ub = np.full((n, 6), -np.inf), np.full((n, 6), np.inf)
+    lb[:, 3:], ub[:, 3:] = -np.pi / 2, np.pi / 2
+    lb[list(fixed)] = ub[list(fixed)] = 0.0
+    free = np.full(6 * (n - 1), np.inf)
+    return np.concatenate([lb.ravel(), -free]), np.concatenate([ub.ravel(), free])
+
+
+def _initial(T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
+    """The solver's starting point: the reference itself (dp = delta = 0) and its lifted rates."""
+    held = held_path(T_bar, control_point)
+    R = T_bar[:, :3, :3]
+    v = np.diff(held[:, :3, 3], axis=0)
+    M = R[1:] @ np.swapaxes(R[:-1], -1, -2)
+    s = 0.5 * np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], axis=-1)
+    return np.concatenate([np.zeros(6 * len(T_bar)), v.ravel(), s.ravel()])
+
+
+def optimise(problem: TrajectoryProblem, config: OptimiserConfig | None = None) -> ToolTrajectory:
+    """Solve the trajectory problem (``config`` default: :class:`OptimiserConfig`'s); with ``config.retries``
+    > 0 an infeasible problem is retried relaxed. Raises :class:`PlanInfeasible` naming the binding
+    constraint."""
+    config = config or OptimiserConfig()
+    relaxations: list[str] = []
+    for attempt in range(config.retries + 1):
+        try:
+            result = _optimise_once(problem, config)
+            return replace(result, relaxations=tuple(relaxations))
+        except PlanInfeasible as e:
+            if attempt == config.retries:
+                raise
+            if e.constraint.startswith("clearance:"):
+                name = e.constraint.split(":", 1)[1]
+                boxes = tuple(
+                    replace(b, clearance_m=b.clearance_m / RELAX_FACTOR) if b.name == name else b
+                    for b in problem.boxes
+                )
+                problem = replace(problem, boxes=boxes)
+                relaxations.append(f"clearance to {name} / {RELAX_FACTOR:g} ({e})")
+            else:
+                dt = problem.dt_s if problem.dt_s is not None else problem.dt0_s
+                problem = replace(problem, dt_s=dt * RELAX_FACTOR)
+                relaxations.append(f"time step x {RELAX_FACTOR:g} ({e})")
+    raise AssertionError("unreachable")
+
+
+def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolTrajectory:
+    n, t_f = len(problem.T_ref), problem.t_f
+    if not 0 < t_f < n:
+        raise ValueError(f"t_f = {t_f}: expected 0 < t_f < N = {n}")
+    points = farthest_points(problem.tool_points, config.max_points)
+    check_keyframes(problem, points)
+    T_bar = warm_start(problem, config.free_share)
+    held = held_path(T_bar, problem.control_point)
+    dt = problem.dt_s
+    if dt is None:
+        dt = problem.dt0_s * max(1.0, slowest_ratio(held, problem.dt0_s, config.limits) * config.headroom)
+    check_reach(problem, config, dt)
+    weights = np.zeros(n)
+    weights[free_steps(n, config.free_share) :] = 1.0
+    free = np.ones(n, bool)
+    free[[0, t_f]] = False
+    solver = build_solver(n, config.rows, config.max_iter)
+    lbx, ubx = _bounds(n, (0, t_f))
+    n_lift, n_g = 6 * (n - 1), 2 * (n - 1) + 2 * n
+    lbg = np.concatenate([np.zeros(n_lift), np.full(n_g, -np.inf), np.zeros(n * config.rows)])
+    ubg = np.concatenate([np.zeros(n_lift), np.ones(n_g), np.full(n * config.rows, np.inf)])
+    clear, iterations, solve_s = None, 0, 0.0
+    for round_ in range(1, config.rounds + 1):
+        clear = clearance_rows(problem.boxes, T_bar, points, free, config.rows, config.screen_m, keep=clear)
+        p = _parameters(T_bar, problem.T_ref, weights, clear, problem, config, dt)
+        # Unused rows get no bounds at all, so IPOPT drops them from the KKT system.
+        lbg[n_lift + n_g :] = np.where(clear.box.ravel() >= 0, 0.0, -np.inf)
+        t0 = time.perf_counter()
+        sol = solver(x0=_initial(T_bar, problem.control_point), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        solve_s += time.perf_counter() - t0
+        stats = solver.stats()
+        iterations += int(stats["iter_count"])
+        g = np.asarray(sol["g"]).ravel()[n_lift:]
+        if not stats["success"]:
+            key, where = binding_constraint(g, n, config.rows, clear, problem.boxes)
+            raise PlanInfeasible(key, infeasible_message(key, where, stats["return_status"], config, dt))
+        T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar)
+        T[0], T[t_f] = problem.T_init, problem.T_func
+        short, box, step = clearance_violation(T, points, problem.boxes, free)
+        T_bar = T
+        if short <= 1e-4:
+            return ToolTrajectory(
+                t_s=dt * np.arange(n),
+                T=T,
+                cost=float(sol["f"]),
+                iterations=iterations,
+                solve_s=solve_s,
+                rounds=round_,
+                dt_s=dt,
+            )
+    raise PlanInfeasible(
+        f"clearance:{box}",
+        f"infeasible trajectory: after {config.rounds} rounds the tool still comes {short * 1000:.1f} mm inside"
+        f" its clearance from obstacle {box!r} at step {step}",
+    )
