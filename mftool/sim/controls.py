@@ -72,11 +72,12 @@ def _stop_at(plan: Plan, stop: int) -> Plan:
 # --- Execution gates (mftool.sim.gates): each control breaks one gate and fails before any physics. ---------
 
 #: How much faster ``too_fast`` plays the plan; how far along its path ``late_grasp`` takes /plan/grasp
-#: from, and how far back along the approach ``off_tool`` moves the whole path (m, the fingers' length);
-#: how far ``spun_grasp`` turns the hand about its approach (degrees).
+#: from, and how far along the closing direction ``off_tool`` moves the whole path (m: more than half the
+#: widest section a hand holds plus half its widest opening); how far ``spun_grasp`` turns the hand about its
+#: approach (degrees).
 TOO_FAST = 4.0
 LATE_GRASP_M = 0.03
-OFF_TOOL_M = 0.05
+OFF_TOOL_M = 0.1
 SPUN_DEG = 90.0
 #: The opening ``wide_open`` plans, beyond the Franka Hand's 80 mm (m).
 WIDE_OPEN_M = 0.1
@@ -97,7 +98,8 @@ def late_grasp(plan: Plan) -> Plan:
 
 def spun_grasp(plan: Plan) -> Plan:
     """The hand turned SPUN_DEG about its approach at the grasp, the tool's motion unchanged: the fingers close
-    along the handle instead of across it (gates: handle, opening or fingers, by the tool's shape)."""
+    along the handle instead of across it (gates: handle, opening or fingers, by the tool's shape). Where the
+    held section is round (a bottle's body, a stone) the spun hand holds it as well: a valid plan there."""
     T_spin = se3.make(so3.exp(np.array([0.0, 0.0, np.radians(SPUN_DEG)])), np.zeros(3))
     return replace(
         plan, T_base_from_ee=plan.T_base_from_ee @ T_spin, T_tool_from_ee=plan.T_tool_from_ee @ T_spin
@@ -105,10 +107,10 @@ def spun_grasp(plan: Plan) -> Plan:
 
 
 def off_tool(plan: Plan) -> Plan:
-    """The whole path moved OFF_TOOL_M back along the first pose's approach: the fingers close in the air
-    above the tool (gate: handle)."""
+    """The whole path moved OFF_TOOL_M along the first pose's closing direction: the fingers close on the air
+    beside the tool (gate: handle)."""
     T = plan.T_base_from_ee.copy()
-    T[:, :3, 3] -= OFF_TOOL_M * T[0, :3, 2]
+    T[:, :3, 3] += OFF_TOOL_M * T[0, :3, 1]
     return replace(plan, T_base_from_ee=T)
 
 

@@ -101,7 +101,7 @@ def test_fingers_across_a_long_handle_need_more_than_the_hand_opens():
     assert report.gate == "opening" and "wider than the Franka Hand's 8 cm" in report.reason
 
 
-def test_fingers_above_the_tool_close_on_nothing():
+def test_fingers_beside_the_tool_close_on_nothing():
     scene = make_scene("brush")
     report = gates.run_gates(execution(scene, controls.control(oracle.oracle_plan(scene), "off_tool")))
     assert report.gate == "handle" and "the fingers close on nothing" in report.reason
