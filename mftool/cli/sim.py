@@ -256,8 +256,8 @@ def register_samples(sub: argparse._SubParsersAction) -> None:
         help="regenerate the sample logs (F_demo.mcap, F_scene.mcap per function)",
         description=textwrap.fill(
             "Write the sample logs of sample_logs/ into a folder: per function a demo with the demo tool "
-            "and a scene with a category variant, at 320x180 pixels and 5 fps. Byte for byte on the machine "
-            "that made them; on another, depth may differ by 1 mm (compare with mftool diff --topic-atol "
+            "and a scene with a category variant, demos at 320x180 pixels and 5 fps, scenes at 640x360. "
+            "Byte for byte on the machine that made them; on another, depth may differ by 1 mm (compare with mftool diff --topic-atol "
             "/camera/depth=1).",
             100,
         ),

@@ -3,9 +3,10 @@ library versions that made them, and elsewhere within a millimetre of depth (REA
 
 Per function F: ``F_demo.mcap``, a human demo with the function's demo tool and default target, and
 ``F_scene.mcap``, a robot scene with a category variant (the first category-level tool of F by name). The
-settings below keep the ten files near 18 MB together (noisy 16-bit depth is most of it): 320x180 pixels
-(the Azure Kinect's 16:9 field of view), demos at 5 frames per second (60-85 frames of a careful, human-paced
-demo), JPEG quality 75.
+settings below keep the ten files near 19 MB together (noisy 16-bit depth is most of it): demos at 320x180
+pixels (the Azure Kinect's 16:9 field of view) and 5 frames per second (60-85 frames of a careful, human-paced
+demo), scenes (one frame each) at 640x360, so that the stages find a small tool's handle in them (at 320x180
+a pastry brush 1.2 m from the camera covers 7 pixels), JPEG quality 75.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from mftool.sim.demo import DemoConfig, write_demo
 from mftool.sim.scene import SceneConfig, write_scene
 
 SAMPLE_SIZE = (320, 180)
+SCENE_SIZE = (640, 360)
 SAMPLE_FPS = 5.0
 SAMPLE_JPEG_QUALITY = 75
 SAMPLE_SEED = 0
@@ -48,8 +50,8 @@ def sample_configs(function: str) -> tuple[DemoConfig, SceneConfig]:
         tool=scene_tool.name,
         target=scene_tool.default_target,
         layout_seed=SAMPLE_SEED,
-        width=w,
-        height=h,
+        width=SCENE_SIZE[0],
+        height=SCENE_SIZE[1],
         jpeg_quality=SAMPLE_JPEG_QUALITY,
     )
     return demo, scene

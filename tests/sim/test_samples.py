@@ -84,6 +84,6 @@ def test_contact_sheet_errors(tmp_path, capsys):
 def test_samples_help_states_the_samples_size_and_rate(capsys):
     with pytest.raises(SystemExit):
         main(["sim", "samples", "--help"])
-    w, h = samples.SAMPLE_SIZE
+    (w, h), (sw, sh) = samples.SAMPLE_SIZE, samples.SCENE_SIZE
     text = " ".join(capsys.readouterr().out.split())
-    assert f"{w}x{h} pixels and {samples.SAMPLE_FPS:g} fps" in text
+    assert f"demos at {w}x{h} pixels and {samples.SAMPLE_FPS:g} fps, scenes at {sw}x{sh}" in text
