@@ -15,7 +15,8 @@ in, looked up in this order:
 
 Each kind has a protocol (``hand``: ``mftool.backends.hand``; ``tracker``: ``mftool.perception.track.ToolTracker``'s
 constructor, ``update`` and ``finish``; ``keyframes`` and ``function_point``: the classes their defaults are,
-``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``). See docs/backends.md.
+``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``;
+``keyframe_evaluator``: ``mftool.stages.align.evaluate.GeometricEvaluator``). See docs/backends.md.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ _BUILTIN: dict[tuple[str, str], str] = {
     ("tracker", "klt-icp"): "mftool.perception.track:ToolTracker",
     ("keyframes", "evidence"): "mftool.perception.keyframes:EvidenceKeyframes",
     ("function_point", "geometric"): "mftool.perception.keypoints:GeometricFunctionPoint",
+    ("keyframe_evaluator", "geometric"): "mftool.stages.align.evaluate:GeometricEvaluator",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}
 

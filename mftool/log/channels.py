@@ -138,8 +138,27 @@ CHANNELS: tuple[Channel, ...] = (
         "answers of configured learned backends (VLM, hand model), recorded for deterministic replay",
     ),
     _C("/transfer/keypoints", (FunctionalKeypoints,), TARGET, "m", "transfer", "K_R^0 on the test tool"),
+    _C(
+        "/transfer/target_frame",
+        (FrameTransform,),
+        CAMERA,
+        "m",
+        "transfer",
+        "the scene's target object frame in the camera frame (parent camera, child target)",
+    ),
+    _C(
+        "/transfer/points", (PointCloud,), TARGET, "m", "transfer", "the scene's tool and target point clouds"
+    ),
     _C("/align/function_keyframe", (FunctionKeyframe,), TARGET, "m", "align", "Pi_func and Pi_init"),
     _C("/align/candidates", (AlignmentCandidate,), TARGET, "m", "align", "candidates tried, with verdicts"),
+    _C(
+        "/align/backend_answers",
+        (BackendAnswer,),
+        "",
+        "-",
+        "align",
+        "answers of a configured keyframe evaluator (a VLM), recorded for deterministic replay",
+    ),
     _C("/plan/tool_trajectory", (SE3Trajectory,), TARGET, "m, s", "plan", "Pi_R^t"),
     _C("/plan/grasp", (GraspPose,), BASE, "m", "plan", "grasp pose"),
     _C("/plan/ee_trajectory", (SE3Trajectory,), BASE, "m, s", "plan", "a_t, end-effector poses"),

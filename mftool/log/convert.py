@@ -7,13 +7,17 @@ import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.Pose_pb2 import Pose as FoxPose
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from mftool.errors import LogError
 from mftool.geometry import se3
+from mftool.geometry.function_frame import FunctionFrame
 from mftool.log._generated.common_pb2 import Pose, Vec3
+from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.success_pb2 import Metric
 
 # --- reports ------------------------------------------------------------------------------------------------
@@ -46,6 +50,26 @@ def vec3(p: np.ndarray) -> Vec3:
 
 def from_vec3(v: Vec3) -> np.ndarray:
     return np.array([v.x, v.y, v.z])
+
+
+def from_function_frame(pb: FunctionFramePb) -> FunctionFrame:
+    """mftool.FunctionFrame message -> geometry FunctionFrame (fields (3,))."""
+    fields = (from_vec3(getattr(pb, k)) for k in ("origin", "v", "u", "n"))
+    return FunctionFrame(*fields, pb.normal_source or "u x v")
+
+
+def function_frame_msg(frame: FunctionFrame, t_ns: int, frame_index: int, frame_id: str) -> FunctionFramePb:
+    """A geometry FunctionFrame (fields (3,)) -> mftool.FunctionFrame message."""
+    return FunctionFramePb(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        frame_index=frame_index,
+        origin=vec3(frame.origin),
+        v=vec3(frame.v),
+        u=vec3(frame.u),
+        n=vec3(frame.n),
+        normal_source=str(frame.normal_source),
+    )
 
 
 def pose(T: np.ndarray) -> Pose:
@@ -84,6 +108,40 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
     """FrameTransform -> T_parent_from_child (4, 4)."""
     t, q = msg.translation, msg.rotation
     return se3.from_pq(np.array([t.x, t.y, t.z, q.x, q.y, q.z, q.w]))
+
+
+# --- point clouds -------------------------------------------------------------------------------------------
+
+#: The roles of a role cloud (/extract/points, /transfer/points): tool 0, target 1.
+ROLES = ("tool", "target")
+
+
+def role_cloud(points: dict[str, np.ndarray], frame_id: str, t_ns: int) -> PointCloud:
+    """Points by role (each (P, 3)) as one float32 PointCloud with fields x, y, z, role (ROLES' index)."""
+    pts = np.concatenate([np.asarray(points[r], dtype=float).reshape(-1, 3) for r in ROLES if r in points])
+    role = np.concatenate([np.full(len(points[r]), i) for i, r in enumerate(ROLES) if r in points])
+    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
+    f32 = PackedElementField.FLOAT32
+    return PointCloud(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        pose=fox_pose(np.eye(4)),
+        point_stride=16,
+        fields=[
+            PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate("x y z role".split())
+        ],
+        data=data.tobytes(),
+    )
+
+
+def from_role_cloud(msg: PointCloud) -> dict[str, np.ndarray]:
+    """A role cloud -> points by role, each (P, 3) float64 in the cloud's frame (a role without points is
+    absent). Raises LogError when the fields are not x, y, z, role as float32."""
+    names = [f.name for f in msg.fields]
+    if names[:4] != ["x", "y", "z", "role"] or msg.point_stride < 16 or len(msg.data) % msg.point_stride:
+        raise LogError("point cloud", f"expected float32 fields x, y, z, role; got {names}")
+    data = np.frombuffer(msg.data, "<f4").reshape(-1, msg.point_stride // 4).astype(float)
+    return {r: data[data[:, 3] == i, :3] for i, r in enumerate(ROLES) if np.any(data[:, 3] == i)}
 
 
 # --- camera -------------------------------------------------------------------------------------------------

@@ -1,0 +1,183 @@
+"""The state evaluator of the refinement loop (paper section 3.3): is the predicted function keyframe
+functionally valid, and if not, which interaction primitive is at fault?
+
+The paper asks a VLM about the rendered keyframe; that is a plug-in (backend kind ``keyframe_evaluator``,
+docs/backends.md). The default, :class:`GeometricEvaluator`, checks the keyframe against the target's points
+in the target frame (z up from the support), one check per primitive, in the order the paper's VLM inspects
+them, and names the first that fails:
+
+- point: the function point where the function happens (pour: over the target's opening, above its rim;
+  cut: on the target's top; scoop: inside its cavity; brush: on its surface; pound: on its highest point);
+- axis: the function axis' direction (pour: tilted toward the target, the opening below the tool's centre
+  and nearer the target's axis; cut: the blade across, not pointing into the target; scoop, brush and
+  pound: not pointing up away from the target);
+- plane: the working side facing the target: no part of the tool reaches further below the function point
+  than the function allows (the lip, edge, face or bowl is the tool's lowest part);
+- collision: no tool point outside the function's contact region touches the target (blamed on the point).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mftool.geometry.function_frame import FunctionFrame
+from mftool.perception.keypoints import nearest_distances
+
+#: A tool point this near a target point (m) touches it.
+TOUCH_M = 0.004
+#: More touching points than this outside the contact region is a collision (a few are depth noise).
+COLLISION_POINTS = 3
+
+
+@dataclass(frozen=True)
+class KeyframeState:
+    """A candidate keyframe as an evaluator sees it, in the target frame: ``frame`` the candidate Pi_func
+    (fields (3,)), ``center`` q_center at the keyframe (3,), the test tool's points at the keyframe
+    ``tool_points`` (P, 3) and the target's ``target_points`` (Q, 3); for a renderer, the intrinsics ``K``
+    (3, 3), ``image_size`` (width, height) pixels and ``T_cam_from_target`` (4, 4)."""
+
+    function: str
+    frame: FunctionFrame
+    center: np.ndarray
+    tool_points: np.ndarray
+    target_points: np.ndarray
+    K: np.ndarray
+    image_size: tuple[int, int]
+    T_cam_from_target: np.ndarray
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """An evaluator's answer: ``valid``; ``reason`` in words; ``blamed`` the primitive at fault ("point",
+    "axis" or "plane"; "" when valid); ``score`` in [0, 1], the share of checks passed (1 when valid)."""
+
+    valid: bool
+    reason: str
+    blamed: str = ""
+    score: float = 1.0
+
+
+@dataclass(frozen=True)
+class TargetShape:
+    """What the checks read off the target's points (target frame, m): the height of its top ``top_z``
+    and of its bottom ``floor_z``; the radius of its opening about z (the top ring) ``rim_r``; the
+    horizontal box of its top face ``top_lo``, ``top_hi`` (2,); the horizontal centre of its highest part
+    ``peak_xy`` (2,)."""
+
+    top_z: float
+    floor_z: float
+    rim_r: float
+    top_lo: np.ndarray
+    top_hi: np.ndarray
+    peak_xy: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray) -> TargetShape:
+        """The shape of ``points`` (Q, 3), Q >= 1."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        top = float(np.percentile(p[:, 2], 99))
+        face = p[p[:, 2] >= top - 0.01]
+        peak = p[p[:, 2] >= top - 0.004]
+        return cls(
+            top_z=top,
+            floor_z=float(np.percentile(p[:, 2], 1)),
+            rim_r=float(np.percentile(np.linalg.norm(face[:, :2], axis=1), 90)),
+            top_lo=np.percentile(face[:, :2], 2, axis=0),
+            top_hi=np.percentile(face[:, :2], 98, axis=0),
+            peak_xy=np.median(peak[:, :2], axis=0),
+        )
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One function's checks (lengths m). Point: the region (``"opening"``, ``"top"``, ``"cavity"``,
+    ``"peak"``) and the function point's height above the target's top, in [``above_lo_m``,
+    ``above_hi_m``]. Axis: the function axis' upward component at most ``axis_max_up`` (sine of the angle
+    above horizontal); with ``toward`` the opening must also be nearer the target's axis than the tool's
+    centre. Plane: no tool point more than ``below_m`` below the function point. Collision: tool points within
+    ``contact_m`` of the function point may touch the target."""
+
+    region: str
+    above_lo_m: float
+    above_hi_m: float
+    axis_max_up: float
+    below_m: float
+    contact_m: float
+    toward: bool = False
+
+
+RULES: dict[str, Rule] = {
+    "pour": Rule("opening", 0.0, 0.15, -0.17, 0.02, 0.0, toward=True),
+    "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10),
+    "scoop": Rule("cavity", -0.2, 0.03, 0.5, 0.02, 0.05),
+    "brush": Rule("top", -0.015, 0.015, 0.5, 0.01, 0.08),
+    "pound": Rule("peak", -0.02, 0.015, 0.5, 0.01, 0.04),
+}
+
+
+def _in_region(rule: Rule, shape: TargetShape, q: np.ndarray) -> bool:
+    if rule.region in ("opening", "cavity"):
+        margin = 0.005 if rule.region == "cavity" else 0.0
+        return bool(np.linalg.norm(q[:2]) <= shape.rim_r - margin)
+    if rule.region == "top":
+        return bool(np.all(q[:2] >= shape.top_lo - 0.005) and np.all(q[:2] <= shape.top_hi + 0.005))
+    return bool(np.linalg.norm(q[:2] - shape.peak_xy) <= 0.015)
+
+
+def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
+    """ "" when the function point is in the function's region at the right height, else why not."""
+    q = np.asarray(state.frame.origin, float)
+    above = q[2] - shape.top_z
+    if not _in_region(rule, shape, q):
+        return f"function point {1e2 * float(np.linalg.norm(q[:2])):.1f} cm from the target's axis: not {rule.region}"
+    if not rule.above_lo_m <= above <= rule.above_hi_m:
+        return f"function point {1e2 * above:+.1f} cm from the target's top (wants {1e2 * rule.above_lo_m:+.1f}..{1e2 * rule.above_hi_m:+.1f})"
+    return ""
+
+
+def check_axis(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
+    """ "" when the function axis points as the function needs, else why not."""
+    v = np.asarray(state.frame.v, float)
+    if v[2] > rule.axis_max_up:
+        return f"function axis {np.degrees(np.arcsin(np.clip(v[2], -1, 1))):+.0f} deg from horizontal: points away"
+    q, c = np.asarray(state.frame.origin, float), np.asarray(state.center, float)
+    if rule.toward and np.linalg.norm(q[:2]) >= np.linalg.norm(c[:2]):
+        return "tilted away: the function point is no nearer the target's axis than the tool's centre"
+    return ""
+
+
+def check_plane(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
+    """ "" when no part of the tool hangs below the function point by more than the function allows."""
+    below = float(state.frame.origin[2] - np.min(state.tool_points[:, 2]))
+    if below > rule.below_m:
+        return f"the tool reaches {1e2 * below:.1f} cm below its function point: the working side faces away"
+    return ""
+
+
+def check_collision(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
+    """ "" when no tool point outside the contact region touches the target's points."""
+    P = np.asarray(state.tool_points, float)
+    free = np.linalg.norm(P - np.asarray(state.frame.origin, float), axis=1) > rule.contact_m
+    touching = int(np.sum(nearest_distances(P[free], state.target_points) < TOUCH_M))
+    if touching > COLLISION_POINTS:
+        return f"{touching} tool points collide with the target"
+    return ""
+
+
+CHECKS = (("point", check_point), ("axis", check_axis), ("plane", check_plane), ("point", check_collision))
+
+
+class GeometricEvaluator:
+    """The default ``keyframe_evaluator``: :data:`RULES` per function on the target's points."""
+
+    def __call__(self, state: KeyframeState) -> Verdict:
+        rule = RULES[state.function]
+        shape = TargetShape.of(state.target_points)
+        failures = [(primitive, why) for primitive, check in CHECKS if (why := check(rule, shape, state))]
+        score = 1.0 - len(failures) / len(CHECKS)
+        if not failures:
+            return Verdict(True, f"{state.function}: every check passed", "", 1.0)
+        primitive, why = failures[0]
+        return Verdict(False, why, primitive, score)

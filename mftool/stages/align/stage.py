@@ -1,0 +1,207 @@
+"""Stage 2b, function keyframe alignment (paper section 3.3, appendices B and C): from the test tool's
+keypoints K_R^0 and the demo's function frame at t_f to Pi_init = Pi_R^0 and Pi_func = Pi_R^{t_f}, both in
+the scene's target frame.
+
+Steps: Pi_R^0 from K_R^0 (:func:`mftool.geometry.function_frame.function_frame`, with the same side fallback
+as extract: the tool's middle principal axis); the goal Pi_H^{t_f}, turned by the target's symmetry so the
+tool approaches from its own side (:mod:`.symmetry`); the three primitives composed into a first candidate
+(:mod:`.primitives`); then the refinement loop: the evaluator (backend kind ``keyframe_evaluator``, default
+:class:`.evaluate.GeometricEvaluator`) judges each candidate and blames a primitive, and the next candidate
+resamples that primitive uniformly around the initial goal (a seeded rng), until one is valid or
+``budget`` candidates have been tried. Without a valid one the best-scoring candidate is kept and
+:attr:`Alignment.valid` is False.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mftool import backends
+from mftool.errors import InputError
+from mftool.functions import FUNCTIONS
+from mftool.geometry import se3
+from mftool.geometry.function_frame import FunctionFrame, function_frame
+from mftool.geometry.target_frame import principal_axes
+from mftool.stages.align.evaluate import KeyframeState, Verdict
+from mftool.stages.align.primitives import Goal, Spread, compose, resample
+from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
+
+DEFAULT_EVALUATOR = "geometric"
+#: --symmetry: "auto" reads the target's symmetry off its points, "none" turns nothing, "revolution" or an
+#: order (2, 3, ...) says it.
+SYMMETRY_CHOICES = ("auto", "none", "revolution")
+
+
+@dataclass(frozen=True)
+class AlignConfig:
+    """Options of ``mftool align``: the ``evaluator`` (a backend of kind ``keyframe_evaluator``), the most
+    candidates tried (``budget``, the first included), the resampling ``seed`` and ``spread``, and the
+    target's ``symmetry`` (see SYMMETRY_CHOICES)."""
+
+    evaluator: str = DEFAULT_EVALUATOR
+    budget: int = 64
+    seed: int = 0
+    spread: Spread = field(default_factory=Spread)
+    symmetry: str = "auto"
+
+
+@dataclass(frozen=True)
+class AlignInputs:
+    """What align needs, points in the scene's target frame unless said otherwise.
+
+    ``function`` and ``t_f`` (a demo frame index) of the demo's step; ``q_func``, ``q_grasp``, ``q_center``
+    (3,) K_R^0; ``pi_demo`` the demo's Pi_H^{t_f} (fields (3,), the demo's target frame); ``tool_points``
+    (P, 3) and ``target_points`` (Q, 3) of the scene; the camera's ``K`` (3, 3), ``image_size`` (width,
+    height) and ``T_cam_from_target`` (4, 4)."""
+
+    function: str
+    t_f: int
+    q_func: np.ndarray
+    q_grasp: np.ndarray
+    q_center: np.ndarray
+    pi_demo: FunctionFrame
+    tool_points: np.ndarray
+    target_points: np.ndarray
+    K: np.ndarray
+    image_size: tuple[int, int]
+    T_cam_from_target: np.ndarray
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One keyframe tried: its ``index``, the ``primitive`` it resampled ("initial" for the first), its
+    ``goal``, the tool's motion from rest ``T_motion`` (4, 4), the resulting Pi_func ``frame`` and the
+    evaluator's ``verdict``."""
+
+    index: int
+    primitive: str
+    goal: Goal
+    T_motion: np.ndarray
+    frame: FunctionFrame
+    verdict: Verdict
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """What align found: ``pi_init`` (Pi_R^0), the ``candidates`` in the order tried, the ``accepted`` one's
+    index (the first valid, else the best-scoring), whether it is ``valid``, the target's symmetry
+    ``order`` (0: of revolution) and the ``R_sym`` (3, 3) applied, and ``answers`` (step, backend, request,
+    answer) of an evaluator that gave them."""
+
+    function: str
+    t_f: int
+    pi_init: FunctionFrame
+    candidates: list[Candidate]
+    accepted: int
+    valid: bool
+    order: int
+    R_sym: np.ndarray
+    answers: list[tuple[str, str, dict, object]]
+
+    @property
+    def pi_func(self) -> FunctionFrame:
+        return self.candidates[self.accepted].frame
+
+    @property
+    def T_motion(self) -> np.ndarray:
+        """The test tool's rigid motion (4, 4) from rest to the keyframe, target frame."""
+        return self.candidates[self.accepted].T_motion
+
+
+def initial_frame(
+    q_func: np.ndarray, q_grasp: np.ndarray, q_center: np.ndarray, tool_points: np.ndarray
+) -> FunctionFrame:
+    """Pi_R^0 from K_R^0 (each (3,)) with extract's side fallback: the middle principal axis of the tool's
+    points (P, 3) where u and v are nearly collinear."""
+    _, axes, _ = principal_axes(tool_points)
+    try:
+        return function_frame(q_func, q_grasp, q_center, side=axes[:, 1])
+    except ValueError as exc:
+        raise InputError(f"Pi_R^0 from /transfer/keypoints: {exc}") from None
+
+
+def _order(config: AlignConfig, target_points: np.ndarray) -> int:
+    if config.symmetry == "auto":
+        return symmetry_order(target_points)
+    if config.symmetry == "none":
+        return 1
+    if config.symmetry == "revolution":
+        return REVOLUTION
+    if config.symmetry.isdigit() and int(config.symmetry) >= 1:
+        return int(config.symmetry)
+    raise InputError(
+        f"--symmetry {config.symmetry!r}: expected one of {', '.join(SYMMETRY_CHOICES)} or an order"
+    )
+
+
+def _progress(new: Verdict, old: Verdict) -> bool:
+    """Whether a candidate is a better place to resample from: more checks passed, or as many with the
+    fault moved to another primitive."""
+    return new.score > old.score or (new.score == old.score and new.blamed != old.blamed)
+
+
+def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
+    """Run function keyframe alignment on ``inputs``."""
+    config = config or AlignConfig()
+    if inputs.function not in FUNCTIONS:
+        raise InputError(f"unknown function {inputs.function!r}; known: {', '.join(FUNCTIONS)}")
+    if config.budget < 1:
+        raise InputError(f"--budget {config.budget}: at least 1 candidate")
+    tool_points = np.asarray(inputs.tool_points, dtype=float).reshape(-1, 3)
+    target_points = np.asarray(inputs.target_points, dtype=float).reshape(-1, 3)
+    for what, pts in (("tool", tool_points), ("target", target_points)):
+        if len(pts) < 3:
+            raise InputError(f"/transfer/points: {len(pts)} {what} points; align needs at least 3")
+    pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points)
+    order = _order(config, target_points)
+    R_sym = repositioning(order, hand_side(inputs.pi_demo), inputs.q_func)
+    first = Goal.of(inputs.pi_demo).rotated(R_sym)
+    evaluator = backends.create("keyframe_evaluator", config.evaluator)
+    rng = np.random.default_rng(config.seed)
+    answers: list[tuple[str, str, dict, object]] = []
+
+    def judge(index: int, primitive: str, goal: Goal) -> Candidate:
+        T, frame = compose(pi_init, goal)
+        state = KeyframeState(
+            function=inputs.function,
+            frame=frame,
+            center=se3.apply(T, inputs.q_center),
+            tool_points=se3.apply(T, tool_points),
+            target_points=target_points,
+            K=np.asarray(inputs.K, float),
+            image_size=inputs.image_size,
+            T_cam_from_target=np.asarray(inputs.T_cam_from_target, float),
+        )
+        verdict = evaluator(state)
+        answer = getattr(evaluator, "answer", None)
+        if answer is not None:
+            request = {"candidate": index, "function": inputs.function, "primitive": primitive}
+            answers.append(("keyframe_evaluator", config.evaluator, request, answer))
+        return Candidate(index, primitive, goal, T, frame, verdict)
+
+    candidates = [judge(0, "initial", first)]
+    current = candidates[0]
+    while not candidates[-1].verdict.valid and len(candidates) < config.budget:
+        primitive = current.verdict.blamed
+        goal = resample(current.goal, first, primitive, config.spread, rng)
+        cand = judge(len(candidates), primitive, goal)
+        candidates.append(cand)
+        if _progress(cand.verdict, current.verdict):
+            current = cand
+    valid = candidates[-1].verdict.valid
+    accepted = (
+        candidates[-1].index if valid else max(candidates, key=lambda c: (c.verdict.score, -c.index)).index
+    )
+    return Alignment(
+        function=inputs.function,
+        t_f=int(inputs.t_f),
+        pi_init=pi_init,
+        candidates=candidates,
+        accepted=accepted,
+        valid=valid,
+        order=order,
+        R_sym=R_sym,
+        answers=answers,
+    )

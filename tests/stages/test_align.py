@@ -1,0 +1,256 @@
+"""The align stage's pure core: the three primitives and their composition, the geometric evaluator, the
+refinement loop's resampling, symmetry repositioning and determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from align_inputs import BOWL_R, bowl_points, box_points, mug_at_rest, pour_inputs, pour_motion
+
+from mftool.geometry import se3, so3
+from mftool.geometry.function_frame import FunctionFrame, function_frame
+from mftool.stages.align import AlignConfig, GeometricEvaluator, Goal, KeyframeState, align, compose
+from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
+from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
+from mftool.testing import assert_pose_close, random_pose
+
+
+def _unit(x) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    return x / np.linalg.norm(x)
+
+
+def _random_frame(rng: np.random.Generator) -> FunctionFrame:
+    p = rng.normal(size=(3, 3)) * 0.1
+    return function_frame(p[0], p[1], p[2])
+
+
+# --- the primitives ---------------------------------------------------------------------------------------
+
+
+def test_point_primitive_carries_the_function_point_onto_its_goal() -> None:
+    T = point_alignment(np.array([0.1, 0.2, 0.3]), np.array([-0.05, 0.0, 0.07]))
+    np.testing.assert_allclose(se3.apply(T, [0.1, 0.2, 0.3]), [-0.05, 0.0, 0.07], atol=1e-12)
+    np.testing.assert_allclose(T[:3, :3], np.eye(3))
+
+
+def test_axis_primitive_turns_v_onto_the_goal_axis_about_the_function_point() -> None:
+    v, axis, q = _unit([1.0, 0.2, 0.1]), _unit([-0.3, 0.1, -0.9]), np.array([0.2, 0.0, 0.05])
+    T = axis_alignment(v, axis, q)
+    np.testing.assert_allclose(se3.rotate(T, v), axis, atol=1e-12)
+    np.testing.assert_allclose(se3.apply(T, q), q, atol=1e-12)
+    # the smallest such rotation: its axis is perpendicular to both
+    w = so3.log(T[:3, :3])
+    assert abs(w @ v) < 1e-9 and abs(w @ axis) < 1e-9
+
+
+def test_plane_primitive_turns_n_onto_the_goal_normal_about_the_axis() -> None:
+    axis, q = _unit([0.0, 0.3, -1.0]), np.array([0.0, 0.1, 0.2])
+    n = _unit(np.cross(axis, [1.0, 0.0, 0.0]))
+    normal = so3.exp(np.radians(70.0) * axis) @ n
+    T = plane_alignment(n, normal, axis, q)
+    np.testing.assert_allclose(se3.rotate(T, n), normal, atol=1e-12)
+    np.testing.assert_allclose(se3.rotate(T, axis), axis, atol=1e-12)
+    np.testing.assert_allclose(se3.apply(T, q + 0.1 * axis), q + 0.1 * axis, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_composition_recovers_a_known_motion(seed: int) -> None:
+    """A tool frame moved by a known pose: the goal its moved frame sets is met by that pose, exactly."""
+    rng = np.random.default_rng(seed)
+    pi0 = _random_frame(rng)
+    T_true = random_pose(rng, max_translation_m=0.3)
+    T, pi_func = compose(pi0, Goal.of(pi0.transformed(T_true)))
+    assert_pose_close(T, T_true, atol_m=1e-9, atol_deg=1e-6)
+    assert_pose_close(pi_func.T, pi0.transformed(T_true).T, atol_m=1e-9, atol_deg=1e-6)
+
+
+def test_pi_func_keeps_the_test_tools_own_grasp_vector() -> None:
+    rng = np.random.default_rng(7)
+    pi0, demo = _random_frame(rng), _random_frame(rng)
+    T, pi_func = compose(pi0, Goal.of(demo))
+    np.testing.assert_allclose(pi_func.v, demo.v, atol=1e-9)
+    np.testing.assert_allclose(pi_func.n, demo.n, atol=1e-9)
+    np.testing.assert_allclose(pi_func.origin, demo.origin, atol=1e-12)
+    np.testing.assert_allclose(pi_func.u, se3.rotate(T, pi0.u), atol=1e-12)
+
+
+@pytest.mark.parametrize("primitive", ["point", "axis", "plane"])
+def test_resampling_stays_within_its_spread_and_moves_only_its_primitive(primitive: str) -> None:
+    rng = np.random.default_rng(3)
+    goal = Goal.of(_random_frame(rng))
+    spread = Spread(point_m=0.02, axis_deg=20.0, plane_deg=30.0)
+    for _ in range(50):
+        g = resample(goal, goal, primitive, spread, rng)
+        assert abs(g.axis @ g.normal) < 1e-9 and abs(np.linalg.norm(g.normal) - 1) < 1e-9
+        if primitive == "point":
+            assert 0 < np.linalg.norm(g.point - goal.point) <= 0.02
+            np.testing.assert_array_equal(g.axis, goal.axis)
+        elif primitive == "axis":
+            assert np.degrees(np.arccos(np.clip(g.axis @ goal.axis, -1, 1))) <= 20.0 + 1e-9
+            np.testing.assert_array_equal(g.point, goal.point)
+        else:
+            np.testing.assert_array_equal(g.axis, goal.axis)
+            assert 0 < np.degrees(np.arccos(np.clip(g.normal @ goal.normal, -1, 1))) <= 30.0 + 1e-9
+
+
+# --- the evaluator -------------------------------------------------------------------------------------------
+
+
+def _pour_state(T: np.ndarray | None = None) -> KeyframeState:
+    inputs = pour_inputs()
+    T = pour_motion() if T is None else T
+    pi0 = function_frame(inputs.q_func, inputs.q_grasp, inputs.q_center)
+    return KeyframeState(
+        function="pour",
+        frame=pi0.transformed(T),
+        center=se3.apply(T, inputs.q_center),
+        tool_points=se3.apply(T, inputs.tool_points),
+        target_points=inputs.target_points,
+        K=inputs.K,
+        image_size=inputs.image_size,
+        T_cam_from_target=inputs.T_cam_from_target,
+    )
+
+
+def test_evaluator_accepts_a_pour_over_the_bowl() -> None:
+    verdict = GeometricEvaluator()(_pour_state())
+    assert verdict.valid, verdict.reason
+    assert verdict.blamed == "" and verdict.score == 1.0
+
+
+def _about_lip(R: np.ndarray) -> np.ndarray:
+    q = se3.apply(pour_motion(), mug_at_rest()[0]["q_func"])
+    return se3.make(R, q - R @ q) @ pour_motion()
+
+
+@pytest.mark.parametrize(
+    ("name", "T", "blamed", "words"),
+    [
+        (
+            "lip beside the bowl",
+            se3.make(np.eye(3), [0.12, 0.0, 0.0]) @ pour_motion(),
+            "point",
+            "not opening",
+        ),
+        ("lip down in the bowl", se3.make(np.eye(3), [0.0, 0.0, -0.05]) @ pour_motion(), "point", "top"),
+        ("mug upright", se3.make(np.eye(3), [-0.2, 0.0, 0.06]), "axis", "points away"),
+        ("mouth turned up", _about_lip(so3.exp(np.pi * _unit([0.3, 0.0, -0.9]))), "plane", "below"),
+    ],
+)
+def test_evaluator_blames_the_primitive_at_fault(name: str, T: np.ndarray, blamed: str, words: str) -> None:
+    verdict = GeometricEvaluator()(_pour_state(T))
+    assert not verdict.valid, name
+    assert verdict.blamed == blamed, (name, verdict)
+    assert words in verdict.reason, (name, verdict.reason)
+    assert 0.0 <= verdict.score < 1.0
+
+
+def test_evaluator_finds_the_tool_inside_the_target() -> None:
+    """A target that reaches up into the mug's body (a second bowl stacked in the first)."""
+    state = _pour_state()
+    body = state.tool_points[np.linalg.norm(state.tool_points - state.frame.origin, axis=1) > 0.04][:5]
+    state = dataclasses.replace(state, target_points=np.concatenate([state.target_points, body + 0.001]))
+    verdict = GeometricEvaluator()(state)
+    assert not verdict.valid and verdict.blamed == "point" and "collide" in verdict.reason
+
+
+# --- the loop ------------------------------------------------------------------------------------------------
+
+
+def test_a_valid_first_candidate_is_accepted_as_it_is() -> None:
+    result = align(pour_inputs(), AlignConfig(symmetry="none"))
+    assert result.valid and result.accepted == 0 and len(result.candidates) == 1
+    assert_pose_close(result.T_motion, pour_motion(), atol_m=1e-9, atol_deg=1e-6)
+
+
+def test_resampling_finds_a_valid_keyframe_around_the_blamed_point() -> None:
+    good = pour_inputs()
+    off = dataclasses.replace(good.pi_demo, origin=good.pi_demo.origin + np.array([0.055, 0.0, 0.0]))
+    result = align(pour_inputs(pi_demo=off), AlignConfig(symmetry="none"))
+    first = result.candidates[0]
+    assert not first.verdict.valid and first.verdict.blamed == "point"
+    assert result.valid and result.accepted == len(result.candidates) - 1 > 0
+    assert result.candidates[1].primitive == "point"
+    found = result.pi_func.origin
+    assert np.linalg.norm(found - off.origin) <= Spread().point_m + 1e-9
+    assert np.linalg.norm(found[:2]) <= BOWL_R
+    np.testing.assert_allclose(result.pi_func.v, off.v, atol=1e-9)  # the axis was not at fault
+
+
+def test_resampling_turns_a_blamed_axis() -> None:
+    good = pour_inputs()
+    # the demo's mug tipped back 60 degrees: its function axis points nearly level, out of the bowl
+    T = _about_lip(so3.exp(np.radians(60.0) * np.array([0.0, 1.0, 0.0])))
+    shallow = function_frame(good.q_func, good.q_grasp, good.q_center).transformed(T)
+    assert shallow.v[2] > -0.17
+    result = align(pour_inputs(pi_demo=shallow), AlignConfig(symmetry="none", spread=Spread(axis_deg=45.0)))
+    assert result.candidates[0].verdict.blamed == "axis"
+    assert result.valid and result.candidates[result.accepted].primitive == "axis"
+
+
+def test_an_exhausted_budget_keeps_the_best_candidate_and_says_it_is_invalid() -> None:
+    good = pour_inputs()
+    far = dataclasses.replace(good.pi_demo, origin=good.pi_demo.origin + np.array([0.5, 0.0, 0.0]))
+    result = align(pour_inputs(pi_demo=far), AlignConfig(symmetry="none", budget=5))
+    assert not result.valid and len(result.candidates) == 5
+    best = max(c.verdict.score for c in result.candidates)
+    assert result.candidates[result.accepted].verdict.score == best
+
+
+def test_alignment_is_deterministic() -> None:
+    good = pour_inputs()
+    off = dataclasses.replace(good.pi_demo, origin=good.pi_demo.origin + np.array([-0.07, 0.02, 0.0]))
+    a, b = (align(pour_inputs(pi_demo=off), AlignConfig(symmetry="none", seed=4)) for _ in range(2))
+    assert [c.primitive for c in a.candidates] == [c.primitive for c in b.candidates]
+    for ca, cb in zip(a.candidates, b.candidates, strict=True):
+        np.testing.assert_array_equal(ca.T_motion, cb.T_motion)
+    other = align(pour_inputs(pi_demo=off), AlignConfig(symmetry="none", seed=5))
+    assert len(a.candidates) > 1 and not np.array_equal(
+        a.candidates[1].T_motion, other.candidates[1].T_motion
+    )
+
+
+# --- symmetry ------------------------------------------------------------------------------------------------
+
+
+def test_symmetry_of_a_bowl_is_of_revolution_and_of_a_board_two_fold() -> None:
+    assert symmetry_order(bowl_points()) == REVOLUTION
+    assert symmetry_order(box_points()) == 2
+
+
+def test_repositioning_turns_the_hand_side_toward_the_test_tool() -> None:
+    R = repositioning(REVOLUTION, np.array([1.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.5]))
+    np.testing.assert_allclose(R @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-12)
+    R2 = repositioning(2, np.array([1.0, 0.0, 0.0]), np.array([-1.0, 0.3, 0.0]))
+    np.testing.assert_allclose(R2 @ [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(repositioning(2, np.array([1.0, 0, 0]), np.array([0.8, -0.6, 0])), np.eye(3))
+    np.testing.assert_allclose(repositioning(1, np.array([1.0, 0, 0]), np.array([-1.0, 0, 0])), np.eye(3))
+
+
+def test_hand_side_reads_the_function_points_side_then_the_tools_tilt() -> None:
+    off = FunctionFrame(
+        np.array([0.0, -0.05, 0.0]), _unit([1, 0, -1]), _unit([-1, 0, 1]), np.array([0, 1.0, 0])
+    )
+    np.testing.assert_allclose(hand_side(off), [0.0, -1.0, 0.0])
+    on = dataclasses.replace(off, origin=np.zeros(3))
+    np.testing.assert_allclose(hand_side(on), [-1.0, 0.0, 0.0])
+    upright = FunctionFrame(np.zeros(3), np.array([0, 0, -1.0]), np.array([0, 0, 1.0]), np.array([0, 1.0, 0]))
+    np.testing.assert_allclose(hand_side(upright), np.zeros(3))
+
+
+def test_symmetry_repositioning_brings_the_demo_to_the_test_tools_side() -> None:
+    """The demo poured from the far side (-x, its handle at -x); the test mug rests at +x: the keyframe is
+    turned half a turn about the bowl's axis, and the tool's motion is the one from its own side."""
+    good = pour_inputs()
+    half = se3.make(so3.exp(np.array([0.0, 0.0, np.pi])), np.zeros(3))
+    far_side = good.pi_demo.transformed(half)
+    result = align(pour_inputs(pi_demo=far_side))
+    assert result.order == REVOLUTION
+    np.testing.assert_allclose(result.R_sym, half[:3, :3], atol=1e-9)
+    assert result.valid and result.accepted == 0
+    assert_pose_close(result.T_motion, pour_motion(), atol_m=1e-9, atol_deg=1e-6)
+    kept = align(pour_inputs(pi_demo=far_side), AlignConfig(symmetry="none"))
+    assert kept.candidates[0].frame.origin[0] < 0 and not np.allclose(kept.T_motion, pour_motion())
