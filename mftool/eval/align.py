@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from mftool.geometry import pinhole, se3, so3
+from mftool.geometry.function_frame import FunctionFrame, function_frame
+from mftool.geometry.target_frame import principal_axes
 from mftool.log import convert
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log.channels import CAMERA, TARGET
@@ -85,26 +87,45 @@ def _keypoints_msg(pb: FunctionalKeypoints, T: np.ndarray) -> FunctionalKeypoint
 
 
 def _write_true_demo(w: LogWriter, demo_path: str | os.PathLike[str]) -> None:
-    """The /extract/ channels align reads, from a simulated demo's ground truth in its true target frame."""
+    """The /extract/ channels align reads, from a simulated demo's ground truth in its true target frame: the
+    true keypoints, and function frames built from them as extract builds its own (the side fallback: the
+    middle principal axis of the tool's frame-0 depth points, carried by the true motion)."""
     with LogReader(demo_path) as r:
         plan = r.read("/gt/function_plan")[0]
         w.write("/extract/function_plan", plan.proto, plan.log_time_ns)
-        T = _frame_of(demo_path, r.read("/gt/keypoints")[0].proto.frame_id)
-        for m in r.iter_messages(["/gt/keypoints", "/gt/function_frames"]):
-            if m.topic == "/gt/keypoints":
-                w.write("/extract/keypoints", _keypoints_msg(m.proto, T), m.log_time_ns)
-                continue
-            frame = convert.from_function_frame(m.proto).transformed(T)
-            msg = convert.function_frame_msg(frame, m.log_time_ns, m.proto.frame_index, TARGET)
-            w.write("/extract/function_frames", msg, m.log_time_ns)
+        keypoints = r.read("/gt/keypoints")
+        T = _frame_of(demo_path, keypoints[0].proto.frame_id)
+        T_tool = np.stack([convert.from_pose(m.proto.pose) for m in r.read("/gt/tool_pose")])
+        tool0 = _scene_points(r, se3.inverse(true_target_frame(demo_path)))["tool"]
+    M = T @ T_tool @ se3.inverse(T_tool[0]) @ se3.inverse(T)
+    _, axes, _ = principal_axes(tool0)
+    msgs = [_keypoints_msg(m.proto, T) for m in keypoints]
+    p = {
+        k: np.stack([convert.from_vec3(getattr(m, k)) for m in msgs])
+        for k in ("p_func", "p_grasp", "p_center")
+    }
+    frames = function_frame(p["p_func"], p["p_grasp"], p["p_center"], side=se3.rotate(M, axes[:, 1]))
+    sources = np.broadcast_to(frames.normal_source, (len(msgs),))
+    for i, (m, msg) in enumerate(zip(keypoints, msgs, strict=True)):
+        w.write("/extract/keypoints", msg, m.log_time_ns)
+        frame = FunctionFrame(frames.origin[i], frames.v[i], frames.u[i], frames.n[i], str(sources[i]))
+        w.write(
+            "/extract/function_frames",
+            convert.function_frame_msg(frame, m.log_time_ns, i, TARGET),
+            m.log_time_ns,
+        )
 
 
 def _scene_points(reader: LogReader, T_tgt_from_cam: np.ndarray) -> dict[str, np.ndarray]:
+    """The tool's and target's depth points inside their frame-0 /masks, cleaned as extract cleans them, in
+    the target frame."""
     K = convert.intrinsics(reader.read("/camera/calibration")[0].proto)
-    depth = convert.depth_m(reader.read("/camera/depth")[0].proto)
+    depth = convert.depth_m(next(reader.iter_messages("/camera/depth")).proto)
     out = {}
     for m in reader.read("/masks"):
         pb = m.proto
+        if pb.frame_index != 0 or pb.role in out:
+            continue
         mask = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
         cam, _ = pinhole.depth_points(K, depth, mask)
         cam = object_cloud(cam) if pb.role == "tool" else object_cloud(cam, std_ratio=2.0, cluster_m=None)

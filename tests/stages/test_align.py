@@ -10,8 +10,16 @@ import pytest
 from align_inputs import BOWL_R, bowl_points, box_points, mug_at_rest, pour_inputs, pour_motion
 
 from mftool.geometry import se3, so3
-from mftool.geometry.function_frame import FunctionFrame, function_frame
-from mftool.stages.align import AlignConfig, GeometricEvaluator, Goal, KeyframeState, align, compose
+from mftool.geometry.function_frame import NORMAL_SIDE, NORMAL_UXV, FunctionFrame, function_frame
+from mftool.stages.align import (
+    AlignConfig,
+    GeometricEvaluator,
+    Goal,
+    KeyframeState,
+    align,
+    compose,
+    initial_frame,
+)
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
 from mftool.testing import assert_pose_close, random_pose
@@ -94,6 +102,23 @@ def test_resampling_stays_within_its_spread_and_moves_only_its_primitive(primiti
         else:
             np.testing.assert_array_equal(g.axis, goal.axis)
             assert 0 < np.degrees(np.arccos(np.clip(g.normal @ goal.normal, -1, 1))) <= 30.0 + 1e-9
+
+
+def test_pi_init_takes_its_normal_of_the_demos_kind() -> None:
+    """A nearly straight tool (u and v 1 degree from collinear, where extract would take its side axis) gets
+    u x v when the demo's frame has u x v, and the side axis when the demo's has it, even where u x v is
+    well defined: the plane primitive must align normals of one kind."""
+    kp, tool = mug_at_rest()
+    q_func, q_center = np.array([0.0, 0.0, 0.0]), np.array([0.1, 0.0, 0.0])
+    q_grasp = np.array([0.2, 0.0, 0.2 * np.tan(np.radians(1.0))])
+    straight = initial_frame(q_func, q_grasp, q_center, tool, NORMAL_UXV)
+    assert straight.normal_source == NORMAL_UXV
+    np.testing.assert_allclose(np.abs(straight.n), [0.0, 1.0, 0.0], atol=1e-9)
+    mug = initial_frame(kp["q_func"], kp["q_grasp"], kp["q_center"], tool, NORMAL_SIDE)
+    assert mug.normal_source == NORMAL_SIDE
+    assert abs(mug.n @ np.cross(mug.u, mug.v) / np.linalg.norm(np.cross(mug.u, mug.v))) < 0.99
+    demo = dataclasses.replace(pour_inputs().pi_demo, normal_source=NORMAL_SIDE)
+    assert align(pour_inputs(pi_demo=demo)).pi_init.normal_source == NORMAL_SIDE
 
 
 # --- the evaluator -------------------------------------------------------------------------------------------

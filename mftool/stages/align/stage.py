@@ -2,8 +2,8 @@
 keypoints K_R^0 and the demo's function frame at t_f to Pi_init = Pi_R^0 and Pi_func = Pi_R^{t_f}, both in
 the scene's target frame.
 
-Steps: Pi_R^0 from K_R^0 (:func:`mftool.geometry.function_frame.function_frame`, with the same side fallback
-as extract: the tool's middle principal axis); the goal Pi_H^{t_f}, turned by the target's symmetry so the
+Steps: Pi_R^0 from K_R^0 (:func:`mftool.geometry.function_frame.function_frame`, its normal of the same kind
+as the demo's frame at t_f: u x v, or extract's side fallback, the tool's middle principal axis); the goal Pi_H^{t_f}, turned by the target's symmetry so the
 tool approaches from its own side (:mod:`.symmetry`); the three primitives composed into a first candidate
 (:mod:`.primitives`); then the refinement loop: the evaluator (backend kind ``keyframe_evaluator``, default
 :class:`.evaluate.GeometricEvaluator`) judges each candidate and blames a primitive, and the next candidate
@@ -22,7 +22,7 @@ from mftool import backends
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
-from mftool.geometry.function_frame import FunctionFrame, function_frame
+from mftool.geometry.function_frame import NORMAL_UXV, FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes
 from mftool.stages.align.evaluate import KeyframeState, Verdict
 from mftool.stages.align.primitives import Goal, Spread, compose, resample
@@ -111,13 +111,22 @@ class Alignment:
 
 
 def initial_frame(
-    q_func: np.ndarray, q_grasp: np.ndarray, q_center: np.ndarray, tool_points: np.ndarray
+    q_func: np.ndarray,
+    q_grasp: np.ndarray,
+    q_center: np.ndarray,
+    tool_points: np.ndarray,
+    normal: str = NORMAL_UXV,
 ) -> FunctionFrame:
-    """Pi_R^0 from K_R^0 (each (3,)) with extract's side fallback: the middle principal axis of the tool's
-    points (P, 3) where u and v are nearly collinear."""
+    """Pi_R^0 from K_R^0 (each (3,)) whose normal is of the kind ``normal`` names, as the demo's frame says
+    (its ``normal_source``): u x v (extract's side fallback only where u and v are collinear to 1e-9), or the
+    side fallback, the middle principal axis of the tool's points (P, 3), as extract uses it for a straight
+    tool. The plane primitive aligns two normals, so they must be of one kind: a straight test tool aligned to
+    a mug's u x v would otherwise be turned about v by wherever its own fallback axis lies."""
     _, axes, _ = principal_axes(tool_points)
+    always = 180.0  # uv_angle_deg is at most 90: the fallback everywhere
+    min_angle = 1e-7 if normal == NORMAL_UXV else always
     try:
-        return function_frame(q_func, q_grasp, q_center, side=axes[:, 1])
+        return function_frame(q_func, q_grasp, q_center, side=axes[:, 1], min_angle_deg=min_angle)
     except ValueError as exc:
         raise InputError(f"Pi_R^0 from /transfer/keypoints: {exc}") from None
 
@@ -154,7 +163,8 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
     for what, pts in (("tool", tool_points), ("target", target_points)):
         if len(pts) < 3:
             raise InputError(f"/transfer/points: {len(pts)} {what} points; align needs at least 3")
-    pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points)
+    normal = str(inputs.pi_demo.normal_source)
+    pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points, normal)
     order = _order(config, target_points)
     R_sym = repositioning(order, hand_side(inputs.pi_demo), inputs.q_func)
     first = Goal.of(inputs.pi_demo).rotated(R_sym)
