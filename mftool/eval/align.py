@@ -12,7 +12,7 @@ rotation's angle (degrees).
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,7 @@ from mftool.perception.segment import object_cloud
 from mftool.sim import assets
 from mftool.sim.oracle import oracle_plan
 from mftool.sim.physics import scene_layout
+from mftool.stages.align import KeyframeState, initial_frame, read_inputs
 
 #: Scene channels a transfer log carries, and the demo's extract channels.
 SCENE_CARRIED = (
@@ -223,6 +224,28 @@ def score_align(scene_path: str | os.PathLike[str], align_path: str | os.PathLik
     )
 
 
-def summary(scores: AlignScores) -> dict[str, object]:
-    """The scores as plain values (JSON-ready)."""
-    return asdict(scores)
+def expert_state(scene_path: str | os.PathLike[str], transfer_path: str | os.PathLike[str]) -> KeyframeState:
+    """The expert's keyframe (:func:`mftool.sim.oracle.oracle_plan` at its t_f) as an align evaluator sees a
+    candidate, from the transfer-shaped log at ``transfer_path`` (its K_R^0, points and target frame)."""
+    with LogReader(scene_path) as r:
+        scene = r.read("/gt/scene")[0].proto
+    with LogReader(transfer_path) as r:
+        inputs, _ = read_inputs(r)
+        T_base_from_cam = convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
+    plan = oracle_plan(scene)
+    _, _, T_tool0, _ = scene_layout(scene)
+    t_f = plan.keyframes["t_f"]
+    T_base_from_tgt = T_base_from_cam @ inputs.T_cam_from_target
+    D = se3.inverse(T_base_from_tgt) @ plan.T_base_from_ee[t_f] @ se3.inverse(plan.T_tool_from_ee)
+    D = D @ se3.inverse(T_tool0) @ T_base_from_tgt
+    pi0 = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, inputs.tool_points)
+    return KeyframeState(
+        function=inputs.function,
+        frame=pi0.transformed(D),
+        center=se3.apply(D, inputs.q_center),
+        tool_points=se3.apply(D, inputs.tool_points),
+        target_points=inputs.target_points,
+        K=inputs.K,
+        image_size=inputs.image_size,
+        T_cam_from_target=inputs.T_cam_from_target,
+    )

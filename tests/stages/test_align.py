@@ -158,7 +158,7 @@ def _about_lip(R: np.ndarray) -> np.ndarray:
             "lip beside the bowl",
             se3.make(np.eye(3), [0.12, 0.0, 0.0]) @ pour_motion(),
             "point",
-            "not opening",
+            "outside its opening",
         ),
         ("lip down in the bowl", se3.make(np.eye(3), [0.0, 0.0, -0.05]) @ pour_motion(), "point", "top"),
         ("mug upright", se3.make(np.eye(3), [-0.2, 0.0, 0.06]), "axis", "points away"),

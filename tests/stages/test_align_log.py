@@ -104,6 +104,16 @@ def test_an_unknown_evaluator_lists_the_registered_ones(transfer_log: Path, tmp_
         run_align(transfer_log, tmp_path / "x.mcap", AlignConfig(evaluator="nope"))
 
 
+def test_an_evaluator_that_blames_nothing_known_is_a_config_error(transfer_log: Path, tmp_path: Path) -> None:
+    backends.register("keyframe_evaluator", "vague", lambda: lambda state: Verdict(False, "no idea", "tool"))
+    try:
+        with pytest.raises(ConfigError, match="blamed 'tool'"):
+            run_align(transfer_log, tmp_path / "x.mcap", AlignConfig(evaluator="vague"))
+    finally:
+        backends.unregister("keyframe_evaluator", "vague")
+    assert not (tmp_path / "x.mcap").exists()
+
+
 def test_bad_input_is_one_line_naming_the_channel(tmp_path: Path) -> None:
     out = tmp_path / "out.mcap"
     done = _cli("align", str(SAMPLES / "pour_scene.mcap"), "-o", str(out))

@@ -117,23 +117,33 @@ RULES: dict[str, Rule] = {
 }
 
 
-def _in_region(rule: Rule, shape: TargetShape, q: np.ndarray) -> bool:
+def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> str:
+    """ "" when the function point q (3,) lies over the function's region of the target, else where it is."""
     if rule.region in ("opening", "cavity"):
-        margin = 0.005 if rule.region == "cavity" else 0.0
-        return bool(np.linalg.norm(q[:2]) <= shape.rim_r - margin)
+        r, rim = float(np.linalg.norm(q[:2])), shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
+        return (
+            ""
+            if r <= rim
+            else f"{1e2 * r:.1f} cm from the target's axis, outside its {rule.region} ({1e2 * rim:.1f} cm)"
+        )
     if rule.region == "top":
-        return bool(np.all(q[:2] >= shape.top_lo - 0.005) and np.all(q[:2] <= shape.top_hi + 0.005))
-    return bool(np.linalg.norm(q[:2] - shape.peak_xy) <= 0.015)
+        off = np.maximum(shape.top_lo - 0.005 - q[:2], 0.0) + np.maximum(q[:2] - shape.top_hi - 0.005, 0.0)
+        d = float(np.linalg.norm(off))
+        return "" if d == 0.0 else f"{1e2 * d:.1f} cm off the target's top face"
+    d = float(np.linalg.norm(q[:2] - shape.peak_xy))
+    return "" if d <= 0.015 else f"{1e2 * d:.1f} cm from the target's highest part"
 
 
 def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
-    """ "" when the function point is in the function's region at the right height, else why not."""
+    """ "" when the function point is over the function's region at the right height, else why not."""
     q = np.asarray(state.frame.origin, float)
+    miss = _region_miss(rule, shape, q)
+    if miss:
+        return f"function point {miss}"
     above = q[2] - shape.top_z
-    if not _in_region(rule, shape, q):
-        return f"function point {1e2 * float(np.linalg.norm(q[:2])):.1f} cm from the target's axis: not {rule.region}"
     if not rule.above_lo_m <= above <= rule.above_hi_m:
-        return f"function point {1e2 * above:+.1f} cm from the target's top (wants {1e2 * rule.above_lo_m:+.1f}..{1e2 * rule.above_hi_m:+.1f})"
+        lo, hi = 1e2 * rule.above_lo_m, 1e2 * rule.above_hi_m
+        return f"function point {1e2 * above:+.1f} cm from the target's top (wants {lo:+.1f}..{hi:+.1f})"
     return ""
 
 

@@ -19,13 +19,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mftool import backends
-from mftool.errors import InputError
+from mftool.errors import ConfigError, InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import se3
 from mftool.geometry.function_frame import NORMAL_UXV, FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes
 from mftool.stages.align.evaluate import KeyframeState, Verdict
-from mftool.stages.align.primitives import Goal, Spread, compose, resample
+from mftool.stages.align.primitives import PRIMITIVES, Goal, Spread, compose, resample
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
 
 DEFAULT_EVALUATOR = "geometric"
@@ -185,6 +185,11 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
             T_cam_from_target=np.asarray(inputs.T_cam_from_target, float),
         )
         verdict = evaluator(state)
+        if not verdict.valid and verdict.blamed not in PRIMITIVES:
+            raise ConfigError(
+                f"keyframe evaluator {config.evaluator!r} blamed {verdict.blamed!r} for candidate {index}; "
+                f"an invalid verdict must blame one of {', '.join(PRIMITIVES)}"
+            )
         answer = getattr(evaluator, "answer", None)
         if answer is not None:
             request = {"candidate": index, "function": inputs.function, "primitive": primitive}
