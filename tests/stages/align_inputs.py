@@ -68,6 +68,7 @@ def pour_inputs(**changes) -> AlignInputs:
         t_f=40,
         **kp,
         pi_demo=pi0.transformed(pour_motion()),
+        pi_demo0=pi0,
         tool_points=tool,
         target_points=bowl_points(),
         K=np.array([[300.0, 0.0, 160.0], [0.0, 300.0, 90.0], [0.0, 0.0, 1.0]]),

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from align_inputs import BOWL_R, bowl_points, box_points, mug_at_rest, pour_inputs, pour_motion
 
+from mftool import backends
 from mftool.geometry import se3, so3
 from mftool.geometry.function_frame import NORMAL_SIDE, NORMAL_UXV, FunctionFrame, function_frame
 from mftool.stages.align import (
@@ -16,6 +17,7 @@ from mftool.stages.align import (
     GeometricEvaluator,
     Goal,
     KeyframeState,
+    Verdict,
     align,
     compose,
     initial_frame,
@@ -279,3 +281,24 @@ def test_symmetry_repositioning_brings_the_demo_to_the_test_tools_side() -> None
     assert_pose_close(result.T_motion, pour_motion(), atol_m=1e-9, atol_deg=1e-6)
     kept = align(pour_inputs(pi_demo=far_side), AlignConfig(symmetry="none"))
     assert kept.candidates[0].frame.origin[0] < 0 and not np.allclose(kept.T_motion, pour_motion())
+
+
+def test_a_blame_that_resampling_cannot_mend_moves_on_to_the_next_primitive() -> None:
+    """An evaluator that always blames the plane but is content only once the axis has turned: after
+    ``patience`` plane candidates the loop tries the point, then the axis, which mends it."""
+    initial_v = pour_inputs().pi_demo.v
+
+    def evaluator() -> object:
+        def judge(state: KeyframeState) -> Verdict:
+            turned = np.degrees(np.arccos(np.clip(state.frame.v @ initial_v, -1, 1))) > 1.0
+            return Verdict(True, "ok") if turned else Verdict(False, "turn it", "plane", 0.5)
+
+        return judge
+
+    backends.register("keyframe_evaluator", "axis-only", evaluator)
+    try:
+        result = align(pour_inputs(), AlignConfig(evaluator="axis-only", symmetry="none", patience=4))
+    finally:
+        backends.unregister("keyframe_evaluator", "axis-only")
+    assert [c.primitive for c in result.candidates] == ["initial"] + ["plane"] * 4 + ["point"] * 4 + ["axis"]
+    assert result.valid and result.accepted == 9

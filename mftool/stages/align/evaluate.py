@@ -111,7 +111,7 @@ class Rule:
 RULES: dict[str, Rule] = {
     "pour": Rule("opening", 0.0, 0.15, -0.17, 0.02, 0.0, toward=True),
     "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10),
-    "scoop": Rule("cavity", -0.2, 0.03, 0.5, 0.02, 0.05),
+    "scoop": Rule("cavity", -0.2, 0.03, 0.5, 0.045, 0.05),
     "brush": Rule("top", -0.015, 0.015, 0.5, 0.01, 0.08),
     "pound": Rule("peak", -0.02, 0.015, 0.5, 0.01, 0.04),
 }

@@ -102,6 +102,7 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
         q_grasp=convert.from_vec3(kp.p_grasp),
         q_center=convert.from_vec3(kp.p_center),
         pi_demo=convert.from_function_frame(_frame_at(reader, "/extract/function_frames", step.t_f).proto),
+        pi_demo0=convert.from_function_frame(_frame_at(reader, "/extract/function_frames", 0).proto),
         tool_points=points["tool"],
         target_points=points["target"],
         K=convert.intrinsics(cal),

@@ -90,6 +90,12 @@ class Spread:
     axis_deg: float = 30.0
     plane_deg: float = 45.0
 
+    def widened(self, factor: float) -> Spread:
+        """This spread ``factor`` times as wide (the axis' cap at most a hemisphere, the plane's half turn)."""
+        return Spread(
+            self.point_m * factor, min(90.0, self.axis_deg * factor), min(180.0, self.plane_deg * factor)
+        )
+
 
 def _perpendicular(a: np.ndarray) -> np.ndarray:
     p = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])

@@ -7,13 +7,15 @@ as the demo's frame at t_f: u x v, or extract's side fallback, the tool's middle
 tool approaches from its own side (:mod:`.symmetry`); the three primitives composed into a first candidate
 (:mod:`.primitives`); then the refinement loop: the evaluator (backend kind ``keyframe_evaluator``, default
 :class:`.evaluate.GeometricEvaluator`) judges each candidate and blames a primitive, and the next candidate
-resamples that primitive uniformly around the initial goal (a seeded rng), until one is valid or
+resamples that primitive uniformly around the initial goal (a seeded rng; after ``patience`` candidates
+without progress the next primitive, then all three again in a wider spread), until one is valid or
 ``budget`` candidates have been tried. Without a valid one the best-scoring candidate is kept and
 :attr:`Alignment.valid` is False.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,14 +39,17 @@ SYMMETRY_CHOICES = ("auto", "none", "revolution")
 @dataclass(frozen=True)
 class AlignConfig:
     """Options of ``mftool align``: the ``evaluator`` (a backend of kind ``keyframe_evaluator``), the most
-    candidates tried (``budget``, the first included), the resampling ``seed`` and ``spread``, and the
-    target's ``symmetry`` (see SYMMETRY_CHOICES)."""
+    candidates tried (``budget``, the first included), the resampling ``seed`` and ``spread``, the target's
+    ``symmetry`` (see SYMMETRY_CHOICES), and the ``patience``: after that many candidates without progress
+    the loop resamples the next primitive instead of the blamed one (a tool reaching below its working face
+    may be tilted, not turned), and after trying all three so the spread widens by one more time itself."""
 
     evaluator: str = DEFAULT_EVALUATOR
     budget: int = 64
     seed: int = 0
     spread: Spread = field(default_factory=Spread)
     symmetry: str = "auto"
+    patience: int = 8
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,8 @@ class AlignInputs:
     """What align needs, points in the scene's target frame unless said otherwise.
 
     ``function`` and ``t_f`` (a demo frame index) of the demo's step; ``q_func``, ``q_grasp``, ``q_center``
-    (3,) K_R^0; ``pi_demo`` the demo's Pi_H^{t_f} (fields (3,), the demo's target frame); ``tool_points``
+    (3,) K_R^0; ``pi_demo`` the demo's Pi_H^{t_f} and ``pi_demo0`` its Pi_H^0 (fields (3,), the demo's
+    target frame; Pi_H^0 fixes the sign of a side-axis normal, see :func:`rest_sign`); ``tool_points``
     (P, 3) and ``target_points`` (Q, 3) of the scene; the camera's ``K`` (3, 3), ``image_size`` (width,
     height) and ``T_cam_from_target`` (4, 4)."""
 
@@ -62,6 +68,7 @@ class AlignInputs:
     q_grasp: np.ndarray
     q_center: np.ndarray
     pi_demo: FunctionFrame
+    pi_demo0: FunctionFrame
     tool_points: np.ndarray
     target_points: np.ndarray
     K: np.ndarray
@@ -110,6 +117,22 @@ class Alignment:
         return self.candidates[self.accepted].T_motion
 
 
+def rest_sign(frame: FunctionFrame) -> float:
+    """+1 or -1: the sign that makes a side-axis normal n of a tool at rest (fields (3,), z up) physical:
+    pointing up where it stands within 60 degrees of vertical, else to the left of the function axis
+    ((v x n) . z > 0). A principal axis has no sign of its own, so two tools' side axes agree only so. A u x v
+    normal keeps its sign (+1): the grasp fixes it."""
+    if str(frame.normal_source) == NORMAL_UXV:
+        return 1.0
+    n, v = np.asarray(frame.n, float), np.asarray(frame.v, float)
+    w = n[2] if abs(n[2]) >= 0.5 else np.cross(v, n)[2]
+    return -1.0 if w < 0 else 1.0
+
+
+def _signed(frame: FunctionFrame, sign: float) -> FunctionFrame:
+    return frame if sign > 0 else dataclasses.replace(frame, n=-np.asarray(frame.n, float))
+
+
 def initial_frame(
     q_func: np.ndarray,
     q_grasp: np.ndarray,
@@ -120,15 +143,17 @@ def initial_frame(
     """Pi_R^0 from K_R^0 (each (3,)) whose normal is of the kind ``normal`` names, as the demo's frame says
     (its ``normal_source``): u x v (extract's side fallback only where u and v are collinear to 1e-9), or the
     side fallback, the middle principal axis of the tool's points (P, 3), as extract uses it for a straight
-    tool. The plane primitive aligns two normals, so they must be of one kind: a straight test tool aligned to
-    a mug's u x v would otherwise be turned about v by wherever its own fallback axis lies."""
+    tool, signed by :func:`rest_sign`. The plane primitive aligns two normals, so they must be of one kind: a
+    straight test tool aligned to a mug's u x v would otherwise be turned about v by wherever its own
+    fallback axis lies."""
     _, axes, _ = principal_axes(tool_points)
     always = 180.0  # uv_angle_deg is at most 90: the fallback everywhere
     min_angle = 1e-7 if normal == NORMAL_UXV else always
     try:
-        return function_frame(q_func, q_grasp, q_center, side=axes[:, 1], min_angle_deg=min_angle)
+        frame = function_frame(q_func, q_grasp, q_center, side=axes[:, 1], min_angle_deg=min_angle)
     except ValueError as exc:
         raise InputError(f"Pi_R^0 from /transfer/keypoints: {exc}") from None
+    return _signed(frame, rest_sign(frame))
 
 
 def _order(config: AlignConfig, target_points: np.ndarray) -> int:
@@ -156,8 +181,8 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
     config = config or AlignConfig()
     if inputs.function not in FUNCTIONS:
         raise InputError(f"unknown function {inputs.function!r}; known: {', '.join(FUNCTIONS)}")
-    if config.budget < 1:
-        raise InputError(f"--budget {config.budget}: at least 1 candidate")
+    if config.budget < 1 or config.patience < 1:
+        raise InputError(f"--budget {config.budget}, patience {config.patience}: each at least 1")
     tool_points = np.asarray(inputs.tool_points, dtype=float).reshape(-1, 3)
     target_points = np.asarray(inputs.target_points, dtype=float).reshape(-1, 3)
     for what, pts in (("tool", tool_points), ("target", target_points)):
@@ -167,7 +192,7 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
     pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points, normal)
     order = _order(config, target_points)
     R_sym = repositioning(order, hand_side(inputs.pi_demo), inputs.q_func)
-    first = Goal.of(inputs.pi_demo).rotated(R_sym)
+    first = Goal.of(_signed(inputs.pi_demo, rest_sign(inputs.pi_demo0))).rotated(R_sym)
     evaluator = backends.create("keyframe_evaluator", config.evaluator)
     rng = np.random.default_rng(config.seed)
     answers: list[tuple[str, str, dict, object]] = []
@@ -197,14 +222,16 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
         return Candidate(index, primitive, goal, T, frame, verdict)
 
     candidates = [judge(0, "initial", first)]
-    current = candidates[0]
+    current, stale = candidates[0], 0
     while not candidates[-1].verdict.valid and len(candidates) < config.budget:
-        primitive = current.verdict.blamed
-        goal = resample(current.goal, first, primitive, config.spread, rng)
+        turn, widen = divmod(stale // config.patience, len(PRIMITIVES))[::-1]
+        primitive = PRIMITIVES[(PRIMITIVES.index(current.verdict.blamed) + turn) % len(PRIMITIVES)]
+        goal = resample(current.goal, first, primitive, config.spread.widened(1.0 + widen), rng)
         cand = judge(len(candidates), primitive, goal)
         candidates.append(cand)
+        stale += 1
         if _progress(cand.verdict, current.verdict):
-            current = cand
+            current, stale = cand, 0
     valid = candidates[-1].verdict.valid
     accepted = (
         candidates[-1].index if valid else max(candidates, key=lambda c: (c.verdict.score, -c.index)).index
