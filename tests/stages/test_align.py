@@ -175,6 +175,15 @@ def test_evaluator_blames_the_primitive_at_fault(name: str, T: np.ndarray, blame
     assert 0.0 <= verdict.score < 1.0
 
 
+def test_of_two_invalid_keyframes_the_nearer_valid_scores_higher() -> None:
+    near, far = (
+        GeometricEvaluator()(_pour_state(se3.make(np.eye(3), [dx, 0.0, 0.0]) @ pour_motion()))
+        for dx in (0.06, 0.12)
+    )
+    assert not near.valid and not far.valid and near.blamed == far.blamed == "point"
+    assert 0.0 < far.score < near.score < 1.0
+
+
 def test_evaluator_finds_the_tool_inside_the_target() -> None:
     """A target that reaches up into the mug's body (a second bowl stacked in the first)."""
     state = _pour_state()

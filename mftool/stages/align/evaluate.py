@@ -51,7 +51,8 @@ class KeyframeState:
 @dataclass(frozen=True)
 class Verdict:
     """An evaluator's answer: ``valid``; ``reason`` in words; ``blamed`` the primitive at fault ("point",
-    "axis" or "plane"; "" when valid); ``score`` in [0, 1], the share of checks passed (1 when valid)."""
+    "axis" or "plane"; "" when valid); ``score`` in [0, 1], how near valid (1 when valid; the loop keeps the
+    best-scoring candidate when none is valid)."""
 
     valid: bool
     reason: str
@@ -117,77 +118,99 @@ RULES: dict[str, Rule] = {
 }
 
 
-def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> str:
-    """ "" when the function point q (3,) lies over the function's region of the target, else where it is."""
+#: A check that fails by this much (its own unit) still earns half its share of the score: 1 cm for lengths,
+#: 0.1 for the axis' sine, 10 for touching points.
+HALF_SCORE_M = 0.01
+HALF_SCORE_SINE = 0.1
+HALF_SCORE_POINTS = 10.0
+
+#: A check's answer: "" and 0 when it passes, else why not and by how much (as a share of HALF_SCORE_*).
+Finding = tuple[str, float]
+PASS: Finding = ("", 0.0)
+
+
+def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> tuple[str, float]:
+    """Where the function point q (3,) lies off the function's region of the target, and how far (m); ("", 0)
+    when it lies over it."""
     if rule.region in ("opening", "cavity"):
         r, rim = float(np.linalg.norm(q[:2])), shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
-        return (
-            ""
-            if r <= rim
-            else f"{1e2 * r:.1f} cm from the target's axis, outside its {rule.region} ({1e2 * rim:.1f} cm)"
-        )
+        where = f"{1e2 * r:.1f} cm from the target's axis, outside its {rule.region} ({1e2 * rim:.1f} cm)"
+        return ("", 0.0) if r <= rim else (where, r - rim)
     if rule.region == "top":
         off = np.maximum(shape.top_lo - 0.005 - q[:2], 0.0) + np.maximum(q[:2] - shape.top_hi - 0.005, 0.0)
         d = float(np.linalg.norm(off))
-        return "" if d == 0.0 else f"{1e2 * d:.1f} cm off the target's top face"
+        return ("", 0.0) if d == 0.0 else (f"{1e2 * d:.1f} cm off the target's top face", d)
     d = float(np.linalg.norm(q[:2] - shape.peak_xy))
-    return "" if d <= 0.015 else f"{1e2 * d:.1f} cm from the target's highest part"
+    return ("", 0.0) if d <= 0.015 else (f"{1e2 * d:.1f} cm from the target's highest part", d - 0.015)
 
 
-def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
-    """ "" when the function point is over the function's region at the right height, else why not."""
+def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
+    """Whether the function point is over the function's region at the right height."""
     q = np.asarray(state.frame.origin, float)
-    miss = _region_miss(rule, shape, q)
+    miss, d = _region_miss(rule, shape, q)
     if miss:
-        return f"function point {miss}"
+        return f"function point {miss}", d / HALF_SCORE_M
     above = q[2] - shape.top_z
     if not rule.above_lo_m <= above <= rule.above_hi_m:
         lo, hi = 1e2 * rule.above_lo_m, 1e2 * rule.above_hi_m
-        return f"function point {1e2 * above:+.1f} cm from the target's top (wants {lo:+.1f}..{hi:+.1f})"
-    return ""
+        off = max(rule.above_lo_m - above, above - rule.above_hi_m)
+        return (
+            f"function point {1e2 * above:+.1f} cm from the target's top (wants {lo:+.1f}..{hi:+.1f})",
+            off / HALF_SCORE_M,
+        )
+    return PASS
 
 
-def check_axis(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
-    """ "" when the function axis points as the function needs, else why not."""
+def check_axis(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
+    """Whether the function axis points as the function needs."""
     v = np.asarray(state.frame.v, float)
     if v[2] > rule.axis_max_up:
-        return f"function axis {np.degrees(np.arcsin(np.clip(v[2], -1, 1))):+.0f} deg from horizontal: points away"
+        deg = np.degrees(np.arcsin(np.clip(v[2], -1, 1)))
+        return f"function axis {deg:+.0f} deg from horizontal: points away", (
+            v[2] - rule.axis_max_up
+        ) / HALF_SCORE_SINE
     q, c = np.asarray(state.frame.origin, float), np.asarray(state.center, float)
-    if rule.toward and np.linalg.norm(q[:2]) >= np.linalg.norm(c[:2]):
-        return "tilted away: the function point is no nearer the target's axis than the tool's centre"
-    return ""
+    away = float(np.linalg.norm(q[:2]) - np.linalg.norm(c[:2]))
+    if rule.toward and away >= 0:
+        why = "tilted away: the function point is no nearer the target's axis than the tool's centre"
+        return why, max(away, 1e-6) / HALF_SCORE_M
+    return PASS
 
 
-def check_plane(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
-    """ "" when no part of the tool hangs below the function point by more than the function allows."""
+def check_plane(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
+    """Whether no part of the tool hangs below the function point by more than the function allows."""
     below = float(state.frame.origin[2] - np.min(state.tool_points[:, 2]))
     if below > rule.below_m:
-        return f"the tool reaches {1e2 * below:.1f} cm below its function point: the working side faces away"
-    return ""
+        why = f"the tool reaches {1e2 * below:.1f} cm below its function point: the working side faces away"
+        return why, (below - rule.below_m) / HALF_SCORE_M
+    return PASS
 
 
-def check_collision(rule: Rule, shape: TargetShape, state: KeyframeState) -> str:
-    """ "" when no tool point outside the contact region touches the target's points."""
+def check_collision(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
+    """Whether no tool point outside the contact region touches the target's points."""
     P = np.asarray(state.tool_points, float)
     free = np.linalg.norm(P - np.asarray(state.frame.origin, float), axis=1) > rule.contact_m
     touching = int(np.sum(nearest_distances(P[free], state.target_points) < TOUCH_M))
     if touching > COLLISION_POINTS:
-        return f"{touching} tool points collide with the target"
-    return ""
+        return f"{touching} tool points collide with the target", touching / HALF_SCORE_POINTS
+    return PASS
 
 
 CHECKS = (("point", check_point), ("axis", check_axis), ("plane", check_plane), ("point", check_collision))
 
 
 class GeometricEvaluator:
-    """The default ``keyframe_evaluator``: :data:`RULES` per function on the target's points."""
+    """The default ``keyframe_evaluator``: :data:`RULES` per function on the target's points. Its score is
+    the mean over the checks of 1 for a pass and 1 / (1 + shortfall) for a failure, so of two invalid
+    keyframes the nearer to valid scores higher."""
 
     def __call__(self, state: KeyframeState) -> Verdict:
         rule = RULES[state.function]
         shape = TargetShape.of(state.target_points)
-        failures = [(primitive, why) for primitive, check in CHECKS if (why := check(rule, shape, state))]
-        score = 1.0 - len(failures) / len(CHECKS)
+        found = [(primitive, *check(rule, shape, state)) for primitive, check in CHECKS]
+        failures = [(primitive, why) for primitive, why, _ in found if why]
         if not failures:
             return Verdict(True, f"{state.function}: every check passed", "", 1.0)
+        score = float(np.mean([1.0 / (1.0 + short) if why else 1.0 for _, why, short in found]))
         primitive, why = failures[0]
         return Verdict(False, why, primitive, score)

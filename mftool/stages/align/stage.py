@@ -171,8 +171,8 @@ def _order(config: AlignConfig, target_points: np.ndarray) -> int:
 
 
 def _progress(new: Verdict, old: Verdict) -> bool:
-    """Whether a candidate is a better place to resample from: more checks passed, or as many with the
-    fault moved to another primitive."""
+    """Whether a candidate is a better place to resample from: nearer valid, or as near with the fault moved
+    to another primitive."""
     return new.score > old.score or (new.score == old.score and new.blamed != old.blamed)
 
 
