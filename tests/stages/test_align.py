@@ -255,6 +255,8 @@ def test_alignment_is_deterministic() -> None:
 def test_symmetry_of_a_bowl_is_of_revolution_and_of_a_board_two_fold() -> None:
     assert symmetry_order(bowl_points()) == REVOLUTION
     assert symmetry_order(box_points()) == 2
+    assert symmetry_order(box_points(), "cut") == 2
+    assert symmetry_order(box_points(), "pound") == REVOLUTION  # a nail in a block: struck at one point
 
 
 def test_repositioning_turns_the_hand_side_toward_the_test_tool() -> None:

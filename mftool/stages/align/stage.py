@@ -156,9 +156,9 @@ def initial_frame(
     return _signed(frame, rest_sign(frame))
 
 
-def _order(config: AlignConfig, target_points: np.ndarray) -> int:
+def _order(config: AlignConfig, target_points: np.ndarray, function: str) -> int:
     if config.symmetry == "auto":
-        return symmetry_order(target_points)
+        return symmetry_order(target_points, function)
     if config.symmetry == "none":
         return 1
     if config.symmetry == "revolution":
@@ -190,7 +190,7 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
             raise InputError(f"/transfer/points: {len(pts)} {what} points; align needs at least 3")
     normal = str(inputs.pi_demo.normal_source)
     pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points, normal)
-    order = _order(config, target_points)
+    order = _order(config, target_points, inputs.function)
     R_sym = repositioning(order, hand_side(inputs.pi_demo), inputs.q_func)
     first = Goal.of(_signed(inputs.pi_demo, rest_sign(inputs.pi_demo0))).rotated(R_sym)
     evaluator = backends.create("keyframe_evaluator", config.evaluator)

@@ -4,8 +4,9 @@ demonstration be turned with it, so the test tool approaches from its own side.
 Both target frames are built the same way (z up from the support, x the largest spread), so a bowl's x is
 wherever its points' spread happened to put it, and a board's x is its long side with either sign: the
 demo's keyframe is known only up to the target's symmetry, a turn about z: any turn for a target of
-revolution, a half turn for any other. :func:`symmetry_order` reads the symmetry off
-the target's points, :func:`repositioning` picks the symmetry rotation R_sym about the target's z that
+revolution, a half turn for any other. A function that acts at one point from above (pound) keeps under any
+turn whatever the target. :func:`symmetry_order` reads the symmetry off the function and the target's
+points, :func:`repositioning` picks the symmetry rotation R_sym about the target's z that
 turns the side the demo tool's hand lies on at the keyframe (:func:`hand_side`) toward the side the test
 tool rests on (its function point q_func^0 seen from the target's axis), and the keyframe's goal is turned
 by it: the robot's hand stays on its own side of the target.
@@ -20,6 +21,9 @@ from mftool.geometry.function_frame import FunctionFrame
 
 #: The order of a target symmetric under every turn about its z axis (a bowl, a plate, a tub).
 REVOLUTION = 0
+#: Functions that act at one point from above (a hammer's face onto a nail's head): any turn about the
+#: target's up axis keeps them, whatever the rest of the target looks like (a nail block is a box).
+POINT_FUNCTIONS = ("pound",)
 #: Angular sectors the outline of the target's top (what lies within TOP_BAND_M of its highest points: a
 #: bowl's rim, a board's top face, clear of the flying pixels along its sides) is read in; a target is of
 #: revolution when at least ROUND_SECTORS of them see it and its radius' 80th percentile over them is within
@@ -40,12 +44,15 @@ def outline_radii(xy: np.ndarray) -> np.ndarray:
     )
 
 
-def symmetry_order(target_points: np.ndarray) -> int:
-    """How the target with points ``target_points`` (P, 3) (target frame) repeats about its z axis:
-    REVOLUTION (0) when the outline of its top is a circle about z, else 2. Two, because the target frame
+def symmetry_order(target_points: np.ndarray, function: str = "") -> int:
+    """How the target with points ``target_points`` (P, 3) (target frame) repeats about its z axis for
+    ``function``: REVOLUTION (0) for one of POINT_FUNCTIONS or when the outline of its top is a circle about
+    z, else 2. Two, because the target frame
     itself knows its x axis only up to its sign (the largest spread has two ends): a board, a block or a
     tray is the same turned half a turn, and for a target that is not, one view cannot tell its ends
     apart either (pass ``--symmetry none`` to keep the demo's side)."""
+    if function in POINT_FUNCTIONS:
+        return REVOLUTION
     p = np.asarray(target_points, dtype=float).reshape(-1, 3)
     p = p[np.all(np.isfinite(p), axis=1)]
     if len(p) < 3 * SECTORS:
