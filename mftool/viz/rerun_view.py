@@ -93,6 +93,8 @@ DRAWERS: dict[tuple[str | None, str], Drawer] = {
     ("/extract/target_frame", _name(FrameTransform)): scene.target_frame,
     ("/extract/tool_masks", _name(ObjectMask)): extract.tool_mask,
     ("/extract/points", _name(PointCloud)): extract.points,
+    ("/transfer/target_frame", _name(FrameTransform)): scene.target_frame,
+    ("/transfer/points", _name(PointCloud)): extract.points,
     (None, _name(FunctionEvidence)): extract.evidence,
     (None, _name(ToolTrackState)): extract.track,
     (None, _name(FunctionPlan)): extract.function_plan,

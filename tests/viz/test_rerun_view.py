@@ -395,7 +395,7 @@ def test_bad_inputs_raise_mftool_errors(full_log: tuple[Path, dict[str, int]], t
 
 
 def test_every_registry_channel_is_drawn_but_backend_answers_and_scene() -> None:
-    not_drawn = {"/extract/backend_answers", "/gt/scene"}
+    not_drawn = {"/extract/backend_answers", "/align/backend_answers", "/gt/scene"}
     for channel in CHANNELS:
         drawn = {drawer_for(channel.topic, name) is not None for name in channel.schema_names}
         assert drawn == {channel.topic not in not_drawn}, channel.topic
