@@ -165,7 +165,7 @@ def stand_in_transfer(
         T = _frame_of(scene_path, gt.frame_id)
         w.write("/transfer/target_frame", convert.frame_transform(T_cam_from_target, CAMERA, TARGET, t0), t0)
         points = _scene_points(scene, se3.inverse(T_cam_from_target))
-        w.write("/transfer/points", convert.role_cloud(points, TARGET, t0), t0)
+        w.write("/transfer/points", convert.role_points(points["tool"], points["target"], t0, TARGET), t0)
         kp = _keypoints_msg(gt, T)
         kp.timestamp.CopyFrom(convert.stamp(t0))
         w.write("/transfer/keypoints", kp, t0)

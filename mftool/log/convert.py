@@ -112,14 +112,15 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
 
 # --- point clouds -------------------------------------------------------------------------------------------
 
-#: The roles of a role cloud (/extract/points, /transfer/points): tool 0, target 1.
-ROLES = ("tool", "target")
+#: The fields of a tool-and-target cloud (/extract/points, /transfer/points): float32 x, y, z, role.
+ROLE_FIELDS = ("x", "y", "z", "role")
 
 
-def role_cloud(points: dict[str, np.ndarray], frame_id: str, t_ns: int) -> PointCloud:
-    """Points by role (each (P, 3)) as one float32 PointCloud with fields x, y, z, role (ROLES' index)."""
-    pts = np.concatenate([np.asarray(points[r], dtype=float).reshape(-1, 3) for r in ROLES if r in points])
-    role = np.concatenate([np.full(len(points[r]), i) for i, r in enumerate(ROLES) if r in points])
+def role_points(tool: np.ndarray, target: np.ndarray, t_ns: int, frame_id: str) -> PointCloud:
+    """Tool (role 0) and target (role 1) points (M, 3), (P, 3) as one float32 cloud with fields x, y, z,
+    role."""
+    pts = np.concatenate([tool, target])
+    role = np.concatenate([np.zeros(len(tool)), np.ones(len(target))])
     data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
     f32 = PackedElementField.FLOAT32
     return PointCloud(
@@ -127,21 +128,18 @@ def role_cloud(points: dict[str, np.ndarray], frame_id: str, t_ns: int) -> Point
         frame_id=frame_id,
         pose=fox_pose(np.eye(4)),
         point_stride=16,
-        fields=[
-            PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate("x y z role".split())
-        ],
+        fields=[PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate(ROLE_FIELDS)],
         data=data.tobytes(),
     )
 
 
-def from_role_cloud(msg: PointCloud) -> dict[str, np.ndarray]:
-    """A role cloud -> points by role, each (P, 3) float64 in the cloud's frame (a role without points is
-    absent). Raises LogError when the fields are not x, y, z, role as float32."""
+def from_role_points(msg: PointCloud) -> dict[int, np.ndarray]:
+    """The points (K, 3) float64 of a :func:`role_points` cloud by role (0 tool, 1 target)."""
     names = [f.name for f in msg.fields]
-    if names[:4] != ["x", "y", "z", "role"] or msg.point_stride < 16 or len(msg.data) % msg.point_stride:
-        raise LogError("point cloud", f"expected float32 fields x, y, z, role; got {names}")
-    data = np.frombuffer(msg.data, "<f4").reshape(-1, msg.point_stride // 4).astype(float)
-    return {r: data[data[:, 3] == i, :3] for i, r in enumerate(ROLES) if np.any(data[:, 3] == i)}
+    if tuple(names) != ROLE_FIELDS or msg.point_stride != 16:
+        raise ValueError(f"expected float32 fields {', '.join(ROLE_FIELDS)}, got {', '.join(names)}")
+    data = np.frombuffer(msg.data, "<f4").reshape(-1, 4).astype(float)
+    return {r: data[data[:, 3] == r, :3] for r in (0, 1)}
 
 
 # --- camera -------------------------------------------------------------------------------------------------

@@ -90,10 +90,10 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
     step = _step(reader)
     kp_msg = _frame_at(reader, "/transfer/keypoints", 0)
     kp = kp_msg.proto
-    points = convert.from_role_cloud(next(reader.iter_messages("/transfer/points")).proto)
-    for role in ("tool", "target"):
-        if role not in points:
-            raise LogError(reader.path, f"no {role} points", channel="/transfer/points")
+    try:
+        points = convert.from_role_points(next(reader.iter_messages("/transfer/points")).proto)
+    except ValueError as exc:
+        raise LogError(reader.path, str(exc), channel="/transfer/points") from None
     cal = next(reader.iter_messages("/camera/calibration")).proto
     inputs = AlignInputs(
         function=step.function,
@@ -103,8 +103,8 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
         q_center=convert.from_vec3(kp.p_center),
         pi_demo=convert.from_function_frame(_frame_at(reader, "/extract/function_frames", step.t_f).proto),
         pi_demo0=convert.from_function_frame(_frame_at(reader, "/extract/function_frames", 0).proto),
-        tool_points=points["tool"],
-        target_points=points["target"],
+        tool_points=points[0],
+        target_points=points[1],
         K=convert.intrinsics(cal),
         image_size=(int(cal.width), int(cal.height)),
         T_cam_from_target=convert.from_frame_transform(
