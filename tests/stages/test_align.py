@@ -23,7 +23,7 @@ from mftool.stages.align import (
     initial_frame,
 )
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
-from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
+from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry
 from mftool.testing import assert_pose_close, random_pose
 
 
@@ -253,10 +253,19 @@ def test_alignment_is_deterministic() -> None:
 
 
 def test_symmetry_of_a_bowl_is_of_revolution_and_of_a_board_two_fold() -> None:
-    assert symmetry_order(bowl_points()) == REVOLUTION
-    assert symmetry_order(box_points()) == 2
-    assert symmetry_order(box_points(), "cut") == 2
-    assert symmetry_order(box_points(), "pound") == REVOLUTION  # a nail in a block: struck at one point
+    order, axis = target_symmetry(bowl_points())
+    assert order == REVOLUTION and np.linalg.norm(axis) < 1e-3
+    assert target_symmetry(box_points())[0] == 2
+    assert target_symmetry(box_points(), "cut")[0] == 2
+    assert target_symmetry(box_points(), "pound")[0] == REVOLUTION  # a nail in a block: struck at one point
+
+
+def test_a_bowl_off_its_frames_origin_has_its_axis_where_its_rim_is() -> None:
+    """One view's target frame may sit centimetres off a bowl's axis: the axis is the rim's centre."""
+    shifted = bowl_points() + np.array([0.04, -0.03, 0.0])
+    order, axis = target_symmetry(shifted[shifted[:, 1] > -0.05])  # the near half of the wall unseen
+    assert order == REVOLUTION
+    np.testing.assert_allclose(axis, [0.04, -0.03], atol=2e-3)
 
 
 def test_repositioning_turns_the_hand_side_toward_the_test_tool() -> None:
@@ -272,11 +281,12 @@ def test_hand_side_reads_the_function_points_side_then_the_tools_tilt() -> None:
     off = FunctionFrame(
         np.array([0.0, -0.05, 0.0]), _unit([1, 0, -1]), _unit([-1, 0, 1]), np.array([0, 1.0, 0])
     )
-    np.testing.assert_allclose(hand_side(off), [0.0, -1.0, 0.0])
+    np.testing.assert_allclose(hand_side(off, np.zeros(2)), [0.0, -1.0, 0.0])
+    np.testing.assert_allclose(hand_side(off, np.array([0.0, -0.05])), [-1.0, 0.0, 0.0])  # on the axis
     on = dataclasses.replace(off, origin=np.zeros(3))
-    np.testing.assert_allclose(hand_side(on), [-1.0, 0.0, 0.0])
+    np.testing.assert_allclose(hand_side(on, np.zeros(2)), [-1.0, 0.0, 0.0])
     upright = FunctionFrame(np.zeros(3), np.array([0, 0, -1.0]), np.array([0, 0, 1.0]), np.array([0, 1.0, 0]))
-    np.testing.assert_allclose(hand_side(upright), np.zeros(3))
+    np.testing.assert_allclose(hand_side(upright, np.zeros(2)), np.zeros(3))
 
 
 def test_symmetry_repositioning_brings_the_demo_to_the_test_tools_side() -> None:
@@ -313,3 +323,15 @@ def test_a_blame_that_resampling_cannot_mend_moves_on_to_the_next_primitive() ->
         backends.unregister("keyframe_evaluator", "axis-only")
     assert [c.primitive for c in result.candidates] == ["initial"] + ["plane"] * 4 + ["point"] * 4 + ["axis"]
     assert result.valid and result.accepted == 9
+
+
+def test_the_keyframe_follows_the_bowls_axis_not_the_frames_origin() -> None:
+    """The scene's target frame sits 4 cm off the bowl's axis (the demo's did not): the keyframe moves with
+    the axis, and is still valid."""
+    offset = np.array([0.04, 0.0, 0.0])
+    result = align(pour_inputs(target_points=bowl_points() + offset, demo_target_points=bowl_points()))
+    np.testing.assert_allclose(result.R_sym, np.eye(3), atol=1e-9)
+    np.testing.assert_allclose(
+        result.candidates[0].frame.origin, pour_inputs().pi_demo.origin + offset, atol=2e-3
+    )
+    assert result.valid

@@ -24,6 +24,7 @@ import numpy as np
 
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.perception.keypoints import nearest_distances
+from mftool.stages.align.symmetry import target_symmetry
 
 #: A tool point this near a target point (m) touches it.
 TOUCH_M = 0.004
@@ -63,12 +64,14 @@ class Verdict:
 @dataclass(frozen=True)
 class TargetShape:
     """What the checks read off the target's points (target frame, m): the height of its top ``top_z``
-    and of its bottom ``floor_z``; the radius of its opening about z (the top ring) ``rim_r``; the
-    horizontal box of its top face ``top_lo``, ``top_hi`` (2,); the horizontal centre of its highest part
-    ``peak_xy`` (2,)."""
+    and of its bottom ``floor_z``; its vertical axis ``axis_xy`` (2,) (the centre of its top's outline where
+    that is round, else the frame's z axis) and the radius of its opening about it (the top ring)
+    ``rim_r``; the horizontal box of its top face ``top_lo``, ``top_hi`` (2,); the horizontal centre of its
+    highest part ``peak_xy`` (2,)."""
 
     top_z: float
     floor_z: float
+    axis_xy: np.ndarray
     rim_r: float
     top_lo: np.ndarray
     top_hi: np.ndarray
@@ -81,10 +84,12 @@ class TargetShape:
         top = float(np.percentile(p[:, 2], 99))
         face = p[p[:, 2] >= top - 0.01]
         peak = p[p[:, 2] >= top - 0.004]
+        _, axis = target_symmetry(p)
         return cls(
             top_z=top,
             floor_z=float(np.percentile(p[:, 2], 1)),
-            rim_r=float(np.percentile(np.linalg.norm(face[:, :2], axis=1), 90)),
+            axis_xy=axis,
+            rim_r=float(np.percentile(np.linalg.norm(face[:, :2] - axis, axis=1), 90)),
             top_lo=np.percentile(face[:, :2], 2, axis=0),
             top_hi=np.percentile(face[:, :2], 98, axis=0),
             peak_xy=np.median(peak[:, :2], axis=0),
@@ -133,7 +138,8 @@ def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> tuple[str, fl
     """Where the function point q (3,) lies off the function's region of the target, and how far (m); ("", 0)
     when it lies over it."""
     if rule.region in ("opening", "cavity"):
-        r, rim = float(np.linalg.norm(q[:2])), shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
+        r = float(np.linalg.norm(q[:2] - shape.axis_xy))
+        rim = shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
         where = f"{1e2 * r:.1f} cm from the target's axis, outside its {rule.region} ({1e2 * rim:.1f} cm)"
         return ("", 0.0) if r <= rim else (where, r - rim)
     if rule.region == "top":
@@ -170,7 +176,7 @@ def check_axis(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
             v[2] - rule.axis_max_up
         ) / HALF_SCORE_SINE
     q, c = np.asarray(state.frame.origin, float), np.asarray(state.center, float)
-    away = float(np.linalg.norm(q[:2]) - np.linalg.norm(c[:2]))
+    away = float(np.linalg.norm(q[:2] - shape.axis_xy) - np.linalg.norm(c[:2] - shape.axis_xy))
     if rule.toward and away >= 0:
         why = "tilted away: the function point is no nearer the target's axis than the tool's centre"
         return why, max(away, 1e-6) / HALF_SCORE_M

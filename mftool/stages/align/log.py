@@ -2,7 +2,8 @@
 (every input channel carried, plus /align/function_keyframe, /align/candidates and /align/backend_answers).
 
 Reads /transfer/keypoints (K_R^0, frame 0), /transfer/points, /transfer/target_frame, /camera/calibration,
-/task, and the demo's /extract/function_plan and /extract/function_frames; never /gt/.
+/task, and the demo's /extract/function_plan, /extract/function_frames and (where present) /extract/points;
+never /gt/.
 The step aligned is the demo plan's first step of the scene task's first function (the plan's first step
 when /task names none). Writes atomically: a failure leaves no output file.
 """
@@ -94,6 +95,12 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
         points = convert.from_role_points(next(reader.iter_messages("/transfer/points")).proto)
     except ValueError as exc:
         raise LogError(reader.path, str(exc), channel="/transfer/points") from None
+    demo_target = None
+    if "/extract/points" in reader.topics():
+        try:
+            demo_target = convert.from_role_points(next(reader.iter_messages("/extract/points")).proto)[1]
+        except ValueError as exc:
+            raise LogError(reader.path, str(exc), channel="/extract/points") from None
     cal = next(reader.iter_messages("/camera/calibration")).proto
     inputs = AlignInputs(
         function=step.function,
@@ -110,6 +117,7 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
         T_cam_from_target=convert.from_frame_transform(
             next(reader.iter_messages("/transfer/target_frame")).proto
         ),
+        demo_target_points=demo_target,
     )
     return inputs, kp_msg.log_time_ns
 

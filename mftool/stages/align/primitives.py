@@ -40,9 +40,9 @@ class Goal:
         """The goal a function frame sets: its origin, v and n (the demo's Pi_H^{t_f})."""
         return cls(*(np.asarray(x, dtype=float).reshape(3) for x in (frame.origin, frame.v, frame.n)))
 
-    def rotated(self, R: np.ndarray) -> Goal:
-        """The goal turned by R (3, 3) about the target frame's origin (symmetry repositioning)."""
-        return Goal(R @ self.point, R @ self.axis, R @ self.normal)
+    def moved(self, T: np.ndarray) -> Goal:
+        """The goal moved by the rigid motion T (4, 4) (symmetry repositioning)."""
+        return Goal(se3.apply(T, self.point), se3.rotate(T, self.axis), se3.rotate(T, self.normal))
 
 
 def _about(R: np.ndarray, pivot: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from mftool.geometry.function_frame import NORMAL_UXV, FunctionFrame, function_f
 from mftool.geometry.target_frame import principal_axes
 from mftool.stages.align.evaluate import KeyframeState, Verdict
 from mftool.stages.align.primitives import PRIMITIVES, Goal, Spread, compose, resample
-from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, symmetry_order
+from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry, top_xy
 
 DEFAULT_EVALUATOR = "geometric"
 #: --symmetry: "auto" reads the target's symmetry off its points, "none" turns nothing, "revolution" or an
@@ -60,7 +60,8 @@ class AlignInputs:
     (3,) K_R^0; ``pi_demo`` the demo's Pi_H^{t_f} and ``pi_demo0`` its Pi_H^0 (fields (3,), the demo's
     target frame; Pi_H^0 fixes the sign of a side-axis normal, see :func:`rest_sign`); ``tool_points``
     (P, 3) and ``target_points`` (Q, 3) of the scene; the camera's ``K`` (3, 3), ``image_size`` (width,
-    height) and ``T_cam_from_target`` (4, 4)."""
+    height) and ``T_cam_from_target`` (4, 4); the demo's target points ``demo_target_points`` (Q', 3) in its
+    target frame, where the demo target's symmetry axis is read (None: at that frame's origin)."""
 
     function: str
     t_f: int
@@ -74,6 +75,7 @@ class AlignInputs:
     K: np.ndarray
     image_size: tuple[int, int]
     T_cam_from_target: np.ndarray
+    demo_target_points: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -156,18 +158,28 @@ def initial_frame(
     return _signed(frame, rest_sign(frame))
 
 
-def _order(config: AlignConfig, target_points: np.ndarray, function: str) -> int:
+def _symmetry(config: AlignConfig, target_points: np.ndarray, function: str) -> tuple[int, np.ndarray]:
+    """The target's symmetry order and its axis (2,) (:func:`.symmetry.target_symmetry`), the order as
+    ``config.symmetry`` says."""
+    found, axis = target_symmetry(target_points, function)
     if config.symmetry == "auto":
-        return symmetry_order(target_points, function)
+        return found, axis
     if config.symmetry == "none":
-        return 1
+        return 1, axis
     if config.symmetry == "revolution":
-        return REVOLUTION
+        return REVOLUTION, axis if found == REVOLUTION else np.median(top_xy(target_points), axis=0)
     if config.symmetry.isdigit() and int(config.symmetry) >= 1:
-        return int(config.symmetry)
+        return int(config.symmetry), axis
     raise InputError(
         f"--symmetry {config.symmetry!r}: expected one of {', '.join(SYMMETRY_CHOICES)} or an order"
     )
+
+
+def _about_axes(R: np.ndarray, demo_axis: np.ndarray, scene_axis: np.ndarray) -> np.ndarray:
+    """The motion (4, 4) taking the demo target's vertical axis at ``demo_axis`` (2,) onto the scene
+    target's at ``scene_axis`` (2,), turned by R (3, 3) about it."""
+    a, b = np.array([*demo_axis, 0.0]), np.array([*scene_axis, 0.0])
+    return se3.make(R, b - R @ a)
 
 
 def _progress(new: Verdict, old: Verdict) -> bool:
@@ -190,9 +202,15 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
             raise InputError(f"/transfer/points: {len(pts)} {what} points; align needs at least 3")
     normal = str(inputs.pi_demo.normal_source)
     pi_init = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, tool_points, normal)
-    order = _order(config, target_points, inputs.function)
-    R_sym = repositioning(order, hand_side(inputs.pi_demo), inputs.q_func)
-    first = Goal.of(_signed(inputs.pi_demo, rest_sign(inputs.pi_demo0))).rotated(R_sym)
+    order, axis = _symmetry(config, target_points, inputs.function)
+    demo_axis = np.zeros(2)
+    if order != 1 and inputs.demo_target_points is not None and len(inputs.demo_target_points) >= 3:
+        demo_order, found = _symmetry(config, np.asarray(inputs.demo_target_points, float), inputs.function)
+        demo_axis = found if demo_order == order else demo_axis
+    test_side = np.asarray(inputs.q_func, float) - np.array([*axis, 0.0])
+    R_sym = repositioning(order, hand_side(inputs.pi_demo, demo_axis), test_side)
+    T_sym = _about_axes(R_sym, demo_axis, axis) if order != 1 else np.eye(4)
+    first = Goal.of(_signed(inputs.pi_demo, rest_sign(inputs.pi_demo0))).moved(T_sym)
     evaluator = backends.create("keyframe_evaluator", config.evaluator)
     rng = np.random.default_rng(config.seed)
     answers: list[tuple[str, str, dict, object]] = []

@@ -5,11 +5,12 @@ Both target frames are built the same way (z up from the support, x the largest 
 wherever its points' spread happened to put it, and a board's x is its long side with either sign: the
 demo's keyframe is known only up to the target's symmetry, a turn about z: any turn for a target of
 revolution, a half turn for any other. A function that acts at one point from above (pound) keeps under any
-turn whatever the target. :func:`symmetry_order` reads the symmetry off the function and the target's
-points, :func:`repositioning` picks the symmetry rotation R_sym about the target's z that
+turn whatever the target. :func:`target_symmetry` reads the symmetry and its axis off the function and the
+target's points, :func:`repositioning` picks the symmetry rotation R_sym about the target's z that
 turns the side the demo tool's hand lies on at the keyframe (:func:`hand_side`) toward the side the test
 tool rests on (its function point q_func^0 seen from the target's axis), and the keyframe's goal is turned
-by it: the robot's hand stays on its own side of the target.
+by it about the target's axis (the demo target's axis carried onto the scene target's): the robot's hand
+stays on its own side of the target.
 """
 
 from __future__ import annotations
@@ -44,25 +45,45 @@ def outline_radii(xy: np.ndarray) -> np.ndarray:
     )
 
 
-def symmetry_order(target_points: np.ndarray, function: str = "") -> int:
-    """How the target with points ``target_points`` (P, 3) (target frame) repeats about its z axis for
-    ``function``: REVOLUTION (0) for one of POINT_FUNCTIONS or when the outline of its top is a circle about
-    z, else 2. Two, because the target frame
-    itself knows its x axis only up to its sign (the largest spread has two ends): a board, a block or a
-    tray is the same turned half a turn, and for a target that is not, one view cannot tell its ends
-    apart either (pass ``--symmetry none`` to keep the demo's side)."""
-    if function in POINT_FUNCTIONS:
-        return REVOLUTION
+def top_xy(target_points: np.ndarray) -> np.ndarray:
+    """The horizontal positions (K, 2) of the target's top: its finite points (P, 3) within TOP_BAND_M of
+    its highest (the 99th percentile of their heights)."""
     p = np.asarray(target_points, dtype=float).reshape(-1, 3)
     p = p[np.all(np.isfinite(p), axis=1)]
-    if len(p) < 3 * SECTORS:
-        return 2
-    top = p[:, 2] >= np.percentile(p[:, 2], 99) - TOP_BAND_M
-    radii = outline_radii(p[top, :2])
+    return p[p[:, 2] >= np.percentile(p[:, 2], 99) - TOP_BAND_M, :2]
+
+
+def circle_centre(xy: np.ndarray) -> np.ndarray:
+    """The centre (2,) of the circle fitted to points ``xy`` (K, 2), K >= 3, by linear least squares (Kasa's
+    fit: it needs no start and takes an arc as well as a ring)."""
+    A = np.column_stack([2.0 * xy, np.ones(len(xy))])
+    sol, *_ = np.linalg.lstsq(A, np.sum(xy**2, axis=1), rcond=None)
+    return sol[:2]
+
+
+def _round_about(xy: np.ndarray, centre: np.ndarray) -> bool:
+    radii = outline_radii(xy - centre)
     radii = radii[np.isfinite(radii)]
-    if len(radii) >= ROUND_SECTORS and np.percentile(radii, 80) <= ROUND_RATIO * np.percentile(radii, 20):
-        return REVOLUTION
-    return 2
+    return len(radii) >= ROUND_SECTORS and np.percentile(radii, 80) <= ROUND_RATIO * np.percentile(radii, 20)
+
+
+def target_symmetry(target_points: np.ndarray, function: str = "") -> tuple[int, np.ndarray]:
+    """How the target with points ``target_points`` (P, 3) (target frame) repeats about a vertical axis for
+    ``function``, and where that axis is, (order, axis_xy (2,)): REVOLUTION about the centre of the circle its
+    top's outline makes, when it makes one (a bowl's rim: one view's target frame may sit centimetres off
+    it); REVOLUTION about its top's middle for one of POINT_FUNCTIONS; else 2 about the frame's z axis. Two,
+    because the target frame itself knows its x axis only up to its sign (the largest spread has two ends):
+    a board, a block or a tray is the same turned half a turn, and for a target that is not, one view cannot
+    tell its ends apart either (pass ``--symmetry none`` to keep the demo's side)."""
+    p = np.asarray(target_points, dtype=float).reshape(-1, 3)
+    top = top_xy(p)
+    if len(p) >= 3 * SECTORS and len(top) >= 3:
+        centre = circle_centre(top)
+        if _round_about(top, centre):
+            return REVOLUTION, centre
+    if function in POINT_FUNCTIONS and len(top):
+        return REVOLUTION, np.median(top, axis=0)
+    return 2, np.zeros(2)
 
 
 #: A function point this far (m) from the target's axis at the keyframe marks the hand's side: a person works
@@ -73,16 +94,16 @@ MIN_HORIZONTAL = 0.2
 
 
 def _horizontal(d: np.ndarray, shortest: float) -> np.ndarray | None:
-    h = np.array([d[0], d[1], 0.0])
+    h = np.array([d[0], d[1], 0.0])  # d: (2,) or (3,)
     return h / np.linalg.norm(h) if np.linalg.norm(h) >= shortest else None
 
 
-def hand_side(frame: FunctionFrame) -> np.ndarray:
+def hand_side(frame: FunctionFrame, axis_xy: np.ndarray) -> np.ndarray:
     """The horizontal direction (3,) toward the side of the target the hand works from, read off a keyframe's
-    function frame Pi (fields (3,), target frame): the side of the target's axis the function point is on
-    when it is OFF_AXIS_M off it, else toward the grasp and away from the working end, (u - v)/2; zero when
-    neither says."""
-    side = _horizontal(np.asarray(frame.origin, float), OFF_AXIS_M)
+    function frame Pi (fields (3,), target frame) and the target's vertical axis at ``axis_xy`` (2,): the
+    side of the axis the function point is on when it is OFF_AXIS_M off it, else toward the grasp and away
+    from the working end, (u - v)/2; zero when neither says."""
+    side = _horizontal(np.asarray(frame.origin, float)[:2] - axis_xy, OFF_AXIS_M)
     if side is None:
         back = (np.asarray(frame.u, float) - np.asarray(frame.v, float)) / 2.0
         side = _horizontal(back, MIN_HORIZONTAL)
