@@ -7,7 +7,7 @@ from its ground truth (`mftool.eval.align.stand_in_transfer`: the true target fr
 points in /masks), with the demo side (``sample_logs/<function>_demo.mcap``) taken two ways:
 
 - ``extract``: what `mftool extract` writes (the whole method up to align);
-- ``truth``: the demo's own ground truth (K_H^t, frames built as extract builds them), to score align alone.
+- ``truth``: what `mftool eval gt-extract` writes (the demo's ground truth), to score align alone.
 
 Then `mftool align` runs with its defaults and `mftool.eval.align.score_align` compares its Pi_func with the
 expert plan (`mftool.sim.oracle`) at the expert's t_f, as the tool's rigid motion from rest in the base frame:
@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mftool.eval.align import expert_state, score_align, stand_in_transfer
+from mftool.eval.gt_extract import write_gt_extract
 from mftool.functions import FUNCTIONS
 from mftool.sim.assets import catalog
 from mftool.stages.align import GeometricEvaluator, run_align
@@ -72,16 +73,16 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for f in args.functions:
             demo = SAMPLES / f"{f}_demo.mcap"
-            extract = Path(tmp) / f"{f}.extract.mcap"
-            if "extract" in args.demo:
-                run_extract(demo, extract)
+            extracts = {s: Path(tmp) / f"{f}.{s}.extract.mcap" for s in args.demo}
+            if "extract" in extracts:
+                run_extract(demo, extracts["extract"])
+            if "truth" in extracts:
+                write_gt_extract(demo, extracts["truth"])
             for scene in _scenes(f, args.scenes, args.layouts, args.cache):
                 for source in args.demo:
                     transfer = Path(tmp) / f"{scene.stem}.{source}.transfer.mcap"
                     out = Path(tmp) / f"{scene.stem}.{source}.align.mcap"
-                    stand_in_transfer(
-                        demo, scene, transfer, extract_path=extract if source == "extract" else None
-                    )
+                    stand_in_transfer(extracts[source], scene, transfer)
                     summary = run_align(transfer, out)
                     expert = GeometricEvaluator()(expert_state(scene, transfer))
                     rows.append(

@@ -3,7 +3,7 @@
 :func:`stand_in_transfer` writes what `mftool transfer` would write for a robot scene, from the scene's
 ground truth: the target frame is the true target's (z up, its model's 3-D box centre as origin, as the
 perceived frame approximates), K_R^0 the true keypoints, the points the depth pixels inside /masks; the demo's
-/extract/* channels come from a real extract log. :func:`score_align` compares an align log with the expert
+/extract/* channels come from an extract log, `mftool extract`'s or the demo's truth (`mftool eval gt-extract`). :func:`score_align` compares an align log with the expert
 (:func:`mftool.sim.oracle.oracle_plan`) at its t_f: both as the tool's rigid motion from rest, in the robot
 base frame, so neither depends on how a function frame is built: the function point's distance (m) and the
 rotation's angle (degrees).
@@ -17,16 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from mftool.errors import InputError
+from mftool.eval.gt_extract import scene_object, true_target_frame
 from mftool.geometry import pinhole, se3, so3
-from mftool.geometry.function_frame import FunctionFrame, function_frame
-from mftool.geometry.target_frame import principal_axes
 from mftool.log import convert
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.segment import object_cloud
-from mftool.sim import assets
 from mftool.sim.oracle import oracle_plan
 from mftool.sim.physics import scene_layout
 from mftool.stages.align import KeyframeState, initial_frame, read_inputs
@@ -50,71 +49,25 @@ DEMO_CARRIED = (
 )
 
 
-def true_target_frame(path: str | os.PathLike[str]) -> np.ndarray:
-    """T_cam_from_target (4, 4) of a simulated log's true target (a demo's or a robot scene's): its pose, the
-    origin moved to its model's 3-D bounding-box centre."""
-    with LogReader(path) as r:
+def scene_target_frame(scene_path: str | os.PathLike[str]) -> np.ndarray:
+    """T_cam_from_target (4, 4) of a robot scene's true target (:func:`mftool.eval.gt_extract.true_target_frame`:
+    its model's axes, the origin at its bounding box's centre)."""
+    with LogReader(scene_path) as r:
         scene = r.read("/gt/scene")[0].proto
-        T_cam_from_frame = np.eye(4)
-        if scene.frame_id == "base":
-            T_cam_from_frame = se3.inverse(
-                convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
-            )
-    _, target, _, T_frame_from_target = scene_layout(scene)
-    v = assets.render_mesh(target).vertices
-    centre = se3.make(np.eye(3), 0.5 * (v.min(axis=0) + v.max(axis=0)))
-    return T_cam_from_frame @ T_frame_from_target @ centre
+        T_base_from_cam = convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
+    if scene.frame_id != "base":
+        raise InputError(f"{scene_path} [/gt/scene]: frame {scene.frame_id!r}; expected a robot scene (base)")
+    return se3.inverse(T_base_from_cam) @ true_target_frame(scene_object(scene, "target", scene_path))
 
 
-def _frame_of(path: str | os.PathLike[str], frame_id: str) -> np.ndarray:
-    """T_target_from_frame (4, 4): from a /gt/ channel's frame ("camera" or "base") to the true target frame."""
-    T_tgt_from_cam = se3.inverse(true_target_frame(path))
-    if frame_id == "camera":
-        return T_tgt_from_cam
-    with LogReader(path) as r:
-        return T_tgt_from_cam @ se3.inverse(
-            convert.from_frame_transform(r.read("/camera/extrinsics")[0].proto)
-        )
-
-
-def _keypoints_msg(pb: FunctionalKeypoints, T: np.ndarray) -> FunctionalKeypoints:
-    """A /gt/keypoints message moved by T (4, 4) into the target frame, as the stage that stands in writes it."""
-    out = FunctionalKeypoints(timestamp=pb.timestamp, frame_id=TARGET, frame_index=pb.frame_index)
+def _keypoints_msg(pb: FunctionalKeypoints, T: np.ndarray, t_ns: int) -> FunctionalKeypoints:
+    """A /gt/keypoints message moved by T (4, 4) into the target frame, as transfer writes K_R^0."""
+    out = FunctionalKeypoints(timestamp=convert.stamp(t_ns), frame_id=TARGET, frame_index=pb.frame_index)
     for k in ("p_func", "p_grasp", "p_center"):
         getattr(out, k).CopyFrom(convert.vec3(se3.apply(T, convert.from_vec3(getattr(pb, k)))))
     out.confidence_func = out.confidence_grasp = out.confidence_center = 1.0
     out.source_func = out.source_grasp = out.source_center = "ground truth"
     return out
-
-
-def _write_true_demo(w: LogWriter, demo_path: str | os.PathLike[str]) -> None:
-    """The /extract/ channels align reads, from a simulated demo's ground truth in its true target frame: the
-    true keypoints, and function frames built from them as extract builds its own (the side fallback: the
-    middle principal axis of the tool's frame-0 depth points, carried by the true motion)."""
-    with LogReader(demo_path) as r:
-        plan = r.read("/gt/function_plan")[0]
-        w.write("/extract/function_plan", plan.proto, plan.log_time_ns)
-        keypoints = r.read("/gt/keypoints")
-        T = _frame_of(demo_path, keypoints[0].proto.frame_id)
-        T_tool = np.stack([convert.from_pose(m.proto.pose) for m in r.read("/gt/tool_pose")])
-        tool0 = _scene_points(r, se3.inverse(true_target_frame(demo_path)))["tool"]
-    M = T @ T_tool @ se3.inverse(T_tool[0]) @ se3.inverse(T)
-    _, axes, _ = principal_axes(tool0)
-    msgs = [_keypoints_msg(m.proto, T) for m in keypoints]
-    p = {
-        k: np.stack([convert.from_vec3(getattr(m, k)) for m in msgs])
-        for k in ("p_func", "p_grasp", "p_center")
-    }
-    frames = function_frame(p["p_func"], p["p_grasp"], p["p_center"], side=se3.rotate(M, axes[:, 1]))
-    sources = np.broadcast_to(frames.normal_source, (len(msgs),))
-    for i, (m, msg) in enumerate(zip(keypoints, msgs, strict=True)):
-        w.write("/extract/keypoints", msg, m.log_time_ns)
-        frame = FunctionFrame(frames.origin[i], frames.v[i], frames.u[i], frames.n[i], str(sources[i]))
-        w.write(
-            "/extract/function_frames",
-            convert.function_frame_msg(frame, m.log_time_ns, i, TARGET),
-            m.log_time_ns,
-        )
 
 
 def _scene_points(reader: LogReader, T_tgt_from_cam: np.ndarray) -> dict[str, np.ndarray]:
@@ -135,40 +88,36 @@ def _scene_points(reader: LogReader, T_tgt_from_cam: np.ndarray) -> dict[str, np
 
 
 def stand_in_transfer(
-    demo_path: str | os.PathLike[str],
-    scene_path: str | os.PathLike[str],
-    out_path: str | os.PathLike[str],
-    *,
-    extract_path: str | os.PathLike[str] | None = None,
+    extract_path: str | os.PathLike[str], scene_path: str | os.PathLike[str], out_path: str | os.PathLike[str]
 ) -> None:
     """Write a transfer-shaped log to ``out_path`` from the robot scene's ground truth, with the demo's
-    /extract/ channels from ``extract_path`` (what `mftool extract DEMO` wrote) or, without it, from the
-    simulated demo's own ground truth."""
-    T_cam_from_target = true_target_frame(scene_path)
-    sources = [demo_path, scene_path] + ([extract_path] if extract_path else [])
+    /extract/ channels from ``extract_path`` (what `mftool extract` or `mftool eval gt-extract` wrote)."""
+    T_cam_from_target = scene_target_frame(scene_path)
     prov = Provenance(
         stage="eval.stand_in_transfer",
-        params={"demo": "extract" if extract_path else "ground truth"},
-        inputs={Path(p).name: file_sha256(p) for p in sources},
+        params={},
+        inputs={Path(p).name: file_sha256(p) for p in (extract_path, scene_path)},
     )
-    with LogReader(scene_path) as scene, LogWriter(out_path, provenance=prov) as w:
+    with (
+        LogReader(scene_path) as scene,
+        LogReader(extract_path) as demo,
+        LogWriter(out_path, provenance=prov) as w,
+    ):
         t0 = scene.read("/camera/depth")[0].log_time_ns
         for raw in scene.iter_raw([t for t in SCENE_CARRIED if t in scene.topics()]):
             w.copy(raw)
-        if extract_path:
-            with LogReader(extract_path) as demo:
-                for raw in demo.iter_raw([t for t in DEMO_CARRIED if t in demo.topics()]):
-                    w.copy(raw)
-        else:
-            _write_true_demo(w, demo_path)
-        gt = scene.read("/gt/keypoints")[0].proto
-        T = _frame_of(scene_path, gt.frame_id)
+        for raw in demo.iter_raw([t for t in DEMO_CARRIED if t in demo.topics()]):
+            w.copy(raw)
+        T_base_from_cam = convert.from_frame_transform(scene.read("/camera/extrinsics")[0].proto)
+        T_tgt_from_base = se3.inverse(T_cam_from_target) @ se3.inverse(T_base_from_cam)
         w.write("/transfer/target_frame", convert.frame_transform(T_cam_from_target, CAMERA, TARGET, t0), t0)
         points = _scene_points(scene, se3.inverse(T_cam_from_target))
-        w.write("/transfer/points", convert.role_points(points["tool"], points["target"], t0, TARGET), t0)
-        kp = _keypoints_msg(gt, T)
-        kp.timestamp.CopyFrom(convert.stamp(t0))
-        w.write("/transfer/keypoints", kp, t0)
+        w.write("/transfer/points", convert.role_cloud([points["tool"], points["target"]], TARGET, t0), t0)
+        w.write(
+            "/transfer/keypoints",
+            _keypoints_msg(scene.read("/gt/keypoints")[0].proto, T_tgt_from_base, t0),
+            t0,
+        )
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ CAMERA = "camera"
 TARGET = "target"
 BASE = "base"
 WORLD = "world"
+#: What writes the extract channels a later stage reads: the stage, or ground truth for an upper bound.
+EXTRACTORS = "extract, eval gt-extract"
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,7 @@ CHANNELS: tuple[Channel, ...] = (
         (FrameTransform,),
         CAMERA,
         "m",
-        "extract",
+        EXTRACTORS,
         "target object frame in the camera frame (parent camera, child target)",
     ),
     _C(
@@ -98,13 +100,13 @@ CHANNELS: tuple[Channel, ...] = (
         (PoseInFrame,),
         TARGET,
         "m",
-        "extract",
+        EXTRACTORS,
         "per frame: tool pose at frame t relative to frame 0, in the target frame",
     ),
-    _C("/extract/function_plan", (FunctionPlan,), "", "frame index", "extract", "keyframes t_0 < t_g < t_f"),
-    _C("/extract/keypoints", (FunctionalKeypoints,), TARGET, "m", "extract", "K_H^t per frame"),
-    _C("/extract/function_frames", (FunctionFrame,), TARGET, "m", "extract", "Pi_H^t per frame"),
-    _C("/extract/points", (PointCloud,), TARGET, "m", "extract", "tool and target point clouds at frame 0"),
+    _C("/extract/function_plan", (FunctionPlan,), "", "frame index", EXTRACTORS, "keyframes t_0 < t_g < t_f"),
+    _C("/extract/keypoints", (FunctionalKeypoints,), TARGET, "m", EXTRACTORS, "K_H^t per frame"),
+    _C("/extract/function_frames", (FunctionFrame,), TARGET, "m", EXTRACTORS, "Pi_H^t per frame"),
+    _C("/extract/points", (PointCloud,), TARGET, "m", EXTRACTORS, "tool and target point clouds at frame 0"),
     _C(
         "/extract/track",
         (ToolTrackState,),
@@ -137,17 +139,37 @@ CHANNELS: tuple[Channel, ...] = (
         "extract",
         "answers of configured learned backends (VLM, hand model), recorded for deterministic replay",
     ),
-    _C("/transfer/keypoints", (FunctionalKeypoints,), TARGET, "m", "transfer", "K_R^0 on the test tool"),
     _C(
         "/transfer/target_frame",
         (FrameTransform,),
         CAMERA,
         "m",
         "transfer",
-        "the scene's target object frame in the camera frame (parent camera, child target)",
+        "the robot scene's target object frame in its camera frame (parent camera, child target)",
     ),
     _C(
-        "/transfer/points", (PointCloud,), TARGET, "m", "transfer", "the scene's tool and target point clouds"
+        "/transfer/points",
+        (PointCloud,),
+        TARGET,
+        "m",
+        "transfer",
+        "the scene's test tool and target point clouds (fields x, y, z, role: 0 tool, 1 target)",
+    ),
+    _C(
+        "/transfer/keypoints",
+        (FunctionalKeypoints,),
+        TARGET,
+        "m",
+        "transfer",
+        "K_R^0 = q_func, q_grasp, q_center on the test tool (frame_index 0), with confidence and source",
+    ),
+    _C(
+        "/transfer/backend_answers",
+        (BackendAnswer,),
+        "",
+        "-",
+        "transfer",
+        "answers of configured learned backends (VLM region, dense correspondence), for deterministic replay",
     ),
     _C("/align/function_keyframe", (FunctionKeyframe,), TARGET, "m", "align", "Pi_func and Pi_init"),
     _C("/align/candidates", (AlignmentCandidate,), TARGET, "m", "align", "candidates tried, with verdicts"),
@@ -162,6 +184,14 @@ CHANNELS: tuple[Channel, ...] = (
     _C("/plan/tool_trajectory", (SE3Trajectory,), TARGET, "m, s", "plan", "Pi_R^t"),
     _C("/plan/grasp", (GraspPose,), BASE, "m", "plan", "grasp pose"),
     _C("/plan/ee_trajectory", (SE3Trajectory,), BASE, "m, s", "plan", "a_t, end-effector poses"),
+    _C(
+        "/plan/grasp_candidates",
+        (GraspPose,),
+        BASE,
+        "m",
+        "plan",
+        "every grasp sampled around q_grasp, best first (score -inf: rejected)",
+    ),
     _C("/sim/success", (SuccessReport,), "", "see metrics", "sim", "physics success report"),
     _C("/gt/tool_pose", (PoseInFrame,), "camera or base", "m", "sim", "ground truth: tool pose per frame"),
     _C(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import cv2
 import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
@@ -116,11 +118,11 @@ def from_frame_transform(msg: FrameTransform) -> np.ndarray:
 ROLE_FIELDS = ("x", "y", "z", "role")
 
 
-def role_points(tool: np.ndarray, target: np.ndarray, t_ns: int, frame_id: str) -> PointCloud:
-    """Tool (role 0) and target (role 1) points (M, 3), (P, 3) as one float32 cloud with fields x, y, z,
-    role."""
-    pts = np.concatenate([tool, target])
-    role = np.concatenate([np.zeros(len(tool)), np.ones(len(target))])
+def role_cloud(clouds: Sequence[np.ndarray], frame_id: str, t_ns: int) -> PointCloud:
+    """Point clouds (P_i, 3) as one float32 PointCloud with fields x, y, z, role, cloud i having role i (the
+    /extract/points layout: role 0 the tool, 1 the target)."""
+    pts = np.concatenate([np.asarray(c, dtype=float).reshape(-1, 3) for c in clouds])
+    role = np.concatenate([np.full(len(np.reshape(c, (-1, 3))), float(i)) for i, c in enumerate(clouds)])
     data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
     f32 = PackedElementField.FLOAT32
     return PointCloud(
@@ -133,13 +135,14 @@ def role_points(tool: np.ndarray, target: np.ndarray, t_ns: int, frame_id: str) 
     )
 
 
-def from_role_points(msg: PointCloud) -> dict[int, np.ndarray]:
-    """The points (K, 3) float64 of a :func:`role_points` cloud by role (0 tool, 1 target)."""
+def from_role_cloud(msg: PointCloud) -> list[np.ndarray]:
+    """The clouds (P_i, 3) of a :func:`role_cloud` message, by role, in its own frame."""
     names = [f.name for f in msg.fields]
-    if tuple(names) != ROLE_FIELDS or msg.point_stride != 16:
-        raise ValueError(f"expected float32 fields {', '.join(ROLE_FIELDS)}, got {', '.join(names)}")
+    if names != list(ROLE_FIELDS) or msg.point_stride != 16:
+        raise LogError("point cloud", f"fields {names} and stride {msg.point_stride}; expected x y z role")
     data = np.frombuffer(msg.data, "<f4").reshape(-1, 4).astype(float)
-    return {r: data[data[:, 3] == r, :3] for r in (0, 1)}
+    n = int(data[:, 3].max()) + 1 if len(data) else 0
+    return [data[data[:, 3] == i, :3] for i in range(n)]
 
 
 # --- camera -------------------------------------------------------------------------------------------------
@@ -240,3 +243,30 @@ def depth_m(msg: RawImage | CompressedImage) -> np.ndarray:
     if arr.dtype == np.uint16:
         return arr.astype(np.float32) / 1000.0
     return np.nan_to_num(arr.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+
+
+# --- masks --------------------------------------------------------------------------------------------------
+
+
+def first_masks(reader) -> dict[str, np.ndarray] | None:
+    """The frame-0 masks of a log's /masks by role (H, W) bool, or None when the log has none (``reader``: a
+    :class:`mftool.log.reader.LogReader`); LogError when a mask's size disagrees with its bytes."""
+    if "/masks" not in reader.topics():
+        return None
+    out = {}
+    for m in reader.iter_messages("/masks"):
+        pb = m.proto
+        if pb.frame_index != 0 or pb.role in out:
+            continue
+        try:
+            out[pb.role] = from_mask(pb)
+        except ValueError as e:
+            raise LogError(reader.path, str(e), channel="/masks") from None
+    return out or None
+
+
+def from_mask(msg) -> np.ndarray:
+    """An ObjectMask's pixels (H, W) bool; ValueError when its bytes disagree with its size."""
+    if len(msg.mask) != msg.width * msg.height:
+        raise ValueError(f"mask {msg.role!r}: {len(msg.mask)} bytes for {msg.width}x{msg.height}")
+    return np.frombuffer(msg.mask, np.uint8).reshape(msg.height, msg.width) > 0

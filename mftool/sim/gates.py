@@ -3,25 +3,25 @@
 ``mftool sim check`` runs them in order before any physics; the first that fails decides the report, with a
 reason that names what and when. A plan passes when:
 
-1. **limits**: its end-effector path keeps within the Panda's Cartesian limits (``mftool.sim.franka``),
-   measured from the trajectory's own samples by finite differences (:func:`mftool.sim.franka.ee_rates`):
+1. **limits**: its end-effector path keeps within the Panda's Cartesian limits (``mftool.robot``),
+   measured from the trajectory's own samples by finite differences (:func:`mftool.robot.ee_rates`):
    each interval's speed and turn rate, and the change of those velocities between neighbouring intervals.
    The arm is at rest before the first sample and after the last (the check holds the pose there), so the
    samples are padded with one still interval at each end: a path that starts or stops moving accelerates.
 2. **planned grasp**: /plan/grasp's end-effector pose is the trajectory's first pose (within
    PLAN_GRASP_TOLERANCE_M and PLAN_GRASP_TOLERANCE_DEG);
-3. **hold**: the hold it executes (``tool_from_ee``) puts the tool, at t = 0, where it lies on the table:
-   within GRASP_TOLERANCE_M and GRASP_TOLERANCE_DEG of its resting pose (else the tool would jump);
-4. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
+3. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
    is the tool's handle part (the spec's ground truth);
-5. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
-6. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
+4. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
+5. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
    HAND_OPENING_M and that of the section between the pads (within WIDTH_TOLERANCE_M: the pads touch what
    they hold), and there neither finger is inside the tool by more than FINGER_TOLERANCE_M, nor passes
    through it on its way in along the approach.
 
-Gates 4-6 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
-resting tool. Deterministic.
+Gates 3-5 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
+resting tool. That is also where the check holds the tool (it welds the tool to the hand there, as it lies):
+a plan cannot make the tool jump at the start, and the grasp's ``tool_from_ee`` is the planner's own record
+(in whatever tool frame it knows), never executed. Deterministic.
 """
 
 from __future__ import annotations
@@ -32,15 +32,14 @@ from functools import cached_property
 
 import numpy as np
 
+from mftool import robot
 from mftool.geometry import se3
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.success_pb2 import Metric
 from mftool.log.convert import from_pose, metric
-from mftool.sim import franka, grip
+from mftool.sim import grip
 from mftool.sim.assets import ObjectModel
 
-GRASP_TOLERANCE_M = 0.02
-GRASP_TOLERANCE_DEG = 5.0
 PLAN_GRASP_TOLERANCE_M = 0.001
 PLAN_GRASP_TOLERANCE_DEG = 1.0
 HANDLE_MIN_SHARE = 0.75
@@ -95,15 +94,15 @@ def _at_rest_at_both_ends(t_s: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, n
 def limits(x: Execution) -> Verdict:
     """Gate 1: the end effector's peak speed, turn rate and accelerations within the Panda's limits."""
     t, T = _at_rest_at_both_ends(x.t_s, x.T_base_from_ee)
-    r = franka.ee_rates(t, T)
+    r = robot.ee_rates(t, T)
     checks = (
-        ("ee_peak_speed", "moves at {:.2f} m/s", r.speed_mps, r.t_mid_s, franka.MAX_SPEED_MPS, "m/s"),
+        ("ee_peak_speed", "moves at {:.2f} m/s", r.speed_mps, r.t_mid_s, robot.MAX_SPEED_MPS, "m/s"),
         (
             "ee_peak_turn_rate",
             "turns at {:.2f} rad/s",
             r.turn_rps,
             r.t_mid_s,
-            franka.MAX_ANGULAR_SPEED_RPS,
+            robot.MAX_ANGULAR_SPEED_RPS,
             "rad/s",
         ),
         (
@@ -111,7 +110,7 @@ def limits(x: Execution) -> Verdict:
             "accelerates at {:.1f} m/s^2",
             r.accel_mps2,
             r.t_inner_s,
-            franka.MAX_ACCEL_MPS2,
+            robot.MAX_ACCEL_MPS2,
             "m/s^2",
         ),
         (
@@ -119,7 +118,7 @@ def limits(x: Execution) -> Verdict:
             "turns with an angular acceleration of {:.1f} rad/s^2",
             r.angular_accel_rps2,
             r.t_inner_s,
-            franka.MAX_ANGULAR_ACCEL_RPS2,
+            robot.MAX_ANGULAR_ACCEL_RPS2,
             "rad/s^2",
         ),
     )
@@ -150,23 +149,8 @@ def planned_grasp(x: Execution) -> Verdict:
     return None, metrics
 
 
-def hold(x: Execution) -> Verdict:
-    """Gate 3: the executed hold puts the tool where it lies, at t = 0."""
-    T_held = x.T_base_from_ee[0] @ se3.inverse(from_pose(x.grasp.tool_from_ee))
-    d, a = se3.gap(T_held, x.T_base_from_tool)
-    metrics = [metric("grasp_offset", d, "m"), metric("grasp_rotation", a, "deg")]
-    if d > GRASP_TOLERANCE_M or a > GRASP_TOLERANCE_DEG:
-        return (
-            f"at t = {x.t_s[0]:.2f} s the plan's hold (tool_from_ee) puts the {x.tool.name} {d * 100:.1f} cm"
-            f" and {a:.0f} degrees from where it lies (at most {GRASP_TOLERANCE_M * 100:g} cm and"
-            f" {GRASP_TOLERANCE_DEG:g} degrees)",
-            metrics,
-        )
-    return None, metrics
-
-
 def handle(x: Execution) -> Verdict:
-    """Gate 4: the fingers close on the tool's handle part."""
+    """Gate 3: the fingers close on the tool's handle part."""
     names = [p.name for p in x.tool.parts]
     section = x.section
     share = section.share(names.index(x.tool.handle_part))
@@ -187,9 +171,9 @@ def handle(x: Execution) -> Verdict:
 
 
 def opening(x: Execution) -> Verdict:
-    """Gate 5: the hand opens wide enough for the section it closes on."""
+    """Gate 4: the hand opens wide enough for the section it closes on."""
     section = x.section
-    widest = franka.HAND_OPENING_M[1]
+    widest = robot.HAND_OPENING_M[1]
     metrics = [metric("held_section", section.opening_m, "m")]
     if section.opening_m > widest:
         at_least = "at least " if section.reaches_edge else ""
@@ -202,9 +186,9 @@ def opening(x: Execution) -> Verdict:
 
 
 def fingers(x: Execution) -> Verdict:
-    """Gate 6: the plan's opening is within the hand's range and that of the held section, and there neither
+    """Gate 5: the plan's opening is within the hand's range and that of the held section, and there neither
     finger is inside the tool."""
-    lo, hi = franka.HAND_OPENING_M
+    lo, hi = robot.HAND_OPENING_M
     width = x.grasp.width_m
     metrics = [metric("planned_opening", width, "m")]
     if not lo <= width <= hi:
@@ -238,7 +222,6 @@ def fingers(x: Execution) -> Verdict:
 GATES: dict[str, Callable[[Execution], Verdict]] = {
     "limits": limits,
     "planned_grasp": planned_grasp,
-    "hold": hold,
     "handle": handle,
     "opening": opening,
     "fingers": fingers,

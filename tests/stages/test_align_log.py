@@ -1,4 +1,5 @@
-"""`mftool align` on a transfer-shaped log (the pour sample scene, ground truth standing in for transfer):
+"""`mftool align` on a transfer-shaped log (the pour sample scene, ground truth standing in for extract and
+transfer):
 its channels, byte-identical reruns, a plug-in evaluator whose answers are recorded, and bad input."""
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import pytest
 from mftool import backends
 from mftool.errors import ConfigError
 from mftool.eval.align import stand_in_transfer
+from mftool.eval.gt_extract import write_gt_extract
 from mftool.log.reader import LogReader
 from mftool.stages.align import AlignConfig, Verdict, run_align
 
@@ -24,9 +26,12 @@ ALIGN_TOPICS = {"/align/function_keyframe", "/align/candidates"}
 
 @pytest.fixture(scope="module")
 def transfer_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("align") / "pour.transfer.mcap"
-    stand_in_transfer(SAMPLES / "pour_demo.mcap", SAMPLES / "pour_scene.mcap", out)
-    return out
+    folder = tmp_path_factory.mktemp("align")
+    write_gt_extract(SAMPLES / "pour_demo.mcap", folder / "pour.extract.mcap")
+    stand_in_transfer(
+        folder / "pour.extract.mcap", SAMPLES / "pour_scene.mcap", folder / "pour.transfer.mcap"
+    )
+    return folder / "pour.transfer.mcap"
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

@@ -59,6 +59,17 @@ def _frame_at(reader: LogReader, topic: str, index: int):
     raise LogError(reader.path, f"no message for frame {index}", channel=topic)
 
 
+def _clouds(reader: LogReader, topic: str) -> list:
+    """The tool's and the target's points (each (P, 3)) of a role cloud on ``topic``."""
+    try:
+        clouds = convert.from_role_cloud(next(reader.iter_messages(topic)).proto)
+    except LogError as exc:
+        raise LogError(reader.path, str(exc).split(": ", 1)[-1], channel=topic) from None
+    if len(clouds) < 2:
+        raise LogError(reader.path, "no target points (role 1)", channel=topic)
+    return clouds
+
+
 def _step(reader: LogReader):
     steps = list(next(reader.iter_messages("/extract/function_plan")).proto.steps)
     if not steps:
@@ -91,16 +102,8 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
     step = _step(reader)
     kp_msg = _frame_at(reader, "/transfer/keypoints", 0)
     kp = kp_msg.proto
-    try:
-        points = convert.from_role_points(next(reader.iter_messages("/transfer/points")).proto)
-    except ValueError as exc:
-        raise LogError(reader.path, str(exc), channel="/transfer/points") from None
-    demo_target = None
-    if "/extract/points" in reader.topics():
-        try:
-            demo_target = convert.from_role_points(next(reader.iter_messages("/extract/points")).proto)[1]
-        except ValueError as exc:
-            raise LogError(reader.path, str(exc), channel="/extract/points") from None
+    points = _clouds(reader, "/transfer/points")
+    demo_target = _clouds(reader, "/extract/points")[1] if "/extract/points" in reader.topics() else None
     cal = next(reader.iter_messages("/camera/calibration")).proto
     inputs = AlignInputs(
         function=step.function,

@@ -14,8 +14,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 
 from mftool.errors import InputError, LogError
@@ -27,6 +25,7 @@ from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
+from mftool.log.convert import first_masks
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.hands import Hand, from_hand_keypoints, hand_keypoints, hands_answer
@@ -135,25 +134,6 @@ class LogVideo:
         raise InputError(f"{self.reader.path}: no frame {index}")
 
 
-def first_masks(reader: LogReader) -> dict[str, np.ndarray] | None:
-    """The frame-0 masks of /masks by role (H, W) bool, or None when the log has none."""
-    if "/masks" not in reader.topics():
-        return None
-    out = {}
-    for m in reader.iter_messages("/masks"):
-        pb = m.proto
-        if pb.frame_index != 0 or pb.role in out:
-            continue
-        if len(pb.mask) != pb.width * pb.height:
-            raise LogError(
-                reader.path,
-                f"mask {pb.role!r}: {len(pb.mask)} bytes for {pb.width}x{pb.height}",
-                channel="/masks",
-            )
-        out[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
-    return out or None
-
-
 def task_functions(reader: LogReader, override: str | None) -> list[str]:
     """The functions to extract: ``override`` (a word such as "wipe" is accepted), else /task's functions, else
     the words of its text. A clear error when none says."""
@@ -243,31 +223,15 @@ def _hands_said(result: Extraction, config: ExtractConfig) -> str:
     return "none (the grasp comes from the foreground touching the tool)"
 
 
-def _points(result: Extraction, t_ns: int) -> PointCloud:
-    """Tool (role 0) and target (role 1) points at frame 0 as one float32 cloud with fields x, y, z, role."""
-    pts = np.concatenate([result.tool_points0, result.target_points])
-    role = np.concatenate([np.zeros(len(result.tool_points0)), np.ones(len(result.target_points))])
-    data = np.concatenate([pts, role[:, None]], axis=1).astype("<f4")
-    f32 = PackedElementField.FLOAT32
-    return PointCloud(
-        timestamp=convert.stamp(t_ns),
-        frame_id=TARGET,
-        pose=convert.fox_pose(np.eye(4)),
-        point_stride=16,
-        fields=[
-            PackedElementField(name=k, offset=4 * i, type=f32) for i, k in enumerate("x y z role".split())
-        ],
-        data=data.tobytes(),
-    )
-
-
 def _write(writer: LogWriter, result: Extraction, video: LogVideo, hand_backend: str) -> None:
     t_ns = video.times_ns
     t0 = t_ns[0]
     writer.write(
         "/extract/target_frame", convert.frame_transform(result.T_cam_from_target, CAMERA, TARGET, t0), t0
     )
-    writer.write("/extract/points", _points(result, t0), t0)
+    writer.write(
+        "/extract/points", convert.role_cloud([result.tool_points0, result.target_points], TARGET, t0), t0
+    )
     plan = FunctionPlan(timestamp=convert.stamp(t0), source=PLAN_SOURCE)
     for s in result.plan:
         plan.steps.append(
