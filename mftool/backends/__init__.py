@@ -17,7 +17,8 @@ Each kind has a protocol (``hand``: ``mftool.backends.hand``; ``tracker``: ``mft
 constructor, ``update`` and ``finish``; ``keyframes`` and ``function_point``: the classes their defaults are,
 ``mftool.perception.keyframes.EvidenceKeyframes`` and ``mftool.perception.keypoints.GeometricFunctionPoint``;
 ``keypoint_transfer``: ``mftool.perception.correspondence.GeometricTransfer``; ``region``: no built-in, see
-docs/backends.md). See docs/backends.md.
+docs/backends.md; ``keyframe_evaluator``: ``mftool.stages.align.evaluate.GeometricEvaluator``). See
+docs/backends.md.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ _BUILTIN: dict[tuple[str, str], str] = {
     ("keyframes", "evidence"): "mftool.perception.keyframes:EvidenceKeyframes",
     ("function_point", "geometric"): "mftool.perception.keypoints:GeometricFunctionPoint",
     ("keypoint_transfer", "geometric"): "mftool.perception.correspondence:GeometricTransfer",
+    ("keyframe_evaluator", "geometric"): "mftool.stages.align.evaluate:GeometricEvaluator",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}
 

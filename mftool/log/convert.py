@@ -17,7 +17,9 @@ from google.protobuf.timestamp_pb2 import Timestamp
 
 from mftool.errors import LogError
 from mftool.geometry import se3
+from mftool.geometry.function_frame import FunctionFrame
 from mftool.log._generated.common_pb2 import Pose, Vec3
+from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.success_pb2 import Metric
 
 # --- reports ------------------------------------------------------------------------------------------------
@@ -50,6 +52,26 @@ def vec3(p: np.ndarray) -> Vec3:
 
 def from_vec3(v: Vec3) -> np.ndarray:
     return np.array([v.x, v.y, v.z])
+
+
+def from_function_frame(pb: FunctionFramePb) -> FunctionFrame:
+    """mftool.FunctionFrame message -> geometry FunctionFrame (fields (3,))."""
+    fields = (from_vec3(getattr(pb, k)) for k in ("origin", "v", "u", "n"))
+    return FunctionFrame(*fields, pb.normal_source or "u x v")
+
+
+def function_frame_msg(frame: FunctionFrame, t_ns: int, frame_index: int, frame_id: str) -> FunctionFramePb:
+    """A geometry FunctionFrame (fields (3,)) -> mftool.FunctionFrame message."""
+    return FunctionFramePb(
+        timestamp=stamp(t_ns),
+        frame_id=frame_id,
+        frame_index=frame_index,
+        origin=vec3(frame.origin),
+        v=vec3(frame.v),
+        u=vec3(frame.u),
+        n=vec3(frame.n),
+        normal_source=str(frame.normal_source),
+    )
 
 
 def pose(T: np.ndarray) -> Pose:
