@@ -124,7 +124,7 @@ def test_clearance_holds_where_the_unconstrained_path_collides():
 
 def test_exempt_steps_let_the_tool_touch_the_box():
     window = (N // 2, N - 1)
-    exempt = dataclasses.replace(BOWL, exempt=window)
+    exempt = dataclasses.replace(BOWL, exempt=(window,))
     steps = np.arange(window[0], window[1] + 1)
     assert not exempt.active(steps).any() and exempt.active(np.arange(window[0])).all()
     result = optimise(_problem(boxes=(exempt,)))

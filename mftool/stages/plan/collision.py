@@ -22,15 +22,15 @@ from mftool.geometry import se3
 @dataclass(frozen=True)
 class Box:
     """An obstacle's bounding box: its centre and axes ``T_frame_from_box`` (4, 4) in the planning frame, half
-    extents ``half_m`` (3,), the ``clearance_m`` the tool keeps from it, and ``exempt``: an inclusive range of
+    extents ``half_m`` (3,), the ``clearance_m`` the tool keeps from it, and ``exempt``: inclusive ranges of
     steps (first, last) in which it is no obstacle (an intended contact, such as a knife's edge on the board
-    around the function keyframe), or None."""
+    around the function keyframe, or a tool resting beside it at the start)."""
 
     name: str
     T_frame_from_box: np.ndarray
     half_m: np.ndarray
     clearance_m: float = 0.01
-    exempt: tuple[int, int] | None = None
+    exempt: tuple[tuple[int, int], ...] = ()
 
     @classmethod
     def around(
@@ -40,7 +40,7 @@ class Box:
         *,
         R: np.ndarray | None = None,
         clearance_m: float = 0.01,
-        exempt: tuple[int, int] | None = None,
+        exempt: tuple[tuple[int, int], ...] = (),
     ) -> Box:
         """The box of ``points`` (P, 3) along the axes of ``R`` (3, 3; default: the planning frame's)."""
         R = np.eye(3) if R is None else np.asarray(R, dtype=float)
@@ -51,9 +51,10 @@ class Box:
     def active(self, steps: np.ndarray) -> np.ndarray:
         """(S,) True at the steps (S,) where the box is an obstacle."""
         steps = np.asarray(steps)
-        if self.exempt is None:
-            return np.ones(steps.shape, bool)
-        return (steps < self.exempt[0]) | (steps > self.exempt[1])
+        active = np.ones(steps.shape, bool)
+        for first, last in self.exempt:
+            active &= (steps < first) | (steps > last)
+        return active
 
     def face_separation(self, x: np.ndarray) -> np.ndarray:
         """How far points ``x`` (..., 3) lie beyond each of the six faces (..., 6), in the order +x, +y, +z,

@@ -21,6 +21,7 @@ from mftool.stages.plan.collision import Box, tool_points_at
 from mftool.stages.plan.grasp import Grasp, GraspConfig, sample_grasps
 from mftool.stages.plan.optimise import optimise
 from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
+from mftool.stages.plan.reference import free_steps
 from mftool.stages.plan.warp import WarpConfig, warp
 
 #: Half the thickness of the table's obstacle box under its surface (m): thick, so that a point below the
@@ -99,20 +100,20 @@ def table_box(points_base: np.ndarray, T_base_from_target: np.ndarray, clearance
 
 
 def interaction_steps(
-    box: Box, T: np.ndarray, points: np.ndarray, t_f: int, within_m: float
-) -> tuple[int, int] | None:
-    """The run of steps around ``t_f`` where the tool (``points`` (P, 3) in its function frame, on the path
-    ``T`` (N, 4, 4)) comes within ``within_m`` of ``box``: (first, last), or None when it does not at t_f."""
+    box: Box, T: np.ndarray, points: np.ndarray, t: int, within_m: float
+) -> tuple[tuple[int, int], ...]:
+    """The run of steps around step ``t`` where the tool (``points`` (P, 3) in its function frame, on the path
+    ``T`` (N, 4, 4)) is within ``within_m`` of ``box``: ((first, last),), or () when it is not at ``t``."""
     d = box.distance(tool_points_at(T, points)).min(axis=1)
     near = d < within_m
-    if not near[t_f]:
-        return None
-    first, last = t_f, t_f
+    if not near[t]:
+        return ()
+    first, last = t, t
     while first > 0 and near[first - 1]:
         first -= 1
     while last < len(T) - 1 and near[last + 1]:
         last += 1
-    return first, last
+    return ((first, last),)
 
 
 def best_grasp(grasps: list[Grasp]) -> Grasp:
@@ -154,7 +155,12 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
     )
     target = Box.around("target", inputs.target_points, clearance_m=config.clearance_m)
     moved = inputs.T_func @ se3.inverse(T_ref[t_f - t_g]) @ T_ref
+    # Exempt where the demo brings the tool to the target (around t_f) and, when the tool rests within the
+    # target's clearance, over the untracked start (appendix C's first 30 %) in which it is lifted away: its
+    # first pose is fixed, so the optimiser could not move it out.
     window = interaction_steps(target, moved, points, t_f - t_g, config.clearance_m + config.contact_m)
+    if target.distance(inputs.tool_points).min() < config.clearance_m:
+        window += ((0, free_steps(len(T_ref), config.optimiser.free_share)),)
     boxes = (
         Box(target.name, target.T_frame_from_box, target.half_m, target.clearance_m, window),
         table_box(scene_base, inputs.T_base_from_target, config.table_clearance_m),
