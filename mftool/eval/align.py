@@ -29,24 +29,7 @@ from mftool.perception.segment import object_cloud
 from mftool.sim.oracle import oracle_plan
 from mftool.sim.physics import scene_layout
 from mftool.stages.align import KeyframeState, initial_frame, read_inputs
-
-#: Scene channels a transfer log carries, and the demo's extract channels.
-SCENE_CARRIED = (
-    "/camera/calibration",
-    "/camera/color",
-    "/camera/depth",
-    "/camera/extrinsics",
-    "/masks",
-    "/task",
-)
-DEMO_CARRIED = (
-    "/extract/function_plan",
-    "/extract/keypoints",
-    "/extract/function_frames",
-    "/extract/tool_pose",
-    "/extract/points",
-    "/extract/backend_answers",
-)
+from mftool.stages.transfer.log import DEMO_CARRIED, SCENE_CARRIED
 
 
 def scene_target_frame(scene_path: str | os.PathLike[str]) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 
 import cv2
@@ -19,6 +20,7 @@ from mftool.errors import LogError
 from mftool.geometry import se3
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.log._generated.common_pb2 import Pose, Vec3
+from mftool.log._generated.extract_pb2 import BackendAnswer
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.success_pb2 import Metric
 
@@ -270,3 +272,15 @@ def from_mask(msg) -> np.ndarray:
     if len(msg.mask) != msg.width * msg.height:
         raise ValueError(f"mask {msg.role!r}: {len(msg.mask)} bytes for {msg.width}x{msg.height}")
     return np.frombuffer(msg.mask, np.uint8).reshape(msg.height, msg.width) > 0
+
+
+def backend_answer(step: str, backend: str, request: object, answer: object, t_ns: int) -> BackendAnswer:
+    """A learned backend's answer to one request, as recorded for replay (``*/backend_answers``): request and
+    answer as JSON with sorted keys (values JSON cannot hold written as text)."""
+    return BackendAnswer(
+        timestamp=stamp(t_ns),
+        step=step,
+        backend=backend,
+        request_json=json.dumps(request, sort_keys=True),
+        answer_json=json.dumps(answer, sort_keys=True, default=str),
+    )

@@ -10,7 +10,6 @@ when /task names none). Writes atomically: a failure leaves no output file.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +18,6 @@ from mftool.errors import InputError, LogError
 from mftool.functions import canonical_function
 from mftool.log import convert
 from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
-from mftool.log._generated.extract_pb2 import BackendAnswer
 from mftool.log.channels import TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
@@ -156,13 +154,7 @@ def _write(writer: LogWriter, result: Alignment, t_ns: int, evaluator: str) -> N
         t_ns,
     )
     for step, backend, request, answer in result.answers:
-        record = BackendAnswer(
-            timestamp=stamp,
-            step=step,
-            backend=backend,
-            request_json=json.dumps(request, sort_keys=True),
-            answer_json=json.dumps(answer, sort_keys=True, default=str),
-        )
+        record = convert.backend_answer(step, backend, request, answer, t_ns)
         writer.write("/align/backend_answers", record, t_ns)
 
 

@@ -7,7 +7,6 @@ never /gt/. Writes atomically: a failure leaves no output file.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
@@ -19,7 +18,7 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from mftool.errors import InputError, LogError
 from mftool.functions import FUNCTIONS, canonical_function, functions_in_text
 from mftool.log import convert
-from mftool.log._generated.extract_pb2 import BackendAnswer, FunctionEvidence, ToolTrackState
+from mftool.log._generated.extract_pb2 import FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
@@ -328,11 +327,5 @@ def _write(writer: LogWriter, result: Extraction, video: LogVideo, hand_backend:
             answer = hands_answer(result.hand_answers[i], t_ns=t, frame_index=i, backend=hand_backend)
             writer.write("/extract/backend_answers", answer, t)
     for step, backend, request, answer in result.backend_answers:
-        record = BackendAnswer(
-            timestamp=convert.stamp(t0),
-            step=step,
-            backend=backend,
-            request_json=json.dumps(request, sort_keys=True),
-            answer_json=json.dumps(answer, sort_keys=True, default=str),
-        )
+        record = convert.backend_answer(step, backend, request, answer, t0)
         writer.write("/extract/backend_answers", record, t0)

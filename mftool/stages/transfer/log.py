@@ -9,7 +9,6 @@ read, so the next stage needs only this log. Writes atomically: a failure leaves
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +18,6 @@ import numpy as np
 from mftool.errors import InputError, LogError
 from mftool.functions import canonical_function
 from mftool.log import convert
-from mftool.log._generated.extract_pb2 import BackendAnswer
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
@@ -199,11 +197,5 @@ def _write(writer: LogWriter, result: Transfer, t0: int) -> None:
         t0,
     )
     for step, backend, request, answer in result.backend_answers:
-        record = BackendAnswer(
-            timestamp=convert.stamp(t0),
-            step=step,
-            backend=backend,
-            request_json=json.dumps(request, sort_keys=True),
-            answer_json=json.dumps(answer, sort_keys=True, default=str),
-        )
+        record = convert.backend_answer(step, backend, request, answer, t0)
         writer.write("/transfer/backend_answers", record, t0)
