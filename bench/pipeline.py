@@ -22,15 +22,11 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from mftool.errors import MftoolError
-from mftool.eval.transfer import TransferScore, scene_truth, summary
+from mftool.eval.transfer import TransferScore, score_log, summary
 from mftool.functions import FUNCTIONS
-from mftool.geometry import pinhole, se3
-from mftool.log import convert
-from mftool.log.reader import LogReader
 from mftool.sim import assets, checks, oracle
 from mftool.sim.physics import PhysicsConfig
 from mftool.sim.scene import SceneConfig, write_scene
@@ -42,31 +38,6 @@ from mftool.stages.transfer import run_transfer
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = "paper table 1 (Demo+VLM+DSC, 1280 px): AKD 18.54 px, AP 51.3 / 85.8 / 94.4 %"
 PHYSICS = PhysicsConfig(dt_s=0.004)
-
-
-def _score(transfer_log: Path, scene_log: Path) -> TransferScore:
-    """q_func's error against the scene's truth, from the transfer log."""
-    with LogReader(scene_log) as r:
-        tool, truth, K, _ = scene_truth(r)
-        width = int(r.read("/camera/calibration")[0].proto.width)
-    with LogReader(transfer_log) as r:
-        T = convert.from_frame_transform(r.read("/transfer/target_frame")[0].proto)
-        kp = r.read("/transfer/keypoints")[0].proto
-    q = {k: se3.apply(T, convert.from_vec3(getattr(kp, k))) for k in ("p_func", "p_grasp", "p_center")}
-    err = {k: float(np.linalg.norm(q[f"p_{k}"] - truth[f"p_{k}"])) for k in ("func", "grasp", "center")}
-    px = float(np.linalg.norm(pinhole.project(K, q["p_func"]) - pinhole.project(K, truth["p_func"])))
-    return TransferScore(
-        scene=scene_log.name,
-        function="",
-        tool=tool,
-        err_func_m=err["func"],
-        err_grasp_m=err["grasp"],
-        err_center_m=err["center"],
-        akd_px=px,
-        width_px=width,
-        confidence_func=kp.confidence_func,
-        confidence_grasp=kp.confidence_grasp,
-    )
 
 
 def _method(extract_log: Path, scene_log: Path, work: Path) -> tuple[str, TransferScore | None]:
@@ -82,7 +53,7 @@ def _method(extract_log: Path, scene_log: Path, work: Path) -> tuple[str, Transf
         except MftoolError as exc:
             return f"{name}: {str(exc).split(': ', 1)[-1][:70]}", score
         if name == "transfer":
-            score = _score(work / "transfer.mcap", scene_log)
+            score = score_log(work / "transfer.mcap", scene_log)
     report = checks.check_logs(scene_log, work / "plan.mcap", config=PHYSICS)
     if report.success:
         return "success", score

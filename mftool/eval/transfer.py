@@ -63,26 +63,50 @@ def scene_truth(reader: LogReader) -> tuple[str, dict[str, np.ndarray], np.ndarr
     return tool, truth, K, T_base_from_cam
 
 
-def score(result: Transfer, scene_path: str | os.PathLike[str]) -> TransferScore:
-    """Compare a :class:`Transfer` of the scene at ``scene_path`` with that scene's ground truth."""
+def _score(
+    q: dict[str, np.ndarray],
+    scene_path: str | os.PathLike[str],
+    function: str,
+    confidence: tuple[float, float],
+) -> TransferScore:
+    """Keypoints ``q`` ("q_func", "q_grasp", "q_center": (3,) in the scene's camera frame) against the truth."""
     with LogReader(scene_path) as reader:
         tool, truth, K, _ = scene_truth(reader)
         width = int(reader.read("/camera/calibration")[0].proto.width)
-    q = {k: se3.apply(result.T_cam_from_target, kp.p) for k, kp in result.keypoints.items()}
     err = {k: float(np.linalg.norm(q[f"q_{k}"] - truth[f"p_{k}"])) for k in ("func", "grasp", "center")}
     px = float(np.linalg.norm(pinhole.project(K, q["q_func"]) - pinhole.project(K, truth["p_func"])))
     return TransferScore(
         scene=Path(scene_path).name,
-        function=result.function,
+        function=function,
         tool=tool,
         err_func_m=err["func"],
         err_grasp_m=err["grasp"],
         err_center_m=err["center"],
         akd_px=px,
         width_px=width,
-        confidence_func=result.keypoints["q_func"].confidence,
-        confidence_grasp=result.keypoints["q_grasp"].confidence,
+        confidence_func=confidence[0],
+        confidence_grasp=confidence[1],
     )
+
+
+def score(result: Transfer, scene_path: str | os.PathLike[str]) -> TransferScore:
+    """Compare a :class:`Transfer` of the scene at ``scene_path`` with that scene's ground truth."""
+    q = {k: se3.apply(result.T_cam_from_target, kp.p) for k, kp in result.keypoints.items()}
+    conf = (result.keypoints["q_func"].confidence, result.keypoints["q_grasp"].confidence)
+    return _score(q, scene_path, result.function, conf)
+
+
+def score_log(transfer_path: str | os.PathLike[str], scene_path: str | os.PathLike[str]) -> TransferScore:
+    """Compare a transfer log (`mftool transfer`'s output on the scene at ``scene_path``) with the truth."""
+    with LogReader(transfer_path) as reader:
+        T = convert.from_frame_transform(reader.read("/transfer/target_frame")[0].proto)
+        kp = reader.read("/transfer/keypoints")[0].proto
+        task = reader.read("/task")[0].proto if "/task" in reader.topics() else None
+    function = next(iter(task.functions), "") if task is not None else ""
+    q = {
+        f"q_{k}": se3.apply(T, convert.from_vec3(getattr(kp, f"p_{k}"))) for k in ("func", "grasp", "center")
+    }
+    return _score(q, scene_path, function, (kp.confidence_func, kp.confidence_grasp))
 
 
 def score_scene(demo: DemoTool, scene_path: str | os.PathLike[str], **options) -> TransferScore:
