@@ -37,7 +37,7 @@ from mftool.stages.transfer import run_transfer
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = "paper table 1 (Demo+VLM+DSC, 1280 px): AKD 18.54 px, AP 51.3 / 85.8 / 94.4 %"
-PHYSICS = PhysicsConfig(dt_s=0.004)
+PHYSICS = PhysicsConfig()
 
 
 def _method(extract_log: Path, scene_log: Path, work: Path) -> tuple[str, TransferScore | None]:

@@ -18,7 +18,7 @@ for fn in pour cut scoop brush pound; do
   rm -rf "out/$fn" "out/$fn.stderr"
   status=0
   mftool run "$fn" --demo "sample_logs/${fn}_demo.mcap" --scene "sample_logs/${fn}_scene.mcap" \
-    -o "out/$fn" -p check.dt_s=0.004 2> "out/$fn.stderr" || status=$?
+    -o "out/$fn" 2> "out/$fn.stderr" || status=$?
   cat "out/$fn.stderr" >&2
   [ "$status" -le 2 ] || exit "$status"  # 2: a stage reported why it stopped; anything else is a bug
   if [ -f "out/$fn/check.json" ]; then
@@ -28,7 +28,7 @@ print(("success: " if s["success"] else "failure: ") + s["reason"])' "out/$fn/ch
     method[$fn]="stopped: $(grep -o 'step .*' "out/$fn.stderr" | tail -n 1)"
   fi
   mftool sim oracle "sample_logs/${fn}_scene.mcap" -o "out/$fn/expert_plan.mcap" > /dev/null
-  expert[$fn]="$(mftool sim check "sample_logs/${fn}_scene.mcap" "out/$fn/expert_plan.mcap" --dt 0.004 | head -n 1)"
+  expert[$fn]="$(mftool sim check "sample_logs/${fn}_scene.mcap" "out/$fn/expert_plan.mcap" | head -n 1)"
   mftool view "out/$fn/extract.mcap" -o "out/${fn}_demo.rrd" > /dev/null
   for step in plan align transfer; do
     if [ -f "out/$fn/$step.mcap" ]; then
