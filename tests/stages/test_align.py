@@ -22,6 +22,7 @@ from mftool.stages.align import (
     compose,
     initial_frame,
 )
+from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_support
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry
 from mftool.testing import assert_pose_close, random_pose
@@ -173,6 +174,15 @@ def test_evaluator_blames_the_primitive_at_fault(name: str, T: np.ndarray, blame
     assert verdict.blamed == blamed, (name, verdict)
     assert words in verdict.reason, (name, verdict.reason)
     assert 0.0 <= verdict.score < 1.0
+
+
+def test_a_keyframe_that_sinks_the_tool_into_the_table_is_invalid() -> None:
+    rule, good = RULES["pour"], _pour_state()
+    shape = TargetShape.of(good.target_points)
+    assert check_support(rule, shape, good) == PASS
+    sunk = _pour_state(se3.make(np.eye(3), [0.0, 0.0, -0.3]) @ pour_motion())
+    why, short = check_support(rule, shape, sunk)
+    assert "below the support the target stands on" in why and short > 0
 
 
 def test_of_two_invalid_keyframes_the_nearer_valid_scores_higher() -> None:

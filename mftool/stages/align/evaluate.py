@@ -14,6 +14,7 @@ them, and names the first that fails:
 - plane: the working side facing the target: no part of the tool reaches further below the function point
   than the function allows (the lip, edge, face or bowl is the tool's lowest part);
 - collision: no tool point outside the function's contact region touches the target (blamed on the point).
+- support: no tool point below the support the target stands on (blamed on the point).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ from mftool.stages.align.symmetry import target_symmetry
 
 #: A tool point this near a target point (m) touches it.
 TOUCH_M = 0.004
+#: How far below the target's lowest point a tool point may reach before the keyframe sinks it into the
+#: support (m): depth noise on both clouds.
+SUPPORT_TOLERANCE_M = 0.003
 #: More touching points than this outside the contact region is a collision (a few are depth noise).
 COLLISION_POINTS = 3
 
@@ -202,7 +206,23 @@ def check_collision(rule: Rule, shape: TargetShape, state: KeyframeState) -> Fin
     return PASS
 
 
-CHECKS = (("point", check_point), ("axis", check_axis), ("plane", check_plane), ("point", check_collision))
+def check_support(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
+    """Whether the tool stays above the support the target stands on (its points' lowest ``floor_z``, less
+    SUPPORT_TOLERANCE_M of depth noise): a keyframe that sinks the tool into the table cannot be reached."""
+    below = shape.floor_z - float(np.min(np.asarray(state.tool_points, float)[:, 2]))
+    if below > SUPPORT_TOLERANCE_M:
+        why = f"the tool reaches {1e3 * below:.0f} mm below the support the target stands on"
+        return why, below / HALF_SCORE_M
+    return PASS
+
+
+CHECKS = (
+    ("point", check_point),
+    ("axis", check_axis),
+    ("plane", check_plane),
+    ("point", check_collision),
+    ("point", check_support),
+)
 
 
 class GeometricEvaluator:
