@@ -13,7 +13,7 @@ transfer apart from extract's errors. The Spearman correlation of q_func's confi
 far the confidence can be trusted. Logs are cached in ``--cache`` (default /tmp/transfer_cache).
 
     .venv/bin/python bench/transfer.py [--functions pour cut] [--seeds 0 1 2] [--spatial]
-        [--demo-keypoints extract|truth] [--json]
+        [--demo-keypoints extract|truth] [--correspondence geometric|registered] [--json]
 """
 
 from __future__ import annotations
@@ -66,6 +66,7 @@ def main() -> None:
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--spatial", action="store_true", help="also the demo tool itself in new layouts")
     ap.add_argument("--demo-keypoints", default="extract", choices=["extract", "truth"])
+    ap.add_argument("--correspondence", default="geometric", help="the keypoint_transfer backend to score")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/transfer_cache"))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -86,7 +87,7 @@ def main() -> None:
             for seed in args.seeds:
                 path = scene(args.cache, function, entry.name, entry.default_target, seed)
                 try:
-                    s = score_scene(demo, path)
+                    s = score_scene(demo, path, correspondence=args.correspondence)
                     rows.append({"level": entry.level, **asdict(s)})
                 except Exception as exc:  # a bench reports failures and goes on
                     rows.append(
@@ -96,7 +97,9 @@ def main() -> None:
         print(json.dumps(rows, indent=2))
         return
     ok = [r for r in rows if "error" not in r]
-    print(f"demo keypoints from the {args.demo_keypoints}; scenes 640x360, layout seeds {args.seeds}")
+    print(
+        f"correspondence {args.correspondence}; demo keypoints from the {args.demo_keypoints}; scenes 640x360, layout seeds {args.seeds}"
+    )
     head = ("func cm", "grasp cm", "AKD px", "conf f", "conf g")
     print(f"{'function':9} {'tool':17} {'level':9} " + " ".join(f"{h:>8}" for h in head))
     for function in args.functions:

@@ -39,6 +39,7 @@ _BUILTIN: dict[tuple[str, str], str] = {
     ("keyframes", "evidence"): "mftool.perception.keyframes:EvidenceKeyframes",
     ("function_point", "geometric"): "mftool.perception.keypoints:GeometricFunctionPoint",
     ("keypoint_transfer", "geometric"): "mftool.perception.correspondence:GeometricTransfer",
+    ("keypoint_transfer", "registered"): "mftool.perception.registration:RegisteredTransfer",
     ("keyframe_evaluator", "geometric"): "mftool.stages.align.evaluate:GeometricEvaluator",
 }
 _REGISTERED: dict[tuple[str, str], Callable[..., Any]] = {}

@@ -179,6 +179,17 @@ def transfer_point(
     return Keypoint(test[i], confidence(mismatch, margin), source)
 
 
+def region_points(view: ToolView, region: np.ndarray) -> np.ndarray:
+    """(M,) bool: which of ``view.points`` (M, 3) project into ``region`` ((H, W) bool on its image)."""
+    region = np.asarray(region, bool)
+    uv = np.round(view.pixels(view.points)).astype(int)
+    h, w = region.shape
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+    allowed = np.zeros(len(uv), bool)
+    allowed[inside] = region[uv[inside, 1], uv[inside, 0]]
+    return allowed
+
+
 class GeometricTransfer:
     """The default "keypoint_transfer" backend: :func:`transfer_point` on the two tools' points.
 
@@ -201,12 +212,5 @@ class GeometricTransfer:
         scene: ToolView,
         region: np.ndarray | None = None,
     ) -> Keypoint:
-        allowed = None
-        if region is not None:
-            region = np.asarray(region, bool)
-            uv = np.round(scene.pixels(scene.points)).astype(int)
-            h, w = region.shape
-            inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-            allowed = np.zeros(len(uv), bool)
-            allowed[inside] = region[uv[inside, 1], uv[inside, 0]]
+        allowed = None if region is None else region_points(scene, region)
         return transfer_point(keypoint, demo_keypoints, demo.points, scene.points, allowed)

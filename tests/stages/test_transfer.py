@@ -17,6 +17,7 @@ from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
+from mftool.perception import registration
 from mftool.perception.correspondence import transfer_point
 from mftool.perception.keypoints import Keypoint
 from mftool.perception.segment import scene_clouds
@@ -110,6 +111,43 @@ def test_too_few_points_is_an_input_error() -> None:
         transfer_point("func", demo_kp, demo_pts, demo_pts[:5])
 
 
+# --- the registered correspondence ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("yaw", [0.4, 2.9, -1.7])
+def test_registration_carries_a_mugs_keypoints_onto_it_turned_moved_and_resized(yaw: float) -> None:
+    rng = np.random.default_rng(4)
+    demo_pts, demo_kp = mug(rng)
+    test_pts, truth = _placed(*mug(rng), yaw, (0.25, -0.1))
+    big, big_truth = 1.25 * test_pts, {k: 1.25 * v for k, v in truth.items()}
+    for pts, want in ((test_pts, truth), (big, big_truth)):
+        q_func = registration.transfer_point("func", demo_kp, demo_pts, pts)
+        q_grasp = registration.transfer_point("grasp", demo_kp, demo_pts, pts)
+        assert np.linalg.norm(q_func.p - want["p_func"]) < 0.015  # the lip over the side away from the handle
+        assert np.linalg.norm(q_grasp.p - want["p_grasp"]) < 0.015  # the handle, 11 cm from the lip
+        assert q_func.source == "registered" and 0.05 <= q_func.confidence <= 0.9
+
+
+def test_registration_is_deterministic_and_a_region_limits_the_snap() -> None:
+    rng = np.random.default_rng(5)
+    demo_pts, demo_kp = mug(rng)
+    test_pts, _ = _placed(*mug(rng), 1.0, (0.0, 0.0))
+    a = registration.transfer_point("func", demo_kp, demo_pts, test_pts)
+    b = registration.transfer_point("func", demo_kp, demo_pts, test_pts)
+    assert a.p.tobytes() == b.p.tobytes() and a.confidence == b.confidence
+    allowed = test_pts[:, 2] < 0.03  # a region over the mug's bottom only
+    q = registration.transfer_point("func", demo_kp, demo_pts, test_pts, allowed)
+    assert q.p[2] < 0.03 and q.source == "registered-region"
+
+
+def test_a_mapped_point_no_test_point_is_near_stays_where_it_maps() -> None:
+    rng = np.random.default_rng(6)
+    demo_pts, demo_kp = mug(rng)
+    seen = demo_pts[demo_pts[:, 0] > -0.045]  # the camera does not see the handle
+    q = registration.transfer_point("grasp", demo_kp, demo_pts, seen)
+    assert q.source == "registered-unseen" and np.linalg.norm(q.p - demo_kp["p_grasp"]) < 0.02
+
+
 # --- the stage on the sample logs -----------------------------------------------------------------------------
 
 
@@ -172,7 +210,7 @@ def test_plugged_in_region_and_correspondence_backends_are_used_and_recorded(
             return region
 
     class Lowest:
-        """A correspondence: the scene's lowest tool point."""
+        """A correspondence: the scene's lowest tool point for q_grasp, its highest for q_func."""
 
         answer = None
 
@@ -181,7 +219,8 @@ def test_plugged_in_region_and_correspondence_backends_are_used_and_recorded(
                 "keypoint": keypoint,
                 "demo_pixel": demo.pixels(demo_keypoints[f"p_{keypoint}"]).tolist(),
             }
-            return Keypoint(scene.points[int(np.argmin(scene.points[:, 2]))], 0.5, "lowest")
+            z = scene.points[:, 2] if keypoint == "grasp" else -scene.points[:, 2]
+            return Keypoint(scene.points[int(np.argmin(z))], 0.5, "lowest")
 
     backends.register("region", "test-left", LeftHalf)
     backends.register("keypoint_transfer", "test-lowest", Lowest)
@@ -244,4 +283,23 @@ def test_a_scene_without_masks_or_for_another_function_is_refused(pour_extract: 
         run_transfer(pour_extract, bare, tmp_path / "o.mcap")
     with pytest.raises(InputError, match="the demo performs pour but the scene's task asks for cut"):
         run_transfer(pour_extract, SAMPLES / "cut_scene.mcap", tmp_path / "o.mcap")
+    assert not (tmp_path / "o.mcap").exists()
+
+
+def test_coincident_q_func_and_q_grasp_are_refused_not_written(pour_extract: Path, tmp_path: Path) -> None:
+    backends.register(
+        "keypoint_transfer",
+        "test-one-point",
+        lambda: lambda **kw: Keypoint(kw["scene"].points[0], 0.5, "one"),
+    )
+    try:
+        with pytest.raises(InputError, match=r"put q_func and q_grasp 0\.0 cm apart .*\(need 1 cm"):
+            run_transfer(
+                pour_extract,
+                SAMPLES / "pour_scene.mcap",
+                tmp_path / "o.mcap",
+                TransferConfig("test-one-point"),
+            )
+    finally:
+        backends.unregister("keypoint_transfer", "test-one-point")
     assert not (tmp_path / "o.mcap").exists()

@@ -27,6 +27,8 @@ from mftool.perception.segment import scene_clouds
 #: The keypoints algorithm 1 transfers, and the one it computes on the test tool itself.
 TRANSFERRED = ("func", "grasp")
 NO_REGION = "none"
+#: q_func and q_grasp nearer than this (m) give no function frame (Pi_R^0 needs the direction between them).
+MIN_APART_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,13 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
             region=region,
         )
         _answer(answers, "keypoint_transfer", config.correspondence, request, matcher)
+    apart = float(np.linalg.norm(found["q_func"].p - found["q_grasp"].p))
+    if apart < MIN_APART_M:
+        raise InputError(
+            f"keypoint transfer ({config.correspondence!r}) put q_func and q_grasp {100 * apart:.1f} cm apart "
+            f"on the scene's tool (need {100 * MIN_APART_M:.0f} cm for a function frame); try another "
+            "--correspondence"
+        )
     found["q_center"] = center_point(clouds.tool_points, up=np.array([0.0, 0.0, 1.0]), floor_m=clouds.floor_m)
     return Transfer(
         function=demo.function,
