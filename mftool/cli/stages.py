@@ -36,7 +36,8 @@ Reads the extract log (`mftool extract`) and a scene log with one RGB-D frame, /
 (tool, target) and /task, as `mftool sim scene` writes it; never /gt/. q_func and q_grasp: a region proposer
 (--region, a VLM in the paper; none by default) and a fine point transfer (--correspondence; the default,
 geometric, matches the two tools' shapes: handle end to handle end, extremities to extremities, e.g. a
-mug's lip to a teapot's spout tip). q_center: the 3D bounding-box centre of the test tool's points. Writes
+mug's lip to a teapot's spout tip; registered aligns the demo tool's points onto the scene tool's and
+carries the keypoints through; q_func and q_grasp under 1 cm apart are an error). q_center: the 3D bounding-box centre of the test tool's points. Writes
 /transfer/target_frame, /transfer/points, /transfer/keypoints (with a confidence and source per keypoint) and
 /transfer/backend_answers, and carries the scene's /camera/*, /masks, /task and the demo's /extract/*
 channels that align and plan read.
@@ -153,8 +154,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--correspondence",
         metavar="NAME",
         default="geometric",
-        help="the fine point transfer: a backend of kind keypoint_transfer (docs/backends.md), e.g. a DINOv2 "
-        "plug-in (default: geometric, from the two tools' shapes)",
+        help="the fine point transfer: a backend of kind keypoint_transfer (docs/backends.md): geometric (the "
+        "default, from the two tools' boxes), registered (the demo tool's points aligned onto the scene's), or "
+        "a plug-in such as DINOv2",
     )
     p.add_argument(
         "--region",

@@ -20,6 +20,7 @@ alignment about as good at another yaw.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,22 +155,29 @@ def confidence(alignment: Alignment) -> float:
     return float(np.clip(0.9 * fit * (0.4 + 0.6 * unique), 0.05, 0.9))
 
 
+def align(demo_points: np.ndarray, test_points: np.ndarray) -> tuple[Normalised, Normalised, Alignment]:
+    """The demo tool's points (N, 3) registered onto the test tool's (M, 3), both in their target frames:
+    the two normalisations (by the demo's length) and the alignment between them."""
+    d = normalise(demo_points)
+    s = normalise(test_points, d.scale_m)
+    return d, s, register(d.p, s.p)
+
+
 def transfer_point(
     keypoint: str,
     demo_keypoints: dict[str, np.ndarray],
     demo_points: np.ndarray,
     test_points: np.ndarray,
     allowed: np.ndarray | None = None,
+    aligned: tuple[Normalised, Normalised, Alignment] | None = None,
 ) -> Keypoint:
     """q_<keypoint> on the test tool's points (M, 3) for the demo's ``demo_keypoints`` p_func and p_grasp
-    (3,) on ``demo_points`` (N, 3), all in their target frames, by registration; ``allowed`` (M,) bool
-    limits the points it snaps to (a proposed region; ignored when it allows none). ``keypoint``: "func" or
-    "grasp"."""
+    (3,) on ``demo_points`` (N, 3), all in their target frames, by registration (``aligned``: what
+    :func:`align` gives for these points, to reuse it); ``allowed`` (M,) bool limits the points it snaps to
+    (a proposed region; ignored when it allows none). ``keypoint``: "func" or "grasp"."""
     if keypoint not in ("func", "grasp"):
         raise ValueError(f"keypoint: expected 'func' or 'grasp', got {keypoint!r}")
-    d = normalise(demo_points)
-    s = normalise(test_points, d.scale_m)
-    alignment = register(d.p, s.p)
+    d, s, alignment = aligned or align(demo_points, test_points)
     q = alignment.apply((np.asarray(demo_keypoints[f"p_{keypoint}"], float) - d.origin) / d.scale_m)
     q = s.origin + s.scale_m * q
     test = np.asarray(test_points, dtype=float).reshape(-1, 3)
@@ -187,9 +195,13 @@ def transfer_point(
 
 class RegisteredTransfer:
     """The "registered" backend of kind "keypoint_transfer": :func:`transfer_point` on the two tools' points;
-    called as :class:`mftool.perception.correspondence.GeometricTransfer` is."""
+    called as :class:`mftool.perception.correspondence.GeometricTransfer` is. It keeps the last alignment,
+    so q_func and q_grasp of one scene register once."""
 
     answer = None
+
+    def __init__(self) -> None:
+        self._last: tuple[bytes, tuple[Normalised, Normalised, Alignment]] | None = None
 
     def __call__(
         self,
@@ -200,5 +212,9 @@ class RegisteredTransfer:
         scene: ToolView,
         region: np.ndarray | None = None,
     ) -> Keypoint:
+        key = hashlib.sha256(np.ascontiguousarray(demo.points, float).tobytes()).digest()
+        key += hashlib.sha256(np.ascontiguousarray(scene.points, float).tobytes()).digest()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, align(demo.points, scene.points))
         allowed = None if region is None else region_points(scene, region)
-        return transfer_point(keypoint, demo_keypoints, demo.points, scene.points, allowed)
+        return transfer_point(keypoint, demo_keypoints, demo.points, scene.points, allowed, self._last[1])

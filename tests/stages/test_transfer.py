@@ -249,7 +249,7 @@ def test_plugged_in_region_and_correspondence_backends_are_used_and_recorded(
 
 
 def test_no_learned_correspondence_is_registered_unless_plugged_in() -> None:
-    with pytest.raises(ConfigError, match="registered: geometric"):
+    with pytest.raises(ConfigError, match="registered: geometric, registered\\."):
         backends.create("keypoint_transfer", "dinov2")
 
 
