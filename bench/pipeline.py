@@ -10,8 +10,11 @@ two category) in ``--layouts`` fresh scenes (layout seeds 0..N-1), through trans
 - the expert's successes on the same scenes;
 
 then the same per level (instance, category). Scenes and the extract logs are cached in ``--cache``.
+``--demo truth`` replaces `mftool extract` by the demo's ground truth (`mftool eval gt-extract`): the later
+stages measured apart from extract's errors.
 
-    .venv/bin/python bench/pipeline.py [--layouts 5] [--function pour] [--cache /tmp/mftool_pipeline] [--json]
+    .venv/bin/python bench/pipeline.py [--layouts 5] [--function pour] [--demo extract|truth]
+        [--cache /tmp/mftool_pipeline] [--json]
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mftool.errors import MftoolError
+from mftool.eval.gt_extract import write_gt_extract
 from mftool.eval.transfer import TransferScore, score_log, summary
 from mftool.functions import FUNCTIONS
 from mftool.sim import assets, checks, oracle
@@ -67,8 +71,8 @@ def _expert(scene_log: Path, work: Path) -> bool:
     return bool(checks.check_logs(scene_log, work / "expert.mcap", config=PHYSICS).success)
 
 
-def run(functions: tuple[str, ...], layouts: int, cache: Path) -> list[dict]:
-    """One row per (function, tool, layout)."""
+def run(functions: tuple[str, ...], layouts: int, cache: Path, demo: str = "extract") -> list[dict]:
+    """One row per (function, tool, layout); ``demo`` "extract" or "truth" (gt-extract)."""
     rows = []
     tools = [
         e for e in assets.catalog() if e.role == "tool" and e.function in functions and e.level != "demo"
@@ -77,14 +81,15 @@ def run(functions: tuple[str, ...], layouts: int, cache: Path) -> list[dict]:
     for e, seed in tqdm(work, desc="pipeline", file=sys.stderr):
         folder = cache / e.function
         folder.mkdir(parents=True, exist_ok=True)
-        extract_log = folder / "demo.extract.mcap"
+        extract_log = folder / f"demo.{demo}.mcap"
         if not extract_log.exists():
-            run_extract(ROOT / "sample_logs" / f"{e.function}_demo.mcap", extract_log)
+            make = run_extract if demo == "extract" else write_gt_extract
+            make(ROOT / "sample_logs" / f"{e.function}_demo.mcap", extract_log)
         scene_log = folder / f"{e.name}_{seed}.scene.mcap"
         if not scene_log.exists():
             config = SceneConfig(function=e.function, tool=e.name, target=e.default_target, layout_seed=seed)
             write_scene(scene_log, config)
-        out = folder / f"{e.name}_{seed}"
+        out = folder / f"{e.name}_{seed}.{demo}"
         out.mkdir(exist_ok=True)
         outcome, score = _method(extract_log, scene_log, out)
         rows.append(
@@ -125,11 +130,17 @@ def main() -> int:
     parser.add_argument("--layouts", type=int, default=5, help="fresh layouts per tool")
     parser.add_argument("--function", choices=FUNCTIONS, action="append", help="only these functions")
     parser.add_argument(
+        "--demo",
+        choices=("extract", "truth"),
+        default="extract",
+        help="the demo side: extract or ground truth",
+    )
+    parser.add_argument(
         "--cache", type=Path, default=Path("/tmp/mftool_pipeline"), help="scene and log cache"
     )
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = parser.parse_args()
-    rows = run(tuple(args.function or FUNCTIONS), args.layouts, args.cache)
+    rows = run(tuple(args.function or FUNCTIONS), args.layouts, args.cache, args.demo)
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
