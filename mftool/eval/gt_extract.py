@@ -18,7 +18,10 @@ Written, in the frames `mftool extract` uses (docs/channels.md), with the demo's
 - /extract/points: the tool's and target's surfaces in view at frame 0, ray-cast from their models at their
   true poses with exact depth (no noise, no hand, no clutter).
 
-Not written: /extract/track, /extract/tool_masks, /extract/evidence and /extract/backend_answers, which are the
+- /extract/tool_masks: frame 0 only, the demo's own /masks tool mask (the simulator's, exact), which transfer
+  reads with the frame-0 points.
+
+Not written: /extract/track, the later tool masks, /extract/evidence and /extract/backend_answers, which are the
 estimator's own state and have no ground truth.
 """
 
@@ -149,6 +152,10 @@ def write_gt_extract(demo_path: str | os.PathLike[str], out_path: str | os.PathL
             cloud = [se3.apply(T_tgt_from_cam, p) for p in (tool_cam, target_cam)]
             w.write("/extract/points", convert.role_cloud(cloud, TARGET, t0), t0)
             w.write("/extract/function_plan", plan, t0)
+            # The demo's frame-0 tool mask (the simulator's, exact) stands in for extract's first tool mask.
+            for m in r.read("/masks") if "/masks" in topics else []:
+                if m.proto.role == "tool" and m.proto.frame_index == 0:
+                    w.write("/extract/tool_masks", m.proto, m.log_time_ns)
             for i, (pose, kp, ff) in enumerate(zip(tool_poses, keypoints, frames, strict=True)):
                 t = pose.log_time_ns
                 stamp = convert.stamp(t)

@@ -22,7 +22,7 @@ from mftool.stages.extract import run_extract
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "sample_logs" / "pour_demo.mcap"
-ESTIMATOR_ONLY = {"/extract/track", "/extract/tool_masks", "/extract/evidence", "/extract/backend_answers"}
+ESTIMATOR_ONLY = {"/extract/track", "/extract/evidence", "/extract/backend_answers"}
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,9 @@ def test_gt_extract_has_the_shape_of_a_real_extract(logs: tuple[Path, Path]):
         gc, rc = g.message_counts(), r.message_counts()
         assert set(rc) - set(gc) <= ESTIMATOR_ONLY and set(gc) <= set(rc)
         assert not any(t.startswith("/gt/") for t in gc)
-        assert {t: gc[t] for t in gc} == {t: rc[t] for t in gc}  # same counts, frame by frame
+        framed = set(gc) - {"/extract/tool_masks"}  # gt-extract has the frame-0 tool mask only
+        assert {t: gc[t] for t in framed} == {t: rc[t] for t in framed}  # same counts, frame by frame
+        assert gc["/extract/tool_masks"] == 1
         for topic in gc:
             assert g.read(topic)[0].proto.DESCRIPTOR.full_name == r.read(topic)[0].proto.DESCRIPTOR.full_name
         assert [m.log_time_ns for m in g.iter_raw(["/extract/tool_pose"])] == [
