@@ -59,7 +59,7 @@ def _report(function: str, scene_path: Path, plan: oracle.Plan, kind: str, dt_s:
     scene, _ = scenelog.read_scene(scene_path)
     p = plan if kind == "oracle" else controls.control(plan, kind)
     grasp = oracle.grasp_message(p, 0)
-    traj = oracle.trajectory_message(p.t_s, p.T_base_from_ee, p.keyframes, "base", "end_effector", 0)
+    traj = convert.se3_trajectory(p.t_s, p.T_base_from_ee, p.keyframes, "base", "end_effector", 0)
     return checks.check(function, scene, grasp, traj, config=PhysicsConfig(dt_s=dt_s))
 
 
@@ -107,7 +107,7 @@ def bench_checks(dt_s: float) -> dict[str, float]:
 def _expert_gates(scene_path: Path, plan: oracle.Plan) -> gates.GateReport:
     """The execution gates alone on the expert's plan (no physics): its peak rates, cheaply."""
     tool, _, T_tool0, _ = scene_layout(scenelog.read_scene(scene_path)[0])
-    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    traj = convert.se3_trajectory(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
     return gates.run_gates(gates.Execution(tool, T_tool0, oracle.grasp_message(plan, 0), *ee_samples(traj)))
 
 

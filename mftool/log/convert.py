@@ -23,6 +23,7 @@ from mftool.log._generated.common_pb2 import Pose, Vec3
 from mftool.log._generated.extract_pb2 import BackendAnswer
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.success_pb2 import Metric
+from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 
 # --- reports ------------------------------------------------------------------------------------------------
 
@@ -284,3 +285,15 @@ def backend_answer(step: str, backend: str, request: object, answer: object, t_n
         request_json=json.dumps(request, sort_keys=True),
         answer_json=json.dumps(answer, sort_keys=True, default=str),
     )
+
+
+def se3_trajectory(
+    t_s: np.ndarray, T: np.ndarray, keyframes: dict[str, int], frame_id: str, body: str, t_ns: int
+) -> SE3Trajectory:
+    """An SE3Trajectory (/plan/tool_trajectory, /plan/ee_trajectory) from times (N,) s and poses (N, 4, 4),
+    with the keyframe indices ``keyframes`` ["t_0", "t_g", "t_f"]."""
+    msg = SE3Trajectory(timestamp=stamp(t_ns), frame_id=frame_id, body=body)
+    for i, (t, Ti) in enumerate(zip(t_s, T, strict=True)):
+        msg.points.add(t_s=float(t), pose=pose(Ti), frame_index=i)
+    msg.keyframes.extend([keyframes["t_0"], keyframes["t_g"], keyframes["t_f"]])
+    return msg

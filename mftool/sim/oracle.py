@@ -23,8 +23,7 @@ from mftool.geometry import se3
 from mftool.geometry.function_frame import function_frame
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log._generated.sim_scene_pb2 import SimScene
-from mftool.log._generated.trajectory_pb2 import SE3Trajectory
-from mftool.log.convert import pose, stamp
+from mftool.log.convert import pose, se3_trajectory, stamp
 from mftool.log.reader import file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim.assets import ObjectModel
@@ -119,17 +118,6 @@ def grasp_message(plan: Plan, t_ns: int) -> GraspPose:
     )
 
 
-def trajectory_message(
-    t_s: np.ndarray, T: np.ndarray, keyframes: dict[str, int], frame_id: str, body: str, t_ns: int
-) -> SE3Trajectory:
-    """An SE3Trajectory from times (N,) and poses (N, 4, 4)."""
-    msg = SE3Trajectory(timestamp=stamp(t_ns), frame_id=frame_id, body=body)
-    for i, (t, Ti) in enumerate(zip(t_s, T, strict=True)):
-        msg.points.add(t_s=float(t), pose=pose(Ti), frame_index=i)
-    msg.keyframes.extend([keyframes["t_0"], keyframes["t_g"], keyframes["t_f"]])
-    return msg
-
-
 def write_plan(
     scene_path: str | os.PathLike[str],
     out_path: str | os.PathLike[str],
@@ -146,12 +134,12 @@ def write_plan(
         w.write("/plan/grasp", grasp_message(plan, t_ns), t_ns)
         w.write(
             "/plan/ee_trajectory",
-            trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", t_ns),
+            se3_trajectory(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", t_ns),
             t_ns,
         )
         w.write(
             "/plan/tool_trajectory",
-            trajectory_message(
+            se3_trajectory(
                 plan.t_s, plan.T_target_from_func, plan.keyframes, "target", "tool_function_frame", t_ns
             ),
             t_ns,

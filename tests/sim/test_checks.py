@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
+from mftool.log import convert
 from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.sim import checks, controls, motions, oracle
 from mftool.sim.judges import brush, cut, pound, pour, scoop
@@ -19,7 +20,7 @@ FAST = PhysicsConfig(dt_s=0.004)
 
 def run(function: str, plan: oracle.Plan, scene: SimScene, config: PhysicsConfig = FAST):
     grasp = oracle.grasp_message(plan, 0)
-    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    traj = convert.se3_trajectory(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
     return checks.check(function, scene, grasp, traj, config=config)
 
 

@@ -9,6 +9,7 @@ import pytest
 from sim_scenes import PAIRS, make_scene
 
 from mftool import robot
+from mftool.log import convert
 from mftool.sim import checks, controls, gates, oracle
 from mftool.sim.physics import scene_layout
 
@@ -28,7 +29,7 @@ GATE_OF = {
 def execution(scene, plan: oracle.Plan) -> gates.Execution:
     tool, _, T_tool0, _ = scene_layout(scene)
     grasp = oracle.grasp_message(plan, 0)
-    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    traj = convert.se3_trajectory(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
     return gates.Execution(tool, T_tool0, grasp, *checks.ee_samples(traj))
 
 
@@ -111,7 +112,7 @@ def test_a_plan_that_fails_a_gate_is_not_simulated():
     scene = make_scene("scoop")  # the slowest physics
     plan = controls.control(oracle.oracle_plan(scene), "by_function_part")
     grasp = oracle.grasp_message(plan, 0)
-    traj = oracle.trajectory_message(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
+    traj = convert.se3_trajectory(plan.t_s, plan.T_base_from_ee, plan.keyframes, "base", "end_effector", 0)
     t0 = time.perf_counter()
     report = checks.check("scoop", scene, grasp, traj)
     assert time.perf_counter() - t0 < 2.0

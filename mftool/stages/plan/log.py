@@ -19,7 +19,6 @@ from mftool.errors import InputError, LogError
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.log import convert
 from mftool.log._generated.grasp_pb2 import GraspPose
-from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 from mftool.log.channels import BASE, TARGET
 from mftool.log.reader import LogReader, Message, file_sha256
 from mftool.log.writer import LogWriter, Provenance
@@ -129,17 +128,6 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     )
 
 
-def trajectory_message(
-    t_s: np.ndarray, T: np.ndarray, keyframes: dict[str, int], frame_id: str, body: str, t_ns: int
-) -> SE3Trajectory:
-    """An SE3Trajectory from times (N,) and poses (N, 4, 4), keyframes [t_0, t_g, t_f]."""
-    msg = SE3Trajectory(timestamp=convert.stamp(t_ns), frame_id=frame_id, body=body)
-    for i, (t, Ti) in enumerate(zip(t_s, T, strict=True)):
-        msg.points.add(t_s=float(t), pose=convert.pose(Ti), frame_index=i)
-    msg.keyframes.extend([keyframes["t_0"], keyframes["t_g"], keyframes["t_f"]])
-    return msg
-
-
 def grasp_messages(result: Plan, inputs: PlanInputs, t_ns: int) -> list[GraspPose]:
     """/plan/grasp (the chosen grasp, the trajectory's first pose) first, then every candidate in rank order
     for /plan/grasp_candidates (a rejected one with score -inf)."""
@@ -185,14 +173,14 @@ def run_plan(
                 w.write("/plan/grasp_candidates", msg, t_ns)
             w.write(
                 "/plan/ee_trajectory",
-                trajectory_message(
+                convert.se3_trajectory(
                     result.t_s, result.T_base_from_ee, result.keyframes, BASE, "end_effector", t_ns
                 ),
                 t_ns,
             )
             w.write(
                 "/plan/tool_trajectory",
-                trajectory_message(
+                convert.se3_trajectory(
                     result.t_s,
                     result.T_target_from_func,
                     result.keyframes,
