@@ -8,6 +8,7 @@ import rerun as rr
 from mftool.log import convert
 from mftool.log.reader import Message
 from mftool.viz.frames import Scene
+from mftool.viz.palette import HAND_CHAINS, HAND_JOINTS
 
 CAMERA = "world/camera"
 IMAGE = "world/camera/image"
@@ -27,13 +28,6 @@ MASK_ANNOTATIONS = rr.AnnotationContext(
         rr.AnnotationInfo(id=OTHER_CLASS, label="other", color=(200, 0, 200, 255)),
     ]
 )
-
-#: The 21 hand joints in MANO order, and the skeleton as five chains from the wrist.
-HAND_JOINTS = (
-    "wrist",
-    *(f"{finger}_{i}" for finger in ("thumb", "index", "middle", "ring", "pinky") for i in range(1, 5)),
-)
-HAND_CHAINS = tuple((0, *range(1 + 4 * f, 5 + 4 * f)) for f in range(5))
 
 _MEDIA_TYPES = {"jpeg": "image/jpeg", "jpg": "image/jpeg", "png": "image/png"}
 

@@ -12,6 +12,7 @@ from mftool.geometry import se3
 from mftool.log import convert
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
 from mftool.log.channels import channel_for
+from mftool.viz.palette import AXIS_COLORS, FRAME_LABELS
 
 #: Entity under which each frame id's 3-D content lives. ``world`` is the robot base frame when the log has
 #: /camera/extrinsics, else the camera frame.
@@ -22,14 +23,6 @@ FRAME_ROOTS: dict[str, str] = {
     "camera": "world/camera",
     "target": "world/target",
 }
-
-#: Colours of the x, y, z axes of a pose, and of a function frame's v, u, n.
-AXIS_COLORS = np.array([[230, 60, 60], [60, 190, 60], [60, 110, 230]], dtype=np.uint8)
-FRAME_LABELS = ("v", "u", "n")
-
-#: Candidate colours by verdict: valid green, rejected red.
-VALID_COLOR = np.array([40, 200, 80], dtype=np.uint8)
-REJECTED_COLOR = np.array([220, 50, 50], dtype=np.uint8)
 
 
 @dataclass

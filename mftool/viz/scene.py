@@ -7,11 +7,10 @@ import rerun as rr
 
 from mftool.log import convert
 from mftool.log.reader import Message
-from mftool.viz.frames import REJECTED_COLOR, VALID_COLOR, Scene
+from mftool.viz.frames import Scene
+from mftool.viz.palette import KEYPOINT_COLORS, KEYPOINT_LABELS, REJECTED_COLOR, VALID_COLOR
 
 TARGET = "world/target"
-KEYPOINT_LABELS = ("p_func", "p_grasp", "p_center")
-KEYPOINT_COLORS = np.array([[230, 60, 60], [250, 200, 40], [60, 110, 230]], dtype=np.uint8)
 
 
 def target_frame(scene: Scene, msg: Message) -> None:
