@@ -127,10 +127,20 @@ class LogWriter:
                 f"expected {' or '.join(channel.schema_names)}, got {message.DESCRIPTOR.full_name}",
                 channel=topic,
             )
+        self.write_message(
+            topic, message, log_time_ns, metadata={"frame_id": channel.frame_id, "units": channel.units}
+        )
+
+    def write_message(
+        self, topic: str, message: ProtoMessage, log_time_ns: int, *, metadata: dict[str, str]
+    ) -> None:
+        """Write one protobuf message on any topic, registry or not, with the schema of its own class (the
+        FileDescriptorSet ``mcap_protobuf`` builds); ``metadata`` is the channel's, used when the topic first
+        appears. ``write`` checks a registry topic and comes here; ``mftool export foxglove`` writes the
+        derived drawing channels, which are not mftool's contract, with it."""
         name = message.DESCRIPTOR.full_name
         if f"{topic}\0{name}" not in self._channels:
             data = build_file_descriptor_set(type(message)).SerializeToString(deterministic=True)
-            metadata = {"frame_id": channel.frame_id, "units": channel.units}
         else:
             data, metadata = b"", {}
         self.write_raw(
