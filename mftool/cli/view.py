@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mftool.cli._common import add_json_flag, emit_json, help_formatter
+from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
 
 VIEW_HELP = """\
-Draw every kind the log holds (images, depth, masks, hands, keypoints, function frames, poses,
-trajectories, reports) into a rerun recording on a `frame` timeline and a `time` timeline
-(seconds since the log's first message). Entity paths are listed in `mftool.viz.rerun_view`.
-Open the result with `rerun OUT.rrd`.
+Draw everything the log holds (images, depth, masks, hands, keypoints, function frames, poses,
+trajectories, evidence plots, reports) into a rerun recording, on a `frame` timeline (the video
+frame) and a `time` timeline (seconds since the log's first message). The 3-D scene is the robot
+base frame when the log has camera extrinsics, else the camera's; docs/viewing.md says where each
+channel is drawn. Open the result with `rerun OUT.rrd`.
+
+For Foxglove instead: mftool export foxglove LOG -o OUT.mcap.
 """
 
 
@@ -40,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--axis-length",
         type=float,
         metavar="M",
-        help="length of drawn pose and function-frame axes, in metres (default: ViewConfig.axis_length_m, 5 cm)",
+        help="length of drawn pose and function-frame axes, in metres (default: 0.05)",
     )
     add_json_flag(p)
     p.set_defaults(func=run_view)
@@ -51,7 +54,7 @@ def run_view(args: argparse.Namespace) -> int:
 
     axis = {} if args.axis_length is None else {"axis_length_m": args.axis_length}
     config = ViewConfig(out_path=args.output, spawn=args.spawn, **axis)
-    result = view_log(args.log, config)
+    result = view_log(args.log, config, progress=progress)
     if args.json:
         emit_json(result.to_json())
         return 0

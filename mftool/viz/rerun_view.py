@@ -3,36 +3,9 @@
 Timelines: ``frame`` (sequence) is the index of the message's log time among the log's distinct log times
 (for an imported demo, the video frame index); ``time`` (duration) is seconds since the log's first message.
 
-Entity paths. ``world`` is the robot base frame when the log has /camera/extrinsics, else the camera frame.
-Content in a frame lives under that frame's root: ``world`` (base), ``world/camera`` (camera),
-``world/target`` (target), followed by the topic, e.g. /extract/keypoints in the target frame is
-``world/target/extract/keypoints`` and /gt/tool_pose in the camera frame is ``world/camera/gt/tool_pose``.
-
-=============================================  ================================================================
-entity                                         drawn from
-=============================================  ================================================================
-world/camera                                   /camera/extrinsics: Transform3D + TransformAxes3D (base frame)
-world/camera/image                             /camera/calibration: Pinhole, camera_xyz RDF (OpenCV)
-world/camera/image/color                       /camera/color: EncodedImage (CompressedImage) or Image (RawImage)
-world/camera/image/depth                       /camera/depth: DepthImage, meter 1000 (16UC1 mm) or 1 (32FC1 m)
-world/camera/image/masks/<role>                /masks: SegmentationImage; AnnotationContext on .../masks
-world/camera/image/hand                        /hand/keypoints: the joints' pixels, Points2D with joint names
-world/camera/hand/keypoints[/skeleton]         /hand/keypoints: Points3D with joint names; LineStrips3D
-world/target                                   /extract/target_frame or /transfer/target_frame: Transform3D + axes
-<root>/<topic>[/axis]                          FunctionalKeypoints: Points3D p_func, p_grasp, p_center; Arrows3D
-<root>/<topic>                                 FunctionFrame: Arrows3D v, u, n
-<root>/align/function_keyframe/pi_func|pi_init /align/function_keyframe: Arrows3D v, u, n
-<root>/align/candidates/<index>                /align/candidates: Arrows3D v, u, n, green valid, red rejected
-<root>/<topic>                                 PoseInFrame, /plan/grasp: Transform3D + TransformAxes3D
-<root>/<topic>[/keyframes]                     SE3Trajectory: LineStrips3D of positions; Arrows3D at keyframes
-world/camera/image/extract/tool_mask           /extract/tool_masks: SegmentationImage, the tool through the video
-world/target/extract/points                    /extract/points: Points3D, tool orange, target blue (frame 0)
-world/target/transfer/points                   /transfer/points: the same, the robot scene's test tool and target
-plots/evidence/<curve>                         /extract/evidence: Scalars, hand-tool and tool-target cm, speed, tilt
-plots/track/<value>                            /extract/track: Scalars inlier ratio, rmse mm, fitness
-extract/function_plan, extract/track           FunctionPlan keyframes (also gt/...), bridged frames: TextLog
-task, sim/success                              /task, /sim/success: TextDocument (Markdown)
-=============================================  ================================================================
+Entity paths: ``world`` is the robot base frame when the log has /camera/extrinsics, else the camera frame;
+content in a frame lives under that frame's root (``world``, ``world/camera``, ``world/target``) followed by
+the topic. docs/viewing.md lists every entity and what it is drawn from (keep it in step with DRAWERS).
 
 Topics of other kinds (the simulator's scene, backend answers) are counted as skipped.
 """
@@ -55,7 +28,6 @@ from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
-from tqdm import tqdm
 
 from mftool.errors import ConfigError, InputError
 from mftool.log import convert
@@ -70,6 +42,7 @@ from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.success_pb2 import SuccessReport
 from mftool.log._generated.task_pb2 import Task
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
+from mftool.log.info import Progress, no_progress
 from mftool.log.reader import LogReader, Message, file_sha256
 from mftool.viz import camera, extract, scene
 from mftool.viz.frames import Scene
@@ -145,13 +118,10 @@ class ViewConfig:
     out_path: Path | None = None
     spawn: bool = False
     axis_length_m: float = 0.05
-    show_progress: bool = True
 
     def __post_init__(self) -> None:
         if not self.axis_length_m > 0:
-            raise ConfigError(
-                f"axis_length_m: expected a positive length in metres, got {self.axis_length_m}"
-            )
+            raise ConfigError(f"axis length: expected a positive length in metres, got {self.axis_length_m}")
 
 
 @dataclass
@@ -182,8 +152,11 @@ def recording_id_for(log_path: Path) -> str:
     return str(uuid.uuid5(uuid.NAMESPACE_URL, f"mftool:{file_sha256(log_path)}"))
 
 
-def view_log(log_path: str | os.PathLike[str], config: ViewConfig = ViewConfig()) -> ViewResult:
-    """Draw every message of the log at ``log_path`` into a rerun recording saved as an .rrd file.
+def view_log(
+    log_path: str | os.PathLike[str], config: ViewConfig = ViewConfig(), *, progress: Progress = no_progress
+) -> ViewResult:
+    """Draw every message of the log at ``log_path`` into a rerun recording saved as an .rrd file; ``progress``
+    wraps the messages as they are drawn (a progress bar).
 
     The .rrd is written to a temporary file beside it and renamed when complete. Raises ``LogError`` for an
     unreadable log and ``InputError`` for an unusable output path or a viewer that cannot start.
@@ -202,7 +175,7 @@ def view_log(log_path: str | os.PathLike[str], config: ViewConfig = ViewConfig()
         rec = _recording(result.recording_id, tmp, viewer)
         try:
             try:
-                _draw_all(rec, reader, config, result)
+                _draw_all(rec, reader, config, result, progress)
                 _flush(rec, viewer)
             finally:
                 rec.disconnect()  # closes the file sink: the .rrd footer is written
@@ -250,7 +223,9 @@ def _viewer_executable() -> str:
     return found
 
 
-def _draw_all(rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, result: ViewResult) -> None:
+def _draw_all(
+    rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, result: ViewResult, progress: Progress
+) -> None:
     counts = reader.message_counts()
     has_extrinsics = "/camera/extrinsics" in counts
     view = Scene(rec, str(reader.path), config.axis_length_m)
@@ -263,16 +238,9 @@ def _draw_all(rec: rr.RecordingStream, reader: LogReader, config: ViewConfig, re
     t0: int | None = None
     last_t: int | None = None
     frame = -1
-    messages = tqdm(
-        reader.iter_messages(),
-        total=sum(counts.values()),
-        desc="view",
-        unit="msg",
-        file=sys.stderr,
-        disable=not (config.show_progress and sys.stderr.isatty()),
-        leave=False,
-    )
-    for msg in messages:
+    for msg in progress(
+        reader.iter_messages(), desc=f"drawing {reader.path.name}", total=sum(counts.values())
+    ):
         t0 = msg.log_time_ns if t0 is None else t0
         if msg.log_time_ns != last_t:
             frame, last_t = frame + 1, msg.log_time_ns

@@ -10,151 +10,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
-from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from rerun.chunk import RrdReader
+from viz_logs import DT_NS, H, K, N, W, keypoints_msg, write_full_log
 
 from mftool.cli.main import main
 from mftool.errors import ConfigError, InputError, LogError
-from mftool.geometry import se3, so3
 from mftool.log import convert
-from mftool.log._generated.alignment_pb2 import AlignmentCandidate, FunctionKeyframe
-from mftool.log._generated.extract_pb2 import BackendAnswer, FunctionEvidence, ToolTrackState
-from mftool.log._generated.function_frame_pb2 import FunctionFrame
-from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
-from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
-from mftool.log._generated.grasp_pb2 import GraspPose
-from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
-from mftool.log._generated.object_mask_pb2 import ObjectMask
-from mftool.log._generated.success_pb2 import Metric, SuccessReport
 from mftool.log._generated.task_pb2 import Task
-from mftool.log._generated.trajectory_pb2 import SE3Trajectory, TrajectoryPoint
 from mftool.log.channels import CHANNELS
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
 from mftool.viz import ViewConfig, view_log
 from mftool.viz.rerun_view import drawer_for, recording_id_for
-
-W, H, N = 32, 24, 3
-DT_NS = 100_000_000
-K = np.array([[30.0, 0, 16], [0, 30.0, 12], [0, 0, 1]])
-
-
-def _pose(rng: np.random.Generator) -> np.ndarray:
-    return se3.make(so3.exp(rng.normal(size=3)), rng.normal(size=3))
-
-
-def _function_frame(i: int, frame_id: str = "target") -> FunctionFrame:
-    return FunctionFrame(
-        timestamp=convert.stamp(i * DT_NS),
-        frame_id=frame_id,
-        frame_index=i,
-        origin=convert.vec3([0.1 * i, 0, 0]),
-        v=convert.vec3([1, 0, 0]),
-        u=convert.vec3([0, 1, 0]),
-        n=convert.vec3([0, 0, 1]),
-    )
-
-
-def _keypoints(i: int, frame_id: str) -> FunctionalKeypoints:
-    return FunctionalKeypoints(
-        frame_id=frame_id,
-        frame_index=i,
-        p_func=convert.vec3([0.1, 0, 0]),
-        p_grasp=convert.vec3([0, 0.1, 0]),
-        p_center=convert.vec3([0, 0, 0]),
-    )
-
-
-def _trajectory(rng: np.random.Generator, frame_id: str, body: str) -> SE3Trajectory:
-    points = [TrajectoryPoint(t_s=0.1 * k, pose=convert.pose(_pose(rng)), frame_index=k) for k in range(5)]
-    return SE3Trajectory(frame_id=frame_id, body=body, points=points, keyframes=[0, 2, 4])
-
-
-def write_full_log(path: Path) -> dict[str, int]:
-    """A log with every kind mftool view draws (and one it skips); returns messages per topic."""
-    rng = np.random.default_rng(0)
-    counts: dict[str, int] = defaultdict(int)
-    with LogWriter(path) as w:
-
-        def put(topic: str, msg: object, t_ns: int) -> None:
-            w.write(topic, msg, t_ns)
-            counts[topic] += 1
-
-        put("/camera/calibration", convert.calibration(K, W, H, 0), 0)
-        put("/camera/extrinsics", convert.frame_transform(_pose(rng), "base", "camera", 0), 0)
-        put("/task", Task(text="pour water", tool="mug", target="bowl", functions=["pour"]), 0)
-        put("/extract/target_frame", convert.frame_transform(_pose(rng), "camera", "target", 0), 0)
-        put("/extract/function_plan", FunctionPlan(steps=[FunctionStep(function="pour", t_g=1, t_f=2)]), 0)
-        put("/extract/backend_answers", BackendAnswer(step="function_point", backend="vlm"), 0)
-        cloud = np.array([[0, 0, 0, 0], [0.1, 0, 0, 1]], "<f4")
-        fields = [
-            PackedElementField(name=k, offset=4 * i, type=PackedElementField.FLOAT32)
-            for i, k in enumerate("xyzr")
-        ]
-        put(
-            "/extract/points",
-            PointCloud(frame_id="target", point_stride=16, fields=fields, data=cloud.tobytes()),
-            0,
-        )
-        for i in range(N):
-            t = i * DT_NS
-            rgb = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
-            color = convert.compressed_image(rgb, "jpeg", t) if i else convert.raw_image(rgb, "rgb8", t)
-            put("/camera/color", color, t)
-            depth = rng.integers(0, 2000, (H, W)).astype(np.uint16)
-            put("/camera/depth", convert.raw_image(depth, "16UC1", t), t)
-            for role in ("tool", "target"):
-                mask = (rng.random((H, W)) > 0.5).astype(np.uint8)
-                put(
-                    "/masks",
-                    ObjectMask(
-                        frame_id="camera", frame_index=i, role=role, width=W, height=H, mask=mask.tobytes()
-                    ),
-                    t,
-                )
-            hand = HandKeypoints(frame_id="camera", frame_index=i, handedness="right")
-            hand.joints.extend(convert.vec3(p) for p in rng.normal(size=(21, 3)))
-            hand.pixels.extend(rng.uniform(0, W, 42).tolist())
-            put("/hand/keypoints", hand, t)
-            put("/extract/keypoints", _keypoints(i, "target"), t)
-            hand_tool = float("nan") if i == 0 else 0.01 * i
-            put(
-                "/extract/evidence",
-                FunctionEvidence(frame_index=i, hand_tool_m=hand_tool, tilt_deg=5.0 * i),
-                t,
-            )
-            status = "bridged" if i == 1 else "tracked"
-            put("/extract/track", ToolTrackState(frame_index=i, status=status, rmse_m=0.002, fitness=0.9), t)
-            tool = ObjectMask(
-                frame_id="camera", frame_index=i, role="tool", width=W, height=H, mask=bytes(W * H)
-            )
-            put("/extract/tool_masks", tool, t)
-            put("/extract/function_frames", _function_frame(i), t)
-            put("/extract/tool_pose", PoseInFrame(frame_id="target", pose=convert.fox_pose(_pose(rng))), t)
-            put("/gt/keypoints", _keypoints(i, "camera"), t)
-            put("/gt/tool_pose", PoseInFrame(frame_id="base", pose=convert.fox_pose(_pose(rng))), t)
-        t_end = N * DT_NS
-        put("/transfer/keypoints", _keypoints(0, "target"), t_end)
-        for index, valid in enumerate((False, True)):
-            candidate = AlignmentCandidate(
-                index=index, primitive="axis", frame=_function_frame(0), valid=valid
-            )
-            put("/align/candidates", candidate, t_end)
-        keyframe = FunctionKeyframe(
-            frame_id="target", pi_func=_function_frame(2), pi_init=_function_frame(0), accepted_candidate=1
-        )
-        put("/align/function_keyframe", keyframe, t_end)
-        put("/plan/tool_trajectory", _trajectory(rng, "target", "tool_function_frame"), t_end)
-        put("/plan/ee_trajectory", _trajectory(rng, "base", "end_effector"), t_end)
-        put("/plan/grasp", GraspPose(frame_id="base", ee_pose=convert.pose(_pose(rng)), width_m=0.04), t_end)
-        report = SuccessReport(
-            function="pour", tool="mug", target="bowl", success=True, reason="water in bowl"
-        )
-        report.metrics.append(Metric(name="poured", value=0.9, unit="fraction"))
-        put("/sim/success", report, t_end + DT_NS)
-    return dict(counts)
 
 
 def read_rrd(path: Path) -> tuple[dict[str, int], dict[str, set[str]], dict[str, set[str]]]:
@@ -229,7 +96,7 @@ def full_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, 
 def full_rrd(full_log: tuple[Path, dict[str, int]]) -> tuple[Path, dict[str, int]]:
     log, counts = full_log
     out = log.with_name("full_lib.rrd")
-    result = view_log(log, ViewConfig(out_path=out, show_progress=False))
+    result = view_log(log, ViewConfig(out_path=out))
     assert result.rrd_path == out
     assert result.skipped == {"/extract/backend_answers": 1}
     assert result.drawn == {t: n for t, n in counts.items() if t != "/extract/backend_answers"}
@@ -319,7 +186,7 @@ def test_candidates_are_coloured_by_verdict(full_rrd: tuple[Path, dict[str, int]
 def test_target_frame_is_placed_through_the_camera_extrinsics(full_log: tuple[Path, dict[str, int]]) -> None:
     log, _ = full_log
     out = log.with_name("target.rrd")
-    view_log(log, ViewConfig(out_path=out, show_progress=False))
+    view_log(log, ViewConfig(out_path=out))
     with LogReader(log) as reader:
         (ext,) = reader.read("/camera/extrinsics")
         (tgt,) = reader.read("/extract/target_frame")
@@ -331,7 +198,7 @@ def test_target_frame_is_placed_through_the_camera_extrinsics(full_log: tuple[Pa
 def test_recording_id_follows_log_content(full_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
     log, _ = full_log
     out = tmp_path / "a.rrd"
-    result = view_log(log, ViewConfig(out_path=out, show_progress=False))
+    result = view_log(log, ViewConfig(out_path=out))
     (entry,) = RrdReader(out).recordings()
     assert entry.recording_id == result.recording_id == recording_id_for(log)
     other = tmp_path / "other.mcap"
@@ -346,7 +213,7 @@ def test_colour_only_log_gives_only_the_image(tmp_path: Path) -> None:
         for i in range(2):
             rgb = np.full((H, W, 3), 40 * i, np.uint8)
             w.write("/camera/color", convert.compressed_image(rgb, "png", i * DT_NS), i * DT_NS)
-    result = view_log(log, ViewConfig(show_progress=False))
+    result = view_log(log, ViewConfig())
     assert result.rrd_path == tmp_path / "color.rrd"
     rows, columns, _ = read_rrd(result.rrd_path)
     assert {e: n for e, n in rows.items() if not e.startswith("/__")} == {"/world/camera/image/color": 2}
@@ -369,18 +236,18 @@ def test_cli_writes_the_recording_and_reports_json(
 def test_unknown_frame_names_channel_and_frame(tmp_path: Path) -> None:
     log = tmp_path / "odd.mcap"
     with LogWriter(log) as w:
-        w.write("/extract/keypoints", _keypoints(0, "gripper"), 0)
+        w.write("/extract/keypoints", keypoints_msg(0, "gripper"), 0)
     with pytest.raises(LogError, match=r"\[/extract/keypoints\]: unknown frame 'gripper'"):
-        view_log(log, ViewConfig(show_progress=False))
+        view_log(log, ViewConfig())
     assert not list(tmp_path.glob("*.rrd")) and not list(tmp_path.glob(".*.tmp"))
 
 
 def test_empty_frame_id_falls_back_to_the_registry_frame(tmp_path: Path) -> None:
     log = tmp_path / "noframe.mcap"
     with LogWriter(log) as w:
-        w.write("/extract/keypoints", _keypoints(0, ""), 0)  # registry: target
-        w.write("/gt/keypoints", _keypoints(0, ""), 0)  # registry: "camera or base" -> world
-    rows, _, _ = read_rrd(view_log(log, ViewConfig(show_progress=False)).rrd_path)
+        w.write("/extract/keypoints", keypoints_msg(0, ""), 0)  # registry: target
+        w.write("/gt/keypoints", keypoints_msg(0, ""), 0)  # registry: "camera or base" -> world
+    rows, _, _ = read_rrd(view_log(log, ViewConfig()).rrd_path)
     assert {"/world/target/extract/keypoints", "/world/gt/keypoints"} <= set(rows)
 
 
@@ -390,7 +257,7 @@ def test_bad_inputs_raise_mftool_errors(full_log: tuple[Path, dict[str, int]], t
         view_log(log, ViewConfig(out_path=log))
     with pytest.raises(InputError, match="output folder does not exist"):
         view_log(log, ViewConfig(out_path=tmp_path / "missing" / "x.rrd"))
-    with pytest.raises(ConfigError, match="axis_length_m"):
+    with pytest.raises(ConfigError, match="axis length: expected a positive length"):
         ViewConfig(axis_length_m=0.0)
 
 
@@ -440,3 +307,23 @@ def test_cli_spawn_without_display_is_one_line_error(
     assert "Traceback" not in proc.stderr
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith("mftool: error: --spawn: no display")
+
+
+def test_progress_wraps_every_message_drawn(full_log: tuple[Path, dict[str, int]], tmp_path: Path) -> None:
+    log, counts = full_log
+    calls: list[tuple[str, int | None]] = []
+
+    def progress(items, *, desc: str, total: int | None = None):
+        calls.append((desc, total))
+        return items
+
+    view_log(log, ViewConfig(out_path=tmp_path / "p.rrd"), progress=progress)
+    assert calls == [(f"drawing {log.name}", sum(counts.values()))]
+
+
+def test_help_speaks_of_the_log_not_of_the_code(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["view", "--help"])
+    text = capsys.readouterr().out
+    assert "docs/viewing.md" in text and "(default: 0.05)" in text
+    assert "ViewConfig" not in text and "mftool.viz" not in text
