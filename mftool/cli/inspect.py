@@ -1,4 +1,4 @@
-"""Commands that look at logs: `mftool info`, `diff`, `export json`, `doctor [--recover]`, `channels`."""
+"""Commands that look at logs: `mftool info`, `diff`, `export json|foxglove`, `doctor [--recover]`, `channels`."""
 
 from __future__ import annotations
 
@@ -116,8 +116,10 @@ def _run_diff(args: argparse.Namespace) -> int:
 def register_export(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "export",
-        help="decoded messages in another format (json)",
-        description=_wrap("Export a log's decoded messages for scripts."),
+        help="the log in another form: JSON lines, or an MCAP for Foxglove",
+        description=_wrap(
+            "Export a log's decoded messages for scripts (json), or a copy that Foxglove draws in 3-D (foxglove)."
+        ),
         formatter_class=help_formatter,
     )
     formats = p.add_subparsers(dest="export_format", metavar="FORMAT", required=True)
@@ -142,6 +144,32 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     )
     j.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
     j.set_defaults(func=_run_export_json)
+    f = formats.add_parser(
+        "foxglove",
+        help="an MCAP copy with what Foxglove's 3D panel draws of mftool's channels",
+        description=_wrap(
+            "Copy the log to OUT.mcap, every channel unchanged, and add channels that Foxglove's 3D panel "
+            "draws, derived from mftool's own messages: hand joints, functional "
+            "keypoints, function frames with their plane, alignment candidates, trajectories and grasps as "
+            "foxglove.SceneUpdate on /foxglove/<topic>, function frames as foxglove.FrameTransforms on "
+            "/foxglove/<topic>/transforms, trajectories as foxglove.PosesInFrame on /foxglove/<topic>/poses. "
+            "They use the official Foxglove schemas, so nothing of mftool is needed to open the file. "
+            "docs/viewing.md lists every derived channel.\n\n"
+            "Example: mftool export foxglove run.plan.mcap -o run.foxglove.mcap, then open it in Foxglove and "
+            "add a 3D panel."
+        ),
+        formatter_class=help_formatter,
+    )
+    f.add_argument("log", metavar="LOG", help="the .mcap log to export")
+    f.add_argument("-o", "--output", required=True, metavar="OUT.mcap", help="the copy to write")
+    f.add_argument(
+        "--axis-length",
+        type=float,
+        metavar="M",
+        help="length of drawn pose and function-frame axes, in metres (default: 0.05, as in mftool view)",
+    )
+    add_json_flag(f)
+    f.set_defaults(func=_run_export_foxglove)
 
 
 def _run_export_json(args: argparse.Namespace) -> int:
@@ -152,6 +180,18 @@ def _run_export_json(args: argparse.Namespace) -> int:
         print(f"wrote {sum(counts.values())} messages to {args.output}", file=sys.stderr)
         return 0
     export_json(args.log, sys.stdout, args.topic, progress=progress)
+    return 0
+
+
+def _run_export_foxglove(args: argparse.Namespace) -> int:
+    from mftool.viz.foxglove_export import export_foxglove
+
+    axis = {} if args.axis_length is None else {"axis_length_m": args.axis_length}
+    result = export_foxglove(args.log, args.output, progress=progress, **axis)
+    if args.json:
+        emit_json(result.to_dict())
+    else:
+        print(result.format_text())
     return 0
 
 
