@@ -110,7 +110,11 @@ def export_foxglove(
                 writer.copy(raw)
                 result.copied[topic] = result.copied.get(topic, 0) + 1
                 msg = _decode(src, raw)
-                for derived_topic, drawing in derive(msg, axis_length_m) if msg else ():
+                try:
+                    drawings = derive(msg, axis_length_m) if msg else []
+                except ValueError as exc:
+                    raise LogError(src, f"cannot draw: {exc}", channel=topic) from None
+                for derived_topic, drawing in drawings:
                     writer.write_message(
                         derived_topic, drawing, raw.log_time_ns, metadata={"derived_from": topic}
                     )

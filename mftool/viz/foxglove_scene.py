@@ -57,6 +57,12 @@ PLANE_COLOR = np.array([150, 150, 230], dtype=np.uint8)
 PLANE_ALPHA = 0.3
 #: The function plane is drawn as a square this thin (m).
 PLANE_THICKNESS_M = 0.0005
+#: A function frame's v and n must be unit and orthogonal to this tolerance to be drawn as a frame.
+ORTHONORMAL_TOL = 1e-6
+#: The Franka Hand in its end-effector frame (mftool.robot): the finger tips, and the back of the bar joining
+#: the fingers, along the approach z (m).
+TIP_Z_M = robot.PAD_LENGTH_M / 2
+BAR_BACK_Z_M = TIP_Z_M - robot.FINGER_LENGTH_M - robot.FINGER_THICKNESS_M
 
 Drawing = tuple[str, ProtoMessage]
 
@@ -143,6 +149,16 @@ def keypoints(msg: Message, axis_length_m: float) -> list[Drawing]:
     ]
 
 
+def frame_pose(pb: FunctionFrame) -> np.ndarray:
+    """The pose (4, 4) of a function frame, axes [v, n x v, n]; ValueError when v and n are not unit and
+    orthogonal (such a frame has no pose to draw)."""
+    frame = convert.from_function_frame(pb)
+    gram = np.array([[frame.v @ frame.v, frame.v @ frame.n], [frame.n @ frame.v, frame.n @ frame.n]])
+    if not np.allclose(gram, np.eye(2), atol=ORTHONORMAL_TOL):
+        raise ValueError(f"function frame {pb.frame_index}: v and n are not unit and orthogonal")
+    return frame.T
+
+
 def _frame_primitives(
     pb: FunctionFrame, axis_length_m: float, rgb: np.ndarray | None = None
 ) -> dict[str, list[ProtoMessage]]:
@@ -153,7 +169,7 @@ def _frame_primitives(
     colors = AXIS_COLORS if rgb is None else np.repeat(rgb[None], 3, axis=0)
     arrows, texts = axes(np.repeat(origin[None], 3, axis=0), vectors, colors, FRAME_LABELS)
     side = 2.0 * axis_length_m
-    plane = cube(convert.from_function_frame(pb).T, (side, side, PLANE_THICKNESS_M), PLANE_COLOR, PLANE_ALPHA)
+    plane = cube(frame_pose(pb), (side, side, PLANE_THICKNESS_M), PLANE_COLOR, PLANE_ALPHA)
     return {"arrows": arrows, "texts": texts, "cubes": [plane]}
 
 
@@ -161,9 +177,7 @@ def _transforms(msg: Message, frames: Sequence[tuple[FunctionFrame, str, str]]) 
     """FrameTransforms: each function frame (message, parent frame, child frame) as a frame of its own."""
     return "/transforms", FrameTransforms(
         transforms=[
-            convert.frame_transform(
-                convert.from_function_frame(f).T, frame_of(msg.topic, parent), child, msg.log_time_ns
-            )
+            convert.frame_transform(frame_pose(f), frame_of(msg.topic, parent), child, msg.log_time_ns)
             for f, parent, child in frames
         ]
     )
@@ -233,13 +247,12 @@ def gripper_boxes(width_m: float) -> list[tuple[np.ndarray, tuple[float, float, 
     """The Franka Hand in its end-effector frame (mftool.robot's geometry: +z the approach, +y the closing
     direction) opened to ``width_m``: the two fingers and the bar joining them, each as (pose (4, 4), extents
     (3,) m)."""
-    tip = robot.PAD_LENGTH_M / 2
-    z_finger = tip - robot.FINGER_LENGTH_M / 2
+    z_finger = TIP_Z_M - robot.FINGER_LENGTH_M / 2
     y_finger = width_m / 2 + robot.FINGER_THICKNESS_M / 2
     finger = (robot.FINGER_WIDTH_M, robot.FINGER_THICKNESS_M, robot.FINGER_LENGTH_M)
     bar_y = robot.HAND_OPENING_M[1] + 2 * robot.FINGER_THICKNESS_M
     bar = (robot.FINGER_WIDTH_M, bar_y, robot.FINGER_THICKNESS_M)
-    z_bar = tip - robot.FINGER_LENGTH_M - robot.FINGER_THICKNESS_M / 2
+    z_bar = BAR_BACK_Z_M + robot.FINGER_THICKNESS_M / 2
     return [
         (at([0.0, y_finger, z_finger]), finger),
         (at([0.0, -y_finger, z_finger]), finger),
@@ -253,8 +266,9 @@ def grasp(msg: Message, axis_length_m: float) -> list[Drawing]:
     pb = msg.proto
     T = convert.from_pose(pb.ee_pose)
     cubes = [cube(T @ box, size, GRIPPER_COLOR) for box, size in gripper_boxes(pb.width_m)]
-    z_bar = robot.PAD_LENGTH_M / 2 - robot.FINGER_LENGTH_M - robot.FINGER_THICKNESS_M
-    wrist = se3.apply(T, np.array([[0.0, 0.0, z_bar], [0.0, 0.0, z_bar - robot.FINGER_LENGTH_M]]))
+    wrist = se3.apply(
+        T, np.array([[0.0, 0.0, BAR_BACK_Z_M], [0.0, 0.0, BAR_BACK_Z_M - robot.FINGER_LENGTH_M]])
+    )
     arrows, _ = axes(np.repeat(T[None, :3, 3], 3, axis=0), T[:3, :3].T * axis_length_m, AXIS_COLORS)
     return [scene(entity(msg, pb.frame_id, cubes=cubes, lines=[line(wrist, GRIPPER_COLOR)], arrows=arrows))]
 

@@ -22,11 +22,13 @@ from viz_logs import write_full_log
 
 from mftool import robot
 from mftool.cli.main import main
-from mftool.errors import ConfigError, InputError
+from mftool.errors import ConfigError, InputError, LogError
 from mftool.eval.gt_extract import write_gt_extract
 from mftool.geometry import se3
 from mftool.log import convert
+from mftool.log._generated.function_frame_pb2 import FunctionFrame
 from mftool.log.reader import LogReader
+from mftool.log.writer import LogWriter
 from mftool.viz.foxglove_export import export_foxglove
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
@@ -266,6 +268,13 @@ def test_bad_inputs_are_one_clear_error(full_export: tuple[Path, Path], tmp_path
         export_foxglove(log, tmp_path / "missing" / "x.mcap")
     with pytest.raises(ConfigError, match="axis length"):
         export_foxglove(log, tmp_path / "x.mcap", axis_length_m=0)
+    flat = tmp_path / "flat.log"
+    with LogWriter(flat) as w:
+        w.write("/extract/function_frames", FunctionFrame(frame_id="target", frame_index=3), 0)
+    with pytest.raises(
+        LogError, match=r"\[/extract/function_frames\]: cannot draw: function frame 3: v and n"
+    ):
+        export_foxglove(flat, tmp_path / "x.mcap")
     assert not list(tmp_path.glob("*.mcap")) and not list(tmp_path.glob(".*.tmp"))
 
 
