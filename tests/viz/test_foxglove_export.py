@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -92,22 +93,22 @@ def test_derived_channels_carry_the_official_schemas_and_decode(
     factory = DecoderFactory()
     derived = [r for r in _raw(out) if r[0].startswith("/foxglove/")]
     assert derived
-    seen: dict[str, bytes] = {}
+    decoders: dict[str, Callable[[bytes], object]] = {}
     for topic, name, encoding, schema_data, metadata, _, _, data in derived:
         assert encoding == "protobuf" and name in FOXGLOVE_TYPES, topic
         assert metadata["derived_from"] == topic.removeprefix("/foxglove").removesuffix(
             "/transforms"
         ).removesuffix("/poses")
         cls = FOXGLOVE_TYPES[name]
-        if name not in seen:
+        if name not in decoders:
             written = {f.name: f for f in FileDescriptorSet.FromString(schema_data).file}
             assert written == _package_files(cls.DESCRIPTOR.file, {}), name
-            seen[name] = schema_data
+            decoders[name] = factory.decoder_for("protobuf", _Schema(name, schema_data))
         message = cls.FromString(data)
         # nothing the official class does not know: re-encoding gives the same bytes
         assert message.SerializeToString(deterministic=True) == data
         # a reader with only the file's own schema decodes the same message
-        from_schema = factory.decoder_for("protobuf", _Schema(name, schema_data))(data)
+        from_schema = decoders[name](data)
         assert from_schema.SerializeToString(deterministic=True) == data
 
 
