@@ -56,7 +56,7 @@ def _keypoints_msg(pb: FunctionalKeypoints, T: np.ndarray, t_ns: int) -> Functio
 def _scene_points(reader: LogReader, T_tgt_from_cam: np.ndarray) -> dict[str, np.ndarray]:
     """The tool's and target's depth points inside their frame-0 /masks, cleaned as extract cleans them, in
     the target frame."""
-    K = convert.intrinsics(reader.read("/camera/calibration")[0].proto)
+    K = convert.camera(reader.read("/camera/calibration")[0].proto)
     depth = convert.depth_m(next(reader.iter_messages("/camera/depth")).proto)
     out = {}
     for m in reader.read("/masks"):

@@ -59,7 +59,7 @@ def scene_truth(reader: LogReader) -> tuple[str, dict[str, np.ndarray], np.ndarr
     }
     scene = reader.read("/gt/scene")[0].proto
     tool = next((o.name for o in scene.objects if o.role == "tool"), "")
-    K = convert.intrinsics(reader.read("/camera/calibration")[0].proto)
+    K = convert.camera(reader.read("/camera/calibration")[0].proto)
     return tool, truth, K, T_base_from_cam
 
 

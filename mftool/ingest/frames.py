@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +13,7 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from mftool.errors import InputError
+from mftool.geometry import pinhole
 from mftool.ingest.annotations import MaskSpec, load_mask, mask_message, parse_task
 from mftool.log.convert import calibration, raw_image
 from mftool.log.writer import LogWriter, Provenance
@@ -53,9 +55,26 @@ class Skipped:
         return f"{self.frame}: {self.reason}; skipped"
 
 
+def skipped_lines(skipped: Sequence[Skipped]) -> list[str]:
+    """One line per run of consecutive skipped frames with the same reason: ``FIRST .. LAST (N frames): WHY``."""
+    lines = []
+    for reason, run in itertools.groupby(skipped, key=lambda s: s.reason):
+        frames = [s.frame for s in run]
+        if len(frames) == 1:
+            lines.append(f"{frames[0]}: {reason}; skipped")
+        else:
+            lines.append(f"{frames[0]} .. {frames[-1]} ({len(frames)} frames): {reason}; skipped")
+    return lines
+
+
 @dataclass
 class ImportSummary:
-    """What an import wrote: frame counts, image size, time span (integer nanoseconds) and the extras."""
+    """What an import wrote: frame counts, image size, time span (integer nanoseconds) and the extras.
+
+    ``rate_fps`` is the frame rate of the written frames (one over their lower median interval, so that
+    dropped frames do not lower it; None for one frame)
+    and ``rate_from`` says where their time stamps came from (a file, header stamps, or an assumed rate).
+    """
 
     output: Path
     frames: int
@@ -67,6 +86,8 @@ class ImportSummary:
     start_time_ns: int
     end_time_ns: int
     output_bytes: int
+    rate_fps: float | None = None
+    rate_from: str = ""
     source: dict[str, Any] = field(default_factory=dict)
     masks: list[dict[str, Any]] = field(default_factory=list)
     task: dict[str, Any] | None = None
@@ -83,6 +104,8 @@ class ImportSummary:
             "start_time_ns": self.start_time_ns,
             "end_time_ns": self.end_time_ns,
             "output_bytes": self.output_bytes,
+            "rate_fps": self.rate_fps,
+            "rate_from": self.rate_from,
             "source": self.source,
             "masks": self.masks,
             "task": self.task,
@@ -110,6 +133,12 @@ def depth_image(depth: np.ndarray, units_per_m: float, t_ns: int) -> RawImage:
     return raw_image(depth.astype(np.float32) / np.float32(units_per_m), "32FC1", t_ns)
 
 
+def _rate_fps(times_ns: Sequence[int]) -> float | None:
+    """Frames per second (3 decimals) from the lower median of the frame intervals; None for one frame."""
+    gaps = sorted(b - a for a, b in itertools.pairwise(times_ns))
+    return round(1e9 / gaps[(len(gaps) - 1) // 2], 3) if gaps else None
+
+
 def _color_format(msg: CompressedImage | RawImage) -> str:
     return msg.format if isinstance(msg, CompressedImage) else msg.encoding
 
@@ -119,19 +148,20 @@ def write_frames(
     provenance: Callable[[], Provenance],
     frames: Iterable[Frame],
     total: int,
-    intrinsics: Callable[[int, int], np.ndarray],
+    intrinsics: Callable[[int, int], pinhole.Intrinsics],
     *,
     masks: Sequence[MaskSpec] = (),
     task: str | None = None,
     skipped: Sequence[Skipped] = (),
     source: dict[str, Any] | None = None,
+    rate_from: str = "",
     progress: Progress = no_progress,
 ) -> ImportSummary:
     """Write ``total`` (> 0) frames to ``output`` with /camera/calibration, /masks and /task; return the summary.
 
     ``provenance()`` is called after the last frame, so it can record digests of what the frames were read from.
 
-    ``intrinsics(width, height)`` returns K (3, 3) for the frames' size (raising InputError when it does not
+    ``intrinsics(width, height)`` returns the camera (or K (3, 3)) for the frames' size (raising InputError when it does not
     fit). Every frame must have the first frame's size, with depth the size of colour. Masks are (height,
     width) like the frames, and their frame index counts the written frames from 0.
     """
@@ -203,6 +233,8 @@ def write_frames(
         start_time_ns=times[0],
         end_time_ns=times[-1],
         output_bytes=output.stat().st_size,
+        rate_fps=_rate_fps(times),
+        rate_from=rate_from,
         source=dict(source or {}),
         masks=mask_rows,
         task=task_row,

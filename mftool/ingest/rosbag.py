@@ -1,6 +1,7 @@
-"""``mftool import rosbag``: a ROS 2 bag with MCAP storage (folder with metadata.yaml + *.mcap, or one .mcap).
+"""``mftool import rosbag``: a ROS bag (read by :mod:`mftool.ingest.bag`) to a log.
 
-Reads sensor_msgs/msg/Image, CompressedImage and CameraInfo with the definitions embedded in the bag. Colour:
+ROS 2 bag folders (metadata.yaml + MCAP or sqlite3 storage), a lone ``.mcap`` or ``.db3`` file, and ROS 1
+``.bag`` files (one, or a folder of split ones). Reads sensor_msgs Image, CompressedImage and CameraInfo. Colour:
 rgb8, bgr8, rgba8, bgra8, mono8 (stored as RawImage rgb8) or compressed jpeg/png (stored with the original
 bytes; ``compressedDepth`` topics are not colour). Depth: 16UC1 in mm (stored as 16UC1) or 32FC1 in m
 (stored as 32FC1, NaN/inf as 0).
@@ -9,14 +10,17 @@ Each colour frame is paired with the depth frame nearest to it by header stamp, 
 pairs are accepted closest first and each depth frame is used at most once. Log times are the bag's colour
 header stamps as they are (not shifted to start at 0); each depth message keeps its own header stamp in its
 ``timestamp`` field and is logged at its colour frame's time.
+
+The camera is the first CameraInfo message: K, and its distortion model and coefficients (``plumb_bob``,
+``rational_polynomial``, ``equidistant``) kept in /camera/calibration. The source frame ids (colour, depth,
+CameraInfo headers) are recorded in the provenance's ``frame_ids`` and the summary; the log's own frame is
+``camera``.
 """
 
 from __future__ import annotations
 
 import bisect
-import struct
 from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,12 +28,11 @@ from typing import Any
 import cv2
 import numpy as np
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from mftool.errors import ConfigError, InputError
+from mftool.geometry import pinhole
 from mftool.ingest.annotations import MaskSpec
+from mftool.ingest.bag import BagReader, bag_inputs
 from mftool.ingest.frames import (
     Frame,
     ImportSummary,
@@ -42,7 +45,7 @@ from mftool.ingest.frames import (
 )
 from mftool.log.channels import CAMERA
 from mftool.log.convert import raw_image, stamp
-from mftool.log.reader import check_magic, file_sha256
+from mftool.log.reader import file_sha256
 from mftool.log.writer import Provenance
 
 IMAGE = "sensor_msgs/msg/Image"
@@ -78,67 +81,14 @@ class RosbagConfig:
             )
 
 
-def bag_files(bag: Path) -> list[Path]:
-    """The .mcap files of a bag folder (sorted), or the one file given."""
-    if not bag.exists():
-        raise InputError(f"{bag}: bag not found")
-    if bag.is_file():
-        return [bag]
-    files = sorted(p for p in bag.iterdir() if p.suffix == ".mcap" and p.is_file())
-    if not files:
-        raise InputError(
-            f"{bag}: no .mcap file in the bag folder (only ROS 2 bags with MCAP storage are read)"
-        )
-    return files
-
-
-class _Bag:
-    """The bag's files opened for reading; every read error becomes an InputError naming the file."""
-
-    def __init__(self, files: list[Path], stack: ExitStack) -> None:
-        self._readers = []
-        for path in files:
-            check_magic(path)
-            stream = stack.enter_context(path.open("rb"))
-            with _guard(path):
-                self._readers.append((path, make_reader(stream, decoder_factories=[DecoderFactory()])))
-        self.schemas: dict[str, str] = {}
-        for path, reader in self._readers:
-            with _guard(path):
-                summary = reader.get_summary()
-                channels = (
-                    [(c.topic, summary.schemas.get(c.schema_id)) for c in summary.channels.values()]
-                    if summary is not None
-                    else [(c.topic, s) for s, c, _ in reader.iter_messages()]
-                )
-            for topic, schema in channels:
-                self.schemas.setdefault(topic, schema.name if schema is not None else "")
-
-    def messages(self, topic: str) -> Iterator[Any]:
-        """Decoded messages on ``topic``, file by file, in log-time order."""
-        for path, reader in self._readers:
-            with _guard(path, topic):
-                for _, _, _, decoded in reader.iter_decoded_messages(topics=[topic]):
-                    yield decoded
-
-
-@contextmanager
-def _guard(path: Path, topic: str | None = None) -> Iterator[None]:
-    try:
-        yield
-    except (McapError, ValueError, struct.error, EOFError, KeyError, UnicodeDecodeError) as exc:
-        where = f"{path}" if topic is None else f"{path} [{topic}]"
-        raise InputError(f"{where}: unreadable bag ({type(exc).__name__}: {exc})") from None
-
-
 def _stamp_ns(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-def _kinds(bag: _Bag) -> dict[str, list[str]]:
+def _kinds(bag: BagReader) -> dict[str, list[str]]:
     """Candidate topics by kind ("color", "depth", "info"); a raw Image topic's first encoding tells its kind."""
     kinds: dict[str, list[str]] = {"color": [], "depth": [], "info": []}
-    for topic, schema in sorted(bag.schemas.items()):
+    for topic, schema in bag.topics.items():
         if schema == COMPRESSED:
             first = next(bag.messages(topic), None)
             if first is not None and "compresseddepth" not in first.format.lower():
@@ -154,28 +104,41 @@ def _kinds(bag: _Bag) -> dict[str, list[str]]:
     return kinds
 
 
-def _choose(bag_path: Path, bag: _Bag, kinds: dict[str, list[str]], kind: str, given: str | None) -> str:
+_LABELS = {"color": "colour image", "depth": "depth image (16UC1/32FC1)", "info": "CameraInfo"}
+
+
+def _choose(bag: BagReader, kinds: dict[str, list[str]], kind: str, given: str | None) -> str:
+    """The topic of ``kind``: the one given, else the only candidate; a one-sentence ValueError otherwise."""
     flag = f"--{kind}"
     allowed = (INFO,) if kind == "info" else (IMAGE, COMPRESSED)
     if given is not None:
-        if given not in bag.schemas:
-            raise InputError(
-                f"{bag_path}: bad topic name {given!r} ({flag}): not in the bag; topics: {', '.join(sorted(bag.schemas))}"
+        if given not in bag.topics:
+            raise ValueError(
+                f"bad topic name {given!r} ({flag}): not in the bag; topics: {', '.join(bag.topics)}"
             )
-        if bag.schemas[given] not in allowed:
-            raise InputError(
-                f"{bag_path}: topic {given!r} ({flag}) is {bag.schemas[given]}, not {' or '.join(allowed)}"
-            )
+        if bag.topics[given] not in allowed:
+            raise ValueError(f"topic {given!r} ({flag}) is {bag.topics[given]}, not {' or '.join(allowed)}")
         return given
     found = kinds[kind]
     if len(found) == 1:
         return found[0]
-    label = {"color": "colour image", "depth": "depth image (16UC1/32FC1)", "info": "CameraInfo"}[kind]
     if not found:
-        raise InputError(f"{bag_path}: no {label} topic found; give {flag} TOPIC")
-    raise InputError(
-        f"{bag_path}: {len(found)} {label} topics ({', '.join(found)}); pick one with {flag} TOPIC"
-    )
+        raise ValueError(f"no {_LABELS[kind]} topic found; give {flag} TOPIC")
+    raise ValueError(f"{len(found)} {_LABELS[kind]} topics ({', '.join(found)}); pick one with {flag} TOPIC")
+
+
+def choose_topics(bag: BagReader, config: RosbagConfig) -> dict[str, str]:
+    """The colour, depth and CameraInfo topics; every kind that is missing or ambiguous in one InputError."""
+    kinds = _kinds(bag)
+    topics, problems = {}, []
+    for kind in ("color", "depth", "info"):
+        try:
+            topics[kind] = _choose(bag, kinds, kind, getattr(config, kind))
+        except ValueError as exc:
+            problems.append(str(exc))
+    if problems:
+        raise InputError(f"{bag.path}: " + "; ".join(problems))
+    return topics
 
 
 def pair_by_stamp(color_ns: list[int], depth_ns: list[int], tolerance_ns: int) -> list[tuple[int, int]]:
@@ -261,15 +224,25 @@ def _depth_frame(msg: Any, where: str) -> Any:
     return depth_image(depth, units_per_m, _stamp_ns(msg))
 
 
-def _intrinsics(bag_path: Path, topic: str, info: Any, width: int, height: int) -> np.ndarray:
-    K = np.array(info.k, dtype=float).reshape(3, 3)
+def _field(msg: Any, name: str) -> Any:
+    """A CameraInfo field by its ROS 2 name (``k``, ``d``); ROS 1 spells the matrices in capitals."""
+    return getattr(msg, name) if hasattr(msg, name) else getattr(msg, name.upper())
+
+
+def _camera(bag: Path, topic: str, info: Any, width: int, height: int) -> pinhole.Camera:
+    """The camera model of a CameraInfo message: K, and the distortion model with its coefficients D."""
+    K = np.array(_field(info, "k"), dtype=float).reshape(3, 3)
     if not K[0, 0] > 0 or not K[1, 1] > 0:
-        raise InputError(f"{bag_path} [{topic}]: CameraInfo k has no focal length (uncalibrated camera)")
+        raise InputError(f"{bag} [{topic}]: CameraInfo k has no focal length (uncalibrated camera)")
     if (info.width, info.height) not in ((0, 0), (width, height)):
         raise InputError(
-            f"{bag_path} [{topic}]: CameraInfo is {info.width}x{info.height}, images are {width}x{height}"
+            f"{bag} [{topic}]: CameraInfo is {info.width}x{info.height}, images are {width}x{height}"
         )
-    return K
+    D = np.array(_field(info, "d"), dtype=float)
+    try:
+        return pinhole.Camera(K, D, info.distortion_model or "plumb_bob") if D.any() else pinhole.Camera(K)
+    except ValueError as exc:
+        raise InputError(f"{bag} [{topic}]: CameraInfo {exc}") from None
 
 
 def import_rosbag(
@@ -279,27 +252,25 @@ def import_rosbag(
     *,
     progress: Progress = no_progress,
 ) -> ImportSummary:
-    """Import a ROS 2 MCAP bag into the log ``output``; see the module docstring for pairing and time."""
+    """Import a ROS bag into the log ``output``; see the module docstring for the formats, pairing and time."""
     config = config or RosbagConfig()
     bag, output = Path(bag), Path(output)
-    files = bag_files(bag)
     root = bag if bag.is_dir() else bag.parent
-    with ExitStack() as stack:
-        reader = _Bag(files, stack)
-        if not any(s in (IMAGE, COMPRESSED) for s in reader.schemas.values()):
+    with BagReader(bag) as reader:
+        if not any(s in (IMAGE, COMPRESSED) for s in reader.topics.values()):
             raise InputError(
-                f"{bag}: no image topics ({IMAGE} or {COMPRESSED}); topics: {', '.join(sorted(reader.schemas)) or 'none'}"
+                f"{bag}: no image topics ({IMAGE} or {COMPRESSED}); topics: {', '.join(reader.topics) or 'none'}"
             )
-        kinds = _kinds(reader)
-        topics = {k: _choose(bag, reader, kinds, k, getattr(config, k)) for k in ("color", "depth", "info")}
+        topics = choose_topics(reader, config)
+        firsts = {k: next(reader.messages(t), None) for k, t in topics.items()}
+        info = firsts["info"]
+        if info is None:
+            raise InputError(f"{bag} [{topics['info']}]: no CameraInfo message")
         color_ns = [_stamp_ns(m) for m in reader.messages(topics["color"])]
         depth_ns = [_stamp_ns(m) for m in reader.messages(topics["depth"])]
         for kind, stamps in (("color", color_ns), ("depth", depth_ns)):
             if any(t < 0 for t in stamps):
                 raise InputError(f"{bag} [{topics[kind]}]: header stamp before 1970 (negative sec)")
-        info = next(reader.messages(topics["info"]), None)
-        if info is None:
-            raise InputError(f"{bag} [{topics['info']}]: no CameraInfo message")
         pairs = pair_by_stamp(color_ns, depth_ns, round(config.sync_tolerance_ms * 1e6))
         tolerance = f"no {{}} frame within {config.sync_tolerance_ms:g} ms"
         if not pairs:
@@ -327,25 +298,26 @@ def import_rosbag(
                 depth = _depth_frame(depths.get(j), f"{bag} [{topics['depth']}] @ {depth_ns[j]}")
                 yield Frame(f"{topics['color']} @ {t_ns / 1e9:.6f} s", t_ns, color, depth, size)
 
+        frame_ids = {k: m.header.frame_id for k, m in firsts.items() if m is not None}
         params = {
             "topics": topics,
+            "frame_ids": frame_ids,
             "sync_tolerance_ms": config.sync_tolerance_ms,
             "masks": [f"{m.role}={relative_name(m.path, root)}@{m.frame_index}" for m in config.masks],
             "task": config.task,
         }
-        inputs = {
-            relative_name(p, root): file_sha256(p) for p in [*files, bag / "metadata.yaml"] if p.is_file()
-        }
+        inputs = {relative_name(p, root): file_sha256(p) for p in bag_inputs(bag)}
         inputs |= {relative_name(m.path, root): file_sha256(m.path) for m in config.masks if m.path.is_file()}
         return write_frames(
             output,
             lambda: Provenance(stage="import rosbag", params=params, inputs=inputs),
             frames(),
             len(pairs),
-            lambda w, h: _intrinsics(bag, topics["info"], info, w, h),
+            lambda w, h: _camera(bag, topics["info"], info, w, h),
             masks=config.masks,
             task=config.task,
             skipped=skipped,
-            source={f"{k}_topic": v for k, v in topics.items()},
+            source={**{f"{k}_topic": v for k, v in topics.items()}, "frame_ids": frame_ids},
+            rate_from="header stamps",
             progress=progress,
         )

@@ -17,7 +17,7 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from mftool.errors import LogError
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.log._generated.common_pb2 import Pose, Vec3
 from mftool.log._generated.extract_pb2 import BackendAnswer
@@ -152,30 +152,43 @@ def from_role_cloud(msg: PointCloud) -> list[np.ndarray]:
 
 
 def calibration(
-    K: np.ndarray, width: int, height: int, t_ns: int, frame_id: str = "camera"
+    intrinsics: pinhole.Intrinsics, width: int, height: int, t_ns: int, frame_id: str = "camera"
 ) -> CameraCalibration:
-    """Pinhole intrinsics K (3, 3) -> CameraCalibration (no distortion)."""
-    K = np.asarray(K, dtype=float)
+    """A camera (or a bare K (3, 3), no distortion) -> CameraCalibration with its distortion model and D.
+
+    A camera without distortion is written as ``plumb_bob`` with five zeros, as ROS does."""
+    cam = pinhole.camera(intrinsics)
     P = np.zeros((3, 4))
-    P[:, :3] = K
+    P[:, :3] = cam.K
+    D = cam.D.tolist() if cam.distorted else [0.0] * 5
     return CameraCalibration(
         timestamp=stamp(t_ns),
         frame_id=frame_id,
         width=width,
         height=height,
-        distortion_model="plumb_bob",
-        D=[0.0] * 5,
-        K=K.reshape(-1).tolist(),
+        distortion_model=cam.model if cam.distorted else "plumb_bob",
+        D=D,
+        K=cam.K.reshape(-1).tolist(),
         R=np.eye(3).reshape(-1).tolist(),
         P=P.reshape(-1).tolist(),
     )
 
 
 def intrinsics(msg: CameraCalibration) -> np.ndarray:
-    """CameraCalibration -> K (3, 3)."""
+    """CameraCalibration -> K (3, 3), without the distortion (see :func:`camera`)."""
     if len(msg.K) != 9:
         raise LogError("calibration", f"expected 9 values in K, got {len(msg.K)}")
     return np.array(msg.K, dtype=float).reshape(3, 3)
+
+
+def camera(msg: CameraCalibration) -> pinhole.Camera:
+    """CameraCalibration -> the camera model: K and the distortion (an empty model name is ``plumb_bob``)."""
+    try:
+        return pinhole.Camera(
+            intrinsics(msg), np.array(msg.D, dtype=float), msg.distortion_model or "plumb_bob"
+        )
+    except ValueError as exc:
+        raise LogError("calibration", str(exc)) from None
 
 
 # --- images -------------------------------------------------------------------------------------------------

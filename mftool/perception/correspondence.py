@@ -48,7 +48,7 @@ class ToolView:
     pixel) and the tool's ``mask`` (H, W) bool, for backends that work on pixels."""
 
     points: np.ndarray
-    K: np.ndarray
+    K: pinhole.Intrinsics
     T_cam_from_target: np.ndarray
     rgb: np.ndarray
     depth_m: np.ndarray

@@ -46,7 +46,7 @@ def joint_depths(pixels: np.ndarray, depth_m: np.ndarray, *, radius_px: int = 3)
 def lift_hand(
     hand: Hand2D,
     depth_m: np.ndarray,
-    K: np.ndarray,
+    K: pinhole.Intrinsics,
     *,
     radius_px: int = 3,
     inlier_m: float = 0.03,
@@ -126,7 +126,7 @@ class Hand:
     source: str
 
 
-def lifted(hand: Hand2D, depth_m: np.ndarray, K: np.ndarray, *, source: str = "mediapipe") -> Hand:
+def lifted(hand: Hand2D, depth_m: np.ndarray, K: pinhole.Intrinsics, *, source: str = "mediapipe") -> Hand:
     """``hand`` with its joints lifted to 3-D by :func:`lift_hand`."""
     joints, confidence = lift_hand(hand, depth_m, K)
     return Hand(joints, np.asarray(hand.pixels, dtype=float), confidence, hand.handedness, source)

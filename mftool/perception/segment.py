@@ -38,7 +38,7 @@ class SupportPlane:
 
 
 def fit_support_plane(
-    K: np.ndarray,
+    K: pinhole.Intrinsics,
     depth_m: np.ndarray,
     exclude: np.ndarray | None = None,
     *,
@@ -70,7 +70,7 @@ def fit_support_plane(
 
 
 def standout_mask(
-    K: np.ndarray, depth_m: np.ndarray, plane: SupportPlane, standout_m: float = STANDOUT_M
+    K: pinhole.Intrinsics, depth_m: np.ndarray, plane: SupportPlane, standout_m: float = STANDOUT_M
 ) -> np.ndarray:
     """Pixels (H, W) bool whose points lie at least ``standout_m`` on the camera's side of ``plane``."""
     mask = np.zeros(depth_m.shape, bool)
@@ -91,7 +91,9 @@ def _clusters(mask: np.ndarray) -> list[np.ndarray]:
     return [labels == i for i in order]
 
 
-def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane) -> dict[str, np.ndarray]:
+def auto_masks(
+    K: pinhole.Intrinsics, depths: Sequence[np.ndarray], plane: SupportPlane
+) -> dict[str, np.ndarray]:
     """Frame-0 ``"tool"`` and ``"target"`` masks (H, W) bool from depth alone: the regions standing out of the
     support ``plane`` at frame 0 (``depths[0]``, m); the tool is the one whose place is most often vacated
     over the later frames (the depth there grows: the hand took it away; an arm passing in front only makes
@@ -172,7 +174,7 @@ class SceneClouds:
 
 
 def scene_clouds(
-    K: np.ndarray, depth_m: np.ndarray, tool_mask: np.ndarray, target_mask: np.ndarray
+    K: pinhole.Intrinsics, depth_m: np.ndarray, tool_mask: np.ndarray, target_mask: np.ndarray
 ) -> SceneClouds:
     """The target frame and the tool's and target's points of one depth image (H, W) m with pinhole ``K``
     (3, 3) and the objects' masks (H, W) bool: the support plane fitted without the two objects, the target

@@ -54,13 +54,13 @@ class ToolTracker:
 
     def __init__(
         self,
-        K: np.ndarray,
+        K: pinhole.Intrinsics,
         rgb0: np.ndarray,
         depth0_m: np.ndarray,
         tool_mask0: np.ndarray,
         config: TrackConfig | None = None,
     ) -> None:
-        self.K = np.asarray(K, dtype=float)
+        self.K = pinhole.camera(K)
         self.config = c = config or TrackConfig()
         self._rng = np.random.default_rng(c.seed)
         self._shape = depth0_m.shape

@@ -28,7 +28,7 @@ class FeatureTracks:
     """Live feature tracks: pixel positions in the previous frame ``uv`` (N, 2) float32 and their tool points
     at frame 0 ``X0`` (N, 3). ``config`` is the tracker's :class:`~mftool.perception.track.TrackConfig`."""
 
-    def __init__(self, K: np.ndarray, shape: tuple[int, int], config) -> None:
+    def __init__(self, K: pinhole.Intrinsics, shape: tuple[int, int], config) -> None:
         self.K, self.shape, self.config = K, shape, config
         self.uv = np.zeros((0, 2), np.float32)
         self.X0 = np.zeros((0, 3))

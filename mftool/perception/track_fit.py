@@ -89,7 +89,7 @@ class DepthCheck:
 
 
 def depth_check(
-    K: np.ndarray,
+    K: pinhole.Intrinsics,
     M: np.ndarray,
     points: np.ndarray,
     depth_m: np.ndarray,

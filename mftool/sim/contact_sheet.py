@@ -72,7 +72,7 @@ def write_sheet(log: str | os.PathLike[str], out: str | os.PathLike[str], *, col
         if not colours:
             raise InputError(f"{log}: no /camera/color frames to draw")
         depths = _frames(reader, "/camera/depth") if "/camera/depth" in reader.topics() else []
-        K = convert.intrinsics(reader.read("/camera/calibration")[0].proto)
+        K = convert.camera(reader.read("/camera/calibration")[0].proto)
         topics = reader.topics()
         masks = [m.proto for m in reader.iter_messages("/masks")] if "/masks" in topics else []
         hands: dict[int, list] = {}

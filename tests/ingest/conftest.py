@@ -1,4 +1,4 @@
-"""Tiny RGB-D folders and ROS 2 bags, made in tmp_path."""
+"""Tiny RGB-D folders and ROS bags (ROS 2 MCAP and sqlite3, ROS 1), made in tmp_path."""
 
 from __future__ import annotations
 
@@ -12,32 +12,15 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
-from mcap_ros2.writer import Writer as Ros2Writer
+from rosbags.interfaces import Nodetype
+from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
 W, H = 8, 6
 FX, FY, CX, CY = 50.0, 52.0, 3.5, 2.5
-
-_TIME = "int32 sec\nuint32 nanosec\n"
-_HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
-_DEPS = (
-    "================================================================================\n"
-    f"MSG: std_msgs/Header\n{_HEADER}"
-    "================================================================================\n"
-    f"MSG: builtin_interfaces/Time\n{_TIME}"
-)
-IMAGE_MSG = (
-    "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\n"
-    "uint32 step\nuint8[] data\n" + _DEPS
-)
-COMPRESSED_MSG = "std_msgs/Header header\nstring format\nuint8[] data\n" + _DEPS
-CAMERA_INFO_MSG = (
-    "std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\n"
-    "float64[9] k\nfloat64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 binning_y\nRegionOfInterest roi\n"
-    + _DEPS
-    + "================================================================================\n"
-    "MSG: sensor_msgs/RegionOfInterest\n"
-    "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n"
-)
 
 
 def color_pixels(i: int) -> np.ndarray:
@@ -81,11 +64,11 @@ def _header(t_ns: int, frame_id: str = "cam") -> dict:
     return {"stamp": {"sec": t_ns // 1_000_000_000, "nanosec": t_ns % 1_000_000_000}, "frame_id": frame_id}
 
 
-def image_msg(t_ns: int, arr: np.ndarray, encoding: str) -> dict:
+def image_msg(t_ns: int, arr: np.ndarray, encoding: str, frame_id: str = "cam") -> dict:
     h, w = arr.shape[:2]
     data = np.ascontiguousarray(arr).tobytes()
     return {
-        "header": _header(t_ns),
+        "header": _header(t_ns, frame_id),
         "height": h,
         "width": w,
         "encoding": encoding,
@@ -101,15 +84,17 @@ def compressed_msg(t_ns: int, rgb: np.ndarray, fmt: str = "png") -> dict:
     return {"header": _header(t_ns), "format": fmt, "data": buf.tobytes()}
 
 
-def info_msg(t_ns: int) -> dict:
+def info_msg(
+    t_ns: int, model: str = "plumb_bob", d: tuple[float, ...] = (0.0,) * 5, frame_id: str = "cam"
+) -> dict:
     k = [FX, 0.0, CX, 0.0, FY, CY, 0.0, 0.0, 1.0]
     roi = {"x_offset": 0, "y_offset": 0, "height": 0, "width": 0, "do_rectify": False}
     return {
-        "header": _header(t_ns),
+        "header": _header(t_ns, frame_id),
         "height": H,
         "width": W,
-        "distortion_model": "plumb_bob",
-        "d": [0.0] * 5,
+        "distortion_model": model,
+        "d": list(d),
         "k": k,
         "r": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
         "p": [FX, 0, CX, 0, 0, FY, CY, 0, 0, 0, 1.0, 0],
@@ -119,33 +104,58 @@ def info_msg(t_ns: int) -> dict:
     }
 
 
+MSGTYPES = {
+    "image": "sensor_msgs/msg/Image",
+    "compressed": "sensor_msgs/msg/CompressedImage",
+    "info": "sensor_msgs/msg/CameraInfo",
+}
+#: Bag formats the fixture writes: ROS 2 with MCAP or sqlite3 storage, and ROS 1.
+STORAGES = ("mcap", "sqlite3", "ros1")
+
+
+def ros_message(typestore: Typestore, msgtype: str, values: dict) -> object:
+    """A rosbags message of ``msgtype`` from a dict of its fields (ROS 2 names; ROS 1 capitals are matched)."""
+    _, fields = typestore.fielddefs[msgtype]
+    kwargs = {}
+    for name, (node, arg) in fields:
+        value = values.get(name, values.get(name.lower(), 0))  # ROS 1's Header.seq is left 0
+        if node == Nodetype.NAME:
+            value = ros_message(typestore, arg, value)
+        elif node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            kind = arg[0][1][0]
+            value = np.frombuffer(value, np.uint8) if kind == "uint8" else np.array(value, dtype=np.float64)
+        kwargs[name] = value
+    return typestore.types[msgtype](**kwargs)
+
+
 @pytest.fixture
 def write_bag(tmp_path: Path) -> Callable[..., Path]:
-    """Write a ROS 2 bag folder (metadata.yaml + bag_0.mcap) from {topic: [(schema kind, message dict), ...]}.
-
-    Messages are written with log time = header stamp; kinds are "image", "compressed" and "info".
+    """Write a bag with rosbags' writers from {topic: (kind, [message dict, ...])}; kinds are "image",
+    "compressed" and "info". ``storage`` "mcap" or "sqlite3" makes a ROS 2 bag folder NAME/ (metadata.yaml +
+    NAME.mcap or NAME.db3), "ros1" a ROS 1 file NAME.bag. Messages are written at log time = header stamp.
     """
-    defs = {
-        "image": ("sensor_msgs/msg/Image", IMAGE_MSG),
-        "compressed": ("sensor_msgs/msg/CompressedImage", COMPRESSED_MSG),
-        "info": ("sensor_msgs/msg/CameraInfo", CAMERA_INFO_MSG),
-    }
 
-    def make(topics: dict[str, tuple[str, list[dict]]], name: str = "bag") -> Path:
-        folder = tmp_path / name
-        folder.mkdir()
-        (folder / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  storage_identifier: mcap\n")
-        with (folder / "bag_0.mcap").open("wb") as f:
-            writer = Ros2Writer(f)
-            schemas = {k: writer.register_msgdef(*v) for k, v in defs.items()}
-            rows = [
-                (m["header"]["stamp"], topic, kind, m) for topic, (kind, ms) in topics.items() for m in ms
-            ]
-            for st, topic, kind, m in sorted(rows, key=lambda r: (r[0]["sec"], r[0]["nanosec"], r[1])):
-                t = st["sec"] * 1_000_000_000 + st["nanosec"]
-                writer.write_message(topic, schemas[kind], m, log_time=t, publish_time=t)
-            writer.finish()
-        return folder
+    def make(topics: dict[str, tuple[str, list[dict]]], name: str = "bag", storage: str = "mcap") -> Path:
+        rows = sorted(
+            (m["header"]["stamp"]["sec"] * 1_000_000_000 + m["header"]["stamp"]["nanosec"], topic, kind, m)
+            for topic, (kind, ms) in topics.items()
+            for m in ms
+        )
+        if storage == "ros1":
+            typestore, path = get_typestore(Stores.ROS1_NOETIC), tmp_path / f"{name}.bag"
+            writer, serialize = Ros1Writer(path), typestore.serialize_ros1
+        else:
+            typestore, path = get_typestore(Stores.ROS2_HUMBLE), tmp_path / name
+            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+            writer, serialize = Ros2Writer(path, version=9, storage_plugin=plugin), typestore.serialize_cdr
+        with writer:
+            conns = {
+                t: writer.add_connection(t, MSGTYPES[k], typestore=typestore) for t, (k, _) in topics.items()
+            }
+            for t, topic, kind, m in rows:
+                msgtype = MSGTYPES[kind]
+                writer.write(conns[topic], t, serialize(ros_message(typestore, msgtype, m), msgtype))
+        return path
 
     return make
 

@@ -6,7 +6,7 @@ import pytest
 from mftool.errors import InputError
 from mftool.ingest import MaskSpec, RosbagConfig, import_rosbag
 from mftool.ingest.rosbag import pair_by_stamp
-from mftool.log.convert import decode_image, depth_m, intrinsics, stamp_ns
+from mftool.log.convert import camera, decode_image, depth_m, intrinsics, stamp_ns
 from mftool.log.reader import LogReader
 
 T0 = 1_700_000_000_000_000_000  # a bag's stamps are wall-clock nanoseconds
@@ -41,18 +41,22 @@ def _camera(data, n=4, *, drop_depth=(), depth_offset_ns=3_000_000, color="rgb8"
     }
 
 
-@pytest.mark.parametrize("color", ["rgb8", "bgr8", "rgba8"])
+@pytest.mark.parametrize(
+    ("storage", "color"),
+    [("mcap", "rgb8"), ("mcap", "bgr8"), ("mcap", "rgba8"), ("sqlite3", "rgb8"), ("ros1", "bgr8")],
+)
 def test_picks_the_only_topics_and_pairs_by_stamp_across_a_dropped_depth_frame(
-    write_bag, data, tmp_path, color
+    write_bag, data, tmp_path, storage, color
 ):
-    bag = write_bag(_camera(data, 4, drop_depth=(2,), color=color))
+    bag = write_bag(_camera(data, 4, drop_depth=(2,), color=color), storage=storage)
     summary = import_rosbag(bag, tmp_path / "out.mcap")
     assert summary.source == {
         "color_topic": "/cam/color/image_raw",
         "depth_topic": "/cam/depth/image_raw",
         "info_topic": "/cam/color/camera_info",
+        "frame_ids": {"color": "cam", "depth": "cam", "info": "cam"},
     }
-    assert summary.frames == 3
+    assert summary.frames == 3 and summary.rate_fps == pytest.approx(1e9 / DT, rel=1e-6)
     assert [s.frame for s in summary.skipped] == [f"/cam/color/image_raw @ {(T0 + 2 * DT) / 1e9:.6f} s"]
     msgs, prov = _read(tmp_path / "out.mcap")
     colors, depths = msgs["/camera/color"], msgs["/camera/depth"]
@@ -64,7 +68,12 @@ def test_picks_the_only_topics_and_pairs_by_stamp_across_a_dropped_depth_frame(
         assert stamp_ns(depths[k].proto.timestamp) == T0 + i * DT + 3_000_000
     K = intrinsics(msgs["/camera/calibration"][0].proto)
     assert (K[0, 0], K[1, 1], K[0, 2], K[1, 2]) == (data.FX, data.FY, data.CX, data.CY)
-    assert prov["stage"] == "import rosbag" and set(prov["inputs"]) == {"bag_0.mcap", "metadata.yaml"}
+    files = {
+        "mcap": {"bag.mcap", "metadata.yaml"},
+        "sqlite3": {"bag.db3", "metadata.yaml"},
+        "ros1": {"bag.bag"},
+    }
+    assert prov["stage"] == "import rosbag" and set(prov["inputs"]) == files[storage]
 
 
 def test_tolerance_decides_what_pairs(write_bag, data, tmp_path):
@@ -84,7 +93,7 @@ def test_compressed_colour_keeps_the_bytes_and_32fc1_depth_stays_metres(write_ba
     bag = write_bag(
         {"/c": ("compressed", colors), "/d": ("image", depths), "/info": ("info", [data.info_msg(T0)])}
     )
-    import_rosbag(bag / "bag_0.mcap", tmp_path / "out.mcap")
+    import_rosbag(bag / "bag.mcap", tmp_path / "out.mcap")
     msgs, _ = _read(tmp_path / "out.mcap")
     assert [m.proto.data for m in msgs["/camera/color"]] == [c["data"] for c in colors]
     assert msgs["/camera/color"][0].proto.format == "png"
@@ -93,19 +102,61 @@ def test_compressed_colour_keeps_the_bytes_and_32fc1_depth_stays_metres(write_ba
     np.testing.assert_allclose(np.delete(got.ravel(), 9), np.delete(metres[1].ravel(), 9))
 
 
-def test_several_candidates_are_listed_with_the_flag_and_the_flag_picks(write_bag, data, tmp_path):
+def test_every_ambiguous_kind_is_listed_in_one_error_and_the_flags_pick(write_bag, data, tmp_path):
     topics = _camera(data, 2)
     topics["/cam/ir/image_raw"] = ("image", [data.image_msg(T0, data.color_pixels(5)[..., 0], "mono8")])
     depth_png = dict(data.compressed_msg(T0, data.color_pixels(0)), format="16UC1; compressedDepth")
     topics["/cam/depth/image_raw/compressedDepth"] = ("compressed", [depth_png])
+    topics["/cam/aligned_depth/image_raw"] = ("image", [data.image_msg(T0, data.depth_mm(0), "16UC1")])
+    topics["/cam/depth/camera_info"] = ("info", [data.info_msg(T0)])
     bag = write_bag(topics)
-    with pytest.raises(
-        InputError,
-        match=r"2 colour image topics \(/cam/color/image_raw, /cam/ir/image_raw\); pick one with --color",
-    ):
+    with pytest.raises(InputError) as err:
         import_rosbag(bag, tmp_path / "out.mcap")
-    summary = import_rosbag(bag, tmp_path / "out.mcap", RosbagConfig(color="/cam/color/image_raw"))
-    assert summary.frames == 2
+    assert str(err.value) == (
+        f"{bag}: 2 colour image topics (/cam/color/image_raw, /cam/ir/image_raw); pick one with --color TOPIC; "
+        "2 depth image (16UC1/32FC1) topics (/cam/aligned_depth/image_raw, /cam/depth/image_raw); pick one with "
+        "--depth TOPIC; 2 CameraInfo topics (/cam/color/camera_info, /cam/depth/camera_info); pick one with "
+        "--info TOPIC"
+    )
+    config = RosbagConfig(
+        color="/cam/color/image_raw", depth="/cam/depth/image_raw", info="/cam/color/camera_info"
+    )
+    assert import_rosbag(bag, tmp_path / "out.mcap", config).frames == 2
+
+
+#: The Azure Kinect ROS driver's colour CameraInfo: rational_polynomial with 8 coefficients.
+KINECT_D = (0.5305, -2.6585, 0.00065, -0.00025, 1.4792, 0.4078, -2.4815, 1.4110)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "ros1"])
+def test_distortion_model_coefficients_and_frame_ids_survive_the_import(write_bag, data, tmp_path, storage):
+    topics = _camera(data, 2)
+    topics["/cam/color/image_raw"][1][:] = [
+        data.image_msg(T0 + i * DT, data.color_pixels(i), "rgb8", "rgb_camera_link") for i in range(2)
+    ]
+    topics["/cam/depth/image_raw"][1][:] = [
+        data.image_msg(T0 + i * DT, data.depth_mm(i), "16UC1", "depth_camera_link") for i in range(2)
+    ]
+    info = data.info_msg(T0, "rational_polynomial", KINECT_D, "rgb_camera_link")
+    topics["/cam/color/camera_info"] = ("info", [info])
+    summary = import_rosbag(write_bag(topics, storage=storage), tmp_path / "out.mcap")
+    ids = {"color": "rgb_camera_link", "depth": "depth_camera_link", "info": "rgb_camera_link"}
+    msgs, prov = _read(tmp_path / "out.mcap")
+    assert summary.source["frame_ids"] == prov["params"]["frame_ids"] == ids
+    (cal,) = msgs["/camera/calibration"]
+    assert (cal.proto.distortion_model, list(cal.proto.D)) == ("rational_polynomial", list(KINECT_D))
+    cam = camera(cal.proto)
+    assert cam.model == "rational_polynomial" and cam.distorted
+    np.testing.assert_array_equal(cam.D, KINECT_D)
+
+
+def test_a_distortion_model_mftool_cannot_apply_is_refused(write_bag, data, tmp_path):
+    topics = _camera(data, 1)
+    topics["/cam/color/camera_info"] = ("info", [data.info_msg(T0, "kannala_brandt", (0.1, 0.0, 0.0, 0.0))])
+    with pytest.raises(
+        InputError, match=r"\[/cam/color/camera_info\]: CameraInfo distortion model 'kannala_brandt'"
+    ):
+        import_rosbag(write_bag(topics), tmp_path / "out.mcap")
 
 
 def test_bad_topic_name_and_bag_without_images(write_bag, data, tmp_path):
@@ -119,6 +170,9 @@ def test_bad_topic_name_and_bag_without_images(write_bag, data, tmp_path):
     only_info = write_bag({"/info": ("info", [data.info_msg(T0)])}, name="info_only")
     with pytest.raises(InputError, match="no image topics"):
         import_rosbag(only_info, tmp_path / "out.mcap")
+    (tmp_path / "notes.txt").write_text("not a bag")
+    with pytest.raises(InputError, match="not a ROS bag"):
+        import_rosbag(tmp_path / "notes.txt", tmp_path / "out.mcap")
     with pytest.raises(InputError, match="bag not found"):
         import_rosbag(tmp_path / "missing", tmp_path / "out.mcap")
     assert not (tmp_path / "out.mcap").exists()

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mftool.geometry import pinhole
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.perception.keypoints import nearest_distances
 from mftool.stages.align.symmetry import target_symmetry
@@ -48,7 +49,7 @@ class KeyframeState:
     center: np.ndarray
     tool_points: np.ndarray
     target_points: np.ndarray
-    K: np.ndarray
+    K: pinhole.Intrinsics
     image_size: tuple[int, int]
     T_cam_from_target: np.ndarray
 

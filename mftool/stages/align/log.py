@@ -113,7 +113,7 @@ def read_inputs(reader: LogReader) -> tuple[AlignInputs, int]:
         pi_demo0=convert.from_function_frame(_frame_at(reader, "/extract/function_frames", 0).proto),
         tool_points=points[0],
         target_points=points[1],
-        K=convert.intrinsics(cal),
+        K=convert.camera(cal),
         image_size=(int(cal.width), int(cal.height)),
         T_cam_from_target=convert.from_frame_transform(
             next(reader.iter_messages("/transfer/target_frame")).proto

@@ -23,7 +23,7 @@ import numpy as np
 from mftool import backends
 from mftool.errors import ConfigError, InputError
 from mftool.functions import FUNCTIONS
-from mftool.geometry import se3
+from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import NORMAL_UXV, FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes
 from mftool.stages.align.evaluate import KeyframeState, Verdict
@@ -72,7 +72,7 @@ class AlignInputs:
     pi_demo0: FunctionFrame
     tool_points: np.ndarray
     target_points: np.ndarray
-    K: np.ndarray
+    K: pinhole.Intrinsics
     image_size: tuple[int, int]
     T_cam_from_target: np.ndarray
     demo_target_points: np.ndarray | None = None
@@ -223,7 +223,7 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
             center=se3.apply(T, inputs.q_center),
             tool_points=se3.apply(T, tool_points),
             target_points=target_points,
-            K=np.asarray(inputs.K, float),
+            K=pinhole.camera(inputs.K),
             image_size=inputs.image_size,
             T_cam_from_target=np.asarray(inputs.T_cam_from_target, float),
         )

@@ -48,7 +48,7 @@ class LogVideo:
         ):
             if topic not in topics:
                 raise LogError(reader.path, f"channel missing; {why}", channel=topic)
-        self.K = convert.intrinsics(next(reader.iter_messages("/camera/calibration")).proto)
+        self.K = convert.camera(next(reader.iter_messages("/camera/calibration")).proto)
         self._t_ns = [m.log_time_ns for m in reader.iter_raw(["/camera/depth"])]
         n_color = reader.message_counts().get("/camera/color", 0)
         if n_color != len(self._t_ns):

@@ -60,9 +60,9 @@ class Frame:
 
 
 class Video(Protocol):
-    """An RGB-D video with pinhole intrinsics ``K`` (3, 3); frames are streamed, and one may be read again."""
+    """An RGB-D video with camera ``K`` (a pinhole.Camera, or K (3, 3) without distortion); frames are streamed, and one may be read again."""
 
-    K: np.ndarray
+    K: pinhole.Intrinsics
 
     def __len__(self) -> int: ...
 
@@ -167,7 +167,9 @@ def _masks(video: Video, first: Frame, masks0: dict[str, np.ndarray] | None, con
     return {**found, **(masks0 or {})}
 
 
-def _hands_of(frame: Frame, estimator, K: np.ndarray, source: str) -> tuple[tuple[Hand, ...], list[Hand2D]]:
+def _hands_of(
+    frame: Frame, estimator, K: pinhole.Intrinsics, source: str
+) -> tuple[tuple[Hand, ...], list[Hand2D]]:
     """The frame's hands in 3-D, and the estimator's raw answer (empty without one)."""
     if estimator is None:
         return frame.hands, []
@@ -218,7 +220,7 @@ def _function_point(
         target_points=target_points,
         rgb=None if frame is None else frame.rgb,
         depth_m=None if frame is None else frame.depth_m,
-        K=np.asarray(video.K, float),
+        K=pinhole.camera(video.K),
         T_cam_from_target=T_cam_from_target,
     )
     _answer(
@@ -239,7 +241,7 @@ def extract(
     bool, or None to segment from depth."""
     config = config or ExtractConfig()
     functions = _check_functions(functions)
-    K, n = np.asarray(video.K, float), len(video)
+    K, n = pinhole.camera(video.K), len(video)
     if n < 3:
         raise InputError(f"the video has {n} frame(s); extract needs at least 3")
     frames = video.frames()

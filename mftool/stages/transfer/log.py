@@ -79,7 +79,7 @@ def read_demo(reader: LogReader) -> DemoTool:
         raise LogError(reader.path, str(e), channel="/extract/tool_masks") from None
     view = ToolView(
         points=tool,
-        K=convert.intrinsics(_first(reader, "/camera/calibration", why).proto),
+        K=convert.camera(_first(reader, "/camera/calibration", why).proto),
         T_cam_from_target=convert.from_frame_transform(_first(reader, "/extract/target_frame", why).proto),
         rgb=convert.decode_image(_first(reader, "/camera/color", why).proto),
         depth_m=convert.depth_m(_first(reader, "/camera/depth", why).proto),
@@ -113,7 +113,7 @@ def read_scene(reader: LogReader) -> Scene:
     return Scene(
         rgb=rgb[..., :3] if rgb.ndim == 3 else np.repeat(rgb[..., None], 3, axis=2),
         depth_m=depth,
-        K=convert.intrinsics(_first(reader, "/camera/calibration", why).proto),
+        K=convert.camera(_first(reader, "/camera/calibration", why).proto),
         masks=masks,
         functions=functions,
     )

@@ -20,6 +20,7 @@ import numpy as np
 from mftool import backends
 from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
+from mftool.geometry import pinhole
 from mftool.perception.correspondence import ToolView
 from mftool.perception.keypoints import Keypoint, center_point
 from mftool.perception.segment import scene_clouds
@@ -62,7 +63,7 @@ class Scene:
 
     rgb: np.ndarray
     depth_m: np.ndarray
-    K: np.ndarray
+    K: pinhole.Intrinsics
     masks: dict[str, np.ndarray]
     functions: tuple[str, ...] = ()
 
@@ -106,7 +107,7 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
     clouds = scene_clouds(scene.K, scene.depth_m, scene.masks["tool"], scene.masks["target"])
     view = ToolView(
         points=clouds.tool_points,
-        K=np.asarray(scene.K, float),
+        K=pinhole.camera(scene.K),
         T_cam_from_target=clouds.T_cam_from_target,
         rgb=scene.rgb,
         depth_m=scene.depth_m,
