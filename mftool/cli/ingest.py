@@ -15,21 +15,25 @@ if TYPE_CHECKING:
 
 FOLDER_HELP = """\
 Import an RGB-D image folder: colour (jpg/png) in color/, rgb/ or image/ beside 16-bit depth pngs in depth/,
-frames paired by file stem; intrinsics from intrinsic.json, camera_intrinsic.json or intrinsics.json (Open3D
+frames paired by file stem, or a TUM RGB-D benchmark folder (rgb.txt and depth.txt with time stamps, depth
+5000 units per metre, colour paired with the nearest depth within 20 ms); intrinsics from intrinsic.json, camera_intrinsic.json or intrinsics.json (Open3D
 PinholeCameraIntrinsic, column-major intrinsic_matrix) or a file with fx, fy, cx, cy. Frames missing colour or
 depth are reported and skipped.
 
 Time stamps: timestamps.txt / timestamps.csv in DIR (or --timestamps FILE), one line per colour image in
 sorted order ("STAMP") or per frame by name ("NAME,STAMP"); stamps with a decimal point are seconds, integers
-nanoseconds (override with --timestamp-unit). Without one, frame i is at i / fps seconds.
+nanoseconds (override with --timestamp-unit). Without one, frame i is at i / fps seconds: --fps, else the
+frame count over an Azure Kinect recorder's stream_length_usec (in intrinsic.json), else an assumed 30 fps.
 
 Task rule: "use the <tool> to <function> ... the <target>" fills tool, function and target; other text is
 kept with the fields empty.
 """
 
 ROSBAG_HELP = """\
-Import a ROS 2 bag with MCAP storage (the bag folder or a .mcap file): sensor_msgs Image / CompressedImage
-colour, 16UC1 (mm) or 32FC1 (m) depth, and CameraInfo. A kind with one candidate topic is picked by itself.
+Import a ROS bag: a ROS 2 bag folder (MCAP or sqlite3 storage), a lone .mcap or .db3 file, or a ROS 1 .bag
+(one file or a folder of split ones): sensor_msgs Image / CompressedImage colour, 16UC1 (mm) or 32FC1 (m)
+depth, and CameraInfo, whose distortion model and coefficients are kept. A kind with one candidate topic is
+picked by itself; every kind with several or none is listed in one error.
 Depth is paired with the nearest colour frame by header stamp within the tolerance, each used once; unpaired
 frames are reported. Log times are the bag's colour header stamps, unchanged.
 """
@@ -51,7 +55,9 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Register this module's commands."""
-    group = sub.add_parser("import", help="import a recording (RGB-D folder, ROS 2 bag) into a log")
+    group = sub.add_parser(
+        "import", help="import a recording (RGB-D or TUM folder, ROS 1 or ROS 2 bag) into a log"
+    )
     kinds = group.add_subparsers(dest="source", metavar="SOURCE", required=True)
 
     folder = kinds.add_parser(
@@ -70,12 +76,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     folder.add_argument(
         "--depth-scale",
         type=float,
-        default=1000.0,
         metavar="UNITS",
-        help="depth png units per metre (default 1000 = mm, stored as 16UC1; other values are stored as 32FC1 m)",
+        help="depth png units per metre (default 1000 = mm, stored as 16UC1, or 5000 for a TUM folder; other "
+        "values are stored as 32FC1 m)",
     )
     folder.add_argument(
-        "--fps", type=float, default=30.0, help="frames per second without time stamps (default 30)"
+        "--fps",
+        type=float,
+        help="frames per second without time stamps (default: from an Azure Kinect intrinsic.json's "
+        "stream_length_usec, else 30, which the summary says)",
     )
     folder.add_argument(
         "--timestamps", type=Path, metavar="FILE", help="time stamps file (default: found in DIR)"
@@ -89,10 +98,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     folder.set_defaults(func=_run_folder)
 
     rosbag = kinds.add_parser(
-        "rosbag", help="a ROS 2 bag (MCAP storage)", description=ROSBAG_HELP, formatter_class=help_formatter
+        "rosbag", help="a ROS 1 or ROS 2 bag", description=ROSBAG_HELP, formatter_class=help_formatter
     )
     rosbag.add_argument(
-        "bag", type=Path, metavar="BAG", help="bag folder (metadata.yaml + *.mcap) or .mcap file"
+        "bag", type=Path, metavar="BAG", help="ROS 2 bag folder, .mcap or .db3 file, or ROS 1 .bag file"
     )
     rosbag.add_argument("--color", metavar="TOPIC", help="colour Image or CompressedImage topic")
     rosbag.add_argument("--depth", metavar="TOPIC", help="depth Image topic (16UC1 mm or 32FC1 m)")
@@ -113,14 +122,19 @@ def _progress(items: Iterable[Any], total: int) -> Iterable[Any]:
 
 
 def _report(summary: ImportSummary, as_json: bool) -> int:
-    for skipped in summary.skipped:
-        print(f"mftool: warning: {skipped}", file=sys.stderr)
+    from mftool.ingest.frames import skipped_lines
+
+    for line in skipped_lines(summary.skipped):
+        print(f"mftool: warning: {line}", file=sys.stderr)
     if as_json:
         emit_json(summary.to_dict())
     else:
+        frames = f"{summary.frames} frame{'' if summary.frames == 1 else 's'}"
+        rate = "" if summary.rate_fps is None else f", {summary.rate_fps:g} fps"
         print(
-            f"wrote {summary.frames} frames ({summary.width}x{summary.height}, colour {summary.color_format}, "
-            f"depth {summary.depth_encoding}) to {summary.output}; skipped {len(summary.skipped)}"
+            f"wrote {frames} ({summary.width}x{summary.height}, colour {summary.color_format}, "
+            f"depth {summary.depth_encoding}{rate}) to {summary.output}; skipped {len(summary.skipped)}; "
+            f"times from {summary.rate_from}"
         )
     return 0
 

@@ -1,6 +1,7 @@
-"""``mftool import folder``: an RGB-D image folder (colour jpg/png + 16-bit depth png, paired by file stem) to a log.
+"""``mftool import folder``: an RGB-D image folder (colour jpg/png + 16-bit depth png) to a log.
 
-Layout found by itself: a colour folder ``color/``, ``rgb/`` or ``image/`` beside ``depth/`` (what RGB-D
+Two layouts, found by themselves. A TUM RGB-D benchmark folder (``rgb.txt`` and ``depth.txt``; see
+:mod:`mftool.ingest.tum`), or colour and depth images paired by file stem: a colour folder ``color/``, ``rgb/`` or ``image/`` beside ``depth/`` (what RGB-D
 recorders and Open3D's reconstruction tools write), intrinsics in ``intrinsic.json``, ``camera_intrinsic.json``
 or ``intrinsics.json``, and optional time stamps in ``timestamps.txt`` or ``timestamps.csv``.
 
@@ -9,7 +10,9 @@ Each other line is either ``STAMP`` (the lines follow the colour images in sorte
 ``NAME,STAMP`` / ``NAME STAMP`` (NAME is the frame's file stem or file name). With unit ``auto``, stamps
 written with a decimal point or exponent are seconds and a file of integers is nanoseconds. Stamps must
 increase frame to frame. Without a file, the i-th colour image is at ``i / fps`` seconds (so a skipped frame
-leaves a gap). "Sorted" is numeric-aware: ``frame_9`` comes before ``frame_10``.
+leaves a gap), fps being ``--fps``, else the frame count of the longer of the colour and depth streams over
+the ``stream_length_usec`` of an Azure Kinect recorder's intrinsic.json, else 30 (which the summary says).
+"Sorted" is numeric-aware: ``frame_9`` comes before ``frame_10``.
 
 Relative paths in FolderConfig (and on the command line) are relative to the working folder, not to DIR.
 """
@@ -30,6 +33,7 @@ import numpy as np
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 
 from mftool.errors import ConfigError, InputError
+from mftool.ingest import tum
 from mftool.ingest.annotations import MaskSpec
 from mftool.ingest.frames import (
     Frame,
@@ -41,7 +45,7 @@ from mftool.ingest.frames import (
     relative_name,
     write_frames,
 )
-from mftool.ingest.intrinsics import INTRINSICS_NAMES, find_intrinsics, load_intrinsics
+from mftool.ingest.intrinsics import INTRINSICS_NAMES, find_intrinsics, load_intrinsics, stream_length_s
 from mftool.log.channels import CAMERA
 from mftool.log.convert import stamp
 from mftool.log.reader import file_sha256
@@ -53,32 +57,36 @@ COLOR_SUFFIXES = (".jpg", ".jpeg", ".png")
 PNG = b"\x89PNG\r\n\x1a\n"
 TIMESTAMP_NAMES = ("timestamps.txt", "timestamps.csv")
 TIMESTAMP_UNITS = ("auto", "s", "ns")
+#: Depth png units per metre (mm) and frames per second when nothing else says.
+DEFAULT_DEPTH_SCALE = 1000.0
+DEFAULT_FPS = 30.0
 
 
 @dataclass(frozen=True)
 class FolderConfig:
     """Options of a folder import. Paths are as the user gives them (relative to the working folder).
 
-    ``depth_scale`` is depth units per metre (1000 = mm); ``fps`` frames per second, used when there is no
-    time stamps file; ``timestamp_unit`` is "auto", "s" or "ns".
+    ``depth_scale`` is depth units per metre (None: the layout's own, 1000 = mm, or 5000 for TUM); ``fps``
+    frames per second when there is no time stamps file (None: from the recorder's stream length, else an
+    assumed DEFAULT_FPS, said in the summary); ``timestamp_unit`` is "auto", "s" or "ns".
     """
 
     color_dir: Path | None = None
     depth_dir: Path | None = None
     intrinsics: Path | None = None
-    depth_scale: float = 1000.0
-    fps: float = 30.0
+    depth_scale: float | None = None
+    fps: float | None = None
     timestamps: Path | None = None
     timestamp_unit: str = "auto"
     masks: tuple[MaskSpec, ...] = field(default_factory=tuple)
     task: str | None = None
 
     def __post_init__(self) -> None:
-        if not self.depth_scale > 0:
+        if self.depth_scale is not None and not self.depth_scale > 0:
             raise ConfigError(
                 f"--depth-scale must be positive (depth units per metre), got {self.depth_scale}"
             )
-        if not self.fps > 0:
+        if self.fps is not None and not self.fps > 0:
             raise ConfigError(f"--fps must be positive (frames per second), got {self.fps}")
         if self.timestamp_unit not in TIMESTAMP_UNITS:
             raise ConfigError(
@@ -211,48 +219,53 @@ class _FolderFrames:
             yield Frame(stem, t_ns, msg, depth_image(depth, self.depth_scale, t_ns), (w, h))
 
 
-def import_folder(
-    folder: str | Path,
-    output: str | Path,
-    config: FolderConfig | None = None,
-    *,
-    progress: Progress = no_progress,
-) -> ImportSummary:
-    """Import the RGB-D folder ``folder`` into the log ``output``; see the module docstring for the layout."""
-    config = config or FolderConfig()
-    folder, output = Path(folder), Path(output)
-    if not folder.is_dir():
-        raise InputError(f"{folder}: folder not found")
+def _frame_times(
+    folder: Path, config: FolderConfig, color_stems: list[str], n_frames: int, intrinsics_path: Path
+) -> tuple[dict[str, int], Path | None, str | None, float | None, str]:
+    """The colour frames' stamps (ns), with the time stamps file and unit used (or None), the rate used (or
+    None with a file), and where the times came from: the file, --fps, the recorder's stream length, or an
+    assumed DEFAULT_FPS."""
+    timestamps = config.timestamps or next(
+        (folder / n for n in TIMESTAMP_NAMES if (folder / n).is_file()), None
+    )
+    if timestamps is not None:
+        stamps, unit = read_timestamps(timestamps, config.timestamp_unit, color_stems)
+        return stamps, timestamps, unit, None, f"{relative_name(timestamps, folder)} time stamps"
+    length_s = stream_length_s(intrinsics_path) if config.fps is None else None
+    if config.fps is not None:
+        fps, origin = config.fps, f"--fps {config.fps:g}"
+    elif length_s is not None:
+        fps = n_frames / length_s
+        origin = f"{relative_name(intrinsics_path, folder)} stream_length_usec: {n_frames} frames in {length_s:.3f} s"
+    else:
+        fps = DEFAULT_FPS
+        origin = f"assumed {DEFAULT_FPS:g} fps: no time stamps file or stream length; give --fps"
+    return {s: round(i * 1e9 / fps) for i, s in enumerate(color_stems)}, None, None, fps, origin
+
+
+def _image_pairs(
+    folder: Path, config: FolderConfig, intrinsics_path: Path
+) -> tuple[list[tuple[str, Path, Path, int]], list[Skipped], dict[str, Any], dict[str, str]]:
+    """A colour/depth folder's frames paired by file stem, the images left without a partner, the layout's
+    parameters for the provenance (folders, time stamps file and unit, fps, where times came from) and the
+    digest of the time stamps file by name (if any)."""
     color_dir = _find_dir(folder, config.color_dir, COLOR_DIRS, "colour", "--color-dir")
     depth_dir = _find_dir(folder, config.depth_dir, DEPTH_DIRS, "depth", "--depth-dir")
     colors = _list_images(color_dir, COLOR_SUFFIXES)
     depths = _list_images(depth_dir, (".png",))
-    intrinsics_path = config.intrinsics or find_intrinsics(folder)
-    if intrinsics_path is None:
-        raise InputError(
-            f"{folder}: no intrinsics found (looked for {', '.join(INTRINSICS_NAMES)}); give --intrinsics FILE"
-        )
-    if not intrinsics_path.is_file():
-        raise InputError(f"{intrinsics_path}: intrinsics file not found")
-
     color_stems = sorted(colors, key=_natural_key)
-    timestamps = config.timestamps or next(
-        (folder / n for n in TIMESTAMP_NAMES if (folder / n).is_file()), None
+    n_frames = max(len(colors), len(depths))
+    stamps, timestamps, unit, fps, origin = _frame_times(
+        folder, config, color_stems, n_frames, intrinsics_path
     )
-    unit = None
-    if timestamps is not None:
-        stamps, unit = read_timestamps(timestamps, config.timestamp_unit, color_stems)
-    else:
-        stamps = {s: round(i * 1e9 / config.fps) for i, s in enumerate(color_stems)}
-
     pairs, skipped = [], []
-    for stem in sorted(set(colors) | set(depths), key=_natural_key):
+    for k, stem in enumerate(sorted(set(colors) | set(depths), key=_natural_key)):
         if stem not in depths:
-            reason = f"no depth image {stem}.png in {relative_name(depth_dir, folder)}/"
-            skipped.append(Skipped(relative_name(colors[stem], folder), reason))
+            reason = f"no depth image of that name in {relative_name(depth_dir, folder)}/"
+            skipped.append(Skipped(relative_name(colors[stem], folder), reason, k))
         elif stem not in colors:
-            reason = f"no colour image {stem}.jpg/.png in {relative_name(color_dir, folder)}/"
-            skipped.append(Skipped(relative_name(depths[stem], folder), reason))
+            reason = f"no colour image of that name in {relative_name(color_dir, folder)}/"
+            skipped.append(Skipped(relative_name(depths[stem], folder), reason, k))
         elif stem not in stamps:
             raise InputError(f"{timestamps}: no time stamp for frame {stem!r}")
         else:
@@ -260,25 +273,63 @@ def import_folder(
     for (prev, *_, t0), (stem, *_, t1) in itertools.pairwise(pairs):
         if t1 <= t0:
             raise InputError(f"{timestamps}: time stamp of frame {stem!r} is not after frame {prev!r}'s")
+    params = {
+        "layout": "folder",
+        "color_dir": relative_name(color_dir, folder),
+        "depth_dir": relative_name(depth_dir, folder),
+        "timestamps": None if timestamps is None else relative_name(timestamps, folder),
+        "timestamp_unit": unit,
+        "fps": fps,
+        "times_from": origin,
+    }
+    digests = {} if timestamps is None else {params["timestamps"]: file_sha256(timestamps)}
+    return pairs, skipped, params, digests
 
+
+def import_folder(
+    folder: str | Path,
+    output: str | Path,
+    config: FolderConfig | None = None,
+    *,
+    progress: Progress = no_progress,
+) -> ImportSummary:
+    """Import the RGB-D folder ``folder`` into the log ``output``; see the module docstring for the layouts."""
+    config = config or FolderConfig()
+    folder, output = Path(folder), Path(output)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: folder not found")
+    intrinsics_path = config.intrinsics or find_intrinsics(folder)
+    if intrinsics_path is None:
+        raise InputError(
+            f"{folder}: no intrinsics found (looked for {', '.join(INTRINSICS_NAMES)}); give --intrinsics FILE"
+        )
+    if not intrinsics_path.is_file():
+        raise InputError(f"{intrinsics_path}: intrinsics file not found")
+    inputs = {relative_name(intrinsics_path, folder): file_sha256(intrinsics_path)}
+    if not (config.color_dir or config.depth_dir or config.timestamps) and tum.is_tum(folder):
+        pairs, skipped = tum.tum_pairs(folder)
+        layout = {"layout": "tum", "times_from": f"{tum.LISTS[0]} time stamps"}
+        inputs |= {name: file_sha256(folder / name) for name in tum.LISTS}
+        depth_scale = config.depth_scale or tum.DEPTH_SCALE
+    else:
+        pairs, skipped, layout, digests = _image_pairs(folder, config, intrinsics_path)
+        inputs |= digests
+        depth_scale = config.depth_scale or DEFAULT_DEPTH_SCALE
     if not pairs:
         raise InputError(f"{folder}: no frame has both a colour and a depth image; nothing to import")
-    source = _FolderFrames(folder, pairs, config.depth_scale)
-    inputs = {relative_name(intrinsics_path, folder): file_sha256(intrinsics_path)}
-    if timestamps is not None:
-        inputs[relative_name(timestamps, folder)] = file_sha256(timestamps)
+    source = _FolderFrames(folder, pairs, depth_scale)
     for spec in config.masks:
         if spec.path.is_file():
             inputs[relative_name(spec.path, folder)] = file_sha256(spec.path)
-    params = asdict(config) | {
-        "color_dir": relative_name(color_dir, folder),
-        "depth_dir": relative_name(depth_dir, folder),
-        "intrinsics": relative_name(intrinsics_path, folder),
-        "timestamps": None if timestamps is None else relative_name(timestamps, folder),
-        "timestamp_unit": unit,
-        "fps": None if timestamps is not None else config.fps,
-        "masks": [f"{m.role}={relative_name(m.path, folder)}@{m.frame_index}" for m in config.masks],
-    }
+    params = (
+        asdict(config)
+        | layout
+        | {
+            "intrinsics": relative_name(intrinsics_path, folder),
+            "depth_scale": depth_scale,
+            "masks": [f"{m.role}={relative_name(m.path, folder)}@{m.frame_index}" for m in config.masks],
+        }
+    )
 
     def provenance() -> Provenance:
         return Provenance(
@@ -288,6 +339,7 @@ def import_folder(
     def intrinsics(width: int, height: int) -> np.ndarray:
         return load_intrinsics(intrinsics_path, (width, height))
 
+    keys = ("layout", "color_dir", "depth_dir", "intrinsics", "timestamps")
     return write_frames(
         output,
         provenance,
@@ -297,6 +349,7 @@ def import_folder(
         masks=config.masks,
         task=config.task,
         skipped=skipped,
-        source={k: params[k] for k in ("color_dir", "depth_dir", "intrinsics", "timestamps")},
+        source={k: params[k] for k in keys if k in params},
+        rate_from=layout["times_from"],
         progress=progress,
     )

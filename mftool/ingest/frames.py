@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -46,25 +47,33 @@ class Frame:
 
 @dataclass(frozen=True)
 class Skipped:
-    """A frame left out of the log, and why (a missing or unmatched partner)."""
+    """A frame left out of the log, and why (a missing or unmatched partner); ``position`` is its place in
+    its own stream (0-based), so that consecutive skipped frames can be told as one run."""
 
     frame: str
     reason: str
+    position: int
 
     def __str__(self) -> str:
         return f"{self.frame}: {self.reason}; skipped"
 
 
 def skipped_lines(skipped: Sequence[Skipped]) -> list[str]:
-    """One line per run of consecutive skipped frames with the same reason: ``FIRST .. LAST (N frames): WHY``."""
-    lines = []
-    for reason, run in itertools.groupby(skipped, key=lambda s: s.reason):
-        frames = [s.frame for s in run]
-        if len(frames) == 1:
-            lines.append(f"{frames[0]}: {reason}; skipped")
+    """One line per run of skipped frames (consecutive positions, the same reason):
+    ``FIRST .. LAST (N frames): WHY; skipped``, or the frame's own line for a run of one."""
+    runs: list[list[Skipped]] = []
+    for s in skipped:
+        last = runs[-1][-1] if runs else None
+        if last is not None and last.reason == s.reason and s.position == last.position + 1:
+            runs[-1].append(s)
         else:
-            lines.append(f"{frames[0]} .. {frames[-1]} ({len(frames)} frames): {reason}; skipped")
-    return lines
+            runs.append([s])
+    return [
+        str(run[0])
+        if len(run) == 1
+        else f"{run[0].frame} .. {run[-1].frame} ({len(run)} frames): {run[0].reason}; skipped"
+        for run in runs
+    ]
 
 
 @dataclass
@@ -121,6 +130,29 @@ def relative_name(path: Path, root: Path) -> str:
         return path.resolve().relative_to(root.resolve()).as_posix()
     except ValueError:
         return path.name
+
+
+def pair_by_stamp(color_ns: list[int], depth_ns: list[int], tolerance_ns: int) -> list[tuple[int, int]]:
+    """Pairs (colour index, depth index) within ``tolerance_ns``: closest first, each index used once.
+
+    Returned in colour-stamp order (ties by index).
+    """
+    order = sorted(range(len(depth_ns)), key=lambda j: (depth_ns[j], j))
+    sorted_d = [depth_ns[j] for j in order]
+    candidates = []
+    for i, t in enumerate(color_ns):
+        lo = bisect.bisect_left(sorted_d, t - tolerance_ns)
+        hi = bisect.bisect_right(sorted_d, t + tolerance_ns)
+        candidates += [(abs(sorted_d[k] - t), i, order[k]) for k in range(lo, hi)]
+    used_c: set[int] = set()
+    used_d: set[int] = set()
+    pairs = []
+    for _, i, j in sorted(candidates):
+        if i not in used_c and j not in used_d:
+            used_c.add(i)
+            used_d.add(j)
+            pairs.append((i, j))
+    return sorted(pairs, key=lambda p: (color_ns[p[0]], p[0]))
 
 
 def depth_image(depth: np.ndarray, units_per_m: float, t_ns: int) -> RawImage:

@@ -5,6 +5,9 @@ Two forms are read, as JSON, YAML or plain ``key value`` / ``key=value`` lines:
 - Open3D: ``{"width": W, "height": H, "intrinsic_matrix": [9 numbers]}``, the matrix **column-major**
   (``[fx, 0, 0, 0, fy, 0, cx, cy, 1]``), as ``open3d.io.write_pinhole_camera_intrinsic`` writes it.
 - Plain: ``fx``, ``fy``, ``cx``, ``cy`` in pixels; ``width``/``height`` are optional and come from the images.
+
+Open3D's Azure Kinect recorder adds ``stream_length_usec``, the recording's length, which gives the frame rate
+of a folder without time stamps (:func:`stream_length_s`).
 """
 
 from __future__ import annotations
@@ -84,6 +87,18 @@ def _open3d_matrix(path: Path, data: dict) -> np.ndarray:
             f"(third row {K[2].tolist()}, expected [0, 0, 1]; a row-major matrix has cx, cy there)"
         )
     return K
+
+
+def stream_length_s(path: Path) -> float | None:
+    """The recording's length in seconds from the ``stream_length_usec`` that Open3D's Azure Kinect recorder
+    writes into intrinsic.json, or None when the file has none."""
+    data = _read_mapping(path)
+    if "stream_length_usec" not in data:
+        return None
+    usec = _number(path, data, "stream_length_usec")
+    if usec <= 0:
+        raise InputError(f"{path}: intrinsics malformed: key 'stream_length_usec' must be positive")
+    return usec / 1e6
 
 
 def load_intrinsics(path: Path, image_size: tuple[int, int]) -> np.ndarray:

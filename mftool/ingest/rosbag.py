@@ -19,7 +19,6 @@ CameraInfo headers) are recorded in the provenance's ``frame_ids`` and the summa
 
 from __future__ import annotations
 
-import bisect
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +39,7 @@ from mftool.ingest.frames import (
     Skipped,
     depth_image,
     no_progress,
+    pair_by_stamp,
     relative_name,
     write_frames,
 )
@@ -139,29 +139,6 @@ def choose_topics(bag: BagReader, config: RosbagConfig) -> dict[str, str]:
     if problems:
         raise InputError(f"{bag.path}: " + "; ".join(problems))
     return topics
-
-
-def pair_by_stamp(color_ns: list[int], depth_ns: list[int], tolerance_ns: int) -> list[tuple[int, int]]:
-    """Pairs (colour index, depth index) within ``tolerance_ns``: closest first, each index used once.
-
-    Returned in colour-stamp order (ties by index).
-    """
-    order = sorted(range(len(depth_ns)), key=lambda j: (depth_ns[j], j))
-    sorted_d = [depth_ns[j] for j in order]
-    candidates = []
-    for i, t in enumerate(color_ns):
-        lo = bisect.bisect_left(sorted_d, t - tolerance_ns)
-        hi = bisect.bisect_right(sorted_d, t + tolerance_ns)
-        candidates += [(abs(sorted_d[k] - t), i, order[k]) for k in range(lo, hi)]
-    used_c: set[int] = set()
-    used_d: set[int] = set()
-    pairs = []
-    for _, i, j in sorted(candidates):
-        if i not in used_c and j not in used_d:
-            used_c.add(i)
-            used_d.add(j)
-            pairs.append((i, j))
-    return sorted(pairs, key=lambda p: (color_ns[p[0]], p[0]))
 
 
 class _Fetcher:
@@ -280,11 +257,11 @@ def import_rosbag(
             )
         paired_c, paired_d = {i for i, _ in pairs}, {j for _, j in pairs}
         skipped = [
-            Skipped(f"{topics['color']} @ {color_ns[i] / 1e9:.6f} s", tolerance.format("depth"))
+            Skipped(f"{topics['color']} @ {color_ns[i] / 1e9:.6f} s", tolerance.format("depth"), i)
             for i in range(len(color_ns))
             if i not in paired_c
         ] + [
-            Skipped(f"{topics['depth']} @ {depth_ns[j] / 1e9:.6f} s", tolerance.format("colour"))
+            Skipped(f"{topics['depth']} @ {depth_ns[j] / 1e9:.6f} s", tolerance.format("colour"), j)
             for j in range(len(depth_ns))
             if j not in paired_d
         ]

@@ -59,7 +59,8 @@ def test_folder_import_json_summary_and_a_log_plain_mcap_decodes(rgbd_folder, cl
     assert (summary["frames"], summary["width"], summary["height"]) == (2, data.W, data.H)
     assert summary["skipped"][0]["frame"] == "color/000001.png"
     assert (
-        r.stderr.strip() == "mftool: warning: color/000001.png: no depth image 000001.png in depth/; skipped"
+        r.stderr.strip()
+        == "mftool: warning: color/000001.png: no depth image of that name in depth/; skipped"
     )
     decoded = subprocess.run(
         [sys.executable, "-c", DECODE_WITHOUT_MFTOOL, str(out)], capture_output=True, text=True, check=True
@@ -84,11 +85,14 @@ def test_rosbag_import_prints_a_summary_line(write_bag, cli, data, tmp_path):
     )
     r = cli("import", "rosbag", bag, "-o", tmp_path / "out.mcap", "--sync-tolerance-ms", "10")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("wrote 1 frames (8x6, colour rgb8, depth 16UC1)")
+    assert r.stdout.startswith("wrote 1 frame (8x6, colour rgb8, depth 16UC1) to ")
+    assert r.stdout.rstrip().endswith("; skipped 0; times from header stamps")
 
 
 def _bad_inputs(root, tmp_path, bag):
     np.save(tmp_path / "small.npy", np.ones((2, 2), dtype=bool))
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
     return {
         "missing folder": (["folder", tmp_path / "nope"], "nope: folder not found"),
         "no colour folder": (
@@ -102,7 +106,8 @@ def _bad_inputs(root, tmp_path, bag):
         ),
         "bad topic": (["rosbag", bag, "--color", "/nope"], "bad topic name '/nope' (--color)"),
         "no bag": (["rosbag", tmp_path / "nobag"], "nobag: bag not found"),
-        "not mcap": (["rosbag", root / "intrinsic.json"], "not an MCAP log"),
+        "not a bag": (["rosbag", root / "intrinsic.json"], "intrinsic.json: not a ROS bag"),
+        "damaged bag": (["rosbag", junk], "junk.mcap: unreadable bag"),
         "wrong kind": (
             ["rosbag", bag, "--color", "/info"],
             "'/info' (--color) is sensor_msgs/msg/CameraInfo",

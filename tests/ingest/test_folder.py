@@ -10,6 +10,7 @@ import pytest
 
 from mftool.errors import InputError
 from mftool.ingest import FolderConfig, MaskSpec, import_folder
+from mftool.ingest.frames import skipped_lines
 from mftool.log.convert import decode_image, depth_m, intrinsics, stamp_ns
 from mftool.log.reader import LogReader
 
@@ -48,7 +49,7 @@ def test_missing_depth_is_reported_and_skipped_not_paired_with_a_neighbour(rgbd_
     summary = import_folder(root, tmp_path / "out.mcap")
     assert summary.frames == 2
     assert [s.frame for s in summary.skipped] == ["color/000001.png", "depth/000009.png"]
-    assert "no depth image 000001.png" in str(summary.skipped[0])
+    assert str(summary.skipped[0]) == "color/000001.png: no depth image of that name in depth/; skipped"
     msgs = _read(tmp_path / "out.mcap")
     assert [c.proto.data for c in msgs["/camera/color"]] == [
         (root / "color" / f"{i:06d}.png").read_bytes() for i in (0, 2)
@@ -209,3 +210,34 @@ def test_bad_folders_name_what_is_wrong(rgbd_folder, tmp_path):
     assert not out.exists()
     with pytest.raises(InputError, match="nowhere: folder not found"):
         import_folder(tmp_path / "nowhere", out)
+
+
+def test_azure_kinect_stream_length_gives_the_rate_from_the_longest_stream(rgbd_folder, tmp_path):
+    root = rgbd_folder(4, drop_depth=(3,))  # colour has 4 frames, depth 3: the longest stream counts
+    meta = json.loads((root / "intrinsic.json").read_text())
+    meta |= {"color_mode": "MJPG_720P", "depth_mode": "NFOV_UNBINNED", "stream_length_usec": 266_667}
+    (root / "intrinsic.json").write_text(json.dumps(meta))
+    summary = import_folder(root, tmp_path / "out.mcap")
+    assert summary.rate_fps == pytest.approx(15.0, abs=1e-3)
+    assert summary.rate_from == "intrinsic.json stream_length_usec: 4 frames in 0.267 s"
+    with LogReader(tmp_path / "out.mcap") as log:
+        assert [m.log_time_ns for m in log.read("/camera/color")] == [
+            round(i * 266_667_000 / 4) for i in range(3)
+        ]
+    over = import_folder(root, tmp_path / "fps.mcap", FolderConfig(fps=10.0))
+    assert (over.rate_fps, over.rate_from) == (10.0, "--fps 10")
+
+
+def test_without_time_stamps_or_stream_length_the_summary_says_the_rate_was_assumed(rgbd_folder, tmp_path):
+    summary = import_folder(rgbd_folder(2), tmp_path / "out.mcap")
+    assert summary.rate_fps == 30.0
+    assert summary.rate_from == "assumed 30 fps: no time stamps file or stream length; give --fps"
+
+
+def test_a_run_of_skipped_frames_is_one_line(rgbd_folder, tmp_path):
+    root = rgbd_folder(8, drop_depth=(2, 3, 4, 5, 7))
+    summary = import_folder(root, tmp_path / "out.mcap")
+    assert skipped_lines(summary.skipped) == [
+        "color/000002.png .. color/000005.png (4 frames): no depth image of that name in depth/; skipped",
+        "color/000007.png: no depth image of that name in depth/; skipped",
+    ]

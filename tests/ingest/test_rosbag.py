@@ -5,7 +5,7 @@ import pytest
 
 from mftool.errors import InputError
 from mftool.ingest import MaskSpec, RosbagConfig, import_rosbag
-from mftool.ingest.rosbag import pair_by_stamp
+from mftool.ingest.frames import pair_by_stamp
 from mftool.log.convert import camera, decode_image, depth_m, intrinsics, stamp_ns
 from mftool.log.reader import LogReader
 
