@@ -36,24 +36,6 @@ _READ_ERRORS = (
     EOFError,
 )
 _IDL_SEPARATOR = "=" * 80 + "\n"
-IMPORT_HINT = "convert it with `mftool import rosbag {path} -o LOG.mcap`"
-
-
-def bag_kind(path: Path) -> str | None:
-    """ "ROS 1 bag", "ROS 2 bag" or None: what ``path`` is, by its name and first bytes (mcap files aside)."""
-    if path.is_dir():
-        if (path / "metadata.yaml").is_file():
-            return "ROS 2 bag"
-        return "ROS 1 bag" if any(path.glob("*.bag")) else None
-    if not path.is_file():
-        return None
-    with path.open("rb") as f:
-        head = f.read(16)
-    if head.startswith(b"#ROSBAG V2.0"):
-        return "ROS 1 bag"
-    if path.suffix == ".db3" and head.startswith(b"SQLite format 3\0"):
-        return "ROS 2 bag"
-    return None
 
 
 def bag_inputs(bag: Path) -> list[Path]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +21,8 @@ from mftool.log.scan import Problem, Scan, scan_log
 
 @dataclass
 class DoctorReport:
-    """The health of one log. ``healthy`` is True when ``problems`` is empty."""
+    """The health of one log. ``healthy`` is True when ``problems`` is empty; ``warnings`` say what could not
+    be checked (schemas mftool cannot decode) without the file being damaged."""
 
     path: str
     size_bytes: int
@@ -37,6 +40,7 @@ class DoctorReport:
     undecodable_messages: dict[str, int]
     schemas: dict[str, str]
     problems: list[Problem]
+    warnings: list[str]
 
     @property
     def healthy(self) -> bool:
@@ -77,6 +81,7 @@ class DoctorReport:
         ]
         lines.append("")
         lines += [f"  schema {name}: {verdict}" for name, verdict in sorted(self.schemas.items())]
+        lines += [f"warning: {w}" for w in self.warnings]
         if self.healthy:
             lines.append("healthy")
         else:
@@ -86,14 +91,18 @@ class DoctorReport:
 
 
 class _Decoding:
-    """Decode every complete message with the schema the file carries; count failures per topic."""
+    """Decode every complete message with the schema the file carries; count failures per topic.
+
+    A schema the decoders cannot parse (a ROS 2 service definition, say) is a warning, not damage: the CRCs
+    say whether the file is sound. What the decoders print while they fail is kept off stderr.
+    """
 
     def __init__(self) -> None:
         self._factories = (ProtobufDecoders(), Ros2Decoders())
         self._decoders: dict[int, Any] = {}
         self.verdicts: dict[str, str] = {}
         self.failed: dict[str, int] = {}
-        self.problems: list[Problem] = []
+        self.warnings: list[str] = []
 
     def _decoder(self, schema: Schema | None, channel: Channel) -> Any:
         if channel.id in self._decoders:
@@ -101,11 +110,15 @@ class _Decoding:
         label = schema.name if schema is not None else f"(no schema) on {channel.topic}"
         decode = None
         try:
-            for factory in self._factories:
-                decode = decode or factory.decoder_for(channel.message_encoding, schema)
-        except Exception as exc:  # a damaged descriptor can fail anywhere inside protobuf or the ROS 2 parser
-            self.verdicts[label] = f"NOT decodable ({type(exc).__name__}: {exc})"
-            self.problems.append(Problem(f"schema {label} of {channel.topic} does not decode: {exc}"))
+            with contextlib.redirect_stderr(io.StringIO()):  # the ROS 2 parser prints "Error with: ..."
+                for factory in self._factories:
+                    decode = decode or factory.decoder_for(channel.message_encoding, schema)
+        except Exception as exc:  # a schema can fail anywhere inside protobuf or the ROS 2 parser
+            reason = f"{type(exc).__name__}: {str(exc).strip() or 'unparsable definition'}"
+            self.verdicts[label] = f"not decodable by mftool ({reason})"
+            self.warnings.append(
+                f"schema {label} of {channel.topic}: mftool cannot decode it ({reason}); its messages were not checked"
+            )
         else:
             verdict = "decodable" if decode else f"no decoder for encoding {channel.message_encoding!r}"
             self.verdicts.setdefault(label, verdict)
@@ -130,7 +143,7 @@ def check_log(path: str | os.PathLike[str], *, progress: Progress = no_progress)
         raise InputError(f"{path}: no such file")
     decoding = _Decoding()
     scan = scan_log(path, on_message=decoding, progress=progress)
-    problems = list(scan.problems) + decoding.problems
+    problems = list(scan.problems)
     if scan.size == 0:
         problems = [Problem("empty file (0 bytes), not an MCAP log")]
     elif scan.magic and not scan.header:
@@ -168,6 +181,7 @@ def check_log(path: str | os.PathLike[str], *, progress: Progress = no_progress)
         undecodable_messages=dict(sorted(decoding.failed.items())),
         schemas=dict(sorted(decoding.verdicts.items())),
         problems=problems,
+        warnings=decoding.warnings,
     )
 
 

@@ -32,6 +32,7 @@ MAGIC = b"\x89MCAP0\r\n"
 #: flipped bit turns a size field into an absurd allocation.
 CORRUPT_DATA_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, RuntimeError, MemoryError)
 RECOVER_HINT = "run `mftool doctor --recover` to salvage the complete messages"
+IMPORT_HINT = "import it first: `mftool import rosbag {path} -o LOG.mcap`"
 #: The Footer record: opcode, record length, summary_start, summary_offset_start, summary_crc.
 _FOOTER = struct.Struct("<BQQQI")
 #: The DataEnd record: opcode, record length, data_section_crc.
@@ -60,10 +61,32 @@ class RawMessage:
     data: bytes
 
 
+def ros_bag_kind(path: Path) -> str | None:
+    """ "a ROS 1 bag", "a ROS 2 bag" or None: whether ``path`` is a raw ROS recording rather than an mftool log,
+    by its first bytes (a ROS 2 MCAP file by the ``ros2`` profile in its Header record)."""
+    if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            return "a ROS 2 bag"
+        return "a folder of ROS 1 bags" if any(path.glob("*.bag")) else None
+    with path.open("rb") as f:
+        head = f.read(len(MAGIC) + 1 + 8 + 4 + 4)
+    if head.startswith(b"#ROSBAG V2.0"):
+        return "a ROS 1 bag"
+    if head.startswith(b"SQLite format 3\0"):
+        return "a ROS 2 bag (sqlite3 storage)"
+    if head.startswith(MAGIC) and head[len(MAGIC)] == Opcode.HEADER and head[-8:] == b"\x04\0\0\0ros2":
+        return "a ROS 2 bag"
+    return None
+
+
 def check_magic(path: Path) -> None:
-    """Raise a one-line LogError when ``path`` is missing, empty, not MCAP, or has no footer."""
+    """Raise a one-line LogError when ``path`` is missing, empty, not MCAP, has no footer, or is a raw ROS bag
+    (with the command that imports it)."""
     if not path.exists():
         raise LogError(path, "no such file")
+    kind = ros_bag_kind(path)
+    if kind is not None:
+        raise LogError(path, f"is {kind}, not an mftool log; {IMPORT_HINT.format(path=path)}")
     if path.is_dir():
         raise LogError(path, "is a folder, not an MCAP log")
     size = path.stat().st_size

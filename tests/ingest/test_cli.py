@@ -144,3 +144,19 @@ def test_bad_inputs_in_a_subprocess_print_no_traceback(bad_inputs, cli, tmp_path
     assert r.returncode != 0
     assert "Traceback" not in r.stderr
     assert r.stderr.count("\n") == 1 and expected in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3", "ros1"])
+def test_log_commands_given_a_raw_bag_say_to_import_it(write_bag, data, capsys, tmp_path, storage):
+    bag = write_bag({"/info": ("info", [data.info_msg(0)])}, storage=storage)
+    lone = next(bag.glob("*.mcap"), None) if bag.is_dir() else None
+    for path in [bag] if lone is None else [bag, lone]:
+        for command in (
+            ["info", str(path)],
+            ["export", "json", str(path)],
+            ["view", str(path), "-o", str(tmp_path / "x.rrd")],
+        ):
+            assert main(command) == 2, command
+            err = capsys.readouterr().err
+            assert err.startswith(f"mftool: error: {path}: is a ROS ") and err.count("\n") == 1, err
+            assert f"not an mftool log; import it first: `mftool import rosbag {path} -o LOG.mcap`" in err

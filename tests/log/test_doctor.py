@@ -163,3 +163,53 @@ def test_undecodable_message_is_reported(tmp_path: Path) -> None:
     report = check_log(path)
     assert report.undecodable_messages == {"/task": 1}
     assert any("do not decode" in p.what for p in report.problems)
+
+
+def _ros2_bag_with_service_events(path: Path) -> Path:
+    """A rosbag2 MCAP file as `ros2 bag record` writes one with service introspection on: a std_msgs/String
+    topic, and a service event topic whose schema is the service definition (request --- response)."""
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    String = store.types["std_msgs/msg/String"]
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="rosbag2")
+        text = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+        event = w.register_schema(
+            "test_msgs/srv/BasicTypes_Event",
+            "ros2msg",
+            b"bool bool_value\nint32 int32_value\n---\nbool bool_value\n",
+        )
+        chatter = w.register_channel("/chatter", "cdr", text)
+        service = w.register_channel("/basic/_service_event", "cdr", event)
+        for t in range(3):
+            w.add_message(
+                chatter, t, bytes(store.serialize_cdr(String(data=f"hi {t}"), "std_msgs/msg/String")), t
+            )
+            w.add_message(service, t, b"\x00\x01\x00\x00" + bytes(8), t)
+        w.finish()
+    return path
+
+
+def test_a_sound_bag_with_schemas_mftool_cannot_decode_is_healthy_with_a_warning(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    bag = _ros2_bag_with_service_events(tmp_path / "bag.mcap")
+    report = check_log(bag)
+    assert report.healthy and report.problems == []
+    assert (
+        report.messages == {"/chatter": 3, "/basic/_service_event": 3} and report.undecodable_messages == {}
+    )
+    assert report.schemas["std_msgs/msg/String"] == "decodable"
+    assert report.schemas["test_msgs/srv/BasicTypes_Event"].startswith("not decodable by mftool")
+    (warning,) = report.warnings
+    assert warning.startswith("schema test_msgs/srv/BasicTypes_Event of /basic/_service_event: mftool cannot")
+    assert main(["doctor", str(bag)]) == 0
+    out, err = capfd.readouterr()
+    assert (
+        err == ""
+        and "warning: schema test_msgs/srv/BasicTypes_Event" in out
+        and out.rstrip().endswith("healthy")
+    )
