@@ -162,7 +162,8 @@ def register_doctor(sub: argparse._SubParsersAction) -> None:
         description=_wrap(
             "Check an MCAP log: magic bytes, header, footer and summary, the summary and data-section "
             "CRCs, every chunk's CRC, message counts per channel against the statistics record, and that every "
-            "schema and message decodes; damaged records are listed with their byte offsets.\n\n"
+            "schema and message decodes; damaged records are listed with their byte offsets. An MCAP ROS 2 bag is "
+            "checked too: a schema mftool cannot decode (a ROS 2 service event, say) is a warning, not damage.\n\n"
             "With --recover, copy every complete message (chunks whose CRC holds, up to any cut) into a new "
             "valid log, keeping the metadata records that survived, and say what was recovered and lost.\n\n"
             "Exit status: 0 healthy (or recovered), 1 damaged, 2 error."

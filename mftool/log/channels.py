@@ -75,7 +75,14 @@ CHANNELS: tuple[Channel, ...] = (
         "import, sim",
         "depth frames, registered to colour",
     ),
-    _C("/camera/calibration", (CameraCalibration,), CAMERA, "pixels", "import, sim", "pinhole intrinsics"),
+    _C(
+        "/camera/calibration",
+        (CameraCalibration,),
+        CAMERA,
+        "pixels",
+        "import, sim",
+        "intrinsics K and the lens distortion (distortion_model, D; docs/import.md)",
+    ),
     _C(
         "/camera/extrinsics",
         (FrameTransform,),

@@ -197,3 +197,26 @@ def test_pair_by_stamp_takes_the_closest_first_and_uses_each_depth_once():
     assert pair_by_stamp([0, 10], [], 5) == []
     assert pair_by_stamp([20, 10], [11, 19], 0) == []
     assert pair_by_stamp([20, 10], [11, 19], 1) == [(1, 0), (0, 1)]
+
+
+def test_a_topic_whose_definition_does_not_parse_does_not_stop_the_import(write_bag, data, tmp_path):
+    """A service event topic (its schema the service's request --- response) beside the camera topics."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    bag = write_bag(_camera(data, 2))
+    with_events = tmp_path / "events"
+    with Reader(bag) as src, Writer(with_events, version=9, storage_plugin=StoragePlugin.MCAP) as dst:
+        conns = {
+            c.id: dst.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
+            for c in src.connections
+        }
+        event = dst.add_connection(
+            "/basic/_service_event",
+            "test_msgs/srv/BasicTypes_Event",
+            msgdef="bool a\n---\nbool b\n",
+            rihs01="RIHS01_" + "0" * 64,
+        )
+        for conn, t, raw in src.messages():
+            dst.write(conns[conn.id], t, raw)
+        dst.write(event, T0, b"\x00\x01\x00\x00" + bytes(8))
+    assert import_rosbag(with_events, tmp_path / "out.mcap").frames == 2
