@@ -25,7 +25,7 @@ _UNDISTORT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 @dataclass(frozen=True, eq=False)
 class Camera:
     """Intrinsics ``K`` (3, 3) in pixels, distortion coefficients ``D`` (n,) in OpenCV's order, and the
-    ``model`` name (a key of MODELS). An empty or all-zero ``D`` is no distortion."""
+    ``model`` name (a key of MODELS, unless ``D`` is empty or all zero: no distortion, whatever the name)."""
 
     K: np.ndarray
     D: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -35,7 +35,7 @@ class Camera:
         K, D = np.asarray(self.K, dtype=float), np.asarray(self.D, dtype=float).reshape(-1)
         if K.shape != (3, 3):
             raise ValueError(f"K: expected shape (3, 3), found {K.shape}")
-        if self.model not in MODELS:
+        if D.any() and self.model not in MODELS:
             raise ValueError(f"distortion model {self.model!r}: expected one of {', '.join(MODELS)}")
         if D.any() and len(D) not in MODELS[self.model]:
             counts = " or ".join(map(str, MODELS[self.model]))

@@ -1,4 +1,4 @@
-"""Importers: recordings from elsewhere (RGB-D folders, ROS 2 bags) to mftool logs."""
+"""Importers: recordings from elsewhere (RGB-D and TUM folders, ROS 1 and ROS 2 bags) to mftool logs."""
 
 from mftool.ingest.annotations import MaskSpec, parse_task
 from mftool.ingest.folder import FolderConfig, import_folder

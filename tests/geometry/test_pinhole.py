@@ -65,3 +65,4 @@ def test_wrong_coefficient_count_or_model_is_refused():
         pinhole.Camera(K, [0.1, 0, 0, 0, 0], "rational_polynomial")
     with pytest.raises(ValueError, match="distortion model 'kannala'"):
         pinhole.Camera(K, [0.1], "kannala")
+    assert not pinhole.Camera(K, [0.0] * 4, "kannala").distorted  # no coefficients: nothing to apply

@@ -220,3 +220,11 @@ def test_a_topic_whose_definition_does_not_parse_does_not_stop_the_import(write_
             dst.write(conns[conn.id], t, raw)
         dst.write(event, T0, b"\x00\x01\x00\x00" + bytes(8))
     assert import_rosbag(with_events, tmp_path / "out.mcap").frames == 2
+
+
+def test_a_lone_db3_file_imports(write_bag, data, tmp_path):
+    bag = write_bag(_camera(data, 3), storage="sqlite3")
+    summary = import_rosbag(bag / "bag.db3", tmp_path / "out.mcap")
+    assert summary.frames == 3
+    _, prov = _read(tmp_path / "out.mcap")
+    assert set(prov["inputs"]) == {"bag.db3"}
