@@ -1,9 +1,10 @@
 """``mftool import folder``: an RGB-D image folder (colour jpg/png + 16-bit depth png) to a log.
 
 Two layouts, found by themselves. A TUM RGB-D benchmark folder (``rgb.txt`` and ``depth.txt``; see
-:mod:`mftool.ingest.tum`), or colour and depth images paired by file stem: a colour folder ``color/``, ``rgb/`` or ``image/`` beside ``depth/`` (what RGB-D
-recorders and Open3D's reconstruction tools write), intrinsics in ``intrinsic.json``, ``camera_intrinsic.json``
-or ``intrinsics.json``, and optional time stamps in ``timestamps.txt`` or ``timestamps.csv``.
+:mod:`mftool.ingest.tum`), or colour and depth images paired by file stem: a colour folder ``color/``,
+``rgb/`` or ``image/`` beside ``depth/`` (what RGB-D recorders and Open3D's reconstruction tools write).
+Intrinsics in ``intrinsic.json``, ``camera_intrinsic.json`` or ``intrinsics.json``; optional time stamps in
+``timestamps.txt`` or ``timestamps.csv``.
 
 Time stamps file: ``#`` lines are comments, and a first line whose last field is not a number is a CSV header.
 Each other line is either ``STAMP`` (the lines follow the colour images in sorted order, one per image) or
@@ -231,10 +232,9 @@ def _frame_times(
     if timestamps is not None:
         stamps, unit = read_timestamps(timestamps, config.timestamp_unit, color_stems)
         return stamps, timestamps, unit, None, f"{relative_name(timestamps, folder)} time stamps"
-    length_s = stream_length_s(intrinsics_path) if config.fps is None else None
     if config.fps is not None:
         fps, origin = config.fps, f"--fps {config.fps:g}"
-    elif length_s is not None:
+    elif (length_s := stream_length_s(intrinsics_path)) is not None:
         fps = n_frames / length_s
         origin = f"{relative_name(intrinsics_path, folder)} stream_length_usec: {n_frames} frames in {length_s:.3f} s"
     else:

@@ -81,8 +81,8 @@ class ImportSummary:
     """What an import wrote: frame counts, image size, time span (integer nanoseconds) and the extras.
 
     ``rate_fps`` is the frame rate of the written frames (one over their lower median interval, so that
-    dropped frames do not lower it; None for one frame)
-    and ``rate_from`` says where their time stamps came from (a file, header stamps, or an assumed rate).
+    dropped frames do not lower it; None for one frame) and ``rate_from`` says where their time stamps came
+    from (a file, header stamps, or an assumed rate).
     """
 
     output: Path
@@ -193,8 +193,8 @@ def write_frames(
 
     ``provenance()`` is called after the last frame, so it can record digests of what the frames were read from.
 
-    ``intrinsics(width, height)`` returns the camera (or K (3, 3)) for the frames' size (raising InputError when it does not
-    fit). Every frame must have the first frame's size, with depth the size of colour. Masks are (height,
+    ``intrinsics(width, height)`` returns the camera (or K (3, 3)) for the frames' size (raising InputError
+    when it does not fit). Every frame must have the first frame's size, with depth the size of colour. Masks are (height,
     width) like the frames, and their frame index counts the written frames from 0.
     """
     loaded = [(spec, load_mask(spec)) for spec in masks]

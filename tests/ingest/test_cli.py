@@ -160,3 +160,19 @@ def test_log_commands_given_a_raw_bag_say_to_import_it(write_bag, data, capsys, 
             err = capsys.readouterr().err
             assert err.startswith(f"mftool: error: {path}: is a ROS ") and err.count("\n") == 1, err
             assert f"not an mftool log; import it first: `mftool import rosbag {path} -o LOG.mcap`" in err
+
+
+def test_a_run_of_skipped_frames_is_one_warning_and_the_summary_says_the_assumed_rate(
+    rgbd_folder, capsys, tmp_path
+):
+    root = rgbd_folder(6, drop_depth=(1, 2, 3, 4))
+    assert main(["import", "folder", str(root), "-o", str(tmp_path / "out.mcap")]) == 0
+    out, err = capsys.readouterr()
+    assert err == (
+        "mftool: warning: color/000001.png .. color/000004.png (4 frames): no depth image of that name in depth/; "
+        "skipped\n"
+    )
+    assert out.startswith("wrote 2 frames (8x6, colour png, depth 16UC1, 6 fps) to ")
+    assert out.rstrip().endswith(
+        "times from assumed 30 fps: no time stamps file or stream length; give --fps"
+    )
