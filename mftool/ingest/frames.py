@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +14,7 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from mftool.errors import InputError
+from mftool.geometry import pinhole
 from mftool.ingest.annotations import MaskSpec, load_mask, mask_message, parse_task
 from mftool.log.convert import calibration, raw_image
 from mftool.log.writer import LogWriter, Provenance
@@ -44,18 +47,43 @@ class Frame:
 
 @dataclass(frozen=True)
 class Skipped:
-    """A frame left out of the log, and why (a missing or unmatched partner)."""
+    """A frame left out of the log, and why (a missing or unmatched partner); ``position`` is its place in
+    its own stream (0-based), so that consecutive skipped frames can be told as one run."""
 
     frame: str
     reason: str
+    position: int
 
     def __str__(self) -> str:
         return f"{self.frame}: {self.reason}; skipped"
 
 
+def skipped_lines(skipped: Sequence[Skipped]) -> list[str]:
+    """One line per run of skipped frames (consecutive positions, the same reason):
+    ``FIRST .. LAST (N frames): WHY; skipped``, or the frame's own line for a run of one."""
+    runs: list[list[Skipped]] = []
+    for s in skipped:
+        last = runs[-1][-1] if runs else None
+        if last is not None and last.reason == s.reason and s.position == last.position + 1:
+            runs[-1].append(s)
+        else:
+            runs.append([s])
+    return [
+        str(run[0])
+        if len(run) == 1
+        else f"{run[0].frame} .. {run[-1].frame} ({len(run)} frames): {run[0].reason}; skipped"
+        for run in runs
+    ]
+
+
 @dataclass
 class ImportSummary:
-    """What an import wrote: frame counts, image size, time span (integer nanoseconds) and the extras."""
+    """What an import wrote: frame counts, image size, time span (integer nanoseconds) and the extras.
+
+    ``rate_fps`` is the frame rate of the written frames (one over their lower median interval, so that
+    dropped frames do not lower it; None for one frame) and ``rate_from`` says where their time stamps came
+    from (a file, header stamps, or an assumed rate).
+    """
 
     output: Path
     frames: int
@@ -67,6 +95,8 @@ class ImportSummary:
     start_time_ns: int
     end_time_ns: int
     output_bytes: int
+    rate_fps: float | None = None
+    rate_from: str = ""
     source: dict[str, Any] = field(default_factory=dict)
     masks: list[dict[str, Any]] = field(default_factory=list)
     task: dict[str, Any] | None = None
@@ -83,6 +113,8 @@ class ImportSummary:
             "start_time_ns": self.start_time_ns,
             "end_time_ns": self.end_time_ns,
             "output_bytes": self.output_bytes,
+            "rate_fps": self.rate_fps,
+            "rate_from": self.rate_from,
             "source": self.source,
             "masks": self.masks,
             "task": self.task,
@@ -100,6 +132,29 @@ def relative_name(path: Path, root: Path) -> str:
         return path.name
 
 
+def pair_by_stamp(color_ns: list[int], depth_ns: list[int], tolerance_ns: int) -> list[tuple[int, int]]:
+    """Pairs (colour index, depth index) within ``tolerance_ns``: closest first, each index used once.
+
+    Returned in colour-stamp order (ties by index).
+    """
+    order = sorted(range(len(depth_ns)), key=lambda j: (depth_ns[j], j))
+    sorted_d = [depth_ns[j] for j in order]
+    candidates = []
+    for i, t in enumerate(color_ns):
+        lo = bisect.bisect_left(sorted_d, t - tolerance_ns)
+        hi = bisect.bisect_right(sorted_d, t + tolerance_ns)
+        candidates += [(abs(sorted_d[k] - t), i, order[k]) for k in range(lo, hi)]
+    used_c: set[int] = set()
+    used_d: set[int] = set()
+    pairs = []
+    for _, i, j in sorted(candidates):
+        if i not in used_c and j not in used_d:
+            used_c.add(i)
+            used_d.add(j)
+            pairs.append((i, j))
+    return sorted(pairs, key=lambda p: (color_ns[p[0]], p[0]))
+
+
 def depth_image(depth: np.ndarray, units_per_m: float, t_ns: int) -> RawImage:
     """Depth (H, W) in ``units_per_m`` units -> RawImage: 16UC1 mm when it is uint16 mm, else 32FC1 metres.
 
@@ -108,6 +163,12 @@ def depth_image(depth: np.ndarray, units_per_m: float, t_ns: int) -> RawImage:
     if depth.dtype == np.uint16 and units_per_m == 1000.0:
         return raw_image(depth, "16UC1", t_ns)
     return raw_image(depth.astype(np.float32) / np.float32(units_per_m), "32FC1", t_ns)
+
+
+def _rate_fps(times_ns: Sequence[int]) -> float | None:
+    """Frames per second (3 decimals) from the lower median of the frame intervals; None for one frame."""
+    gaps = sorted(b - a for a, b in itertools.pairwise(times_ns))
+    return round(1e9 / gaps[(len(gaps) - 1) // 2], 3) if gaps else None
 
 
 def _color_format(msg: CompressedImage | RawImage) -> str:
@@ -119,20 +180,21 @@ def write_frames(
     provenance: Callable[[], Provenance],
     frames: Iterable[Frame],
     total: int,
-    intrinsics: Callable[[int, int], np.ndarray],
+    intrinsics: Callable[[int, int], pinhole.Intrinsics],
     *,
     masks: Sequence[MaskSpec] = (),
     task: str | None = None,
     skipped: Sequence[Skipped] = (),
     source: dict[str, Any] | None = None,
+    rate_from: str = "",
     progress: Progress = no_progress,
 ) -> ImportSummary:
     """Write ``total`` (> 0) frames to ``output`` with /camera/calibration, /masks and /task; return the summary.
 
     ``provenance()`` is called after the last frame, so it can record digests of what the frames were read from.
 
-    ``intrinsics(width, height)`` returns K (3, 3) for the frames' size (raising InputError when it does not
-    fit). Every frame must have the first frame's size, with depth the size of colour. Masks are (height,
+    ``intrinsics(width, height)`` returns the camera (or K (3, 3)) for the frames' size (raising InputError
+    when it does not fit). Every frame must have the first frame's size, with depth the size of colour. Masks are (height,
     width) like the frames, and their frame index counts the written frames from 0.
     """
     loaded = [(spec, load_mask(spec)) for spec in masks]
@@ -203,6 +265,8 @@ def write_frames(
         start_time_ns=times[0],
         end_time_ns=times[-1],
         output_bytes=output.stat().st_size,
+        rate_fps=_rate_fps(times),
+        rate_from=rate_from,
         source=dict(source or {}),
         masks=mask_rows,
         task=task_row,
