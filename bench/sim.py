@@ -9,9 +9,10 @@
    ``mftool.sim.controls`` that apply to the tool's function (the judges': a touch, a plunge, a tap, a dab,
    a stroke in the air, ...; the execution gates': played 4x too fast, a late grasp, a spun hand, off the
    tool, held by the function part, a closed hand, a hand open beyond its range): one table per function of
-   oracle successes (with its peak end-effector speed, turn rate and accelerations) and, per control,
-   failures per tool. Done means the oracle succeeds in 10 of 10 layouts for every tool and every control
-   fails in every layout.
+   oracle successes (with its peak end-effector speed, turn rate and accelerations, and its smallest margin
+   per judged figure: the figure over its threshold, ``mftool.sim.judges.THRESHOLDS``, the least over the
+   layouts) and, per control, failures per tool. Done means the oracle succeeds in 10 of 10 layouts for
+   every tool with margins >= 2, at every --dt the check accepts, and every control fails in every layout.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
@@ -33,6 +34,7 @@ from tqdm import tqdm
 
 from mftool.log import convert
 from mftool.sim import assets, camera, checks, controls, gates, oracle, scenelog
+from mftool.sim.judges import THRESHOLDS
 from mftool.sim.physics import PhysicsConfig, scene_layout
 from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
@@ -118,12 +120,14 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
         path, plan = _scene(Path(tmp), function, tool, target, seed)
         reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
         expert = reports["oracle"].metrics if "oracle" in reports else _expert_gates(path, plan).metrics
+    limits = THRESHOLDS[function]
     return {
         "function": function,
         "tool": tool,
         "seed": seed,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
         "oracle_peaks": {m.name: m.value for m in expert if m.name in PEAKS},
+        "oracle_margins": {m.name: m.value / limits[m.name] for m in expert if m.name in limits},
     }
 
 
@@ -159,7 +163,8 @@ def sweep(
 
 
 def sweep_table(trials: list[dict]) -> list[dict]:
-    """Per tool: oracle successes and, per negative control, failures, out of the layouts run."""
+    """Per tool: oracle successes, its smallest margin per judged figure (figure / threshold, over the
+    layouts) and, per negative control, failures, out of the layouts run."""
     rows: dict[str, dict] = {}
     for t in trials:
         row = rows.setdefault(
@@ -172,6 +177,8 @@ def sweep_table(trials: list[dict]) -> list[dict]:
             row["oracle"] = None
         for name, value in t["oracle_peaks"].items():
             row[name] = max(row.get(name, 0.0), value)
+        for name, value in t["oracle_margins"].items():
+            row[f"{name}_margin"] = min(row.get(f"{name}_margin", float("inf")), value)
         for kind in controls.CONTROLS:
             if kind in t:
                 row[f"{kind}_failed"] = row.get(f"{kind}_failed", 0) + (not t[kind]["success"])
@@ -217,16 +224,19 @@ def main() -> int:
             print(json.dumps({"table": table, "trials": trials}, indent=2))
             return 0
         print(
-            "oracle: successes and its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s, 13 m/s^2,"
-            " 25 rad/s^2); each negative control: failures, out of the layouts run"
+            f"dt {args.dt} s; oracle: successes, its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s,"
+            " 13 m/s^2, 25 rad/s^2) and its smallest margin per judged figure (figure / threshold over the"
+            " layouts; done means >= 2); each negative control: failures, out of the layouts run"
         )
         for function in dict.fromkeys(r["function"] for r in table):
             rows = [r for r in table if r["function"] == function]
             kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
+            judged = [n for n in THRESHOLDS[function] if f"{n}_margin" in rows[0]]
             widths = [max(len(k), 5) for k in kinds]
             print(
                 f"{'function':<9} {'tool':<18} {'oracle':>6} "
                 + " ".join(f"{u:>7}" for u in PEAKS.values())
+                + "".join(f" {n:>{len(n)}}" for n in judged)
                 + " "
                 + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
             )
@@ -234,8 +244,9 @@ def main() -> int:
                 frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
                 cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
                 peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
+                margins = "".join(f" {r[n + '_margin']:>{len(n)}.2f}" for n in judged)
                 oracle_cell = "-" if r["oracle"] is None else f"{r['oracle']}/{r['layouts']}"
-                print(f"{function:<9} {r['tool']:<18} {oracle_cell:>6} {peaks} {cells}")
+                print(f"{function:<9} {r['tool']:<18} {oracle_cell:>6} {peaks}{margins} {cells}")
             print()
         return 0
     _one_core()

@@ -12,3 +12,12 @@ JUDGES: dict[str, type[Observer]] = {
     "brush": brush.Judge,
     "pound": pound.Judge,
 }
+#: Per function, the metrics its judge compares with a threshold and each threshold: a figure over its
+#: threshold is the verdict's margin.
+THRESHOLDS: dict[str, dict[str, float]] = {
+    "pour": pour.THRESHOLDS,
+    "cut": cut.THRESHOLDS,
+    "scoop": scoop.THRESHOLDS,
+    "brush": brush.THRESHOLDS,
+    "pound": pound.THRESHOLDS,
+}

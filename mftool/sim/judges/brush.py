@@ -30,6 +30,8 @@ BRUSH_SLIDE_MPS = 0.01
 BRUSH_MIN_MOVED = 0.4
 BRUSH_MOVED_M = 0.01
 BRUSH_FLUNG_M = 0.5
+#: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
+THRESHOLDS = {"slide_length": BRUSH_MIN_SLIDE_M, "moved_fraction": BRUSH_MIN_MOVED}
 
 
 class Judge(Observer):

@@ -27,6 +27,8 @@ CUT_STROKE_DEPTH_M = 0.002
 LEAD_MAX_ACROSS = 0.35
 #: Points of the interaction part within this height of its lowest (tool frame) are its edge.
 EDGE_BAND_M = 0.001
+#: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
+THRESHOLDS = {"cut_depth": CUT_MIN_DEPTH_M, "stroke_length": CUT_MIN_STROKE_M}
 
 
 def edge_points(tool: assets.ObjectModel) -> np.ndarray:

@@ -31,6 +31,12 @@ POUND_MIN_SPEED_MPS = 0.12
 POUND_MIN_DRIVE_M = 0.001
 POUND_MIN_STRIKES = 2
 STRIKE_GAP_S = 0.05
+#: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
+THRESHOLDS = {
+    "driving_strikes": POUND_MIN_STRIKES,
+    "slowest_driving_strike": POUND_MIN_SPEED_MPS,
+    "min_strike_drive": POUND_MIN_DRIVE_M,
+}
 
 
 @dataclass
@@ -80,6 +86,7 @@ class Judge(Observer):
             metric("strikes", len(self.strikes), "count"),
             metric("driving_strikes", len(good), "count"),
             metric("impact_speed", fastest, "m/s"),
+            metric("slowest_driving_strike", min((s.speed_mps for s in good), default=0.0), "m/s"),
             metric("min_strike_drive", min((s.drive_m for s in good), default=0.0), "m"),
             metric("nail_displacement", depth, "m"),
         ]

@@ -13,6 +13,8 @@ from mftool.sim.cavity import cavity, in_cavity
 from mftool.sim.judges.trace import Observer, Verdict
 
 POUR_MIN_FRACTION = 0.5
+#: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
+THRESHOLDS = {"transferred_fraction": POUR_MIN_FRACTION}
 
 
 class Judge(Observer):

@@ -14,9 +14,12 @@ from mftool.sim.cavity import cavity
 from mftool.sim.judges.trace import Observer, Verdict
 
 #: A spoonful: at least this many 7 mm cubes held in the tool after lifting (a scoop 5 cm off the heap grazes
-#: up to 3 of them; the expert holds 6 to 32 over all scoop tools and layouts).
+#: up to 3 of them). The expert, layouts 0-2 at dt 2 ms: spoon 28-35, soup_spoon 23-34, tablespoon 14-18,
+#: scoop 6-17, ladle 2-13 (a deep cup dragged on its side fills with a few cubes; the heap flows round it).
 SCOOP_MIN_PARTICLES = 5
 HELD_M = 0.012
+#: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
+THRESHOLDS = {"held": SCOOP_MIN_PARTICLES}
 
 
 class Judge(Observer):
