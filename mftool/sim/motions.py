@@ -308,6 +308,13 @@ class _Setting:
         return float(max(z_in, z_out) + margin_m)
 
 
+#: Brush: how far the face's front edge is set into the surface (m), for a person and for the robot. The
+#: robot presses deeper: bristles and sponges are compliant (see ``mftool.sim.physics.TOOL_CONTACT``), and
+#: set 1 mm in, a long-handled brush held far from its face tips up in the hand under the surface's push and
+#: slides in contact for under half its strokes (long_brush: 8 cm of 19 at dt 2 ms; 3 mm in: 13 cm).
+BRUSH_PRESS_M = {"human": 0.001, "robot": 0.003}
+
+
 #: The scoop: the bowl's forward tilt while it drags along the floor (on its side, its mouth facing the way
 #: it moves), how far short of the far wall the drag stops (m), the drag speed (m/s), and the tilt it is
 #: lifted out at (slightly tipped back, toward the handle, so what it holds stays in).
@@ -436,8 +443,9 @@ def _function_keys(
         # The strokes are placed by the face's front edge: it is set down a stroke behind p_goal (a face set
         # down on crumbs would crush them) and ends 1.2 strokes past it, so the crumbs stay on the plate.
         stroke = 0.05 * var["amplitude"]
-        edge = h * st.front() + UP * 0.001  # the face's front edge, 1 mm into the surface, to p_func
-        s.to(R_hold, p_goal - h * stroke - edge + UP * (0.001 + 0.06 * clear), 1.0 * speed, "transport")
+        edge = h * st.front() + UP * var["brush_press_m"]  # the face's front edge, pressed in, to p_func
+        above = UP * (var["brush_press_m"] + 0.06 * clear)  # the edge 6 cm (robot) above the surface
+        s.to(R_hold, p_goal - h * stroke - edge + above, 1.0 * speed, "transport")
         s.to(R_hold, p_goal - h * stroke - edge, 0.5 * speed, "function", "t_f")
         s.to(R_hold, p_goal + h * stroke * 0.6 - edge, 0.6 * speed, "function")
         s.to(R_hold, p_goal - h * stroke * 0.2 - edge, 0.4 * speed, "function")
@@ -508,6 +516,7 @@ def function_motion(
     speed = _jitter(rng, human) * (1.0 if human else 0.8)
     var["wind_up_deg"], var["aim_below_m"] = POUND_STRIKE["human" if human else "robot"]
     var["strikes"] = POUND_STRIKES["human" if human else "robot"]
+    var["brush_press_m"] = BRUSH_PRESS_M["human" if human else "robot"]
 
     s = _Script(R0, p0)
     if human:

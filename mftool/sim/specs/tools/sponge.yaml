@@ -14,7 +14,7 @@ params:
   sx: [0.045, 0.055]       # half extents
   sy: [0.030, 0.036]
   fz: [0.011, 0.015]       # foam half height
-  gz: 0.003                # scouring layer half height
+  gz: 0.005                # scouring layer half height
 parts:
   - {name: foam, shape: box, material: sponge, size: [sx, sy, fz], pos: [0, 0, fz], rgb: [0.98, 0.85, 0.25]}
   - {name: scour, shape: box, material: sponge, size: [sx, sy, gz], pos: [0, 0, "-gz"], rgb: [0.2, 0.55, 0.25]}
