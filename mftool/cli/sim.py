@@ -347,7 +347,7 @@ def register_check(sub: argparse._SubParsersAction) -> None:
     p.add_argument("plan", help="plan log with /plan/grasp and /plan/ee_trajectory")
     p.add_argument("-o", "--output", help="also write scene + plan + /sim/success to this log (.mcap)")
     p.add_argument(
-        "--dt", type=float, default=0.002, help="physics time step (s; 0.001 to 0.004, default 0.002)"
+        "--dt", type=float, default=0.002, help="physics time step (s; 0.001 to 0.002, default 0.002)"
     )
     add_json_flag(p)
     p.set_defaults(func=_run_check)

@@ -48,8 +48,11 @@ from mftool.sim.physics import PhysicsConfig, build_world, scene_layout
 from mftool.sim.scenelog import carry, read_scene
 from mftool.sim.trajectory import ee_path, ee_samples
 
-#: The physics time steps (s) the verdicts are stable for; the CLI accepts these.
-DT_RANGE_S = (0.001, 0.004)
+#: The physics time steps (s) the verdicts are stable for; the CLI accepts these. Above 2 ms the weld that
+#: holds the tool softens with the step (its time constant is at least 2 dt, ``mftool.sim.physics``), and a
+#: brush held far from its face tips off the surface: the expert's long_brush slid 13 cm at 1-2 ms and 7 cm
+#: at 4 ms (the same 7 cm at 2 ms with the 4 ms weld).
+DT_RANGE_S = (0.001, 0.002)
 SETTLE_S = 0.5
 
 

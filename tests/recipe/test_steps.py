@@ -47,7 +47,7 @@ def expert(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     tmp = tmp_path_factory.mktemp("expert")
     doc = {
         "function": "pound",
-        "steps": ["oracle", {"stage": "check", "inputs": {"plan": "oracle"}, "params": {"dt_s": 0.004}}],
+        "steps": ["oracle", {"stage": "check", "inputs": {"plan": "oracle"}, "params": {"dt_s": 0.002}}],
     }
     return _recipe(tmp, doc), tmp / "out"
 
@@ -88,7 +88,7 @@ def test_check_dt_outside_the_judges_range_is_an_error(tmp_path: Path, expert: t
     argv = ["run", str(recipe), "--scene", str(SAMPLES / "pound_scene.mcap"), "-o", str(tmp_path)]
     assert main([*argv, "-p", "check.dt_s=0.01"]) == 2
     assert (
-        "step check: check.dt_s 0.01: expected a time step in [0.001, 0.004] seconds"
+        "step check: check.dt_s 0.01: expected a time step in [0.001, 0.002] seconds"
         in capsys.readouterr().err
     )
 

@@ -15,7 +15,8 @@ from mftool.sim import checks, controls, motions, oracle
 from mftool.sim.judges import brush, cut, pound, pour, scoop
 from mftool.sim.physics import PhysicsConfig
 
-FAST = PhysicsConfig(dt_s=0.004)
+#: The coarsest time step the check accepts: the quickest to simulate.
+FAST = PhysicsConfig(dt_s=checks.DT_RANGE_S[1])
 
 
 def run(function: str, plan: oracle.Plan, scene: SimScene, config: PhysicsConfig = FAST):
@@ -46,7 +47,7 @@ def test_oracle_succeeds_and_negative_controls_fail(function, kind):
     scene = make_scene(function)
     plan = oracle.oracle_plan(scene)
     # Negative controls of scoop fail with a smaller heap as well; it keeps the suite fast.
-    config = PhysicsConfig(dt_s=0.004, particles=100) if function == "scoop" and kind != "oracle" else FAST
+    config = dataclasses.replace(FAST, particles=100) if function == "scoop" and kind != "oracle" else FAST
     report = run(function, plan if kind == "oracle" else controls.control(plan, kind), scene, config)
     assert report.function == function and report.tool == PAIRS[function][0]
     assert report.reason.endswith(".")
@@ -63,7 +64,7 @@ def test_a_ladle_scoops_the_same_way_as_the_spoon():
 
 def test_pour_reports_the_transferred_fraction():
     scene = make_scene("pour")
-    m = metrics(run("pour", oracle.oracle_plan(scene), scene, PhysicsConfig(dt_s=0.004, particles=30)))
+    m = metrics(run("pour", oracle.oracle_plan(scene), scene, dataclasses.replace(FAST, particles=30)))
     assert m["transferred_fraction"] >= pour.POUR_MIN_FRACTION and m["transferred"] <= 30
 
 
@@ -71,7 +72,7 @@ def test_pound_judges_each_strike_on_its_own():
     scene = make_scene("pound")
     plan = oracle.oracle_plan(scene)
     m = metrics(run("pound", plan, scene))
-    assert m["impact_speed"] >= 2 * pound.POUND_MIN_SPEED_MPS
+    assert m["slowest_driving_strike"] >= 2 * pound.POUND_MIN_SPEED_MPS  # every strike, not the fastest
     assert m["min_strike_drive"] >= 2 * pound.POUND_MIN_DRIVE_M
     # The robot strikes POUND_STRIKES["robot"] times, each driving the nail: twice the strikes the judge needs.
     assert m["driving_strikes"] == motions.POUND_STRIKES["robot"] >= 2 * pound.POUND_MIN_STRIKES
@@ -119,6 +120,18 @@ def test_verdicts_hold_across_the_accepted_time_steps(function, dt_s):
             assert not run(function, controls.control(plan, kind), scene, config).success, kind
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("dt_s", checks.DT_RANGE_S)
+def test_a_long_handled_brush_slides_with_twice_the_margin_at_every_accepted_time_step(dt_s):
+    """Held 16 cm from its face, the long brush tips in the hand under the surface's push: set 1 mm in, its
+    face slid 8 cm (1.6x the bar) at dt 1-2 ms and under the bar at 3-4 ms. The robot sets it 3 mm in
+    (motions.BRUSH_PRESS_M), and the accepted range stops at 2 ms."""
+    scene = make_scene("brush", tool="long_brush")
+    m = metrics(run("brush", oracle.oracle_plan(scene), scene, PhysicsConfig(dt_s=dt_s)))
+    assert m["slide_length"] >= 2 * brush.BRUSH_MIN_SLIDE_M
+    assert m["moved_fraction"] >= 2 * brush.BRUSH_MIN_MOVED
+
+
 def test_check_is_exactly_repeatable():
     scene = make_scene("brush")
     plan = oracle.oracle_plan(scene)
@@ -140,7 +153,7 @@ def test_the_tool_is_held_where_the_fingers_close_not_where_the_plan_says():
     (mftool plan) writes it in its own frame, and the check executes the same hold either way."""
     scene = make_scene("pour")
     plan = oracle.oracle_plan(scene)
-    config = PhysicsConfig(dt_s=0.004, particles=30)
+    config = dataclasses.replace(FAST, particles=30)
     expert = run("pour", plan, scene, config)
     other = run("pour", dataclasses.replace(plan, T_tool_from_ee=np.eye(4)), scene, config)
     assert expert.success, expert.reason

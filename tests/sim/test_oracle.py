@@ -127,7 +127,7 @@ def test_check_command_json_and_report_log(tmp_path, capsys):
                 str(tmp_path / "plan.mcap"),
                 "--json",
                 "--dt",
-                "0.004",
+                "0.002",
                 "-o",
                 str(out),
             ]
@@ -143,11 +143,11 @@ def test_check_command_json_and_report_log(tmp_path, capsys):
 
 def test_check_exits_zero_on_a_failed_task_and_nonzero_on_bad_input(tmp_path, capsys):
     scene = write_scene_log(tmp_path / "scene.mcap", "cut")
-    assert main(["sim", "check", str(scene), str(scene), "--dt", "0.004"]) == 2  # no plan channels
+    assert main(["sim", "check", str(scene), str(scene), "--dt", "0.002"]) == 2  # no plan channels
     assert "mftool: error:" in capsys.readouterr().err
     # A time step outside the range the verdicts are stable for is refused.
     assert main(["sim", "check", str(scene), str(scene), "--dt", "0.01"]) == 2
-    assert "--dt 0.01: expected a time step in [0.001, 0.004]" in capsys.readouterr().err
+    assert "--dt 0.01: expected a time step in [0.001, 0.002]" in capsys.readouterr().err
     empty = tmp_path / "empty.mcap"
     with LogWriter(empty) as w:
         w.write("/plan/grasp", oracle.grasp_message(oracle.oracle_plan(make_scene("cut")), 0), 0)
