@@ -17,7 +17,10 @@ table patch) are those of the real 1280x720 recording, scaled with the image wid
   correlation of horizontally and vertically neighbouring residuals, per-pixel temporal std, the patch mean's
   std and range (medians over stretches as long as the real recording, 7.2 s), holes; holes on all the table
   in range and view, 8 px or more from anything standing on it; and the whole image's invalid share;
-- motion from /gt/tool_pose, hand cover at the grasp keyframe (/gt/function_plan t_g), camera from /gt/scene;
+- motion from /gt/tool_pose, the time to the grasp keyframe (/gt/function_plan t_g; its share of the frames
+  is printed without a real figure, as it depends on where a recording stops: the real one soon after its
+  pour, a demo once the tool is back and the hand has withdrawn), hand cover at the grasp, camera from
+  /gt/scene;
 - the hand detector rate through ``bench/hands.py`` in a MediaPipe venv, when both exist: the share of the
   frames with the right hand fully in view in which MediaPipe finds it (the real 52 of 54 is of all frames).
 
@@ -92,7 +95,10 @@ REAL = {
     "fastest tool speed, to t_f": Real(0.11, 0.11, "m/s"),  # issue table and notes
     "max tilt": Real(66.0, 66.0, "deg"),  # issue table and notes
     "max tilt rate, to t_f": Real(35.0, 35.0, "deg/s"),  # notes: "4.6 degrees per frame (35 degrees/s)"
-    "grasp frame share": Real(16 / 54, 16 / 54, ""),  # notes: "The grasp is at frame 16 of 54"
+    # notes: "The grasp is at frame 16 of 54" at about 7.5 fps. The share of frames before it depends on where a
+    # recording stops (the real one soon after its pour, a demo once the tool is back and the hand away), so
+    # the time to the grasp is what compares; the share is printed beside it.
+    "time to the grasp": Real(16 / 7.5, 16 / 7.5, "s"),
     "hand cover of the tool at the grasp": Real(2.0, 3.0, "%"),  # issue table and notes
     "camera distance from the table plane": Real(0.43, 0.43, "m"),  # issue table and notes
     "camera axis from the table normal": Real(67.0, 67.0, "deg"),  # issue table and notes
@@ -407,6 +413,7 @@ def measure(video: Video) -> dict[str, float | None]:
         "table holes (all of it in range)": pooled(flat),
         "whole-image invalid": _pct(holes),
         **motion_figures(video),
+        "time to the grasp": float(video.t_s[video.t_g] - video.t_s[0]),
         "grasp frame share": video.t_g / n,
         "hand cover of the tool at the grasp": _pct(cover[sil]),
         **camera_figures(video),

@@ -12,7 +12,7 @@ fist round a straight handle: :func:`mftool.sim.hand.tool_grip`), the tool follo
 motion of :func:`mftool.sim.motions.function_motion` at a pace drawn from the seed (transport, function at
 t_f, back to its start; in use the tool faces the way that keeps the forearm pointing to the shoulder),
 then the hand opens and withdraws. In some demos (``second_hand``) the left hand holds the target's rim from
-the approach to the release. The scene is lit from the camera's side (:func:`front_lit`). The world is the
+the approach to the release, on the far side unless that arm would hide the right hand from the camera. The scene is lit from the camera's side (:func:`front_lit`). The world is the
 "table" frame (table top z = 0, y from the camera toward the far side of the table); all ground truth is
 written in the camera frame.
 """
@@ -35,7 +35,7 @@ from mftool.log._generated.hand_keypoints_pb2 import HandKeypoints
 from mftool.log.writer import LogWriter, Provenance
 from mftool.sim import assets, backdrop, camera, hand, noise, physics, recording, shapes, skin
 from mftool.sim.motions import function_motion, human_pace, min_jerk
-from mftool.sim.render import Light, Table, render
+from mftool.sim.render import Light, Table, hidden_by, render
 from mftool.sim.trajectory import ee_path
 
 #: The demonstrator stands at a side of the table facing across it: the middle of their hips in the table
@@ -53,6 +53,10 @@ LEFT_HOME_M = (-0.22, 0.20, 0.21)
 PREGRASP_M = 0.06
 #: The share of demos in which the left hand steadies the target (``DemoConfig.second_hand`` None).
 SECOND_HAND_SHARE = 0.3
+#: The steadying hand's rim points are tried this far apart round the target (degrees), each within this
+#: reach of the left shoulder (m; the arm, 0.56 m to the wrist, leaning a little) unless it is the far side.
+STEADY_STEP_DEG = 30.0
+STEADY_REACH_M = 0.7
 RELEASE_S = 0.3
 WITHDRAW_S = 0.9
 #: Estimator-like noise on /hand/keypoints: a per-frame offset and per-joint jitter (std, m).
@@ -202,6 +206,47 @@ def _layout(
     T_tool = se3.make(so3.exp(np.array([0.0, 0.0, yaw])), [*p_tool, 0.0]) @ tool.T_rest
     T_target = se3.make(so3.exp(np.array([0.0, 0.0, rng.uniform(-0.5, 0.5)])), [*p_target, 0.0])
     return T_tool, T_target @ target.T_rest
+
+
+def _steadying_grip(
+    T_target: np.ndarray,
+    target: assets.ObjectModel,
+    shoulder: np.ndarray,
+    right_joints: np.ndarray,
+    eye: np.ndarray,
+    skin_rgb: tuple[int, int, int],
+) -> hand.Grip:
+    """The left hand's grip on the rim of the target at ``T_target`` (4, 4), its arm reaching from the left
+    ``shoulder`` (3,). By default the far side of the rim, toward the demonstrator, so the arm stays behind
+    the tool; when that arm hides any of the right hand's joints ``right_joints`` (M, 3, over the frames the
+    left hand is out) from the camera at ``eye`` (3,), the rim point on the shoulder's half of the rim,
+    within STEADY_REACH_M of it, whose arm hides the fewest (nearest the far side among equals): a person
+    filming a demonstration keeps the working hand in view (issue 7: on seed 2's brush the far side's arm
+    hid 2 % of the joints and MediaPipe found the right hand in 25 % of its frames, 74 % with the arm moved)."""
+    vertices = assets.render_mesh(target).vertices
+    centre = T_target[:3, 3]
+    default = np.array([shoulder[0], centre[1] + 0.3, shoulder[2]])
+    to_shoulder = (shoulder - centre)[:2] / np.linalg.norm((shoulder - centre)[:2])
+    d0 = (default - centre)[:2] / np.linalg.norm((default - centre)[:2])
+    angles = sorted(np.arange(STEADY_STEP_DEG, 360.0, STEADY_STEP_DEG), key=lambda a: min(a, 360.0 - a))
+    towards = [default]  # then by their angle from the far side, either way, on the shoulder's half
+    for a in np.deg2rad(angles):
+        d = so3.exp(np.array([0.0, 0.0, a]))[:2, :2] @ d0
+        if d @ to_shoulder > 0:
+            towards.append(np.array([*(centre[:2] + 0.3 * d), shoulder[2]]))
+    best, best_hidden = None, np.inf
+    for k, toward in enumerate(towards):
+        rim = hand.rim_grip(T_target, vertices, toward)
+        T = T_target @ rim.T_obj_from_grip
+        if k > 0 and np.linalg.norm(T[:3, 3] - shoulder) > STEADY_REACH_M:
+            continue
+        arm = hand.pose_hand(T, rim.radius_m, 1.0, shoulder, right=False, skin_rgb=skin_rgb).mesh
+        hidden = float(hidden_by(arm, eye, right_joints).mean())
+        if hidden < best_hidden:
+            best, best_hidden = rim, hidden
+        if hidden == 0.0:
+            break
+    return best
 
 
 def _blend(T_a: np.ndarray, T_b: np.ndarray, n: int) -> np.ndarray:
@@ -361,10 +406,9 @@ def plan_demo(config: DemoConfig) -> DemoPlan:
     if second is None:
         second = bool(person_rng.uniform() < SECOND_HAND_SHARE)
     if second:
-        # The left hand holds the target's rim on the far side of the table, toward the demonstrator, so its
-        # arm stays behind the tool rather than across it.
-        toward = np.array([left_shoulder[0], T_target[1, 3] + 0.3, left_shoulder[2]])
-        rim = hand.rim_grip(T_target, assets.render_mesh(target).vertices, toward)
+        frames = range(timing["reach"][0], t_release + 1)
+        right_joints = np.concatenate([hands[0].pose(i).joints for i in frames])
+        rim = _steadying_grip(T_target, target, left_shoulder, right_joints, timing["eye"], tone)
         T_rim = np.repeat((T_target @ rim.T_obj_from_grip)[None], n, axis=0)
         home = se3.apply(T_body, np.array(LEFT_HOME_M))
         hands.append(_Hand(_hand_track(T_rim, rim, home, **timing), rim, left_shoulder, False, tone))

@@ -535,3 +535,18 @@ def render(
         ir=ir.reshape(shape),
         cos_incidence=np.where(hit_mask, cos_inc, np.float32(0.0)).reshape(shape),
     )
+
+
+def hidden_by(mesh: MeshLike, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(P,) True where ``mesh`` (world coordinates) lies on the line of sight from ``eye`` (3,) to each of
+    ``points`` (P, 3): the point is hidden from a camera at ``eye`` by the mesh."""
+    eye = np.asarray(eye, dtype=np.float32)
+    d = np.asarray(points, dtype=np.float32) - eye
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
+    )
+    rays = np.concatenate([np.broadcast_to(eye, d.shape), d], axis=1)
+    t = scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)))["t_hit"].numpy()
+    return t < 1.0

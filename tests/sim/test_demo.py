@@ -14,9 +14,9 @@ from mftool.cli.main import build_parser, main
 from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
-from mftool.sim import assets, camera
-from mftool.sim.demo import DemoConfig, front_lit, plan_demo, write_demo
-from mftool.sim.render import Light, render
+from mftool.sim import assets, camera, hand
+from mftool.sim.demo import STEADY_REACH_M, DemoConfig, _steadying_grip, front_lit, plan_demo, write_demo
+from mftool.sim.render import Light, hidden_by, render
 
 SMALL = dict(fps=4.0, width=192, height=108)
 STAGE_FACING = {"/camera/color", "/camera/depth", "/camera/calibration", "/task", "/masks", "/hand/keypoints"}
@@ -271,3 +271,27 @@ def test_the_resting_hand_shows_the_camera_its_palm_or_back(function, tool):
     # Only turned about the vertical from the orientation it grasps in.
     R_grasp = plan.hands[0].track.T_world_from_grip[plan.keyframes["t_g"], :3, :3]
     assert np.allclose((T_rest[:3, :3] @ R_grasp.T)[:, 2], [0.0, 0.0, 1.0], atol=1e-9)
+
+
+def test_the_steadying_arm_moves_off_a_rim_where_it_would_hide_the_right_hand():
+    plan = _plan("brush", "brush", seed=2, second_hand=True)
+    left, eye = plan.hands[1], plan.T_world_from_cam[:3, 3]
+    target, T_target = plan.target, plan.T_target
+    far_side = np.array([left.shoulder[0], T_target[1, 3] + 0.3, left.shoulder[2]])
+    default = hand.rim_grip(T_target, assets.render_mesh(target).vertices, far_side)
+    T = T_target @ default.T_obj_from_grip
+    arm = hand.pose_hand(T, default.radius_m, 1.0, left.shoulder, right=False)
+    # Points just behind the far side's forearm, seen from the camera: that rim would hide them.
+    behind = eye + 1.05 * (0.5 * (arm.joints[0] + arm.elbow) - eye)
+    joints = np.repeat(behind[None], 21, axis=0)
+    assert hidden_by(arm.mesh, eye, joints).all()
+    clear = _steadying_grip(
+        T_target, target, left.shoulder, joints + np.array([0.0, 0.0, 2.0]), eye, left.skin_rgb
+    )
+    assert np.allclose(clear.T_obj_from_grip, default.T_obj_from_grip)  # nothing hidden: the far side
+    moved = _steadying_grip(T_target, target, left.shoulder, joints, eye, left.skin_rgb)
+    T_moved = T_target @ moved.T_obj_from_grip
+    assert np.linalg.norm(T_moved[:3, 3] - T[:3, 3]) > 0.02
+    assert np.linalg.norm(T_moved[:3, 3] - left.shoulder) <= STEADY_REACH_M
+    arm_moved = hand.pose_hand(T_moved, moved.radius_m, 1.0, left.shoulder, right=False)
+    assert not hidden_by(arm_moved.mesh, eye, joints).any()

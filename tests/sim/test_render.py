@@ -7,7 +7,7 @@ import numpy as np
 
 from mftool.geometry import pinhole, se3
 from mftool.sim import assets, camera, shapes
-from mftool.sim.render import Table, corner_normals, render
+from mftool.sim.render import Table, corner_normals, hidden_by, render
 
 #: A close camera looking down at the table (the renderer's tests do not follow the demo camera's placement).
 T_TABLE_FROM_CAM = camera.look_at([0.0, -0.36, 0.33], [0.0, 0.10, 0.0])
@@ -93,3 +93,12 @@ def test_a_sphere_shades_smoothly_across_its_facets():
     # flat facets give (15-17 grey levels here).
     bend = np.abs(np.diff(grey, 2, axis=1))[inside[:, 2:] & inside[:, :-2]]
     assert inside.sum() > 1000 and np.percentile(bend, 99.5) <= 4
+
+
+def test_hidden_by_finds_what_a_mesh_hides_from_an_eye():
+    v, f = shapes.box_mesh(0.05, 0.05, 0.05)
+    box = assets.RenderMesh(
+        v + np.array([0.0, 0.0, 0.5]), f, np.zeros((len(f), 3), np.uint8), np.zeros(len(f), np.int32)
+    )
+    points = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.3], [0.3, 0.0, 1.0]])  # behind, before, beside the box
+    assert hidden_by(box, np.zeros(3), points).tolist() == [True, False, False]
