@@ -219,8 +219,10 @@ def _steadying_grip(
     """The left hand's grip on the rim of the target at ``T_target`` (4, 4), its arm reaching from the left
     ``shoulder`` (3,). By default the far side of the rim, toward the demonstrator, so the arm stays behind
     the tool; when that arm hides any of the right hand's joints ``right_joints`` (M, 3, over the frames the
-    left hand is out) from the camera at ``eye`` (3,), the rim point on the shoulder's half of the rim,
-    within STEADY_REACH_M of it, whose arm hides the fewest (nearest the far side among equals): a person
+    left hand is out) from the camera at ``eye`` (3,), the rim point on the shoulder's half of the rim and the
+    half away from the camera (a hand on the near rim, large in the foreground, cut MediaPipe's rate on the
+    right hand of seed 2's scoop from 86 to 69 %), within STEADY_REACH_M of the shoulder, whose arm hides the
+    fewest (nearest the far side among equals): a person
     filming a demonstration keeps the working hand in view (issue 7: on seed 2's brush the far side's arm
     hid 2 % of the joints and MediaPipe found the right hand in 25 % of its frames, 74 % with the arm moved)."""
     vertices = assets.render_mesh(target).vertices
@@ -228,11 +230,12 @@ def _steadying_grip(
     default = np.array([shoulder[0], centre[1] + 0.3, shoulder[2]])
     to_shoulder = (shoulder - centre)[:2] / np.linalg.norm((shoulder - centre)[:2])
     d0 = (default - centre)[:2] / np.linalg.norm((default - centre)[:2])
+    away = (centre - eye)[:2] / np.linalg.norm((centre - eye)[:2])
     angles = sorted(np.arange(STEADY_STEP_DEG, 360.0, STEADY_STEP_DEG), key=lambda a: min(a, 360.0 - a))
-    towards = [default]  # then by their angle from the far side, either way, on the shoulder's half
+    towards = [default]  # then by their angle from it, either way, on the shoulder's half and the far half
     for a in np.deg2rad(angles):
         d = so3.exp(np.array([0.0, 0.0, a]))[:2, :2] @ d0
-        if d @ to_shoulder > 0:
+        if d @ to_shoulder > 0 and d @ away > 0:
             towards.append(np.array([*(centre[:2] + 0.3 * d), shoulder[2]]))
     best, best_hidden = None, np.inf
     for k, toward in enumerate(towards):
