@@ -481,7 +481,8 @@ def function_motion(
     each move is time-scaled to ``pace`` (None: drawn from ``rng``), the tool
     lifted just clear of the target, and a pour tilts by HUMAN_POUR_DEG: past level, unlike the real
     recording's 66 degrees, as a person tips a mug that holds only a layer at its bottom (the simulated
-    beads stay in below 90 degrees: at 85 one of 80 reached the bowl, at 95 78 did).
+    beads stay in below 90 degrees: at 85 one of 80 reached the bowl, at 95 78 did; at 70 and 80 none of 80
+    did, and at 75 none of 250 or 400 either, so a fuller mug does not pour at the real 66 degrees).
     ``human=False`` gives the oracle's robot path: it starts at the grasp (a short grasp phase), with fixed
     timing, so the same inputs give the same motion.
     """

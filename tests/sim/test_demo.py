@@ -293,5 +293,7 @@ def test_the_steadying_arm_moves_off_a_rim_where_it_would_hide_the_right_hand():
     T_moved = T_target @ moved.T_obj_from_grip
     assert np.linalg.norm(T_moved[:3, 3] - T[:3, 3]) > 0.02
     assert np.linalg.norm(T_moved[:3, 3] - left.shoulder) <= STEADY_REACH_M
+    away = (T_target[:3, 3] - eye)[:2]
+    assert (T_moved[:3, 3] - T_target[:3, 3])[:2] @ away > 0  # on the rim's far half from the camera
     arm_moved = hand.pose_hand(T_moved, moved.radius_m, 1.0, left.shoulder, right=False)
     assert not hidden_by(arm_moved.mesh, eye, joints).any()
