@@ -35,9 +35,9 @@ camera placed as the real one (0.43 m above the table, 67 degrees from its norma
 (IR 0.59) 0.54 m deep (incidence cos 0.69, signal 0.35) the per-frame plane residual is 1.65 mm (real
 1.6-1.8) with a neighbour correlation of 0.945 at 1280x720 (real 0.95), the per-pixel temporal std 2.2 mm
 (2.2-2.6) and the whole patch drifts 1.5 mm std, 6.6 mm range over the video (1.5-2, 5-7); no table pixel
-drops out (none). The 5 px ring just outside the mug loses 11.5 % (12.5 %); inside the mug's mask eroded
-3 px 0.5 % drop out (0.1 %), on the far side of its rim and handle and where its red (IR 0.4) is seen at a
-grazing angle. A dark cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror (IR 0) no depth.
+drops out (none). The 5 px ring just outside the mug loses 12.0 % (12.5 %); inside the mug's mask eroded
+3 px 0.27 % drop out (0.1 %), nearly all (1,902 of 1,905 pixels over the seed-0 pour) in the edge band on
+the far side of its rim and handle (``edge_dropout`` 0.3 gave 15.8 % and 0.39 %). A dark cloth of IR 0.06 gives 7 mm and 17 % holes (6-7 mm, 19 %), a mirror (IR 0) no depth.
 
 Colour gets a slight optical blur and per-pixel read noise. All draws come from the ``numpy.random.Generator``
 passed in (a :class:`DepthSensor` draws from the one it was made with), so a seeded generator gives identical
@@ -71,7 +71,7 @@ class DepthNoise:
     baseline_m: float = 0.005  # effective depth-colour baseline of the occlusion shadow
     edge_jump_m: float = 0.015  # a depth jump larger than this is an edge
     edge_band_deg: float = 0.2  # width of the band either side of an edge
-    edge_dropout: float = 0.3  # share of the band's far side that drops out
+    edge_dropout: float = 0.2  # share of the band's far side that drops out
     flying_fraction: float = 0.08  # share of the band that flies between the two sides
     min_range_m: float = 0.25
     max_range_m: float = 2.88
