@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from mftool import robot
-from mftool.geometry import se3, so3
+from mftool.geometry import pinhole, se3, so3
 from mftool.stages.plan import GraspConfig, PlanInfeasible, WarpConfig, sample_grasps, warp
-from mftool.stages.plan.grasp import fit_section
+from mftool.stages.plan.silhouette import View
 from mftool.stages.plan.warp import align_angle
 
 
@@ -54,21 +54,36 @@ def test_symmetry_repositioning_turns_frames_and_points_alike():
     np.testing.assert_allclose(out[:, :3, 3] - out[5, :3, 3], (T[:, :3, 3] - T[5, :3, 3]) @ R.T, atol=1e-12)
 
 
-def _handle(radius: float = 0.012, length: float = 0.12, seen_from=(0.0, -1.0, 1.0)) -> np.ndarray:
-    """The half of a horizontal cylinder (axis x, resting on the table z = 0) that a camera sees."""
+def _handle(
+    radius: float = 0.012, length: float = 0.12, seen_from=(0.0, -1.0, 1.0), n: int = 3000
+) -> np.ndarray:
+    """The half of a horizontal cylinder (axis x, resting on the table z = 0) that a camera sees (None: all
+    of it)."""
     rng = np.random.default_rng(0)
-    phi, x = rng.uniform(0, 2 * np.pi, 3000), rng.uniform(-length / 2, length / 2, 3000)
+    phi, x = rng.uniform(0, 2 * np.pi, n), rng.uniform(-length / 2, length / 2, n)
     normal = np.stack([0 * phi, np.cos(phi), np.sin(phi)], axis=1)
-    seen = normal @ np.asarray(seen_from) > 0
+    seen = normal @ np.asarray(seen_from) > 0 if seen_from is not None else np.ones(n, bool)
     return (np.stack([x, radius * np.cos(phi), radius + radius * np.sin(phi)], axis=1))[seen]
 
 
-def test_section_fit_recovers_a_half_seen_cylinder():
-    pts = _handle()
-    section = fit_section(pts, np.array([0.0, 0.0, 0.012]), 0.03)
-    assert abs(abs(section.axis[0]) - 1) < 1e-3
-    assert section.radius_m == pytest.approx(0.012, abs=5e-4)
-    np.testing.assert_allclose(section.centre, [0.0, 0.0, 0.012], atol=1e-3)
+def _camera(
+    eye: np.ndarray, at: np.ndarray, size=(480, 640), f: float = 900.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A pinhole camera at ``eye`` looking at ``at`` (base frame): K (3, 3), T_cam_from_base (4, 4)."""
+    z = (at - eye) / np.linalg.norm(at - eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T_base_from_cam = se3.make(np.stack([x, np.cross(z, x), z], axis=1), eye)
+    K = np.array([[f, 0, size[1] / 2], [0, f, size[0] / 2], [0, 0, 1.0]])
+    return K, se3.inverse(T_base_from_cam)
+
+
+def _mask(K: np.ndarray, T_cam_from_base: np.ndarray, points: np.ndarray, size=(480, 640)) -> np.ndarray:
+    """The pixels (H, W) the points (P, 3, base frame) project into."""
+    uv = np.rint(pinhole.project(K, se3.apply(T_cam_from_base, points))).astype(int)
+    mask = np.zeros(size, bool)
+    mask[uv[:, 1], uv[:, 0]] = True
+    return mask
 
 
 def test_grasps_hold_the_handle_from_above_and_reject_collisions():
@@ -79,7 +94,7 @@ def test_grasps_hold_the_handle_from_above_and_reject_collisions():
     assert not best.rejected and np.isfinite(best.score)
     assert best.T_frame_from_ee[2, 2] < -0.99  # straight down
     assert abs(best.T_frame_from_ee[:3, 0] @ [1.0, 0, 0]) > 0.99  # fingers close across the handle
-    assert best.width_m == pytest.approx(0.024 + GraspConfig().clearance_m, abs=1e-3)
+    assert best.width_m == pytest.approx(0.024 + GraspConfig().margin_m, abs=2e-3)
     assert [g.score for g in grasps if not g.rejected] == sorted(
         (g.score for g in grasps if not g.rejected), reverse=True
     )
@@ -94,10 +109,24 @@ def test_grasps_hold_the_handle_from_above_and_reject_collisions():
     assert not any(np.allclose(g.T_frame_from_ee, best.T_frame_from_ee) for g in blocked if not g.rejected)
 
 
-def test_a_handle_wider_than_the_hand_is_rejected():
-    grasps = sample_grasps(_handle(radius=0.045), np.zeros((0, 3)), np.array([0.0, 0.0, 0.045]), np.eye(4))
-    assert all(g.rejected for g in grasps)
+def test_a_section_wider_than_the_hand_is_not_held_across_it():
+    r = 0.045
+    grasps = sample_grasps(
+        _handle(radius=r, seen_from=None, n=30000), np.zeros((0, 3)), np.array([0.0, 0.0, r]), np.eye(4)
+    )
     assert any(f"the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm" in g.rejected for g in grasps)
+    # What is kept from above holds a chord near the top and opens as wide as the cylinder is between its
+    # pads (within the gate's 4 mm), not the 90 mm diameter.
+    kept = [g for g in grasps if not g.rejected and g.T_frame_from_ee[2, 2] < -0.99]
+    assert kept
+    w, pad = robot.FINGER_WIDTH_M / 2, robot.PAD_LENGTH_M / 2
+    box = np.stack(np.meshgrid(*(np.linspace(-h, h, n) for h, n in ((w, 11), (0.06, 481), (pad, 11)))), -1)
+    box = box.reshape(-1, 3)
+    for g in kept[:50]:
+        q = se3.apply(g.T_frame_from_ee, box)
+        inside = (q[:, 1] ** 2 + (q[:, 2] - r) ** 2 <= r**2) & (np.abs(q[:, 0]) <= 0.06)
+        section = 2 * np.abs(box[inside, 1]).max()
+        assert section < robot.HAND_OPENING_M[1] and abs(g.width_m - section) <= 0.004
 
 
 def test_fingertips_keep_above_the_table():
@@ -115,3 +144,25 @@ def test_a_part_out_of_view_has_no_grasp():
     with pytest.raises(PlanInfeasible, match="not in view") as e:
         sample_grasps(_handle(), np.zeros((0, 3)), far, np.eye(4))
     assert e.value.constraint == "grasp"
+
+
+def test_the_far_side_of_a_section_ends_where_the_tool_mask_ends():
+    # A flat handle (34 x 12 mm) on the table, seen from the -y side: the far half of its top is missing
+    # from the points, as a single view's edge filter leaves it. Without the view the section is taken as
+    # symmetric about the seen ridge (too narrow); the mask's outline gives the far edge.
+    rng = np.random.default_rng(2)
+    x, y, z = rng.uniform(-0.06, 0.06, 20000), rng.uniform(-0.017, 0.017, 20000), rng.uniform(0, 0.012, 20000)
+    solid = np.stack([x, y, z], axis=1)
+    top = np.stack([x, y, np.full_like(x, 0.012)], axis=1)
+    near = np.stack([x, np.full_like(x, -0.017), z], axis=1)
+    seen = np.concatenate([top[y < 0.002], near])[::10]
+    K, T_cam_from_base = _camera(np.array([0.0, -0.8, 0.5]), np.zeros(3))
+    view = View(K, _mask(K, T_cam_from_base, np.concatenate([solid, top])), T_cam_from_base)
+    q_grasp = np.array([0.0, 0.0, 0.006])
+    blind = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4))[0]
+    seeing = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), view=view)[0]
+    margin = GraspConfig().margin_m
+    assert seeing.T_frame_from_ee[2, 2] < -0.99 and abs(seeing.T_frame_from_ee[1, 1]) > 0.99  # across y
+    assert seeing.width_m == pytest.approx(0.034 + margin, abs=0.003)
+    assert seeing.T_frame_from_ee[1, 3] == pytest.approx(0.0, abs=0.002)  # centred on the handle
+    assert blind.width_m < 0.034 - 0.006

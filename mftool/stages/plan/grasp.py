@@ -2,25 +2,30 @@
 
 The part the human held is the tool's points within ``held_radius_m`` of the one nearest q_grasp (a
 single view may not see the point itself: a hand holds a bottle round its far side; with no point within
-``max_unseen_m`` the part is not in view, and there is no grasp). A single view sees only
-its near side, so its section is modelled: a cylinder along the points' principal axis a, its radius and
-centre line from a circle fitted to the points across a (handles, a bottle's body; a box-like handle gets
-the circle through its corners), fitted within ``slice_m`` of q_grasp along a. The end-effector frame is
-:mod:`mftool.robot`'s (+z the approach, +y the closing direction, origin midway between the finger pads);
-candidates hold the centre line with the fingers closing across it, at ``offsets_m`` along it from
-q_grasp's foot and ``backoffs_m`` back along the approach (the pads still span the centre line, so
-the section between them is the full diameter, and a fingertip stays off the table under a thin handle),
-coming in from the side (every ``turns`` step about a) or along a from either end (the
-fingers either side of the part, closing at every step), opened ``clearance_m`` wider than the fitted
-diameter. A candidate is kept when
+``max_unseen_m`` the part is not in view, and there is no grasp). The end-effector frame is
+:mod:`mftool.robot`'s (+z the approach, +y the closing direction, origin midway between the finger pads).
+A single view does not see a tool's underside: the tool rests on the table, so what lies under a seen
+point, down to the table (the scene's lowest point), is taken as material (``fill_step_m`` apart).
 
-- it approaches within ``max_tilt_deg`` of straight down (the robot base's -z);
-- the section fits the hand: its diameter within the hand's opening (0-80 mm);
-- the fingers and their way in along the approach (``approach_m`` back) hold no tool point (beyond
-  ``contact_m``) and no target point, and stay ``table_clearance_m`` above the table (the scene's lowest
-  point in the base frame).
+Candidates come first from a cylinder fitted to the held points (:mod:`.section`), holding its centre line,
+opened ``clearance_m`` wider than its diameter. When none of those is kept (part of a handle missing from
+the cloud turns the fitted axis), they are sampled from the points:
 
-Kept candidates rank by how straight down they approach and how near q_grasp they hold. Deterministic.
+- anchors: held points, one per cube of ``anchor_m``, the ``anchors`` nearest q_grasp;
+- approaches (+z, in the robot base): straight down and tilted by each of ``tilts_deg`` toward
+  ``azimuths`` directions, +y turned about +z in ``yaws`` steps over half a turn (the hand is symmetric
+  under a half turn);
+- depth: the pads' centre ``depth_m`` past the first material met along the approach near the anchor,
+  raised so that the fingertips keep ``table_clearance_m`` above the table;
+- opening: the material between the pads across them (up to ``reach_m`` either side), the side the camera
+  sees from the points, the far side where the tool's outline in the image ends (:mod:`.silhouette`; without
+  a view, as far from the section's ridge as the near side), ``margin_m`` wider; the fingers centred on it.
+
+A candidate is kept when it approaches within ``max_tilt_deg`` of straight down, the section fits the hand
+(0-80 mm), the fingers and their way in along the approach (``approach_m`` back) hold no tool point (beyond
+``contact_m``) and no target point, and the fingertips keep above the table. Kept candidates rank by how
+straight down they approach, how near q_grasp they hold and how narrow the opening is (across a handle
+rather than along it). Deterministic.
 """
 
 from __future__ import annotations
@@ -28,12 +33,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from mftool import robot
 from mftool.geometry import se3, so3
-from mftool.geometry.target_frame import principal_axes
 from mftool.stages.plan.problem import PlanInfeasible
+from mftool.stages.plan.section import fit_section, section_frames
+from mftool.stages.plan.silhouette import View, outline_extent
 
 
 @dataclass(frozen=True)
@@ -42,16 +47,30 @@ class GraspConfig:
 
     held_radius_m: float = 0.035
     max_unseen_m: float = 0.08
+    anchor_m: float = 0.01
+    anchors: int = 6
     slice_m: float = 0.03
     turns: int = 24
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
     backoffs_m: tuple[float, ...] = (0.0, 0.004, 0.008)
     max_tilt_deg: float = 60.0
     clearance_m: float = 0.004
+    tilts_deg: tuple[float, ...] = (20.0, 40.0, 60.0)
+    azimuths: int = 8
+    yaws: int = 12
+    depth_m: float = 0.01
+    margin_m: float = 0.003
+    reach_m: float = 0.06
+    column_m: float = 0.03
+    ridge_m: float = 0.003
     approach_m: float = 0.1
     contact_m: float = 0.0015
     table_clearance_m: float = 0.003
+    fill_step_m: float = 0.004
     voxel_m: float = 0.002
+    tilt_weight: float = 1.0
+    offset_weight: float = 10.0
+    width_weight: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -65,16 +84,6 @@ class Grasp:
     rejected: str = ""
 
 
-@dataclass(frozen=True)
-class Section:
-    """The held part as a cylinder: unit ``axis`` (3,), a point ``centre`` (3,) on its centre line, and
-    ``radius_m``."""
-
-    axis: np.ndarray
-    centre: np.ndarray
-    radius_m: float
-
-
 def voxel_subsample(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One point (the first) of ``points`` (P, 3) per cube of ``voxel_m``, in their original order."""
     if not len(points):
@@ -83,72 +92,196 @@ def voxel_subsample(points: np.ndarray, voxel_m: float) -> np.ndarray:
     return points[np.sort(first)]
 
 
-def fit_section(held: np.ndarray, q_grasp: np.ndarray, slice_m: float) -> Section:
-    """The cylinder (:class:`Section`) of the held points ``held`` (H, 3): its axis their principal axis, its
-    cross-section the circle fitted (algebraically, then geometrically) to those within ``slice_m`` along the axis of q_grasp
-    (3,), projected across it; the centre is the centre line's point nearest q_grasp."""
-    c, axes, _ = principal_axes(held)
-    a, e1, e2 = axes[:, 0], axes[:, 1], axes[:, 2]
-    near = np.abs((held - q_grasp) @ a) <= slice_m
-    if near.sum() >= 5:
-        held = held[near]
-    uv = np.stack([(held - c) @ e1, (held - c) @ e2], axis=-1)
-    A = np.concatenate([2 * uv, np.ones((len(uv), 1))], axis=1)
-    (u0, v0, k), *_ = np.linalg.lstsq(A, np.sum(uv**2, axis=1), rcond=None)
-    r0 = float(np.sqrt(max(k + u0**2 + v0**2, 1e-12)))
-    # The algebraic fit shrinks a partly seen circle; the geometric one (distances to it) does not.
-    fit = least_squares(lambda x: np.linalg.norm(uv - x[:2], axis=1) - x[2], [u0, v0, r0], method="lm")
-    u0, v0, radius = float(fit.x[0]), float(fit.x[1]), float(abs(fit.x[2]))
-    line = c + u0 * e1 + v0 * e2
-    return Section(a, line + np.dot(q_grasp - line, a) * a, radius)
+def fill_down(points: np.ndarray, floor_z: float, step_m: float) -> np.ndarray:
+    """``points`` (P, 3, base frame) and what may lie under them, unseen, down to ``floor_z``, one point per
+    cube of ``step_m``: (P', 3)."""
+    depth = points[:, 2] - floor_z
+    steps = range(1, int(np.ceil(depth.max(initial=0.0) / step_m)) + 1)
+    fill = [points[depth > k * step_m] - [0.0, 0.0, k * step_m] for k in steps]
+    return np.concatenate([points, voxel_subsample(np.concatenate([np.zeros((0, 3)), *fill]), step_m)])
 
 
-def candidates(section: Section, config: GraspConfig) -> np.ndarray:
-    """Candidate end-effector poses (C, 4, 4) holding the section's centre line."""
-    x = section.axis
-    ref = np.array([1.0, 0.0, 0.0]) if abs(x[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    z0 = np.cross(x, ref)
-    z0 /= np.linalg.norm(z0)
-    out = []
-    for k in range(config.turns):
-        turn = so3.exp(2 * np.pi * k / config.turns * x)
-        z = turn @ z0  # from the side: across the centre line
-        frames = [np.stack([x, np.cross(z, x), z], axis=-1)]
-        for end in (x, -x):  # from either end: along it, the fingers either side
-            y = turn @ z0
-            frames.append(np.stack([np.cross(y, end), y, end], axis=-1))
-        for R in frames:
-            for d in config.offsets_m:
-                for h in config.backoffs_m:
-                    out.append(se3.make(R, section.centre + d * x - h * R[:, 2]))
-    return np.array(out)
+def approach_rotations(config: GraspConfig) -> np.ndarray:
+    """End-effector orientations (A, 3, 3) in the base: +z straight down or tilted by ``tilts_deg`` toward
+    ``azimuths`` directions, +y turned about +z in ``yaws`` steps over half a turn."""
+    down = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # +z along the base's -z
+    tilts = [np.eye(3)]
+    for tilt in config.tilts_deg:
+        for k in range(config.azimuths):
+            phi = 2 * np.pi * k / config.azimuths
+            tilts.append(so3.exp(np.radians(tilt) * np.array([np.cos(phi), np.sin(phi), 0.0])))
+    yaws = [so3.exp([0.0, 0.0, np.pi * k / config.yaws]) for k in range(config.yaws)]
+    return np.array([T @ down @ Y for T in tilts for Y in yaws])
 
 
-def _finger_hits(q: np.ndarray, opening: float, inset_m: float, config: GraspConfig) -> np.ndarray:
-    """(C,) how many of the points ``q`` (C, P, 3, in each candidate's EE frame) lie in either finger, opened
-    ``opening`` apart, or on its way in, with the fingers' inner faces ``inset_m`` further out."""
+def _finger_hits(q: np.ndarray, opening: np.ndarray, inset_m: float, config: GraspConfig) -> np.ndarray:
+    """(C,) how many of the points ``q`` (C, P, 3, in each candidate's EE frame) lie in either finger, the
+    fingers opened ``opening`` (C,) apart, or on its way in, with their inner faces ``inset_m`` further out."""
     tip = robot.PAD_LENGTH_M / 2
     z_lo = tip - robot.FINGER_LENGTH_M - config.approach_m
-    inner = opening / 2 + inset_m
+    inner = (opening / 2 + inset_m)[:, None]
     y = np.abs(q[..., 1])
     inside = (np.abs(q[..., 0]) <= robot.FINGER_WIDTH_M / 2) & (q[..., 2] >= z_lo) & (q[..., 2] <= tip)
     inside &= (y >= inner) & (y <= inner + robot.FINGER_THICKNESS_M)
     return inside.sum(axis=1)
 
 
-def _in_ee(T: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Points (P, 3) in each candidate's EE frame: (C, P, 3)."""
-    T_inv = se3.inverse(T)
-    return np.einsum("cij,pj->cpi", T_inv[:, :3, :3], points) + T_inv[:, None, :3, 3]
-
-
-def _lowest_tip_z(T_base_from_ee: np.ndarray, opening: float) -> np.ndarray:
-    """(C,) the lowest base-frame z of the fingertips' corners, the fingers ``opening`` apart."""
+def _lowest_tip_z(R: np.ndarray, opening: np.ndarray) -> np.ndarray:
+    """(C,) the lowest base-frame z of the fingertips' corners relative to the end effector's origin, for
+    orientations ``R`` (C, 3, 3) and the fingers ``opening`` (C,) apart."""
     w, t, tip = robot.FINGER_WIDTH_M / 2, robot.FINGER_THICKNESS_M, robot.PAD_LENGTH_M / 2
-    y = opening / 2 + np.array([0.0, t])
-    corners = np.array([[sx, sy * yy, tip] for sx in (-w, w) for sy in (-1, 1) for yy in y])
-    z = np.einsum("cj,pj->cp", T_base_from_ee[:, 2, :3], corners) + T_base_from_ee[:, 2, 3][:, None]
-    return z.min(axis=1)
+    corners = np.array([[sx, sy * yy, tip] for sx in (-w, w) for sy in (-1, 1) for yy in (0.0, t)])
+    corners = np.broadcast_to(corners, (len(R), 8, 3)).copy()
+    corners[..., 1] += np.sign(corners[..., 1]) * (opening / 2)[:, None]
+    return np.einsum("cj,cpj->cp", R[:, 2, :], corners).min(axis=1)
+
+
+def _section(
+    q: np.ndarray,
+    depth: np.ndarray,
+    frames: tuple[np.ndarray, np.ndarray],
+    view: View | None,
+    config: GraspConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The material between the pads with their centre ``depth`` (C,) along the approach, from the points
+    ``q`` (C, P, 3) in each candidate's frame (``frames``: their orientations (C, 3, 3) and common origin
+    (3,) in the base): its lowest and highest y (C,) (NaN: no material), and whether it reaches ``reach_m``
+    (C,). The points give the side the camera sees; the far side ends where the tool's outline in ``view``
+    ends, along y through the section's ridge (the material met first along the approach), or, without a
+    view, as far from the ridge as the near side."""
+    between = (np.abs(q[..., 0]) <= robot.FINGER_WIDTH_M / 2) & (np.abs(q[..., 1]) <= config.reach_m)
+    between &= np.abs(q[..., 2] - depth[:, None]) <= robot.PAD_LENGTH_M / 2
+    first = np.where(between, q[..., 2], np.inf).min(axis=1)
+    ridge = between & (q[..., 2] <= first[:, None] + config.ridge_m)
+    with np.errstate(invalid="ignore"):
+        centre = np.where(ridge, q[..., 1], 0.0).sum(axis=1) / ridge.sum(axis=1)
+    lo = np.where(between, q[..., 1], np.inf).min(axis=1)
+    hi = np.where(between, q[..., 1], -np.inf).max(axis=1)
+    R, origin = frames
+    if view is None:
+        half = np.maximum(centre - lo, hi - centre)
+        far_lo, far_hi = centre - half, centre + half
+    else:
+        ridge_base = origin + np.einsum("cij,cj->ci", R, np.stack([0 * centre, centre, first], axis=1))
+        lo_o, hi_o = outline_extent(
+            view, np.nan_to_num(ridge_base), R[:, :, 1], config.reach_m, config.voxel_m / 2
+        )
+        far_lo, far_hi = centre + lo_o, centre + hi_o
+    facing = R[:, :, 1] @ ((view.camera_base if view else origin) - origin) > 0
+    lo = np.where(facing | (view is None), np.minimum(lo, far_lo), lo)
+    hi = np.where(~facing | (view is None), np.maximum(hi, far_hi), hi)
+    lo, hi = np.where(np.isfinite(centre), lo, np.nan), np.where(np.isfinite(centre), hi, np.nan)
+    return lo, hi, np.maximum(-lo, hi) >= config.reach_m - config.voxel_m
+
+
+def _in_frames(R: np.ndarray, anchor: np.ndarray, points: np.ndarray, config: GraspConfig) -> np.ndarray:
+    """``points`` (P, 3, base frame) within reach of the hand at ``anchor`` (3,), in each frame of
+    orientation ``R`` (C, 3, 3) with its origin at the anchor: (C, P', 3)."""
+    reach = config.approach_m + robot.FINGER_LENGTH_M + config.reach_m
+    near = points[np.linalg.norm(points - anchor, axis=1) <= reach]
+    return np.einsum("cji,pj->cpi", R, near - anchor)
+
+
+def _first_material(q: np.ndarray, config: GraspConfig) -> np.ndarray:
+    """(C,) how far along each approach the hand first meets material around its anchor: the nearest of the
+    points ``q`` (C, P, 3) within the finger width and ``column_m`` of the anchor's line (0 at the anchor)."""
+    column = (np.abs(q[..., 0]) <= robot.FINGER_WIDTH_M / 2) & (np.abs(q[..., 1]) <= config.column_m)
+    column &= q[..., 2] >= -config.column_m
+    return np.minimum(np.where(column, q[..., 2], np.inf).min(axis=1), 0.0)
+
+
+def _fit_depth(
+    q: np.ndarray,
+    frames: tuple[np.ndarray, np.ndarray],
+    depth: np.ndarray,
+    table_z: float,
+    view: View | None,
+    config: GraspConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pads' depth (C,) along each approach: ``depth`` (C,), raised where the fingertips, opened on the
+    section there, would come within ``table_clearance_m`` of the table at ``table_z``; and the section at
+    that depth (see :func:`_section`)."""
+    R, anchor = frames
+    lo, hi, _ = _section(q, depth, frames, view, config)
+    width = np.nan_to_num(hi - lo) + config.margin_m
+    room = anchor[2] + depth * R[:, 2, 2] + _lowest_tip_z(R, width) - (table_z + config.table_clearance_m)
+    down = -R[:, 2, 2]
+    lift = (room < 0) & (down > 1e-6)
+    depth = np.where(lift, depth + room / np.where(lift, down, 1.0), depth)
+    return (depth, *_section(q, depth, frames, view, config))
+
+
+def _from_points(
+    anchor: np.ndarray, tool_b: np.ndarray, table_z: float, view: View | None, config: GraspConfig
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Candidates at ``anchor`` (3,) fitted to the tool's points ``tool_b`` (P, 3, base frame, filled down to
+    the table at ``table_z``): poses (C, 4, 4) in the base, openings (C,) and why each is rejected already
+    ("" when not)."""
+    R = approach_rotations(config)
+    q = _in_frames(R, anchor, tool_b, config)
+    first = _first_material(q, config)
+    depth, lo, hi, edge = _fit_depth(q, (R, anchor), first + config.depth_m, table_z, view, config)
+    ok = np.isfinite(lo)
+    width = np.where(ok, hi - lo, 0.0) + config.margin_m
+    origin = np.stack([np.zeros(len(R)), np.where(ok, 0.5 * (lo + hi), 0.0), depth], axis=1)
+    T = se3.make(R, anchor + np.einsum("cij,cj->ci", R, origin))
+    why = [
+        "no material between the pads above the table"
+        if not ok[i]
+        else f"the section reaches {config.reach_m * 100:g} cm from the pads' centre"
+        if edge[i]
+        else ""
+        for i in range(len(R))
+    ]
+    return T, width, why
+
+
+def _judge(
+    T: np.ndarray,
+    width: np.ndarray,
+    why: list[str],
+    scene: tuple[np.ndarray, np.ndarray, float, np.ndarray],
+    config: GraspConfig,
+) -> list[tuple[np.ndarray, float, float, str]]:
+    """Check and score the candidates ``T`` (C, 4, 4, base frame), opened ``width`` (C,), with ``why`` (C,)
+    they are rejected already; ``scene``: the tool's and target's points (base frame, filled down), the
+    table's height and q_grasp (base frame). (pose, opening, score, why not) per candidate."""
+    tool_b, target_b, table_z, q_base = scene
+    R, p = T[:, :3, :3], T[:, :3, 3]
+    hits, target_hits = np.zeros(len(T), int), np.zeros(len(T), int)
+    reach = config.approach_m + robot.FINGER_LENGTH_M + config.reach_m
+    for i in range(len(T)):  # one candidate at a time: the points near it, in its frame
+        near = tool_b[np.linalg.norm(tool_b - p[i], axis=1) <= reach]
+        q = ((near - p[i]) @ R[i])[None]
+        hits[i] = _finger_hits(q, width[i : i + 1], config.contact_m, config)[0]
+        near = target_b[np.linalg.norm(target_b - p[i], axis=1) <= reach]
+        target_hits[i] = _finger_hits(((near - p[i]) @ R[i])[None], width[i : i + 1], 0.0, config)[0]
+    tips = p[:, 2] + _lowest_tip_z(R, width)
+    down = -R[:, 2, 2]
+    score = (
+        config.tilt_weight * down
+        - config.offset_weight * np.linalg.norm(p - q_base, axis=1)
+        - config.width_weight * width
+    )
+    out = []
+    for i in range(len(T)):
+        reason = why[i]
+        if reason:
+            pass
+        elif down[i] < np.cos(np.radians(config.max_tilt_deg)) - 1e-9:
+            reason = f"approach more than {config.max_tilt_deg:g} degrees from straight down"
+        elif width[i] > robot.HAND_OPENING_M[1]:
+            reason = f"section {width[i] * 1000:.0f} mm wider than the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm"
+        elif hits[i]:
+            reason = f"a finger passes through the tool ({hits[i]} points)"
+        elif target_hits[i]:
+            reason = f"a finger passes through the target ({target_hits[i]} points)"
+        elif tips[i] < table_z + config.table_clearance_m - 1e-6:
+            reason = (
+                f"a fingertip {(table_z + config.table_clearance_m - tips[i]) * 1000:.0f} mm too low (table)"
+            )
+        out.append((T[i], float(width[i]), float(score[i]), reason))
+    return out
 
 
 def sample_grasps(
@@ -157,10 +290,13 @@ def sample_grasps(
     q_grasp: np.ndarray,
     T_base_from_frame: np.ndarray,
     config: GraspConfig = GraspConfig(),
+    view: View | None = None,
 ) -> list[Grasp]:
     """Every candidate grasp on the tool, best first (rejected ones last, with why). ``tool_points`` (P, 3),
     ``target_points`` (Q, 3) and ``q_grasp`` (3,) in one frame (the target frame); ``T_base_from_frame``
-    (4, 4) places it in the robot base (down, and the table under the lowest point)."""
+    (4, 4) places it in the robot base (down, and the table under the lowest point); ``view``, the camera
+    and the tool's mask, bounds the far side of a section (without it, a section is symmetric about its
+    ridge)."""
     tool = voxel_subsample(np.asarray(tool_points, dtype=float), config.voxel_m)
     target = voxel_subsample(np.asarray(target_points, dtype=float).reshape(-1, 3), config.voxel_m)
     q_grasp = np.asarray(q_grasp, dtype=float)
@@ -172,39 +308,22 @@ def sample_grasps(
             f" {config.max_unseen_m * 100:g} cm): the part the human held is not in view",
         )
     held = tool[d <= d.min() + config.held_radius_m]
-    if len(held) < 5:
-        raise PlanInfeasible(
-            "grasp", f"no grasp: {len(held)} tool points near q_grasp, too few to fit (at least 5)"
-        )
+    order = np.argsort(np.linalg.norm(held - q_grasp, axis=1), kind="stable")
+    anchors = se3.apply(T_base_from_frame, voxel_subsample(held[order], config.anchor_m)[: config.anchors])
+    tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
+    table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
+    tool_b = fill_down(tool_b, table_z, config.fill_step_m)
+    target_b = fill_down(target_b, table_z, config.fill_step_m)
+    q_base = se3.apply(T_base_from_frame, q_grasp)
+    scene = (tool_b, target_b, table_z, q_base)
     section = fit_section(held, q_grasp, config.slice_m)
-    width = 2 * section.radius_m + config.clearance_m
-    T = candidates(section, config)
-    T_base = T_base_from_frame @ T
-    scene_z = se3.apply(T_base_from_frame, np.concatenate([tool, target]))[:, 2]
-    table_z = float(scene_z.min())
-    tool_hits = _finger_hits(_in_ee(T, tool), width, config.contact_m, config)
-    target_hits = (
-        _finger_hits(_in_ee(T, target), width, 0.0, config) if len(target) else np.zeros(len(T), int)
-    )
-    tips = _lowest_tip_z(T_base, width)
-    approach = -T_base[:, 2, 2]  # the approach's share of straight down
-    offset = np.linalg.norm(T[:, :3, 3] - q_grasp, axis=1)
-    score = approach - 10.0 * offset
-    out = []
-    for i in range(len(T)):
-        why = ""
-        if approach[i] < np.cos(np.radians(config.max_tilt_deg)):
-            why = f"approach more than {config.max_tilt_deg:g} degrees from straight down"
-        elif width > robot.HAND_OPENING_M[1]:
-            why = f"section {width * 1000:.0f} mm wider than the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm"
-        elif tool_hits[i]:
-            why = f"a finger passes through the tool ({tool_hits[i]} points)"
-        elif target_hits[i]:
-            why = f"a finger passes through the target ({target_hits[i]} points)"
-        elif tips[i] < table_z + config.table_clearance_m:
-            why = (
-                f"a fingertip {(table_z + config.table_clearance_m - tips[i]) * 1000:.0f} mm too low (table)"
-            )
-        out.append(Grasp(T[i], float(width), float(score[i]) if not why else -np.inf, why))
-    order = sorted(range(len(out)), key=lambda i: (bool(out[i].rejected), -score[i], i))
-    return [out[i] for i in order]
+    T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
+    width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
+    out = _judge(T, width, [""] * len(T), scene, config)
+    if not any(not why for *_, why in out):
+        for a in anchors:
+            out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, config)
+    T_frame_from_base = se3.inverse(T_base_from_frame)
+    grasps = [Grasp(T_frame_from_base @ T, w, sc if not why else -np.inf, why) for T, w, sc, why in out]
+    ranked = sorted(range(len(grasps)), key=lambda i: (bool(grasps[i].rejected), -out[i][2], i))
+    return [grasps[i] for i in ranked]

@@ -2,7 +2,8 @@
 extract channels), a plan log out, in the form ``mftool sim check`` reads (docs/channels.md).
 
 Reads /align/function_keyframe, /extract/function_frames, /extract/function_plan, /transfer/keypoints,
-/transfer/points, /transfer/target_frame and /camera/extrinsics; never /gt/. Writes every input channel
+/transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's /masks
+and /camera/calibration (they bound the far side of the held section); never /gt/. Writes every input channel
 unchanged, /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory and /plan/grasp_candidates. Atomic: a
 failure leaves no output file.
 """
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mftool.errors import InputError, LogError
+from mftool.geometry import se3
 from mftool.geometry.function_frame import FunctionFrame
 from mftool.log import convert
 from mftool.log._generated.grasp_pb2 import GraspPose
@@ -23,6 +25,7 @@ from mftool.log.channels import BASE, TARGET
 from mftool.log.reader import LogReader, Message, file_sha256
 from mftool.log.writer import LogWriter, Provenance
 from mftool.stages.plan.problem import PlanInfeasible
+from mftool.stages.plan.silhouette import View
 from mftool.stages.plan.stage import Plan, PlanConfig, PlanInputs, plan
 
 #: The channels the plan reads, and why.
@@ -113,6 +116,11 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     tool, target = _cloud(reader)
     T_cam_from_target = convert.from_frame_transform(_one(reader, "/transfer/target_frame").proto)
     T_base_from_cam = convert.from_frame_transform(_one(reader, "/camera/extrinsics").proto)
+    view = None
+    mask = (convert.first_masks(reader) or {}).get("tool")
+    if mask is not None and "/camera/calibration" in topics:
+        K = convert.intrinsics(_one(reader, "/camera/calibration").proto)
+        view = View(K, mask, se3.inverse(T_base_from_cam))
     return PlanInputs(
         T_demo=T_demo,
         t_demo_s=t_s,
@@ -125,6 +133,7 @@ def read_inputs(reader: LogReader) -> PlanInputs:
         tool_points=tool,
         target_points=target,
         T_base_from_target=T_base_from_cam @ T_cam_from_target,
+        view=view,
     )
 
 

@@ -22,6 +22,7 @@ from mftool.stages.plan.grasp import Grasp, GraspConfig, sample_grasps
 from mftool.stages.plan.optimise import optimise
 from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
 from mftool.stages.plan.reference import free_steps
+from mftool.stages.plan.silhouette import View
 from mftool.stages.plan.warp import WarpConfig, warp
 
 #: Half the thickness of the table's obstacle box under its surface (m): thick, so that a point below the
@@ -51,7 +52,8 @@ class PlanInputs:
     ``T_demo`` (N, 4, 4): the demo's function frames Pi_H^t at times ``t_demo_s`` (N,) s, with keyframe
     indices ``t_g`` and ``t_f``; ``T_init`` and ``T_func`` (4, 4): Pi_R^0 and Pi_func from align;
     ``q_grasp`` (3,) and ``q_func`` (3,): K_R^0's grasp and function points; ``tool_points`` (P, 3) and
-    ``target_points`` (Q, 3): the scene's; ``T_base_from_target`` (4, 4)."""
+    ``target_points`` (Q, 3): the scene's; ``T_base_from_target`` (4, 4); ``view``: the camera and the
+    tool's mask, which bound the far side of the held section (None: without them)."""
 
     T_demo: np.ndarray
     t_demo_s: np.ndarray
@@ -64,6 +66,7 @@ class PlanInputs:
     tool_points: np.ndarray
     target_points: np.ndarray
     T_base_from_target: np.ndarray
+    view: View | None = None
 
 
 @dataclass(frozen=True)
@@ -146,6 +149,7 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
         inputs.q_grasp,
         inputs.T_base_from_target,
         config.grasp,
+        inputs.view,
     )
     grasp = best_grasp(grasps)
     T_func_from_ee = se3.inverse(inputs.T_init) @ grasp.T_frame_from_ee
