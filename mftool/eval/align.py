@@ -19,13 +19,13 @@ import numpy as np
 
 from mftool.errors import InputError
 from mftool.eval.gt_extract import scene_object, true_target_frame
-from mftool.geometry import pinhole, se3, so3
+from mftool.geometry import se3, so3
 from mftool.log import convert
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
-from mftool.perception.segment import object_cloud
+from mftool.perception.segment import fit_support_plane, target_cloud, tool_cloud
 from mftool.sim.oracle import oracle_plan
 from mftool.sim.physics import scene_layout
 from mftool.stages.align import KeyframeState, initial_frame, read_inputs
@@ -58,16 +58,17 @@ def _scene_points(reader: LogReader, T_tgt_from_cam: np.ndarray) -> dict[str, np
     the target frame."""
     K = convert.intrinsics(reader.read("/camera/calibration")[0].proto)
     depth = convert.depth_m(next(reader.iter_messages("/camera/depth")).proto)
-    out = {}
+    masks = {}
     for m in reader.read("/masks"):
         pb = m.proto
-        if pb.frame_index != 0 or pb.role in out:
-            continue
-        mask = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
-        cam, _ = pinhole.depth_points(K, depth, mask)
-        cam = object_cloud(cam) if pb.role == "tool" else object_cloud(cam, std_ratio=2.0, cluster_m=None)
-        out[pb.role] = se3.apply(T_tgt_from_cam, cam)
-    return out
+        if pb.frame_index == 0 and pb.role not in masks:
+            masks[pb.role] = np.frombuffer(pb.mask, np.uint8).reshape(pb.height, pb.width) > 0
+    plane = fit_support_plane(K, depth, exclude=np.logical_or.reduce(list(masks.values())))
+    cam = {
+        role: tool_cloud(K, depth, mask, plane) if role == "tool" else target_cloud(K, depth, mask)
+        for role, mask in masks.items()
+    }
+    return {role: se3.apply(T_tgt_from_cam, p) for role, p in cam.items()}
 
 
 def stand_in_transfer(

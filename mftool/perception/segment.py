@@ -22,6 +22,11 @@ from mftool.perception.keypoints import nearest_distances
 STANDOUT_M = 0.012
 #: Clusters with fewer pixels than this share of the image are noise.
 MIN_CLUSTER_SHARE = 0.0005
+#: A mask's outer ring this wide (px) holds the pixels that see past the object's silhouette (mixed pixels,
+#: a mask a pixel or two too wide); measured 2-3 px on the simulator's sensor at 320x180 and 640x360.
+EDGE_RING_PX = 3
+#: A ring pixel whose point lies this near the support plane (m) sees the support behind the object.
+ON_SUPPORT_M = 0.003
 
 
 @dataclass(frozen=True)
@@ -139,14 +144,40 @@ def auto_masks(K: np.ndarray, depths: Sequence[np.ndarray], plane: SupportPlane)
     return {"tool": regions[t], "target": regions[target]}
 
 
+def off_support(
+    K: np.ndarray,
+    depth_m: np.ndarray,
+    mask: np.ndarray,
+    plane: SupportPlane,
+    *,
+    ring_px: int = EDGE_RING_PX,
+    on_support_m: float = ON_SUPPORT_M,
+) -> np.ndarray:
+    """``mask`` (H, W) bool without the pixels of its outer ``ring_px`` ring whose depth (H, W, m) puts them
+    within ``on_support_m`` of the support ``plane``: there the sensor sees the table (or wall) past the
+    object's silhouette. Back-projected, such a pixel lies on the support up to a few cm behind the object
+    (beside a handle lying on the table, under a tool's far edge), where no surface of an object resting on
+    the support can be seen; the mask's interior is kept whatever its height (a flat part lying on the
+    support)."""
+    mask = np.asarray(mask, bool)
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=ring_px).astype(bool)
+    ring = mask & ~inner & (np.asarray(depth_m) > 0)
+    pts, uv = pinhole.depth_points(K, depth_m, ring)
+    low = plane.distance(pts) < on_support_m
+    out = mask.copy()
+    out[uv[low, 1], uv[low, 0]] = False
+    return out
+
+
 def object_cloud(
-    points: np.ndarray, *, neighbours: int = 20, std_ratio: float = 1.0, cluster_m: float | None = 0.02
+    points: np.ndarray, *, neighbours: int = 20, std_ratio: float = 2.0, cluster_m: float | None = 0.02
 ) -> np.ndarray:
     """An object's back-projected mask points (N, 3) without the flying pixels a time-of-flight camera leaves
     along the rays at the mask's edge: Open3D's statistical outlier removal (a point whose mean distance to its
     ``neighbours`` nearest is more than ``std_ratio`` standard deviations above the average goes), then the
     largest ``cluster_m``-connected cluster (None: no clustering). At 2 cm, thin parts (a ladle's or a
-    mallet's handle) stay, where a finer clustering drops them."""
+    mallet's handle) stay, where a finer clustering drops them; at a std ratio of 1 the removal took the far
+    half of a hammer's handle (its points have fewer near neighbours than the head's)."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(p) <= neighbours:
         return p
@@ -171,31 +202,42 @@ class SceneClouds:
     floor_m: float
 
 
+def tool_cloud(K: np.ndarray, depth_m: np.ndarray, tool_mask: np.ndarray, plane: SupportPlane) -> np.ndarray:
+    """The tool's points (M, 3) in the camera frame from one depth image (H, W) m under its mask (H, W) bool:
+    without the mask's edge pixels that see the support ``plane`` past it (:func:`off_support`), then without
+    flying pixels (:func:`object_cloud`)."""
+    mask = off_support(K, depth_m, tool_mask, plane)
+    return object_cloud(pinhole.depth_points(K, depth_m, mask)[0])
+
+
+def target_cloud(K: np.ndarray, depth_m: np.ndarray, target_mask: np.ndarray) -> np.ndarray:
+    """The target's points (P, 3) in the camera frame under its mask (H, W) bool, without flying pixels,
+    which stretch its box by up to 4-5 cm along the view; not clustered: at 320x180 a bowl's walls fall into
+    separate 2 cm clusters. InputError when the mask has fewer than 30 pixels with depth."""
+    points, _ = pinhole.depth_points(K, depth_m, target_mask)
+    if len(points) < 30:
+        raise InputError(f"frame 0: the target mask covers {len(points)} pixels with depth; need at least 30")
+    return object_cloud(points, cluster_m=None)
+
+
 def scene_clouds(
     K: np.ndarray, depth_m: np.ndarray, tool_mask: np.ndarray, target_mask: np.ndarray
 ) -> SceneClouds:
     """The target frame and the tool's and target's points of one depth image (H, W) m with pinhole ``K``
     (3, 3) and the objects' masks (H, W) bool: the support plane fitted without the two objects, the target
     frame of the target's points on it (:func:`mftool.geometry.target_frame.target_frame`), both clouds
-    taken to that frame. InputError when the target mask has fewer than 30 pixels with depth."""
+    (:func:`tool_cloud`, :func:`target_cloud`) taken to that frame. InputError when the target mask has
+    fewer than 30 pixels with depth."""
     tool_mask, target_mask = np.asarray(tool_mask, bool), np.asarray(target_mask, bool)
     plane = fit_support_plane(K, depth_m, exclude=tool_mask | target_mask)
-    target_cam, _ = pinhole.depth_points(K, depth_m, target_mask)
-    if len(target_cam) < 30:
-        raise InputError(
-            f"frame 0: the target mask covers {len(target_cam)} pixels with depth; need at least 30"
-        )
+    target_cam = target_cloud(K, depth_m, target_mask)
     support_point = -plane.offset * plane.normal
-    # Flying pixels at the target's edge stretch its box by up to 4-5 cm along the view. No clustering: at
-    # 320x180 a bowl's walls fall into separate 2 cm clusters.
-    target_cam = object_cloud(target_cam, std_ratio=2.0, cluster_m=None)
     T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)
     T_tgt_from_cam = se3.inverse(T_cam_from_target)
-    tool = object_cloud(se3.apply(T_tgt_from_cam, pinhole.depth_points(K, depth_m, tool_mask)[0]))
     return SceneClouds(
         plane=plane,
         T_cam_from_target=T_cam_from_target,
-        tool_points=tool,
+        tool_points=se3.apply(T_tgt_from_cam, tool_cloud(K, depth_m, tool_mask, plane)),
         target_points=se3.apply(T_tgt_from_cam, target_cam),
         floor_m=float(se3.apply(T_tgt_from_cam, support_point)[2]),
     )

@@ -9,7 +9,7 @@ import pytest
 
 from mftool.errors import InputError
 from mftool.geometry import pinhole, so3
-from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane
+from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, off_support, tool_cloud
 
 H, W = 120, 160
 K = np.array([[150.0, 0.0, 80.0], [0.0, 150.0, 60.0], [0.0, 0.0, 1.0]])
@@ -90,3 +90,21 @@ def test_auto_masks_find_the_mug_and_the_bowl_of_the_sample_pour():
     for role in ("tool", "target"):
         iou = np.count_nonzero(found[role] & truth[role]) / np.count_nonzero(found[role] | truth[role])
         assert iou > 0.4, (role, iou)  # /masks are detector-like: a few pixels wider than the objects
+
+
+def test_off_support_drops_the_mask_edge_that_sees_the_table_and_keeps_a_flat_interior():
+    plane = SupportPlane(N, D)
+    # A 3 cm tall block whose mask is 2 px too wide all round (those pixels see the table), beside a flat
+    # 1 mm plate whose whole mask lies on the table.
+    depth = _with_boxes(_plane_depth(), [(40, 40, 70, 70, 0.03), (100, 40, 130, 70, 0.001)])
+    mask = np.zeros((H, W), bool)
+    mask[38:72, 38:72] = True
+    mask[40:70, 100:130] = True
+    kept = off_support(K, depth, mask, plane)
+    block = np.zeros((H, W), bool)
+    block[40:70, 40:70] = True
+    assert not (kept & mask & ~block)[:, :80].any()  # the table seen past the block's silhouette goes
+    assert kept[40:70, 40:70].all()
+    assert kept[43:67, 103:127].all()  # the plate's interior stays, on the table as it is
+    points = tool_cloud(K, depth, mask, plane)
+    assert np.all(plane.distance(points) > 0.0005)  # no point of the result lies on the table
