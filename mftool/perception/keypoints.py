@@ -9,7 +9,7 @@ tool; the function point from the tool-target geometry at t_f (a VLM in the pape
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +33,12 @@ UNSEEN_GRIP_M = 0.02
 REACH_M = 0.04
 #: The function point: tool points within this much (m) of the nearest approach make the contact region.
 CONTACT_BAND_M = 0.006
+#: The part of a tool that meets the target along the target's z (a brush's bristles, a blade's lower edge, a
+#: hammer's face): its points within this much (m) of the nearest approach. Over the 25 tools' seed-0 demos
+#: (320x180, the true motion), median (max) p_func error for cut, brush and pound: 0.5 (0.6), 1.6 (3.8) and
+#: 1.6 (2.1) cm, against 0.6 (1.0), 2.5 (4.7) and 1.3 (3.2) for the 6 mm contact region snapped to the seen
+#: points; bands of 1-2 cm give the same within 0.1 cm.
+FOOTPRINT_BAND_M = 0.015
 
 
 @dataclass(frozen=True)
@@ -53,6 +59,21 @@ def nearest_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return cKDTree(b).query(a)[0]
 
 
+def upright_box(points: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The bounding box of ``points`` (M, 3) in the frame whose z is ``up`` (3,) and whose x, y are the
+    principal axes of the points across it: (origin (3,), axes R (3, 3) columns, lo (3,), hi (3,))."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    z = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    flat = p - np.outer(p @ z, z)
+    _, V, _ = principal_axes(flat + z * 1e-9)  # the flat cloud's first axis lies across z
+    x = V[:, 0] - (V[:, 0] @ z) * z
+    x /= np.linalg.norm(x)
+    R = np.stack([x, np.cross(z, x), z], axis=-1)
+    c = p.mean(axis=0)
+    lo, hi = box_in_frame(p, R, c)
+    return c, R, lo, hi
+
+
 def center_point(
     tool_points0: np.ndarray, *, up: np.ndarray | None = None, floor_m: float | None = None
 ) -> Keypoint:
@@ -60,25 +81,17 @@ def center_point(
 
     The box is taken in the tool's own principal frame; with ``up`` (3,) (the support's normal, (0, 0, 1) in
     the target frame) in the frame whose z is ``up`` and whose x, y are the principal axes of the points across
-    it, and with ``floor_m`` (the support's height along ``up``) it reaches down to the support, as the hidden
-    underside of a tool resting there does."""
+    it (:func:`upright_box`), and with ``floor_m`` (the support's height along ``up``) it reaches down to the
+    support, as the hidden underside of a tool resting there does."""
     p = np.asarray(tool_points0, dtype=float)
     if up is None:
         c, R, _ = principal_axes(p)
-        source = "bbox-pca"
-    else:
-        z = np.asarray(up, dtype=float) / np.linalg.norm(up)
-        flat = p - np.outer(p @ z, z)
-        c, V, _ = principal_axes(flat + z * 1e-9)  # the flat cloud's first axis lies across z
-        x = V[:, 0] - (V[:, 0] @ z) * z
-        x /= np.linalg.norm(x)
-        R = np.stack([x, np.cross(z, x), z], axis=-1)
-        c = p.mean(axis=0)
-        source = "bbox-support"
-    lo, hi = box_in_frame(p, R, c)
-    if up is not None and floor_m is not None:
+        lo, hi = box_in_frame(p, R, c)
+        return Keypoint(c + R @ ((lo + hi) / 2), 0.9, "bbox-pca")
+    c, R, lo, hi = upright_box(p, up)
+    if floor_m is not None:
         lo[2] = min(lo[2], float(floor_m) - float(c @ R[:, 2]))
-    return Keypoint(c + R @ ((lo + hi) / 2), 0.9, source)
+    return Keypoint(c + R @ ((lo + hi) / 2), 0.9, "bbox-support")
 
 
 def contact_points(tool_points: np.ndarray, other_points: np.ndarray, radius_m: float) -> np.ndarray:
@@ -121,10 +134,12 @@ def grasp_point(
             for idx, radius, conf in ((FINGER_DISTAL, TOUCH_M, 0.8), (tuple(range(21)), REACH_M, 0.5)):
                 touched = _within(tool, joints[list(idx)], radius)
                 if len(touched):
-                    # The grip's centre: the touched tool point nearest the hand's centre (the mean of the
-                    # touched points can fall off the handle, e.g. between a mug's handle and its body).
+                    # The grip's centre on the tool: the tool point nearest the hand's centre, which lies in
+                    # the handle the fingers wrap (the mean of the touched points can fall off the handle,
+                    # e.g. between a mug's handle and its body; the touched point nearest the centre can lie
+                    # on the handle's far side, 1-2 cm from the palm's).
                     centre = joints[list(GRIP_CENTRE)].mean(axis=0)
-                    on_tool = _snap(touched, centre)
+                    on_tool = _snap(tool, centre)
                     if (
                         np.linalg.norm(on_tool - centre) > UNSEEN_GRIP_M
                     ):  # the gripped part was not seen at t_0
@@ -145,14 +160,45 @@ def grasp_point(
     )
 
 
+def grip_frame(
+    t_g: int,
+    t_f: int,
+    times_s: np.ndarray,
+    hand_joints: Sequence[np.ndarray | None],
+    tool_at: Callable[[int], np.ndarray],
+    window_s: float,
+) -> int:
+    """The frame to read the grasp point at: of ``t_g`` and the frames up to ``window_s`` after it (and before
+    ``t_f``), the one whose hand (``hand_joints``: (21, 3) per frame, None where none was found) has its grip's
+    centre nearest the tool's points there (``tool_at(t)``: (M, 3)); ``t_g`` when no frame has a hand.
+    ``times_s`` (N,) are the frames' times. A t_g read a few frames early from the evidence sees the hand
+    still closing, its grip's centre several cm off the tool; the hand holds the tool from t_g on, so the
+    tightest grip shortly after is the same grasp, closed."""
+    last = t_g
+    while last + 1 < t_f and times_s[last + 1] - times_s[t_g] <= window_s:
+        last += 1
+    best, best_d = t_g, np.inf
+    for t in range(t_g, last + 1):
+        joints = hand_joints[t]
+        if joints is None or not np.all(np.isfinite(joints)):
+            continue
+        d = float(nearest_distances(np.asarray(joints)[list(GRIP_CENTRE)].mean(axis=0), tool_at(t))[0])
+        if d < best_d - 1e-9:
+            best, best_d = t, d
+    return best
+
+
 def function_point(
     function: str, tool_points_tf: np.ndarray, target_points: np.ndarray, *, up: Sequence[float] = (0, 0, 1)
 ) -> Keypoint:
     """p_func at t_f from the tool's points (M, 3) and the target's (P, 3), both in the target frame.
 
     pour: the tool point nearest the centre of the target's opening (the top of its points' footprint, along
-    ``up``): the lip or spout over it. cut, brush, scoop, pound: the centre of the tool region in or nearest
-    contact with the target (points within CONTACT_BAND_M of the nearest approach), snapped to the tool."""
+    ``up``): the lip or spout over it. cut, brush, pound: the centre of the contact face, which faces the
+    target and is unseen: the centre of the footprint across ``up`` (:func:`upright_box`) of the tool's part
+    nearest the target (points within FOOTPRINT_BAND_M of the nearest approach), at the height of the nearest
+    approach. scoop: the centre of the tool region in or nearest contact with the target (points within
+    CONTACT_BAND_M of the nearest approach), snapped to the tool."""
     if function not in FUNCTIONS:
         raise InputError(f"function {function!r}: expected one of {', '.join(FUNCTIONS)}")
     tool = np.asarray(tool_points_tf, dtype=float).reshape(-1, 3)
@@ -167,9 +213,16 @@ def function_point(
         opening = flat.mean(axis=0) + z * h.max()
         return Keypoint(_snap(tool, opening), 0.6, "pour-opening")
     d = nearest_distances(tool, target)
-    region = tool[d <= d.min() + CONTACT_BAND_M]
     conf = 0.7 if d.min() < 0.01 else 0.4
-    return Keypoint(_snap(tool, region.mean(axis=0)), conf, "contact-region")
+    if function == "scoop":
+        region = tool[d <= d.min() + CONTACT_BAND_M]
+        return Keypoint(_snap(tool, region.mean(axis=0)), conf, "contact-region")
+    # The contact face itself faces the target and is hidden from the camera; the tool's part above it is
+    # seen, so the face is placed by that part's footprint across z, at the height of the nearest approach.
+    c, R, lo, hi = upright_box(tool[d <= d.min() + FOOTPRINT_BAND_M], z)
+    centre = c + R @ ((lo + hi) / 2)
+    nearest = tool[int(np.argmin(d))]
+    return Keypoint(centre + z * float((nearest - centre) @ z), conf, "contact-footprint")
 
 
 def carry(p: np.ndarray, M: np.ndarray, k: int) -> np.ndarray:

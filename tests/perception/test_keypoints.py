@@ -3,7 +3,14 @@ import pytest
 
 from mftool.errors import InputError
 from mftool.geometry import se3
-from mftool.perception.keypoints import carry, center_point, contact_points, function_point, grasp_point
+from mftool.perception.keypoints import (
+    carry,
+    center_point,
+    contact_points,
+    function_point,
+    grasp_point,
+    grip_frame,
+)
 from mftool.testing import random_pose
 
 
@@ -65,3 +72,36 @@ def test_carry_follows_the_motion():
     track = carry(p, M, 2)
     np.testing.assert_allclose(track[2], p, atol=1e-12)
     np.testing.assert_allclose(track[0], se3.apply(se3.inverse(M[2]), p), atol=1e-12)
+
+
+@pytest.mark.parametrize("function", ["cut", "brush", "pound"])
+def test_function_point_is_the_middle_of_the_contact_part_not_where_it_was_seen_best(function):
+    """A blade 12 cm long pressed 2 mm into a board, its lowest points seen mostly near one end (the hand or
+    the view hides the rest): the function point is the middle of the part that meets the board, at the
+    contact's height, where the centroid of the seen contact points lies near the well-seen end."""
+    rng = np.random.default_rng(4)
+    board = _box(rng, [-0.1, -0.1, -0.02], [0.1, 0.1, 0.0])
+    edge = np.concatenate(
+        [
+            _box(rng, [-0.06, 0, -0.002], [0.06, 0, 0.001], 40),
+            _box(rng, [0.03, 0, -0.002], [0.06, 0, 0.001], 400),
+        ]
+    )
+    blade = _box(rng, [-0.06, 0.0, 0.001], [0.06, 0.0, 0.025], 800)
+    kp = function_point(function, np.concatenate([edge, blade]), board)
+    assert kp.source == "contact-footprint"
+    np.testing.assert_allclose(kp.p, [0.0, 0.0, -0.002], atol=0.004)
+    assert edge[:, 0].mean() > 0.03  # the seen contact points' centre: 3 cm or more off
+
+
+def test_grip_frame_waits_for_the_hand_to_close():
+    handle = np.stack([np.linspace(-0.2, -0.05, 50), np.zeros(50), np.zeros(50)], axis=-1)
+    times = np.arange(30) / 15.0
+    hands = [None] * 30
+    for t in range(10, 30):  # the grip's centre comes down onto the handle until frame 14, then holds
+        hands[t] = np.tile([-0.12, 0.0, max(0.01, 0.05 - 0.01 * (t - 10))], (21, 1))
+    at = lambda t: handle  # noqa: E731
+    assert grip_frame(10, 25, times, hands, at, window_s=0.5) == 14
+    assert grip_frame(10, 25, times, hands, at, window_s=0.1) == 11  # no later than the window
+    assert grip_frame(10, 12, times, hands, at, window_s=0.5) == 11  # and before t_f
+    assert grip_frame(3, 25, times, hands, at, window_s=0.2) == 3  # no hand in the window: t_g itself

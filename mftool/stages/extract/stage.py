@@ -34,6 +34,7 @@ from mftool.perception.keypoints import (
     center_point,
     contact_points,
     grasp_point,
+    grip_frame,
 )
 from mftool.perception.segment import SupportPlane, auto_masks, fit_support_plane, scene_clouds
 from mftool.perception.track import TrackConfig, TrackStep
@@ -96,6 +97,8 @@ class ExtractConfig:
     ``hand_radius_px``: half-width of the hand's silhouette around its bones, kept out of the tool's points.
     ``contact_radius_m``: how near the tool the non-tool foreground must come to count as the hand touching it.
     ``auto_mask_frames``: depth frames sampled to find the tool and target when the log has no /masks.
+    ``grip_window_s``: how long after t_g (s) the grasp point may be read, where the grip is tightest
+    (:func:`grip_frame`).
     """
 
     hand_backend: str = "mediapipe"
@@ -105,6 +108,7 @@ class ExtractConfig:
     hand_radius_px: float = 9.0
     contact_radius_m: float = 0.012
     auto_mask_frames: int = 16
+    grip_window_s: float = 0.5
     track: TrackConfig = field(default_factory=TrackConfig)
 
 
@@ -292,23 +296,25 @@ def extract(
 
     step = plan[0]
     tool_at = lambda t: se3.apply(M[t], tool_points0)  # noqa: E731
+    times = np.asarray(video.times_s(), float)
+    t_grip = grip_frame(step.t_g, step.t_f, times, hand_joints, tool_at, config.grip_window_s)
     contact = None
-    held = hand_joints[step.t_g]
+    held = hand_joints[t_grip]
     if held is None or not np.isfinite(held).all():
-        g = video.frame(step.t_g)
-        other = ~track[step.t_g].mask & ~target0
+        g = video.frame(t_grip)
+        other = ~track[t_grip].mask & ~target0
         fg, _ = pinhole.depth_points(K, g.depth_m, other)
         fg = se3.apply(T_tgt_from_cam, fg)
         fg = fg[fg[:, 2] > float(np.min(target_points[:, 2]))]  # above the support, not the table itself
-        contact = contact_points(tool_at(step.t_g), fg, config.contact_radius_m)
+        contact = contact_points(tool_at(t_grip), fg, config.contact_radius_m)
     kp = {
         "p_center": center_point(tool_points0, up=np.array([0.0, 0.0, 1.0]), floor_m=floor_m),
-        "p_grasp": grasp_point(tool_at(step.t_g), hand_joints[step.t_g], contact, t_g=step.t_g),
+        "p_grasp": grasp_point(tool_at(t_grip), hand_joints[t_grip], contact, t_g=t_grip),
         "p_func": _function_point(
             video, step, tool_at(step.t_f), target_points, T_cam_from_target, config, answers
         ),
     }
-    at = {"p_center": 0, "p_grasp": step.t_g, "p_func": step.t_f}
+    at = {"p_center": 0, "p_grasp": t_grip, "p_func": step.t_f}
     carried = {k: carry(kp[k].p, M, at[k]) for k in kp}
     _, axes, _ = principal_axes(tool_points0)
     side = se3.rotate(M, np.broadcast_to(axes[:, 1], (n, 3)))
