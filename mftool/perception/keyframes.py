@@ -251,7 +251,13 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         s0 += 1
     d = c.d[s0 : hi + 1]
     if function == "pound":
-        # The first strike: a contact reached fast (a slow pass near the target is not one).
+        # The first strike: a contact reached fast (a slow pass near the target is not one) by the lifted
+        # tool. Put down again at its resting height, a tool whose handle lay beside the target comes nearer
+        # it than at any strike (a hammer's, 1-2 mm against 9-14 mm at the nail), and a tracker's jitter at
+        # rest can read as fast.
+        lifted = c.h[s0 : hi + 1] > c.h[t_g] + LIFT_M
+        if lifted.any():
+            d = np.where(lifted, d, np.inf)
         touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
         fast = 0.5 * c.speed[s0 : hi + 1].max()
         strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]

@@ -13,11 +13,13 @@ def _mj(n):
     return t**3 * (10 - 15 * t + 6 * t**2)
 
 
-def _demo(function, rng, *, t_g=30, start_on_target=False):
-    """A synthetic use: rest, a carry over the target, the function at t_f, a carry back. Returns the inputs
-    and the true (t_g, t_f)."""
-    tool = rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.03], (300, 3)) + np.array([0.25, 0.0, 0.0])
-    target = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, 0.04], (600, 3))
+def _demo(function, rng, *, t_g=30, start_on_target=False, tool_x=0.25, target_top=0.04):
+    """A synthetic use: rest, a carry over the target, the function at t_f, a carry back. The tool's centre
+    rests at ``tool_x``; the function brings its bottom to a height of 4 cm, the top of a target ``target_top``
+    high (lower: it stops on a part of the target its points miss, a nail's head). Returns the inputs and the
+    true (t_g, t_f)."""
+    tool = rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.03], (300, 3)) + np.array([tool_x, 0.0, 0.0])
+    target = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, target_top], (600, 3))
     if start_on_target:
         tool = tool - [0.25, 0, -0.04]
     poses = [np.eye(4)] * (t_g + 1)
@@ -77,6 +79,31 @@ def test_bridged_frames_are_never_keyframes_and_noise_is_tolerated():
     reliable[t_f - 1 : t_f + 2] = False
     (step,) = function_plan(evidence_curves(t, M, tool, target, hands), ["pour"], reliable=reliable)
     assert reliable[step.t_f] and abs(step.t_f - t_f) <= 3 and step.confidence < 1.0
+
+
+def test_pound_strikes_are_made_lifted_not_by_the_put_down_beside_the_target():
+    """A hammer resting 1.5 mm from the nail block strikes a nail head 1 cm above the block's points, then is
+    carried back over its place and put down there, still in the hand (so the use runs to the end of the
+    video): the put-down comes nearer the block than the strike, and the strike is still t_f."""
+    t, M, tool, target, hands, _t_g, t_f = _demo(
+        "pound", np.random.default_rng(5), tool_x=0.06 + 0.05 + 0.0015, target_top=0.03
+    )
+    lifted = t_f + 10 + 10  # the hold at the strike, then the lift back above the block
+    back = [M[lifted]]
+    for T_to, n in ((se3.make(np.eye(3), [0.0, 0.0, 0.1]), 20), (np.eye(4), 15)):
+        T_from = back[-1]
+        back += [se3.interpolate(T_from, T_to, s) for s in _mj(n + 1)[1:]]
+    M = np.concatenate([M[: lifted + 1], np.array(back[1:]), np.repeat(np.eye(4)[None], 20, axis=0)])
+    held = hands[lifted]
+    hands = [
+        *hands[: lifted + 1],
+        *(se3.apply(T, se3.apply(se3.inverse(M[lifted]), held)) for T in M[lifted + 1 :]),
+    ]
+    t = np.arange(len(M)) / FPS
+    ev = evidence_curves(t, M, tool, target, hands)
+    assert ev.tool_target_m[-1] < ev.tool_target_m[t_f] - 0.005
+    (step,) = function_plan(ev, ["pound"])
+    assert abs(step.t_f - t_f) <= 3, (step, t_f)
 
 
 def test_two_uses_give_two_steps():
