@@ -169,11 +169,12 @@ def grip_frame(
     window_s: float,
 ) -> int:
     """The frame to read the grasp point at: of ``t_g`` and the frames up to ``window_s`` after it (and before
-    ``t_f``) where the hand (``hand_joints``: (21, 3) per frame, None where none was found) touches the tool
-    (a joint within REACH_M of its points ``tool_at(t)``: (M, 3)), the one whose grip's centre comes nearest
-    the tool; ``t_g`` when no frame in the window has a touching hand. ``times_s`` (N,) are the frames' times.
-    A t_g read a few frames early from the evidence sees the hand still closing, its grip's centre several cm
-    off the tool; the hand holds the tool from t_g on, so the tightest grip shortly after is the same grasp,
+    ``t_f``) where the hand (``hand_joints``: (21, 3) per frame, None where none was found) has closed on the
+    tool's seen points ``tool_at(t)`` (M, 3) (its grip's centre within UNSEEN_GRIP_M of them), the one whose
+    grip's centre comes nearest them; ``t_g`` when no frame in the window has such a hand (a grip on a part
+    unseen at t_0 is read at t_g, as is a poorly lifted hand). ``times_s`` (N,) are the frames' times. A t_g
+    read a few frames early from the evidence sees the hand still closing, its grip's centre several cm off
+    the tool; the hand holds the tool from t_g on, so the tightest grip shortly after is the same grasp,
     closed."""
     last = t_g
     while last + 1 < t_f and times_s[last + 1] - times_s[t_g] <= window_s:
@@ -183,11 +184,8 @@ def grip_frame(
         joints = hand_joints[t]
         if joints is None or not np.all(np.isfinite(joints)):
             continue
-        joints, tool = np.asarray(joints, dtype=float).reshape(-1, 3), tool_at(t)
-        if nearest_distances(joints, tool).min() > REACH_M:
-            continue
-        d = float(nearest_distances(joints[list(GRIP_CENTRE)].mean(axis=0), tool)[0])
-        if d < best_d - 1e-9:
+        d = float(nearest_distances(np.asarray(joints)[list(GRIP_CENTRE)].mean(axis=0), tool_at(t))[0])
+        if d <= UNSEEN_GRIP_M and d < best_d - 1e-9:
             best, best_d = t, d
     return best
 

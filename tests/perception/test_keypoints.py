@@ -99,10 +99,11 @@ def test_grip_frame_waits_for_the_hand_to_close():
     times = np.arange(30) / 15.0
     hands = [None] * 30
     for t in range(10, 30):  # the grip's centre comes down onto the handle until frame 15, then holds
-        hands[t] = np.tile([-0.12, 0.0, max(0.01, 0.06 - 0.01 * (t - 10))], (21, 1))
+        hands[t] = np.tile([-0.12, 0.0, max(0.005, 0.035 - 0.006 * (t - 10))], (21, 1))
     at = lambda t: handle  # noqa: E731
     assert grip_frame(10, 25, times, hands, at, window_s=0.5) == 15
     assert grip_frame(10, 25, times, hands, at, window_s=0.25) == 13  # no later than the window
     assert grip_frame(10, 14, times, hands, at, window_s=0.5) == 13  # and before t_f
     assert grip_frame(3, 25, times, hands, at, window_s=0.2) == 3  # no hand in the window: t_g itself
-    assert grip_frame(6, 25, times, hands, at, window_s=0.3) == 6  # a hand not yet touching: t_g too
+    # A hand that does not close on the seen points in the window (2.9 cm off at frame 11): t_g too.
+    assert grip_frame(6, 25, times, hands, at, window_s=0.35) == 6
