@@ -55,33 +55,35 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
     Decision variables, in order: per step [dp (3), delta (3)] (6 N), then per interval the held point's
     displacement v_i (3 (N-1)) and the step rotation w_i = Log(R^{i+1} (R^i)^T) (3 (N-1)), lifted into
     variables by equality constraints so that each nonlinear term is differentiated once and couples at most
-    two steps. Parameters (see :func:`_parameters`): per step the reference pose (pbar, Rbar), the tracked
-    pose (p_H, R_H), the cost weight and the clearance rows; then the held point, w_R, the smoothness weight
-    and the four inverse squared bounds. Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turn
-    rates (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
-    step_w = 3 + 9 + 3 + 9 + 1 + rows * 7
+    two steps. With E^t = Exp(delta^t), R^t = E^t Rbar^t, every product with the reference is a parameter
+    (see :func:`_parameters`): per step the position error at the reference pbar - p_H (3), Rbar R_H^T (9),
+    the cost weight, the held point's offset Rbar c (3), pbar (3), the step rotation
+    Rbar^{t+1} (Rbar^t)^T (9), and the clearance rows; then w_R, the smoothness weight and the four inverse
+    squared bounds. Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turn rates (2 (N-1)),
+    accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
+    step_w = 3 + 9 + 1 + 3 + 3 + 9 + rows * 7
     x = ca.SX.sym("x", 6, n)
     V = ca.SX.sym("v", 3, n - 1)
     S = ca.SX.sym("s", 3, n - 1)
     P = ca.SX.sym("P", step_w, n)
-    G = ca.SX.sym("G", 3 + 2 + 4)
-    c, w_rot, w_smooth = G[0:3], G[3], G[4]
-    inv_v2, inv_w2, inv_a2, inv_al2 = G[5], G[6], G[7], G[8]
-    held, Rs, cost, clear = [], [], 0, []
+    G = ca.SX.sym("G", 2 + 4)
+    w_rot, w_smooth = G[0], G[1]
+    inv_v2, inv_w2, inv_a2, inv_al2 = G[2], G[3], G[4], G[5]
+    held, Es, cost, clear = [], [], 0, []
     for t in range(n):
-        pbar, Rbar = P[0:3, t], ca.reshape(P[3:12, t], 3, 3)
-        pH, RH = P[12:15, t], ca.reshape(P[15:24, t], 3, 3)
-        R = symbolic.exp(x[3:6, t]) @ Rbar
-        p = pbar + x[0:3, t]
-        cost += P[24, t] * (ca.sumsqr(p - pH) + w_rot * ca.sumsqr(symbolic.log(R @ RH.T)))
-        held.append(p + R @ c)
-        Rs.append(R)
+        dp, E = x[0:3, t], symbolic.exp(x[3:6, t])
+        e0, M = P[0:3, t], ca.reshape(P[3:12, t], 3, 3)
+        cost += P[12, t] * (ca.sumsqr(e0 + dp) + w_rot * ca.sumsqr(symbolic.log(E @ M)))
+        held.append(P[16:19, t] + dp + E @ P[13:16, t])
+        Es.append(E)
         for r in range(rows):
-            o = 25 + 7 * r
-            clear.append(ca.dot(P[o + 3 : o + 6, t], p + R @ P[o : o + 3, t]) - P[o + 6, t])
+            o = 28 + 7 * r
+            nr = P[o + 3 : o + 6, t]
+            clear.append(ca.dot(nr, dp + E @ P[o : o + 3, t]) - P[o + 6, t])
     lift = []
     for i in range(n - 1):
-        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(Rs[i + 1] @ Rs[i].T)]
+        Q = ca.reshape(P[19:28, i], 3, 3)
+        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(Es[i + 1] @ Q @ Es[i].T)]
     W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
     zero = ca.SX.zeros(3, 1)
     dV = ca.horzcat(V, zero) - ca.horzcat(zero, V)  # (3, N): at rest before the first and after the last
@@ -108,6 +110,9 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
             "constr_viol_tol": TOLERANCE,
             "bound_relax_factor": 0.0,  # fixed keyframes and bounds exactly as given
             "mu_strategy": "adaptive",
+            # The adaptive barrier's golden-section search for the centring parameter: IPOPT's default of 8
+            # steps costs a linear solve each and, on this problem, more iterations (30 vs 12 at N = 200).
+            "quality_function_max_section_steps": 3,
         },
     }
     return ca.nlpsol("mimicfunc_trajectory", "ipopt", nlp, opts)
@@ -122,21 +127,31 @@ def _parameters(
     config: OptimiserConfig,
     dt: float,
 ) -> np.ndarray:
-    """The solver's parameter vector, laid out as :func:`build_solver` reads it."""
+    """The solver's parameter vector, laid out as :func:`build_solver` reads it: the reference's products
+    computed here once, so the solver's graph holds only what depends on the variables."""
     n, rows = len(T_bar), clear.d.shape[1]
+    Rbar, pbar = T_bar[:, :3, :3], T_bar[:, :3, 3]
+
+    def col(M: np.ndarray) -> np.ndarray:
+        return M.transpose(0, 2, 1).reshape(len(M), 9)  # column-major, as casadi reshapes
+
+    offset = Rbar @ problem.control_point  # (N, 3)
+    Q = np.concatenate([Rbar[1:] @ np.swapaxes(Rbar[:-1], -1, -2), np.eye(3)[None]])  # last: unused
+    c = np.einsum("nij,nrj->nri", Rbar, clear.c)  # (N, rows, 3) the rows' points about the reference
+    d = clear.d - np.einsum("nri,ni->nr", clear.n, pbar)
     per = [
-        T_bar[:, :3, 3],
-        T_bar[:, :3, :3].transpose(0, 2, 1).reshape(n, 9),  # column-major, as casadi reshapes
-        T_ref[:, :3, 3],
-        T_ref[:, :3, :3].transpose(0, 2, 1).reshape(n, 9),
+        pbar - T_ref[:, :3, 3],
+        col(Rbar @ np.swapaxes(T_ref[:, :3, :3], -1, -2)),
         weights[:, None],
-        np.concatenate([clear.c, clear.n, clear.d[..., None]], axis=-1).reshape(n, rows * 7),
+        offset,
+        pbar,
+        col(Q),
+        np.concatenate([c, clear.n, d[..., None]], axis=-1).reshape(n, rows * 7),
     ]
     P = np.concatenate(per, axis=1).T  # (step_w, n)
     lim = config.limits
     m = lim.margin
     G = [
-        *problem.control_point,
         config.rotation_weight,
         config.smoothness_weight,
         1 / (m * lim.speed_mps * dt) ** 2,
