@@ -23,6 +23,9 @@ ROUND_SHAPES = ("cylinder", "capsule", "sphere", "tube", "ring")
 #: Texels per metre of a box- or mesh-mapped tile (0.5 mm), and the sides of the tiles.
 PLANAR_PX_PER_M = 2000.0
 TILE_PX = 512
+#: Confetti shapes scattered over a printed wrap (60 cut MediaPipe's rate on seed 0's pour hand from 87 to
+#: 76 %, 30 to 82 %, for 10 % fewer tracker corners).
+CONFETTI = 30
 PATTERNS = ("glaze", "print", "paint", "wood", "brushed", "speckle", "bristle", "sponge", "label", "cloth")
 
 
@@ -151,11 +154,41 @@ def _face(img: np.ndarray, c: tuple[int, int], r: int, ink: tuple, rng: np.rando
     )
 
 
+def _star(c: tuple[float, float], r: float) -> np.ndarray:
+    """(10, 2) int32 vertices of a five-pointed star of outer radius ``r`` texels round ``c``, point up."""
+    k = np.arange(10)
+    rad = r * (1 - 0.55 * (k % 2))
+    return np.round(
+        np.stack([c[0] + rad * np.sin(k * np.pi / 5), c[1] - rad * np.cos(k * np.pi / 5)], 1)
+    ).astype(np.int32)
+
+
+def _confetti(img: np.ndarray, rng: np.random.Generator, inks: list[tuple], count: int) -> None:
+    """Scatter ``count`` filled triangles, squares and small stars of 6-16 mm radius (on a mug's wrap) over all of
+    ``img`` (H, W, 3) uint8 in the ``inks``: a wrap printed all over, whose sharp corners a feature tracker
+    finds away from the motifs too (a sparse print left the bench's tracker mostly silhouette edges)."""
+    h, w = img.shape[:2]
+    for _ in range(count):
+        c = (rng.uniform(0, w), rng.uniform(0.2 * h, 0.8 * h))
+        r = rng.uniform(12, 32)
+        ink = inks[int(rng.integers(len(inks)))]
+        kind = int(rng.integers(3))
+        if kind == 2:
+            pts = _star(c, r)
+        else:
+            a = rng.uniform(0, 2 * np.pi) + np.arange(3 + kind) * 2 * np.pi / (3 + kind)
+            pts = np.round(np.stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a)], 1)).astype(np.int32)
+        for dx in (-w, 0, w):  # wrap round the seam
+            cv2.fillPoly(img, [pts + np.array([dx, 0], np.int32)], ink, cv2.LINE_AA)
+
+
 def _print_tile(base: np.ndarray, rng: np.random.Generator, h: int, w: int) -> np.ndarray:
-    """A printed mug wrap: a cartoon face, a word and scattered stars, each in its third of the way round,
-    and zigzag bands near the top and bottom, in seeded ink colours over the glaze ``base``."""
+    """A printed mug wrap: confetti all over, then a cartoon face, a word and scattered stars, each in its
+    third of the way round, and zigzag bands near the top and bottom, in seeded ink colours over the glaze
+    ``base``."""
     img = _canvas(base, h, w)
     inks = [_colour(_ink(rng, base)) for _ in range(2)]
+    _confetti(img, rng, inks, CONFETTI)
     slots = rng.permutation(3)
     third = w // 3
     for motif, slot in zip(("face", "word", "stars"), slots, strict=True):
@@ -175,15 +208,7 @@ def _print_tile(base: np.ndarray, rng: np.random.Generator, h: int, w: int) -> n
         else:
             for _ in range(int(rng.integers(6, 11))):
                 p = (int(x0 + rng.uniform(0.1, 0.9) * third), int(rng.uniform(0.25, 0.75) * h))
-                r = int(rng.integers(5, 14))
-                pts = [
-                    (
-                        p[0] + r * (1 - 0.55 * (k % 2)) * np.sin(k * np.pi / 5),
-                        p[1] - r * (1 - 0.55 * (k % 2)) * np.cos(k * np.pi / 5),
-                    )
-                    for k in range(10)
-                ]
-                cv2.fillPoly(img, [np.round(pts).astype(np.int32)], ink, cv2.LINE_AA)
+                cv2.fillPoly(img, [_star(p, int(rng.integers(5, 14)))], ink, cv2.LINE_AA)
     period = w // int(rng.choice([16, 24, 32]))
     for y in (int(0.12 * h), int(0.88 * h)):
         zig = [

@@ -75,3 +75,13 @@ def test_the_printed_mug_has_many_more_corners_than_the_same_mug_untextured():
         counts.append(0 if corners is None else len(corners))
     # Untextured, Shi-Tomasi finds corners only at the rim, the handle and the shading (about 40).
     assert counts[0] > 1.5 * counts[1]
+
+
+def test_a_printed_mug_is_printed_all_the_way_round():
+    # A tracker needs corners on all of the wrap the camera sees, not only round the face, word and stars.
+    for seed in range(4):
+        body = assets.render_mesh(assets.build("mug", seed)).surfaces[0]
+        h, w = body.tile.shape[:2]
+        ink = np.abs(body.tile - body.rgb).sum(-1)[int(0.2 * h) : int(0.8 * h)] > 0.2
+        eighths = [ink[:, k * w // 8 : (k + 1) * w // 8].mean() for k in range(8)]
+        assert min(eighths) > 0.1, (seed, eighths)
