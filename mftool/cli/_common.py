@@ -17,6 +17,16 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout, for scripts")
 
 
+def add_axis_length_flag(parser: argparse.ArgumentParser) -> None:
+    """``--axis-length M``, shared by ``mftool view`` and ``mftool export foxglove`` so both draw alike."""
+    parser.add_argument(
+        "--axis-length",
+        type=float,
+        metavar="M",
+        help="length of drawn pose and function-frame axes, in metres (default: 0.05)",
+    )
+
+
 def emit_json(obj: Any) -> None:
     json.dump(obj, sys.stdout, indent=2, sort_keys=True, default=str)
     sys.stdout.write("\n")

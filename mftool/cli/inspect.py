@@ -6,7 +6,7 @@ import argparse
 import sys
 import textwrap
 
-from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
+from mftool.cli._common import add_axis_length_flag, add_json_flag, emit_json, help_formatter, progress
 
 
 def _wrap(text: str) -> str:
@@ -162,12 +162,7 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     )
     f.add_argument("log", metavar="LOG", help="the .mcap log to export")
     f.add_argument("-o", "--output", required=True, metavar="OUT.mcap", help="the copy to write")
-    f.add_argument(
-        "--axis-length",
-        type=float,
-        metavar="M",
-        help="length of drawn pose and function-frame axes, in metres (default: 0.05, as in mftool view)",
-    )
+    add_axis_length_flag(f)
     add_json_flag(f)
     f.set_defaults(func=_run_export_foxglove)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mftool.cli._common import add_json_flag, emit_json, help_formatter, progress
+from mftool.cli._common import add_axis_length_flag, add_json_flag, emit_json, help_formatter, progress
 
 VIEW_HELP = """\
 Draw everything the log holds (images, depth, masks, hands, keypoints, function frames, poses,
@@ -39,12 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also start the rerun viewer and stream the recording to it (needs a display)",
     )
-    p.add_argument(
-        "--axis-length",
-        type=float,
-        metavar="M",
-        help="length of drawn pose and function-frame axes, in metres (default: 0.05)",
-    )
+    add_axis_length_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run_view)
 
