@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from mftool.errors import InputError
 from mftool.geometry import se3, so3
-from mftool.sim.motions import CUT_PRESS_M, POUND_STRIKE, min_jerk, min_jerk_move
+from mftool.sim.motions import BRUSH_PRESS_M, CUT_PRESS_M, POUND_STRIKE, min_jerk, min_jerk_move
 from mftool.sim.oracle import Plan, grasp_hold
 
 SHIFT_M = 0.05
@@ -252,7 +252,7 @@ def _air(deep_m: float) -> Callable[[Plan], Plan]:
 
 air_cut = _air(CUT_PRESS_M)
 air_cut.__doc__ = """Cut: the expert's saw strokes, AIR_M above the block."""
-air_brush = _air(0.0)
+air_brush = _air(BRUSH_PRESS_M["robot"])
 air_brush.__doc__ = """Brush: the expert's strokes, AIR_M above the plate."""
 
 
