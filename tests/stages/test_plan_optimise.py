@@ -19,7 +19,7 @@ from mftool.stages.plan import (
     optimise,
     symbolic,
 )
-from mftool.stages.plan.collision import tool_points_at
+from mftool.stages.plan.collision import clearance_rows, tool_points_at
 from mftool.stages.plan.reference import farthest_points, held_path
 
 N = 40
@@ -129,6 +129,20 @@ def test_exempt_steps_let_the_tool_touch_the_box():
     assert not exempt.active(steps).any() and exempt.active(np.arange(window[0])).all()
     result = optimise(_problem(boxes=(exempt,)))
     assert np.isfinite(result.cost)
+
+
+def test_a_grounded_box_is_never_passed_beneath():
+    """A point inside a board that stands on the table, nearest its underside, is pushed out over the top
+    (or a side), never below it: the table is there."""
+    board = Box("board", np.eye(4), np.array([0.15, 0.10, 0.01]), clearance_m=0.01)
+    T = se3.make(np.eye(3), [0.0, 0.0, -0.008])[None]  # one step, the point 2 mm above the underside
+    point = np.zeros((1, 3))
+
+    def normal(box: Box) -> np.ndarray:
+        return clearance_rows((box,), T, point, np.ones(1, bool), rows=1, screen_m=0.05).n[0, 0]
+
+    np.testing.assert_allclose(normal(board), [0, 0, -1])  # the nearest face: under the board
+    assert normal(dataclasses.replace(board, grounded=True))[2] >= 0
 
 
 def test_too_short_a_time_step_names_the_binding_limit():

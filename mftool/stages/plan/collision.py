@@ -24,13 +24,16 @@ class Box:
     """An obstacle's bounding box: its centre and axes ``T_frame_from_box`` (4, 4) in the planning frame, half
     extents ``half_m`` (3,), the ``clearance_m`` the tool keeps from it, and ``exempt``: inclusive ranges of
     steps (first, last) in which it is no obstacle (an intended contact, such as a knife's edge on the board
-    around the function keyframe, or a tool resting beside it at the start)."""
+    around the function keyframe, or a tool resting beside it at the start). A ``grounded`` box stands on the
+    support (its -z face on it): no clearance row uses its underside, so a point inside it is pushed out over
+    the top or a side, never down into the table."""
 
     name: str
     T_frame_from_box: np.ndarray
     half_m: np.ndarray
     clearance_m: float = 0.01
     exempt: tuple[tuple[int, int], ...] = ()
+    grounded: bool = False
 
     @classmethod
     def around(
@@ -116,6 +119,8 @@ def clearance_rows(
     gaps, faces = [], []
     for box in boxes:
         sep = box.face_separation(x) - box.clearance_m  # (N, P, 6)
+        if box.grounded:
+            sep[..., 5] = -np.inf  # its underside lies on the support: nothing passes beneath it
         face = np.argmax(sep, axis=-1)
         gap = np.take_along_axis(sep, face[..., None], axis=-1)[..., 0]
         gap[~(free & box.active(steps))] = np.inf

@@ -166,7 +166,7 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
     if target.distance(inputs.tool_points).min() < config.clearance_m:
         window += ((0, free_steps(len(T_ref), config.optimiser.free_share)),)
     boxes = (
-        Box(target.name, target.T_frame_from_box, target.half_m, target.clearance_m, window),
+        Box(target.name, target.T_frame_from_box, target.half_m, target.clearance_m, window, grounded=True),
         table_box(scene_base, inputs.T_base_from_target, config.table_clearance_m),
     )
     dt0 = float(np.median(np.diff(inputs.t_demo_s))) if len(inputs.t_demo_s) > 1 else 0.1
