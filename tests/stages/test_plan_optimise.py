@@ -97,6 +97,21 @@ def test_keyframes_are_exact_and_limits_hold():
     assert result.dt_s > problem.dt0_s
 
 
+def test_a_half_turn_in_the_reference_is_spread_within_the_turn_limit():
+    """A demo frame that flips 170 degrees in one step (a sine vector of sin 170 = 0.17: a small turn, read
+    from it alone) is turned no faster than the limit, though at this time step one step may turn 1.4 rad."""
+    problem = _problem()
+    k = N // 2
+    flip = se3.make(so3.exp([0, 0, np.radians(170)]), np.zeros(3))
+    T_ref = problem.T_ref.copy()
+    T_ref[k:] = T_ref[k:] @ flip
+    problem = dataclasses.replace(
+        problem, T_ref=T_ref, T_func=problem.T_func @ flip, dt_s=0.6, control_point=np.zeros(3)
+    )
+    result = optimise(problem)
+    assert _rates(problem, result).turn_rps.max() <= robot.MAX_ANGULAR_SPEED_RPS + 1e-6
+
+
 def test_tighter_limits_are_held_too():
     limits = Limits(speed_mps=0.3, angular_speed_rps=0.8, accel_mps2=2.0, angular_accel_rps2=5.0)
     problem = _problem()

@@ -59,8 +59,10 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
     (see :func:`_parameters`): per step the position error at the reference pbar - p_H (3), Rbar R_H^T (9),
     the cost weight, the held point's offset Rbar c (3), pbar (3), the step rotation
     Rbar^{t+1} (Rbar^t)^T (9), and the clearance rows; then w_R, the smoothness weight and the four inverse
-    squared bounds. Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turn rates (2 (N-1)),
-    accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
+    bounds (squared, except the turn's: 1 / (1 - cos theta_max), theta_max at most a quarter turn per step).
+    Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turns (1 - cos theta of each step, exact
+    at any angle) (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1; clearance rows
+    (N rows) >= 0."""
     step_w = 3 + 9 + 1 + 3 + 3 + 9 + rows * 7
     x = ca.SX.sym("x", 6, n)
     V = ca.SX.sym("v", 3, n - 1)
@@ -80,10 +82,13 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
             o = 28 + 7 * r
             nr = P[o + 3 : o + 6, t]
             clear.append(ca.dot(nr, dp + E @ P[o : o + 3, t]) - P[o + 6, t])
-    lift = []
+    lift, turn = [], []
     for i in range(n - 1):
-        Q = ca.reshape(P[19:28, i], 3, 3)
-        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(Es[i + 1] @ Q @ Es[i].T)]
+        step = Es[i + 1] @ ca.reshape(P[19:28, i], 3, 3) @ Es[i].T
+        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(step)]
+        # 1 - cos(theta) of the step's rotation, exact at any angle: the sine vector (and W from it) cannot
+        # tell theta from pi - theta, and a solver bounding W alone once turned 2.98 rad in one 1.18 s step.
+        turn.append((3 - ca.trace(step)) / 2)
     W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
     zero = ca.SX.zeros(3, 1)
     dV = ca.horzcat(V, zero) - ca.horzcat(zero, V)  # (3, N): at rest before the first and after the last
@@ -93,7 +98,7 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
     g = ca.vertcat(
         *lift,
         ca.sum1(V**2).T * inv_v2,
-        ca.sum1(W**2).T * inv_w2,
+        ca.vertcat(*turn) * inv_w2,
         acc,
         ang,
         *clear,
@@ -155,7 +160,7 @@ def _parameters(
         config.rotation_weight,
         config.smoothness_weight,
         1 / (m * lim.speed_mps * dt) ** 2,
-        1 / (m * lim.angular_speed_rps * dt) ** 2,
+        1 / (1 - np.cos(min(m * lim.angular_speed_rps * dt, np.pi / 2))),
         1 / (m * lim.accel_mps2 * dt**2) ** 2,
         1 / (m * lim.angular_accel_rps2 * dt**2) ** 2,
     ]
