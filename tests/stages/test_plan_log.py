@@ -15,6 +15,7 @@ from mftool.cli.main import main
 from mftool.geometry import se3
 from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
+from mftool.log.writer import LogWriter
 from mftool.sim import gates
 from mftool.sim.checks import ee_samples
 from mftool.stages.plan import read_inputs, run_plan
@@ -79,6 +80,24 @@ def test_same_align_log_same_plan_bytes(logs, tmp_path):
     again = tmp_path / "again.mcap"
     assert main(["plan", str(src), "-o", str(again), "--json"]) == 0
     assert again.read_bytes() == out.read_bytes()
+
+
+def test_the_plan_sees_the_tool_mask_through_the_logs_lens_distortion(logs, tmp_path):
+    """The grasp's far-edge reading projects through the log's camera model, distortion included (the
+    stages' one camera model), not through K alone."""
+    src, _ = logs
+    out = tmp_path / "distorted.align.mcap"
+    with LogReader(src) as r, LogWriter(out) as w:
+        for raw in r.iter_raw():
+            if raw.channel.topic != "/camera/calibration":
+                w.copy(raw)
+        calibration = r.read("/camera/calibration")[0]
+        calibration.proto.D[:] = [0.3, 0.0, 0.0, 0.0, 0.0]
+        calibration.proto.distortion_model = "plumb_bob"
+        w.write("/camera/calibration", calibration.proto, calibration.log_time_ns)
+    with LogReader(out) as r:
+        view = read_inputs(r).view
+    np.testing.assert_array_equal(view.camera.D, [0.3, 0.0, 0.0, 0.0, 0.0])
 
 
 def test_a_scene_log_is_not_an_align_log(capsys, tmp_path):

@@ -18,7 +18,6 @@ import numpy as np
 
 from mftool.errors import InputError, LogError
 from mftool.geometry import se3
-from mftool.geometry.function_frame import FunctionFrame
 from mftool.log import convert
 from mftool.log._generated.grasp_pb2 import GraspPose
 from mftool.log.channels import BASE, TARGET
@@ -58,12 +57,6 @@ class PlanSummary:
     relaxations: list[str]
 
 
-def _frame(pb) -> np.ndarray:
-    """A FunctionFrame message -> its pose (4, 4)."""
-    f = FunctionFrame(*(convert.from_vec3(getattr(pb, k)) for k in ("origin", "v", "u", "n")))
-    return f.T
-
-
 def _one(reader: LogReader, topic: str) -> Message:
     msgs = reader.read(topic)
     if not msgs:
@@ -97,7 +90,7 @@ def read_inputs(reader: LogReader) -> PlanInputs:
             raise LogError(reader.path, f"channel missing; {why}", channel=topic)
     key = _one(reader, "/align/function_keyframe").proto
     frames = sorted(reader.read("/extract/function_frames"), key=lambda m: m.proto.frame_index)
-    T_demo = np.array([_frame(m.proto) for m in frames])
+    T_demo = np.array([convert.from_function_frame(m.proto).T for m in frames])
     t_s = (np.array([m.log_time_ns for m in frames], dtype=np.int64) - frames[0].log_time_ns) / 1e9
     steps = list(_one(reader, "/extract/function_plan").proto.steps)
     if not steps:
@@ -119,15 +112,15 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     view = None
     mask = (convert.first_masks(reader) or {}).get("tool")
     if mask is not None and "/camera/calibration" in topics:
-        K = convert.intrinsics(_one(reader, "/camera/calibration").proto)
-        view = View(K, mask, se3.inverse(T_base_from_cam))
+        camera = convert.camera(_one(reader, "/camera/calibration").proto)
+        view = View(camera, mask, se3.inverse(T_base_from_cam))
     return PlanInputs(
         T_demo=T_demo,
         t_demo_s=t_s,
         t_g=int(step.t_g),
         t_f=int(key.t_f),
-        T_init=_frame(key.pi_init),
-        T_func=_frame(key.pi_func),
+        T_init=convert.from_function_frame(key.pi_init).T,
+        T_func=convert.from_function_frame(key.pi_func).T,
         q_grasp=convert.from_vec3(kp.p_grasp),
         q_func=convert.from_vec3(kp.p_func),
         tool_points=tool,

@@ -18,10 +18,10 @@ from mftool.geometry import pinhole, se3
 
 @dataclass(frozen=True)
 class View:
-    """The scene's camera: intrinsics ``K`` (3, 3), the tool's mask (H, W) bool and ``T_cam_from_base``
-    (4, 4)."""
+    """The scene's camera: its model ``camera`` (:class:`mftool.geometry.pinhole.Camera`, or a bare K (3, 3)),
+    the tool's mask (H, W) bool and ``T_cam_from_base`` (4, 4)."""
 
-    K: np.ndarray
+    camera: pinhole.Intrinsics
     tool_mask: np.ndarray
     T_cam_from_base: np.ndarray
 
@@ -34,7 +34,7 @@ class View:
         """(...,) True where the base-frame points ``p_base`` (..., 3) project into the tool mask."""
         p = se3.apply(self.T_cam_from_base, p_base)
         front = p[..., 2] > 1e-6
-        uv = np.rint(pinhole.project(self.K, np.where(front[..., None], p, 1.0))).astype(np.int64)
+        uv = np.rint(pinhole.project(self.camera, np.where(front[..., None], p, 1.0))).astype(np.int64)
         h, w = self.tool_mask.shape
         inside = front & (uv[..., 0] >= 0) & (uv[..., 0] < w) & (uv[..., 1] >= 0) & (uv[..., 1] < h)
         out = np.zeros(p.shape[:-1], bool)
