@@ -28,7 +28,7 @@ from mftool.log.writer import LogWriter, Provenance
 from mftool.perception.segment import fit_support_plane, target_cloud, tool_cloud
 from mftool.sim.oracle import oracle_plan
 from mftool.sim.physics import scene_layout
-from mftool.stages.align import KeyframeState, initial_frame, read_inputs
+from mftool.stages.align import KeyframeState, initial_frame, keyframe_state, read_inputs
 from mftool.stages.transfer.log import DEMO_CARRIED, SCENE_CARRIED
 
 
@@ -172,13 +172,4 @@ def expert_state(scene_path: str | os.PathLike[str], transfer_path: str | os.Pat
     D = se3.inverse(T_base_from_tgt) @ plan.T_base_from_ee[t_f] @ se3.inverse(plan.T_tool_from_ee)
     D = D @ se3.inverse(T_tool0) @ T_base_from_tgt
     pi0 = initial_frame(inputs.q_func, inputs.q_grasp, inputs.q_center, inputs.tool_points)
-    return KeyframeState(
-        function=inputs.function,
-        frame=pi0.transformed(D),
-        center=se3.apply(D, inputs.q_center),
-        tool_points=se3.apply(D, inputs.tool_points),
-        target_points=inputs.target_points,
-        K=inputs.K,
-        image_size=inputs.image_size,
-        T_cam_from_target=inputs.T_cam_from_target,
-    )
+    return keyframe_state(inputs, pi0, D)

@@ -21,6 +21,7 @@ from mftool.stages.align import (
     align,
     compose,
     initial_frame,
+    keyframe_state,
 )
 from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_support
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
@@ -130,17 +131,7 @@ def test_pi_init_takes_its_normal_of_the_demos_kind() -> None:
 def _pour_state(T: np.ndarray | None = None) -> KeyframeState:
     inputs = pour_inputs()
     T = pour_motion() if T is None else T
-    pi0 = function_frame(inputs.q_func, inputs.q_grasp, inputs.q_center)
-    return KeyframeState(
-        function="pour",
-        frame=pi0.transformed(T),
-        center=se3.apply(T, inputs.q_center),
-        tool_points=se3.apply(T, inputs.tool_points),
-        target_points=inputs.target_points,
-        K=inputs.K,
-        image_size=inputs.image_size,
-        T_cam_from_target=inputs.T_cam_from_target,
-    )
+    return keyframe_state(inputs, function_frame(inputs.q_func, inputs.q_grasp, inputs.q_center), T)
 
 
 def test_evaluator_accepts_a_pour_over_the_bowl() -> None:

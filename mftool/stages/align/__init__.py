@@ -6,7 +6,15 @@
 from mftool.stages.align.evaluate import GeometricEvaluator, KeyframeState, Verdict
 from mftool.stages.align.log import AlignSummary, read_inputs, run_align
 from mftool.stages.align.primitives import Goal, Spread, compose
-from mftool.stages.align.stage import AlignConfig, AlignInputs, Alignment, Candidate, align, initial_frame
+from mftool.stages.align.stage import (
+    AlignConfig,
+    AlignInputs,
+    Alignment,
+    Candidate,
+    align,
+    initial_frame,
+    keyframe_state,
+)
 
 __all__ = [
     "AlignConfig",
@@ -22,6 +30,7 @@ __all__ = [
     "align",
     "compose",
     "initial_frame",
+    "keyframe_state",
     "read_inputs",
     "run_align",
 ]

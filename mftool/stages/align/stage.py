@@ -135,6 +135,21 @@ def _signed(frame: FunctionFrame, sign: float) -> FunctionFrame:
     return frame if sign > 0 else dataclasses.replace(frame, n=-np.asarray(frame.n, float))
 
 
+def keyframe_state(inputs: AlignInputs, pi_init: FunctionFrame, T: np.ndarray) -> KeyframeState:
+    """The state an evaluator judges when the scene's tool moves by ``T`` (4, 4) from rest: ``pi_init``,
+    q_center and the tool's points moved by it, beside the target and the camera of ``inputs``."""
+    return KeyframeState(
+        function=inputs.function,
+        frame=pi_init.transformed(T),
+        center=se3.apply(T, inputs.q_center),
+        tool_points=se3.apply(T, np.asarray(inputs.tool_points, dtype=float).reshape(-1, 3)),
+        target_points=np.asarray(inputs.target_points, dtype=float).reshape(-1, 3),
+        K=pinhole.camera(inputs.K),
+        image_size=inputs.image_size,
+        T_cam_from_target=np.asarray(inputs.T_cam_from_target, dtype=float),
+    )
+
+
 def initial_frame(
     q_func: np.ndarray,
     q_grasp: np.ndarray,
@@ -217,17 +232,7 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
 
     def judge(index: int, primitive: str, goal: Goal) -> Candidate:
         T, frame = compose(pi_init, goal)
-        state = KeyframeState(
-            function=inputs.function,
-            frame=frame,
-            center=se3.apply(T, inputs.q_center),
-            tool_points=se3.apply(T, tool_points),
-            target_points=target_points,
-            K=pinhole.camera(inputs.K),
-            image_size=inputs.image_size,
-            T_cam_from_target=np.asarray(inputs.T_cam_from_target, float),
-        )
-        verdict = evaluator(state)
+        verdict = evaluator(keyframe_state(inputs, pi_init, T))
         if not verdict.valid and verdict.blamed not in PRIMITIVES:
             raise ConfigError(
                 f"keyframe evaluator {config.evaluator!r} blamed {verdict.blamed!r} for candidate {index}; "
