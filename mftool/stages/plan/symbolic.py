@@ -57,7 +57,7 @@ def sine_vector(R: ca.SX) -> ca.SX:
 def log_from_sine(s: ca.SX) -> ca.SX:
     """Log of a rotation of less than a quarter turn from its sine vector ``s`` (3,) (:func:`sine_vector`), by
     the series of theta / sin(theta) in sin^2(theta): a polynomial, within 1e-6 of the exact Log up to 0.3 rad
-    and 1e-4 up to 0.6 rad. For the step-to-step rotations of a trajectory, which the turn-rate limit keeps
-    far smaller."""
+    and 1e-4 up to 0.6 rad, 18 % short at a quarter turn (the most the turn rows let one step turn). The
+    angular acceleration rows difference it; the turn rows bound each step's exact angle instead."""
     s2 = ca.dot(s, s)
     return (1 + s2 / 6 + 3 * s2**2 / 40 + 5 * s2**3 / 112) * s
