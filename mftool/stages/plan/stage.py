@@ -2,11 +2,13 @@
 the aligned keyframes to the tool's trajectory Pi_R^t, a grasp, and the end effector's path a_t.
 
 1. The robot's plan starts where the human's hand closed on the tool (the demo's t_g): it begins holding
-   the resting tool. The demo's Pi_H^t from t_g on are warped into the scene (:mod:`.warp`).
+   the resting tool. The demo's Pi_H^t from t_g on are warped into the scene (:mod:`.warp`) and carried
+   rigidly onto align's Pi_func at t_f, which align may have turned by the target's symmetry.
 2. Grasps are sampled around q_grasp on the tool and ranked (:mod:`.grasp`); the best one fixes the held
    point, the end effector's origin in the tool's function frame.
-3. Obstacles: the target's bounding box (no obstacle while the demonstrated interaction brings the tool to
-   it, around t_f) and the table under the scene's lowest point. The trajectory is optimised (:mod:`.optimise`).
+3. Obstacles: the target's bounding box (no obstacle from where the demo brings the tool to it around t_f
+   to its last return there: every strike, stroke or press of the function) and the table under the
+   scene's lowest point. The trajectory is optimised (:mod:`.optimise`).
 4. The tool is rigid: a_t = T_base_from_target Pi_R^t (Pi_R^0)^-1 T_target_from_ee^0.
 """
 
@@ -105,18 +107,19 @@ def table_box(points_base: np.ndarray, T_base_from_target: np.ndarray, clearance
 def interaction_steps(
     box: Box, T: np.ndarray, points: np.ndarray, t: int, within_m: float
 ) -> tuple[tuple[int, int], ...]:
-    """The run of steps around step ``t`` where the tool (``points`` (P, 3) in its function frame, on the path
-    ``T`` (N, 4, 4)) is within ``within_m`` of ``box``: ((first, last),), or () when it is not at ``t``."""
+    """The steps in which the demo has the tool (``points`` (P, 3) in its function frame, on the path ``T``
+    (N, 4, 4)) at the target's ``box``: from the start of the run of steps within ``within_m`` of it that
+    holds step ``t`` to the last step within it after ``t``, so that every return to the target after the
+    function keyframe (a second strike of a nail, a later stroke) is part of it: ((first, last),), or ()
+    when the tool is not near the box at ``t``."""
     d = box.distance(tool_points_at(T, points)).min(axis=1)
     near = d < within_m
     if not near[t]:
         return ()
-    first, last = t, t
+    first = t
     while first > 0 and near[first - 1]:
         first -= 1
-    while last < len(T) - 1 and near[last + 1]:
-        last += 1
-    return ((first, last),)
+    return ((first, t + int(np.flatnonzero(near[t:])[-1])),)
 
 
 def best_grasp(grasps: list[Grasp]) -> Grasp:
@@ -142,7 +145,12 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
         raise ValueError(
             f"keyframes t_g = {t_g}, t_f = {t_f}: expected 0 <= t_g < t_f < N = {len(inputs.T_demo)}"
         )
-    T_ref = warp(inputs.T_demo[t_g:], inputs.q_func, inputs.T_func, t_f - t_g, config.warp)
+    T_warp = warp(inputs.T_demo[t_g:], inputs.q_func, inputs.T_func, t_f - t_g, config.warp)
+    # The warped demo carried rigidly onto Pi_func at t_f: align turned the demo's keyframe by the target's
+    # symmetry (and its refinement by what it resampled), so the frames before and after t_f must turn with
+    # it. Against the warp alone the rotation cost pulled the tool up to a quarter turn off the keyframe's
+    # orientation after t_f (a hammer's later strikes landed on its side).
+    T_ref = inputs.T_func @ se3.inverse(T_warp[t_f - t_g]) @ T_warp
     grasps = sample_grasps(
         inputs.tool_points,
         inputs.target_points,
@@ -158,11 +166,10 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
         inputs.T_base_from_target, np.concatenate([inputs.tool_points, inputs.target_points])
     )
     target = Box.around("target", inputs.target_points, clearance_m=config.clearance_m)
-    moved = inputs.T_func @ se3.inverse(T_ref[t_f - t_g]) @ T_ref
     # Exempt where the demo brings the tool to the target (around t_f) and, when the tool rests within the
     # target's clearance, over the untracked start (appendix C's first 30 %) in which it is lifted away: its
     # first pose is fixed, so the optimiser could not move it out.
-    window = interaction_steps(target, moved, points, t_f - t_g, config.clearance_m + config.contact_m)
+    window = interaction_steps(target, T_ref, points, t_f - t_g, config.clearance_m + config.contact_m)
     if target.distance(inputs.tool_points).min() < config.clearance_m:
         window += ((0, free_steps(len(T_ref), config.optimiser.free_share)),)
     boxes = (
