@@ -9,7 +9,7 @@ from mftool import robot
 from mftool.geometry import pinhole, se3, so3
 from mftool.stages.plan import GraspConfig, PlanInfeasible, WarpConfig, sample_grasps, warp
 from mftool.stages.plan.silhouette import View
-from mftool.stages.plan.warp import align_angle
+from mftool.stages.plan.warp import align_angle, symmetry_turn
 
 
 def _demo(n: int = 20) -> np.ndarray:
@@ -166,3 +166,16 @@ def test_the_far_side_of_a_section_ends_where_the_tool_mask_ends():
     assert seeing.width_m == pytest.approx(0.034 + margin, abs=0.003)
     assert seeing.T_frame_from_ee[1, 3] == pytest.approx(0.0, abs=0.002)  # centred on the handle
     assert blind.width_m < 0.034 - 0.006
+
+
+def test_symmetry_turn_turns_the_demo_about_the_vertical_only():
+    T = _demo()
+    t_f = 12
+    twist = so3.exp(np.array([0.0, 0.0, 1.2]))
+    tilt = so3.exp(np.array([0.3, 0.0, 0.0]))
+    T_func = se3.make(tilt @ twist @ T[t_f, :3, :3], np.array([0.02, -0.01, 0.05]))  # swing after twist
+    out = symmetry_turn(T, T_func, t_f)
+    np.testing.assert_allclose(out[t_f, :3, 3], T_func[:3, 3], atol=1e-12)
+    # Heights above the keyframe are kept (the tilt is left to the keyframe constraint), the rest turned.
+    np.testing.assert_allclose(out[:, 2, 3] - out[t_f, 2, 3], T[:, 2, 3] - T[t_f, 2, 3], atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, :3], twist @ T[:, :3, :3], atol=1e-9)

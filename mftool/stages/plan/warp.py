@@ -64,3 +64,21 @@ def warp(
     out[:, :3, 3] = config.scale * T[:, :3, 3]
     out[:, :3, 3] += np.asarray(T_func, dtype=float)[:3, 3] - out[t_f, :3, 3]
     return out
+
+
+def symmetry_turn(T_warp: np.ndarray, T_func: np.ndarray, t_f: int) -> np.ndarray:
+    """The warped frames ``T_warp`` (N, 4, 4) turned about the vertical (the target frame's z) through the
+    function keyframe ``T_func`` (4, 4) by the turn align gave it: (N, 4, 4), the function point at ``t_f``
+    on Pi_func's origin.
+
+    Align turns its goal by the target's symmetry (a nail's, a bowl's) before it refines it, so Pi_func
+    differs from the warped demo's frame at t_f by D = R_func (R_warp^{t_f})^T: that turn about z and what
+    the refinement changed. The twist of D about z (its swing-twist split) is the symmetry repositioning
+    R_sym of appendix C, applied here to every frame, positions and orientations alike; the rest is left to
+    the keyframe constraint, so the cost still pulls toward the demo's own tilt of the tool."""
+    T = np.asarray(T_warp, dtype=float)
+    T_func = np.asarray(T_func, dtype=float)
+    q = so3.to_quat(T_func[:3, :3] @ T[t_f, :3, :3].T)  # [x, y, z, w]
+    Z = se3.make(so3.exp(np.array([0.0, 0.0, 2.0 * np.arctan2(q[2], q[3])])), np.zeros(3))
+    pivot = se3.make(np.eye(3), T_func[:3, 3])
+    return pivot @ Z @ se3.make(np.eye(3), -T[t_f, :3, 3]) @ T
