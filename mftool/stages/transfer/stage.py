@@ -22,6 +22,7 @@ from mftool.errors import InputError
 from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole
 from mftool.perception.correspondence import ToolView
+from mftool.perception.footprint import completed
 from mftool.perception.keypoints import Keypoint, center_point
 from mftool.perception.segment import scene_clouds
 
@@ -101,17 +102,24 @@ def _answer(answers: list, step: str, backend: str, request: dict, instance: obj
 
 
 def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None) -> Transfer:
-    """Run algorithm 1: K_R^0 on the scene's tool for the demo's K_H^0."""
+    """Run algorithm 1: K_R^0 on the scene's tool for the demo's K_H^0. The test tool's points are completed
+    where the depth lost them (a thin handle, a steel blade: :mod:`mftool.perception.footprint`), so its
+    shape, and the points the plan grasps, hold the parts its mask shows. (The demo's are not: completed,
+    with the hand and its own mask at frame 0, the demo tools' shapes matched worse on the bench.)"""
     config = config or TransferConfig()
     _check(demo, scene)
     clouds = scene_clouds(scene.K, scene.depth_m, scene.masks["tool"], scene.masks["target"])
+    mask = np.asarray(scene.masks["tool"], bool)
+    tool_points = completed(
+        scene.K, clouds.T_cam_from_target, mask, scene.depth_m, clouds.tool_points, clouds.floor_m
+    )
     view = ToolView(
-        points=clouds.tool_points,
+        points=tool_points,
         K=pinhole.camera(scene.K),
         T_cam_from_target=clouds.T_cam_from_target,
         rgb=scene.rgb,
         depth_m=scene.depth_m,
-        mask=np.asarray(scene.masks["tool"], bool),
+        mask=mask,
     )
     proposer = None if config.region == NO_REGION else backends.create("region", config.region)
     matcher = backends.create("keypoint_transfer", config.correspondence)
@@ -146,11 +154,11 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
             f"on the scene's tool (need {100 * MIN_APART_M:.0f} cm for a function frame); try another "
             "--correspondence"
         )
-    found["q_center"] = center_point(clouds.tool_points, up=np.array([0.0, 0.0, 1.0]), floor_m=clouds.floor_m)
+    found["q_center"] = center_point(tool_points, up=np.array([0.0, 0.0, 1.0]), floor_m=clouds.floor_m)
     return Transfer(
         function=demo.function,
         T_cam_from_target=clouds.T_cam_from_target,
-        tool_points=clouds.tool_points,
+        tool_points=tool_points,
         target_points=clouds.target_points,
         keypoints=found,
         backend_answers=answers,
