@@ -35,6 +35,8 @@ EXTREME = 0.75
 #: Bins of the width and height profile along a1, and how many of them at each end tell the handle's end.
 BINS = 12
 END_BINS = 3
+#: The ends' relative difference in width below which a tool has no handle end to tell.
+MIN_MARGIN = 0.15
 #: Fewest points a tool needs for a canonical frame.
 MIN_POINTS = 20
 UP = np.array([0.0, 0.0, 1.0])
@@ -110,10 +112,16 @@ def profile(frame: ToolFrame, points: np.ndarray) -> np.ndarray:
 
 
 def demo_frame(points: np.ndarray, p_func: np.ndarray, p_grasp: np.ndarray) -> ToolFrame:
-    """The demo tool's canonical frame, a1 pointing from ``p_grasp`` (3,) toward ``p_func`` (3,) (the hand
-    held the handle end)."""
+    """The demo tool's canonical frame, a1 pointing from the end the hand held toward the other. Three cues
+    vote: where ``p_grasp`` (3,) lies along the tool (the hand, the surest of the two keypoints), where
+    ``p_func`` (3,) lies (opposite, at half the weight: a tracking slip moves it most) and which end is
+    thinner (the handle's, as on the test tool), each clipped to [-1, 1]."""
     f = tool_frame(points)
-    return f.flipped() if (f.coords(p_grasp)[0] > f.coords(p_func)[0]) else f
+    lo, hi = end_widths(f, points)
+    thin = (hi - lo) / max(hi + lo, 1e-9) / 0.2
+    g, fn = f.coords(p_grasp)[0], f.coords(p_func)[0]
+    vote = -np.clip(g / 0.5, -1, 1) + 0.5 * np.clip(fn / 0.5, -1, 1) + np.clip(thin, -1, 1)
+    return f if vote >= 0 else f.flipped()
 
 
 def end_widths(frame: ToolFrame, points: np.ndarray) -> tuple[float, float]:
@@ -136,6 +144,38 @@ def oriented(
     margin = (hi - lo) / max(hi + lo, 1e-9)
     mismatch = float(np.mean(np.abs(profile(f, test_points) - profile(demo, demo_points))))
     return f, mismatch, margin
+
+
+def handle_split(frame: ToolFrame, points: np.ndarray) -> float | None:
+    """Where the handle ends along a1 (a box coordinate in [-1, 1]) of a tool in its oriented ``frame`` (the
+    handle at -a1), from its width profile: the first bin, from the -a1 end, wider than halfway between the
+    handle end's width and the widest bin. None when the -a1 end is not thinner than the +a1 end
+    (:func:`end_widths`) by a relative MIN_MARGIN: a tool without a thinner end (a bottle, a stone) has no
+    handle to tell."""
+    lo, hi = end_widths(frame, points)
+    if (hi - lo) / max(hi + lo, 1e-9) < MIN_MARGIN:
+        return None
+    w = profile(frame, points)[:, 0]
+    wide = np.flatnonzero(w > (lo + w.max()) / 2)
+    return None if len(wide) == 0 else float(-1.0 + 2.0 * max(int(wide[0]), 1) / BINS)
+
+
+def part_coords(
+    u: np.ndarray, demo_split: float, test_split: float, keypoint: str
+) -> tuple[np.ndarray, bool]:
+    """The demo's box coordinates ``u`` (3,) of p_<keypoint> with its a1 coordinate carried from its part on
+    the demo tool (the handle, a1 up to ``demo_split``, for "grasp"; the head beyond it for "func") to the
+    same share of that part on the test tool (split at ``test_split``), and whether the demo point lay in its
+    part. One outside it (an extract's slip put it on the other part) goes to the part's middle, its other
+    coordinates as unknown as its place (the middle of the box across)."""
+    u = np.asarray(u, dtype=float).copy()
+    lo, hi = (-1.0, demo_split) if keypoint == "grasp" else (demo_split, 1.0)
+    tlo, thi = (-1.0, test_split) if keypoint == "grasp" else (test_split, 1.0)
+    inside = bool(lo <= u[0] <= hi)
+    if not inside:
+        return np.array([(tlo + thi) / 2, 0.0, 0.0]), False
+    u[0] = tlo + (u[0] - lo) / max(hi - lo, 1e-9) * (thi - tlo)
+    return u, True
 
 
 def match(u: np.ndarray, coords: np.ndarray) -> int:
@@ -164,7 +204,12 @@ def transfer_point(
 ) -> Keypoint:
     """q_<keypoint> on the test tool's points (M, 3) for the demo's ``demo_keypoints`` p_func and p_grasp
     (3,) on ``demo_points`` (N, 3), all in their target frames; ``allowed`` (M,) bool limits the candidates (a
-    proposed region; ignored when it allows none). ``keypoint``: "func" or "grasp"."""
+    proposed region; ignored when it allows none). ``keypoint``: "func" or "grasp".
+
+    Where the test tool has a handle (:func:`handle_split`), q_grasp is looked for on it and q_func on the
+    rest, at the share of the part where the demo's keypoint lies on the demo's when the demo tool has one
+    too (:func:`part_coords`). A demo keypoint off its part (or a p_func not beyond p_grasp) goes to the
+    middle of the part, at half the confidence."""
     if keypoint not in ("func", "grasp"):
         raise ValueError(f"keypoint: expected 'func' or 'grasp', got {keypoint!r}")
     test = np.asarray(test_points, dtype=float).reshape(-1, 3)
@@ -173,10 +218,24 @@ def transfer_point(
     candidates = np.arange(len(test))
     if allowed is not None and np.any(allowed):
         candidates = candidates[np.asarray(allowed, bool)]
+    region = len(candidates) < len(test)
     u = demo.coords(demo_keypoints[f"p_{keypoint}"])
+    trust = 1.0
+    test_split = handle_split(frame, test)
+    if test_split is not None:
+        demo_split = handle_split(demo, demo_points)
+        if demo_split is not None:
+            u, inside = part_coords(u, demo_split, test_split, keypoint)
+        else:  # a demo tool whose ends look alike (a knife's handle and blade): p_func beyond the hand
+            inside = keypoint == "grasp" or u[0] > demo.coords(demo_keypoints["p_grasp"])[0]
+            u = u if inside else np.array([(1.0 + test_split) / 2, 0.0, 0.0])
+        along = frame.coords(test[candidates])[:, 0]
+        part = along <= test_split if keypoint == "grasp" else along >= test_split
+        candidates = candidates[part] if np.any(part) else candidates
+        trust = 1.0 if inside else 0.5
     i = candidates[match(u, frame.coords(test[candidates]))]
-    source = "geometric-region" if len(candidates) < len(test) else "geometric"
-    return Keypoint(test[i], confidence(mismatch, margin), source)
+    source = "geometric-region" if region else "geometric"
+    return Keypoint(test[i], trust * confidence(mismatch, margin), source)
 
 
 def region_points(view: ToolView, region: np.ndarray) -> np.ndarray:

@@ -66,6 +66,38 @@ def teapot(rng: np.random.Generator) -> tuple[np.ndarray, dict[str, np.ndarray]]
     return np.concatenate([body, lid, spout, handle, *stubs]), {"p_func": tip, "p_grasp": handle.mean(axis=0)}
 
 
+def _slab(lo: np.ndarray, hi: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Points on the top face of the box from ``lo`` to ``hi`` (3,)."""
+    xy = rng.uniform(lo[:2], hi[:2], (n, 2))
+    return np.concatenate([xy, np.full((n, 1), hi[2])], axis=1)
+
+
+def knife(rng: np.random.Generator, blade_half_width: float, blade_length: float) -> tuple[np.ndarray, dict]:
+    """A knife lying flat: a 2.2 cm wide handle 11 cm long at -x, a blade ``blade_length`` long and twice
+    ``blade_half_width`` wide at +x; its handle's middle and its blade's middle."""
+    handle = _slab(np.array([-0.11, -0.011, 0.0]), np.array([0.0, 0.011, 0.022]), 400, rng)
+    blade = _slab(
+        np.array([0.0, -blade_half_width, 0.0]), np.array([blade_length, blade_half_width, 0.004]), 900, rng
+    )
+    kp = {"p_func": np.array([blade_length / 2, 0.0, 0.004]), "p_grasp": np.array([-0.055, 0.0, 0.022])}
+    return np.concatenate([handle, blade]), kp
+
+
+def test_a_demo_function_point_slipped_onto_the_handle_still_gives_a_cleavers_blade_and_handle() -> None:
+    rng = np.random.default_rng(7)
+    demo_pts, demo_kp = _placed(*knife(rng, 0.014, 0.15), 0.7, (0.1, 0.0))
+    test_pts, _ = knife(rng, 0.045, 0.18)
+    good_func = transfer_point("func", demo_kp, demo_pts, test_pts)
+    # An extract whose tracking slipped puts p_func beyond the hand, at the handle's end: a1 taken from
+    # p_grasp to p_func pointed the wrong way, and q_grasp went onto the blade.
+    slipped = dict(demo_kp, p_func=_placed(np.array([[-0.10, 0.0, 0.022]]), {}, 0.7, (0.1, 0.0))[0][0])
+    q_grasp = transfer_point("grasp", slipped, demo_pts, test_pts)
+    q_func = transfer_point("func", slipped, demo_pts, test_pts)
+    assert -0.09 < q_grasp.p[0] < -0.02  # on the handle, near its middle
+    assert q_func.p[0] > 0.02  # on the blade, not on the handle where the demo's point slipped
+    assert q_func.confidence < good_func.confidence
+
+
 def _placed(points: np.ndarray, kp: dict[str, np.ndarray], yaw: float, at) -> tuple[np.ndarray, dict]:
     T = se3.make(so3.exp(np.array([0.0, 0.0, yaw])), np.array([*at, 0.0]))
     return se3.apply(T, points), {k: se3.apply(T, v) for k, v in kp.items()}
