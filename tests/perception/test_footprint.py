@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mftool.geometry import pinhole, se3, so3
-from mftool.perception.footprint import FILL_HEIGHT_M, completed, fill_points
+from mftool.perception.footprint import FILL_HEIGHT_M, completed, fill_points, joined
 
 K = np.array([[300.0, 0.0, 160.0], [0.0, 300.0, 120.0], [0.0, 0.0, 1.0]])
 H, W = 240, 320
@@ -34,7 +34,7 @@ def _bar_mask(T_cam_from_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def test_a_bar_whose_depth_is_lost_is_lifted_onto_the_plane_above_the_support() -> None:
     T = _camera()
-    mask, top = _bar_mask(T)
+    mask, _ = _bar_mask(T)
     fill = fill_points(K, T, mask, np.zeros((H, W)), np.zeros((0, 3)), floor_m=0.0)
     assert len(fill) == mask.sum()
     np.testing.assert_allclose(fill[:, 2], FILL_HEIGHT_M, atol=1e-9)
@@ -66,3 +66,11 @@ def test_a_ray_that_does_not_go_down_gives_no_point() -> None:
     mask = np.zeros((H, W), bool)
     mask[:10, :] = True  # the image's top rows look above the horizon
     assert len(fill_points(K, T, mask, np.zeros((H, W)), np.zeros((0, 3)), floor_m=0.0)) == 0
+
+
+def test_a_lifted_point_alone_behind_the_tool_does_not_join_its_cloud() -> None:
+    cloud = np.stack([np.linspace(0.0, 0.1, 30), np.zeros(30), np.full(30, 0.02)], axis=-1)
+    line = np.stack([np.linspace(-0.12, -0.004, 40), np.zeros(40), np.full(40, 0.01)], axis=-1)  # a handle
+    alone = np.array([[0.3, 0.05, 0.01]])  # a ray over a tall part, lifted 20 cm behind it
+    keep = joined(cloud, np.concatenate([line, alone]))
+    assert keep[:40].all() and not keep[40]
