@@ -6,6 +6,8 @@ two category) in ``--layouts`` fresh scenes (layout seeds 0..N-1), through trans
 - function point transfer: q_func and its ground truth projected into the scene image (640x360; the paper's
   images are 1280 wide, so its pixels are twice these: both are printed), AKD in pixels and AP@15/30/45, next
   to the paper's table 1 (Demo+VLM+DSC: AKD 18.54 px, AP 51.3 / 85.8 / 94.4 %);
+- q_grasp: its median 3D error (cm) and the share of scenes where it lies on the tool's handle part (the part
+  `sim check`'s handle gate asks the fingers to hold);
 - the method's successes, and where it stopped otherwise (the stage and its first words);
 - the expert's successes on the same scenes;
 
@@ -113,9 +115,9 @@ def _line(label: str, rows: list[dict]) -> str:
     expert = sum(r["expert"] for r in rows)
     akd = (
         f"{s['akd_px']:6.1f} {s['ap15']:4.0f} {s['ap30']:4.0f} {s['ap45']:4.0f} | {s2['akd_px']:6.1f}"
-        f" {s2['ap15']:4.0f} {s2['ap30']:4.0f} {s2['ap45']:4.0f}"
+        f" {s2['ap15']:4.0f} {s2['ap30']:4.0f} {s2['ap45']:4.0f} | {s['grasp_cm']:5.1f} {s['on_handle']:4.0f}"
         if s
-        else " " * 45
+        else " " * 58
     )
     stops = Counter(r["method"].split(":")[0] for r in rows if r["method"] != "success")
     where = ", ".join(f"{k} {v}" for k, v in sorted(stops.items()))
@@ -145,7 +147,10 @@ def main() -> int:
         print(json.dumps(rows, indent=2))
         return 0
     print(PAPER)
-    print(f"{'':<26} {'q_func @640: AKD AP15 AP30 AP45':>30} | {'@1280':<14}   method  expert  stopped at")
+    print(
+        f"{'':<26} {'q_func @640: AKD AP15 AP30 AP45':>30} | {'@1280':<23} | q_grasp cm, % on handle"
+        "   method  expert  stopped at"
+    )
     for function in dict.fromkeys(r["function"] for r in rows):
         of = [r for r in rows if r["function"] == function]
         for tool in dict.fromkeys(r["tool"] for r in of):

@@ -19,6 +19,7 @@ from mftool.errors import InputError
 from mftool.geometry import pinhole, se3
 from mftool.log import convert
 from mftool.log.reader import LogReader
+from mftool.sim import assets
 from mftool.stages.transfer import DemoTool, Transfer, TransferConfig, read_scene, transfer
 
 #: The AP thresholds of the paper's table 1 (pixels) and its Demo+VLM+DSC row.
@@ -29,7 +30,9 @@ PAPER_DEMO_VLM_DSC = {"akd_px": 18.54, "ap15": 51.33, "ap30": 85.78, "ap45": 94.
 @dataclass(frozen=True)
 class TransferScore:
     """One scene's errors: q_func, q_grasp and q_center in metres, q_func in pixels (``akd_px``) of the scene
-    image ``width_px`` wide, and the confidences transfer gave."""
+    image ``width_px`` wide, the confidences transfer gave, and ``grasp_part``, the test tool's part whose
+    surface lies nearest q_grasp, with ``on_handle`` whether it is the part a hand holds (the spec's handle,
+    what `sim check`'s handle gate asks the fingers to close on)."""
 
     scene: str
     function: str
@@ -41,6 +44,19 @@ class TransferScore:
     width_px: int
     confidence_func: float
     confidence_grasp: float
+    grasp_part: str = ""
+    on_handle: bool = False
+
+
+def nearest_part(reader: LogReader, p_base: np.ndarray) -> tuple[str, str]:
+    """The scene's tool part whose surface lies nearest ``p_base`` (3,) (robot base frame), and the name of
+    its handle part, from /gt/scene's tool and its spec."""
+    scene = reader.read("/gt/scene")[0].proto
+    tool = next(o for o in scene.objects if o.role == "tool")
+    model = assets.build(tool.name, tool.shape_seed)
+    p_obj = se3.apply(se3.inverse(convert.from_pose(tool.pose)), p_base)[None]
+    d = [float(assets.surface_distance(model, p_obj, part.name)[0]) for part in model.parts]
+    return model.parts[int(np.argmin(d))].name, model.handle_part
 
 
 def scene_truth(reader: LogReader) -> tuple[str, dict[str, np.ndarray], np.ndarray, np.ndarray]:
@@ -71,8 +87,9 @@ def _score(
 ) -> TransferScore:
     """Keypoints ``q`` ("q_func", "q_grasp", "q_center": (3,) in the scene's camera frame) against the truth."""
     with LogReader(scene_path) as reader:
-        tool, truth, K, _ = scene_truth(reader)
+        tool, truth, K, T_base_from_cam = scene_truth(reader)
         width = int(reader.read("/camera/calibration")[0].proto.width)
+        part, handle = nearest_part(reader, se3.apply(T_base_from_cam, q["q_grasp"]))
     err = {k: float(np.linalg.norm(q[f"q_{k}"] - truth[f"p_{k}"])) for k in ("func", "grasp", "center")}
     px = float(np.linalg.norm(pinhole.project(K, q["q_func"]) - pinhole.project(K, truth["p_func"])))
     return TransferScore(
@@ -86,6 +103,8 @@ def _score(
         width_px=width,
         confidence_func=confidence[0],
         confidence_grasp=confidence[1],
+        grasp_part=part,
+        on_handle=part == handle,
     )
 
 
@@ -129,7 +148,8 @@ def truth_demo(demo: DemoTool, demo_log: str | os.PathLike[str], T_cam_from_targ
 
 
 def summary(scores: Sequence[TransferScore], *, at_width_px: int | None = None) -> dict[str, float]:
-    """AKD (px), AP@15/30/45 (%) of q_func and median 3D errors (cm) over ``scores``; with ``at_width_px``, the
+    """AKD (px), AP@15/30/45 (%) of q_func, median 3D errors (cm) and the share of q_grasp on the handle
+    part (%, ``on_handle``) over ``scores``; with ``at_width_px``, the
     pixels of the same camera at that image width (the paper's images are 1280 wide: a 640-wide scene's
     pixel errors double)."""
     if not scores:
@@ -140,4 +160,5 @@ def summary(scores: Sequence[TransferScore], *, at_width_px: int | None = None) 
         out[f"ap{int(t)}"] = float(100.0 * np.mean(px <= t))
     for k in ("func", "grasp", "center"):
         out[f"{k}_cm"] = float(100.0 * np.median([getattr(s, f"err_{k}_m") for s in scores]))
+    out["on_handle"] = float(100.0 * np.mean([s.on_handle for s in scores]))
     return out
