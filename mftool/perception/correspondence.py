@@ -4,13 +4,15 @@ teapot's spout tip, a knife's edge to a cleaver's), with no learned model.
 
 Both tools rest on a support and are seen in their own target frame (z up, away from the support). Each gets a
 canonical frame (:class:`ToolFrame`): z up, a1 the horizontal principal axis pointing from the handle end to
-the head end, a2 = z x a1, and the box of the tool's points in it. The demo's a1 points from its grasp point
-toward its function point (the hand held the handle end); the test tool's from its thinner end (the handle: a
-mug's or a teapot's loop, a spoon's or a hammer's shaft) to the other. A keypoint is described by its box
-coordinates u in [-1, 1]^3 (a1, a2, z). On the axes where it lies at the box's edge (|u| >= EXTREME) it is an
-extremity (a lip, a spout tip, a blade's edge, a hammer's face), on the others a position (the middle of the
-blade, the handle's middle): the test point is the test tool's point that goes farthest along the extremities
-while keeping the positions (:func:`match`).
+the head end, a2 = z x a1, and the box of the tool's points in it. The test tool's a1 points from its thinner
+end (the handle: a mug's or a teapot's loop, a spoon's or a hammer's shaft) to the other; the demo's by a vote
+of its keypoints and its shape (:func:`demo_frame`: the hand held the handle end). A keypoint is described by
+its box coordinates u in [-1, 1]^3 (a1, a2, z). On the axes where it lies at the box's edge (|u| >= EXTREME)
+it is an extremity (a lip, a spout tip, a blade's edge, a hammer's face), on the others a position (the middle
+of the blade, the handle's middle): the test point is the test tool's point that goes farthest along the
+extremities while keeping the positions (:func:`match`). Where the test tool has a handle
+(:func:`handle_split`), q_grasp is found on it and q_func on the rest, so an extract's slip (a p_func on the
+handle beside p_grasp) cannot put the grasp on a blade or the bristles (:func:`part_coords`).
 
 What this cannot see: what one view does not show (a handle behind a mug's body, a steel head or blade whose
 depth a time-of-flight camera drops, a thin handle seen end-on), which face of a symmetric block scrubs (a
