@@ -4,8 +4,8 @@ For each function, the demo tool's `mftool sim demo` (640x360, 7.5 fps, no parti
 (`mftool extract`), and its keypoints are transferred to every other tool of that function (`mftool sim tools`:
 two instance, two category) in ``--seeds`` layouts of `mftool sim scene`; ``--spatial`` adds the demo tool
 itself in new layouts. Each transfer is scored by `mftool.eval.transfer`: the 3D error of q_func and q_grasp
-(cm) and the AKD of q_func in pixels (q_func and its ground truth projected into the scene image), with
-AP@15/30/45, printed per function and tool and over all, next to the paper's table 1: at the scenes' own
+(cm), the share of q_grasp on the tool's handle part and the AKD of q_func in pixels (q_func and its ground
+truth projected into the scene image), with AP@15/30/45, printed per function and tool and over all, next to the paper's table 1: at the scenes' own
 640x360 and, for the comparison with the paper's 1280x720 images, as the same camera would give at 1280 wide.
 
 ``--demo-keypoints truth`` replaces the extract log's frame-0 keypoints by the demo's /gt/keypoints, to score
@@ -119,6 +119,7 @@ def main() -> None:
     print()
     print(
         f"{'':27} {'scenes':>6} {'AKD px':>7} {'AP@15':>6} {'AP@30':>6} {'AP@45':>6} {'func cm':>8} {'grasp cm':>8}"
+        f" {'handle %':>8}"
     )
     groups = {f: [r for r in ok if r["function"] == f] for f in args.functions}
     groups.update({lv: [r for r in ok if r["level"] == lv] for lv in ("demo", "instance", "category")})
@@ -131,7 +132,7 @@ def main() -> None:
             s = summary(scores, at_width_px=width)
             print(
                 f"{name + ' @' + label:27} {int(s['n']):6d} {s['akd_px']:7.1f} {s['ap15']:6.1f} {s['ap30']:6.1f} "
-                f"{s['ap45']:6.1f} {s['func_cm']:8.1f} {s['grasp_cm']:8.1f}"
+                f"{s['ap45']:6.1f} {s['func_cm']:8.1f} {s['grasp_cm']:8.1f} {s['on_handle']:8.0f}"
             )
     if len(ok) > 2:
         rho = spearmanr([r["confidence_func"] for r in ok], [r["err_func_m"] for r in ok])[0]
