@@ -38,7 +38,7 @@ EXTREME = 0.75
 BINS = 12
 END_BINS = 3
 #: The ends' relative difference in width below which a tool has no handle end to tell.
-MIN_MARGIN = 0.15
+MIN_MARGIN = 0.1
 #: Fewest points a tool needs for a canonical frame.
 MIN_POINTS = 20
 UP = np.array([0.0, 0.0, 1.0])
