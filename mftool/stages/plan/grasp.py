@@ -7,8 +7,10 @@ single view may not see the point itself: a hand holds a bottle round its far si
 A single view does not see a tool's underside: the tool rests on the table, so what lies under a seen
 point, down to the table (the scene's lowest point), is taken as material (``fill_step_m`` apart).
 
-Candidates come first from a cylinder fitted to the held points (:mod:`.section`), holding its centre line,
-opened ``clearance_m`` wider than its diameter. When none of those is kept (part of a handle missing from
+With a camera view, the tool mask's edge is first moved to the depth image's
+(:func:`.silhouette.depth_outline`). Candidates come first from the held section taken as a cylinder
+(:mod:`.section`: measured on the outline across the view, or without a view fitted to the points), holding
+its centre line, opened ``clearance_m`` wider than its diameter. When none of those is kept (part of a handle missing from
 the cloud turns the fitted axis), they are sampled from the points:
 
 - anchors: held points, one per cube of ``anchor_m``, the ``anchors`` nearest q_grasp;
@@ -37,8 +39,8 @@ import numpy as np
 from mftool import robot
 from mftool.geometry import se3, so3
 from mftool.stages.plan.problem import PlanInfeasible
-from mftool.stages.plan.section import fit_section, section_frames
-from mftool.stages.plan.silhouette import View, outline_extent
+from mftool.stages.plan.section import fit_section, round_section, section_frames
+from mftool.stages.plan.silhouette import View, depth_outline, outline_extent
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,7 @@ class GraspConfig:
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
     backoffs_m: tuple[float, ...] = (0.0, 0.004, 0.008)
     max_tilt_deg: float = 60.0
-    clearance_m: float = 0.004
+    clearance_m: float = 0.003
     tilts_deg: tuple[float, ...] = (20.0, 40.0, 60.0)
     azimuths: int = 8
     yaws: int = 12
@@ -316,10 +318,19 @@ def sample_grasps(
     target_b = fill_down(target_b, table_z, config.fill_step_m)
     q_base = se3.apply(T_base_from_frame, q_grasp)
     scene = (tool_b, target_b, table_z, q_base)
-    section = fit_section(held, q_grasp, config.slice_m)
-    T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
-    width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
-    out = _judge(T, width, [""] * len(T), scene, config)
+    if view is None:
+        section = fit_section(held, q_grasp, config.slice_m)
+        T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
+    else:
+        view = depth_outline(view, table_z)
+        section = round_section(se3.apply(T_base_from_frame, held), q_base, config.slice_m, view)
+        T = np.zeros((0, 4, 4))
+        if section is not None:
+            T = section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
+    out = []
+    if len(T):
+        width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
+        out = _judge(T, width, [""] * len(T), scene, config)
     if not any(not why for *_, why in out):
         for a in anchors:
             out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, config)

@@ -2,8 +2,8 @@
 extract channels), a plan log out, in the form ``mftool sim check`` reads (docs/channels.md).
 
 Reads /align/function_keyframe, /extract/function_frames, /extract/function_plan, /transfer/keypoints,
-/transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's /masks
-and /camera/calibration (they bound the far side of the held section); never /gt/. Writes every input channel
+/transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's /masks,
+/camera/calibration and the first /camera/depth (they bound the far side of the held section); never /gt/. Writes every input channel
 unchanged, /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory and /plan/grasp_candidates. Atomic: a
 failure leaves no output file.
 """
@@ -113,7 +113,15 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     mask = (convert.first_masks(reader) or {}).get("tool")
     if mask is not None and "/camera/calibration" in topics:
         camera = convert.camera(_one(reader, "/camera/calibration").proto)
-        view = View(camera, mask, se3.inverse(T_base_from_cam))
+        depth = reader.read("/camera/depth")[:1]
+        depth_m = convert.depth_m(depth[0].proto) if depth else None
+        if depth_m is not None and depth_m.shape != mask.shape:
+            raise LogError(
+                reader.path,
+                f"depth image {depth_m.shape[1]}x{depth_m.shape[0]}, the tool mask {mask.shape[1]}x{mask.shape[0]}",
+                channel="/camera/depth",
+            )
+        view = View(camera, mask, se3.inverse(T_base_from_cam), depth_m)
     return PlanInputs(
         T_demo=T_demo,
         t_demo_s=t_s,

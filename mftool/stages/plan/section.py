@@ -1,10 +1,20 @@
 """The held section modelled as a cylinder (a single view sees only its near side): its axis, centre line and
 radius from the tool's points near q_grasp, and the Franka Hand's poses that hold its centre line.
 
-The axis is the held points' principal axis; the radius and centre line come from a circle fitted to the
-points across it (algebraically, then geometrically: the algebraic fit shrinks a partly seen circle), within
-``slice_m`` of q_grasp along the axis. Where part of a handle is missing from the cloud the principal axis
-can turn away from the handle: :mod:`.grasp` then samples from the points themselves.
+The axis is the held points' principal axis. Across it, within ``slice_m`` of q_grasp:
+
+- with the camera's view (:func:`round_section`), the diameter is the width of the tool's outline across
+  the view (:func:`mftool.stages.plan.silhouette.outline_extent` on the depth-refined outline, the median
+  of ``slices`` cuts along the axis), centred where the outline is; the centre lies that radius behind the seen front. A single view's depth is a few
+  millimetres noisy, so a circle fitted to the quarter or half of it that the camera sees has no stable
+  radius (a 71 mm bottle came out 127 mm, a 24 mm handle 140 mm); the outline's width is measured across
+  the view, where a depth offset does not move it. The section is taken as round when the seen points lie
+  within ``roundness_m`` (median) of that circle;
+- without a view (:func:`fit_section`), a circle fitted to the points across the axis (algebraically, then
+  geometrically: the algebraic fit shrinks a partly seen circle).
+
+Where part of a handle is missing from the cloud the principal axis can turn away from the handle:
+:mod:`.grasp` then samples from the points themselves.
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ from scipy.optimize import least_squares
 
 from mftool.geometry import se3, so3
 from mftool.geometry.target_frame import principal_axes
+from mftool.stages.plan.silhouette import View, outline_extent
 
 
 @dataclass(frozen=True)
@@ -28,14 +39,22 @@ class Section:
     radius_m: float
 
 
-def fit_section(held: np.ndarray, q_grasp: np.ndarray, slice_m: float) -> Section:
-    """The cylinder of the held points ``held`` (H, 3) around q_grasp (3,); the centre is the centre line's
-    point nearest q_grasp."""
+def _near(
+    held: np.ndarray, q_grasp: np.ndarray, slice_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The held points (H, 3) within ``slice_m`` of q_grasp (3,) along their principal axis (all of them
+    when fewer than 5 are), the held points' centroid (3,), the axis (3,) and the two directions across it
+    (2, 3)."""
     c, axes, _ = principal_axes(held)
-    a, e1, e2 = axes[:, 0], axes[:, 1], axes[:, 2]
+    a = axes[:, 0]
     near = np.abs((held - q_grasp) @ a) <= slice_m
-    if near.sum() >= 5:
-        held = held[near]
+    return (held[near] if near.sum() >= 5 else held), c, a, axes[:, 1:].T
+
+
+def fit_section(held: np.ndarray, q_grasp: np.ndarray, slice_m: float) -> Section:
+    """The cylinder of the held points ``held`` (H, 3) around q_grasp (3,), fitted to the points alone; the
+    centre is the centre line's point nearest q_grasp."""
+    held, c, a, (e1, e2) = _near(held, q_grasp, slice_m)
     uv = np.stack([(held - c) @ e1, (held - c) @ e2], axis=-1)
     A = np.concatenate([2 * uv, np.ones((len(uv), 1))], axis=1)
     (u0, v0, k), *_ = np.linalg.lstsq(A, np.sum(uv**2, axis=1), rcond=None)
@@ -44,6 +63,56 @@ def fit_section(held: np.ndarray, q_grasp: np.ndarray, slice_m: float) -> Sectio
     u0, v0, radius = float(fit.x[0]), float(fit.x[1]), float(abs(fit.x[2]))
     line = c + u0 * e1 + v0 * e2
     return Section(a, line + np.dot(q_grasp - line, a) * a, radius)
+
+
+def round_section(
+    held: np.ndarray,
+    q_grasp: np.ndarray,
+    slice_m: float,
+    view: View,
+    *,
+    slices: int = 7,
+    reach_m: float = 0.06,
+    step_m: float = 0.0005,
+    roundness_m: float = 0.003,
+) -> Section | None:
+    """The cylinder of the held points ``held`` (H, 3, base frame) around q_grasp (3,) in ``view``: its
+    diameter the outline's width across the view, its centre line behind the seen front (see the module
+    docstring); None when the seen points do not lie on it (not round) or the outline is not found."""
+    held, _, a, _ = _near(held, q_grasp, slice_m)
+    cam = view.camera_base
+    t = (held - q_grasp) @ a
+    cuts = [np.abs(t - s) <= slice_m / (2 * slices) for s in np.linspace(-slice_m / 2, slice_m / 2, slices)]
+    starts = np.array([np.median(held[c], axis=0) for c in cuts if c.any()]).reshape(-1, 3)
+    w = np.cross(a, starts - cam)
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    v = np.cross(w, a)  # across the axis, away from the camera
+    r = 0.0
+    for _ in range(
+        2
+    ):  # at the seen front, then through the centre line: the outline narrows toward the camera
+        lo, hi = outline_extent(view, starts + r * v, w, reach_m, step_m)
+        found = hi - lo > 0
+        if not found.any():
+            return None
+        r = 0.5 * float(np.median((hi - lo)[found]))
+    k = np.flatnonzero(found)[np.argsort((hi - lo)[found], kind="stable")[found.sum() // 2]]
+    mid = starts[k] + r * v[k] + 0.5 * (lo[k] + hi[k]) * w[k]
+    mid -= np.dot(mid - q_grasp, a) * a
+    w = np.cross(a, mid - cam)
+    w /= np.linalg.norm(w)
+    v = np.cross(w, a)  # across the axis, away from the camera
+    d = held - mid
+    dw, dv = d @ w, d @ v
+    front = np.abs(dw) <= 0.7 * r
+    if not front.any():
+        return None
+    centre = mid + float(np.median(dv[front] + np.sqrt(r**2 - dw[front] ** 2))) * v
+    d = held - centre
+    off = np.linalg.norm(d - np.outer(d @ a, a), axis=1) - r
+    if np.median(np.abs(off)) > roundness_m:
+        return None
+    return Section(a, centre, r)
 
 
 def section_frames(

@@ -1,17 +1,26 @@
-"""The tool's silhouette in the scene image: where the far side of a held section ends.
+"""The tool's silhouette in the scene image: where the far side of a held section ends, and how wide a
+round section is across the view.
 
 A single depth view sees the near side of what the fingers close on; the far side's points are hidden or,
-at the silhouette's edge, lost to the flying-pixel filter. The mask still covers the far edge: a point
-on a line across the section belongs to the tool's outline when it projects into the tool mask, and
-the outline runs on from the section's ridge (the material met first along the approach) as far as the
-mask does. The far edge is taken where that line, through the ridge and across the fingers, leaves the mask.
+at the silhouette's edge, lost to the flying-pixel filter. The outline still covers the far edge: a point
+on a line across the section belongs to the tool's outline when it projects into it, and the outline runs
+on from the section's ridge (the material met first along the approach) as far as the mask does. The far
+edge is taken where that line, through the ridge and across the fingers, leaves the outline.
+
+A detector's mask is a pixel or two off the tool's edge either way, and at the scene camera's range
+(about 0.8 m, 303 px focal length) a pixel is 2.6 mm: as much as the fingers may be off. With the depth
+image, :func:`depth_outline` moves the mask's edge to where the depth leaves the tool: the pixels a few
+pixels either side of the mask's edge that continue the tool's surface (no jump in depth from a tool pixel
+beside them) and stand above the table.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from mftool.geometry import pinhole, se3
 
@@ -19,11 +28,13 @@ from mftool.geometry import pinhole, se3
 @dataclass(frozen=True)
 class View:
     """The scene's camera: its model ``camera`` (:class:`mftool.geometry.pinhole.Camera`, or a bare K (3, 3)),
-    the tool's mask (H, W) bool and ``T_cam_from_base`` (4, 4)."""
+    the tool's mask (H, W) bool, ``T_cam_from_base`` (4, 4) and, where the log has it, the depth image
+    ``depth_m`` (H, W) in m (0: no depth)."""
 
     camera: pinhole.Intrinsics
     tool_mask: np.ndarray
     T_cam_from_base: np.ndarray
+    depth_m: np.ndarray | None = None
 
     @property
     def camera_base(self) -> np.ndarray:
@@ -40,6 +51,34 @@ class View:
         out = np.zeros(p.shape[:-1], bool)
         out[inside] = self.tool_mask[uv[..., 1][inside], uv[..., 0][inside]]
         return out
+
+
+def depth_outline(
+    view: View, table_z: float, *, band_px: int = 3, jump_m: float = 0.01, lift_m: float = 0.003
+) -> View:
+    """``view`` with its tool mask's edge moved to the depth image's: the mask's pixels that have depth and
+    stand ``lift_m`` above the table at base height ``table_z``, grown over the pixels within ``band_px``
+    of the mask that do too and lie within ``jump_m`` in depth of a tool pixel beside them. Unchanged
+    without a depth image."""
+    if view.depth_m is None:
+        return view
+    depth = np.asarray(view.depth_m, dtype=float)
+    h, w = depth.shape
+    v, u = np.mgrid[0:h, 0:w]
+    p_cam = pinhole.backproject(view.camera, np.stack([u, v], axis=-1).astype(float), depth)
+    z_base = se3.apply(se3.inverse(view.T_cam_from_base), p_cam)[..., 2]
+    tool_like = (depth > 0) & (z_base > table_z + lift_m)
+    disk = ndimage.generate_binary_structure(2, 1)
+    band = ndimage.binary_dilation(view.tool_mask, disk, iterations=band_px)
+    region = view.tool_mask & tool_like
+    for _ in range(2 * band_px):
+        hi = ndimage.maximum_filter(np.where(region, depth, -np.inf), size=3)
+        lo = ndimage.minimum_filter(np.where(region, depth, np.inf), size=3)
+        grow = band & tool_like & ~region & (depth <= hi + jump_m) & (depth >= lo - jump_m)
+        if not grow.any():
+            break
+        region |= grow
+    return dataclasses.replace(view, tool_mask=region)
 
 
 def outline_extent(

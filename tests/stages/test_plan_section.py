@@ -1,0 +1,84 @@
+"""The held section from one RGB-D view: a round handle's width from its outline across the view, and the
+mask's edge moved to the depth image's."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from mftool.geometry import pinhole, se3
+from mftool.stages.plan.section import fit_section, round_section
+from mftool.stages.plan.silhouette import View, depth_outline
+
+R_M, LENGTH_M = 0.012, 0.12  # a handle like the cleaver's, lying on the table along x
+SIZE = (360, 640)
+
+
+def _view(erode_px: int, noise_m: float, seed: int = 0) -> tuple[View, np.ndarray]:
+    """The handle (axis x at height R_M) on the table z = 0, seen as the scene camera sees a tool (0.8 m
+    away, 25 degrees above the table, 303 px focal length): the view (the mask ``erode_px`` off the tool's
+    edge: eroded when > 0, dilated when < 0; depth with ``noise_m`` noise) and the seen points (P, 3)."""
+    eye = np.array([0.3, -0.7, 0.35])
+    z = -eye / np.linalg.norm(eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T_cam_from_base = se3.inverse(se3.make(np.stack([x, np.cross(z, x), z], axis=1), eye))
+    K = np.array([[303.0, 0, SIZE[1] / 2], [0, 303.0, SIZE[0] / 2], [0, 0, 1.0]])
+    v, u = np.mgrid[0 : SIZE[0], 0 : SIZE[1]]
+    rays = (
+        pinhole.backproject(K, np.stack([u, v], -1).astype(float), np.ones(SIZE))
+        @ se3.inverse(T_cam_from_base)[:3, :3].T
+    )  # base-frame directions, unit depth along the camera's z
+    # the cylinder (y^2 + (z - R)^2 = R^2): t^2 (dy^2 + dz^2) + 2 t (oy dy + (oz - R) dz) + oy^2 + (oz - R)^2 - R^2
+    dy, dz = rays[..., 1], rays[..., 2]
+    a, b = dy**2 + dz**2, 2 * (eye[1] * dy + (eye[2] - R_M) * dz)
+    c = eye[1] ** 2 + (eye[2] - R_M) ** 2 - R_M**2
+    disc = b**2 - 4 * a * c
+    t_cyl = np.where(disc >= 0, (-b - np.sqrt(np.maximum(disc, 0))) / (2 * a), np.inf)
+    t_cyl = np.where(np.abs(eye[0] + t_cyl * rays[..., 0]) <= LENGTH_M / 2, t_cyl, np.inf)
+    t_table = np.where(dz < 0, -eye[2] / np.where(dz < 0, dz, -1.0), np.inf)
+    tool = t_cyl < t_table
+    rng = np.random.default_rng(seed)
+    depth = np.where(tool, t_cyl, np.where(np.isfinite(t_table), t_table, 0.0))
+    depth = np.where(depth > 0, depth + rng.normal(0.0, noise_m, SIZE), 0.0)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * abs(erode_px) + 1,) * 2)
+    shifted = (cv2.erode if erode_px > 0 else cv2.dilate)(tool.astype(np.uint8), kernel) > 0
+    seen = eye + depth[tool & shifted][:, None] * rays[tool & shifted]
+    return View(K, shifted, T_cam_from_base, depth), seen
+
+
+@pytest.mark.parametrize("erode_px", [2, -2])
+def test_depth_moves_the_masks_edge_to_the_tools(erode_px):
+    view, _ = _view(erode_px, noise_m=0.002)
+    truth, _ = _view(0, noise_m=0.002)
+    refined = depth_outline(view, table_z=0.0).tool_mask
+    # Where the detector's mask is off by 2 px all round, the refined one is off by about a pixel's ring
+    # at most (the table-side edge, where the tool meets the table within the lift, is given up).
+    off = lambda m: int((m ^ truth.tool_mask).sum())  # noqa: E731
+    assert off(refined) < 0.5 * off(view.tool_mask)
+
+
+def test_a_round_handle_is_as_wide_as_its_outline_across_the_view():
+    # Depth noise of 2 mm (the scene camera's is 2-3 mm at 0.8 m, smoother), a mask eroded 2 px (5 mm): a circle fitted
+    # to the seen half of the handle has no stable radius, and the mask alone is 10 mm short.
+    view, seen = _view(2, noise_m=0.002)
+    q_grasp = np.array([0.0, -R_M, R_M])
+    section = round_section(seen, q_grasp, 0.03, depth_outline(view, table_z=0.0))
+    assert section is not None
+    assert abs(section.axis[0]) > 0.99
+    assert section.radius_m == pytest.approx(R_M, abs=0.0015)
+    d = section.centre - np.array([0.0, 0.0, R_M])
+    assert np.linalg.norm(d - d[0] * np.array([1.0, 0, 0])) < 0.003
+    assert abs(fit_section(seen, q_grasp, 0.03).radius_m - R_M) > 0.003
+    blurred = round_section(seen, q_grasp, 0.03, view)  # the eroded mask without depth
+    assert blurred is None or blurred.radius_m < R_M - 0.003
+
+
+def test_a_flat_handle_is_not_taken_as_round():
+    view, _ = _view(0, noise_m=0.001)
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(-0.05, 0.05, 4000), rng.uniform(-0.017, 0.017, 4000)
+    top = np.stack([x, y, np.full_like(x, 0.012)], axis=1)  # the top of a 34 x 12 mm bar
+    near = np.stack([x, np.full_like(x, -0.017), rng.uniform(0, 0.012, 4000)], axis=1)
+    assert round_section(np.concatenate([top, near]), np.array([0.0, 0.0, 0.012]), 0.03, view) is None
