@@ -40,7 +40,7 @@ from mftool import robot
 from mftool.geometry import se3, so3
 from mftool.stages.plan.problem import PlanInfeasible
 from mftool.stages.plan.section import fit_section, round_section, section_frames
-from mftool.stages.plan.silhouette import View, depth_outline, outline_extent
+from mftool.stages.plan.silhouette import View, depth_outline, outline_extent, outline_points
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,7 @@ class GraspConfig:
     reach_m: float = 0.06
     column_m: float = 0.03
     ridge_m: float = 0.003
+    top_m: float = 0.006
     approach_m: float = 0.1
     contact_m: float = 0.0015
     table_clearance_m: float = 0.003
@@ -149,14 +150,20 @@ def _section(
     ``q`` (C, P, 3) in each candidate's frame (``frames``: their orientations (C, 3, 3) and common origin
     (3,) in the base): its lowest and highest y (C,) (NaN: no material), and whether it reaches ``reach_m``
     (C,). The points give the side the camera sees; the far side ends where the tool's outline in ``view``
-    ends, along y through the section's ridge (the material met first along the approach), or, without a
-    view, as far from the ridge as the near side."""
+    ends, along y through the section's ridge (the material met first along the approach, at the height of
+    the seen points within ``top_m`` of it: the outline's far edge moves 2-3 times as far as that height is
+    off at the camera's 20-30 degrees), or, without a view, as far from the ridge as the near side."""
     between = (np.abs(q[..., 0]) <= robot.FINGER_WIDTH_M / 2) & (np.abs(q[..., 1]) <= config.reach_m)
     between &= np.abs(q[..., 2] - depth[:, None]) <= robot.PAD_LENGTH_M / 2
     first = np.where(between, q[..., 2], np.inf).min(axis=1)
     ridge = between & (q[..., 2] <= first[:, None] + config.ridge_m)
     with np.errstate(invalid="ignore"):
         centre = np.where(ridge, q[..., 1], 0.0).sum(axis=1) / ridge.sum(axis=1)
+    top = first + config.top_m / 2
+    for _ in range(3):  # the seen top's height: the median of the points near it, not its highest noise
+        band = between & (np.abs(q[..., 2] - top[:, None]) <= config.top_m / 2)
+        has = band.any(axis=1)
+        top[has] = np.nanmedian(np.where(band[has], q[has][..., 2], np.nan), axis=1)
     lo = np.where(between, q[..., 1], np.inf).min(axis=1)
     hi = np.where(between, q[..., 1], -np.inf).max(axis=1)
     R, origin = frames
@@ -164,7 +171,7 @@ def _section(
         half = np.maximum(centre - lo, hi - centre)
         far_lo, far_hi = centre - half, centre + half
     else:
-        ridge_base = origin + np.einsum("cij,cj->ci", R, np.stack([0 * centre, centre, first], axis=1))
+        ridge_base = origin + np.einsum("cij,cj->ci", R, np.stack([0 * centre, centre, top], axis=1))
         lo_o, hi_o = outline_extent(
             view, np.nan_to_num(ridge_base), R[:, :, 1], config.reach_m, config.voxel_m / 2
         )
@@ -314,6 +321,9 @@ def sample_grasps(
     anchors = se3.apply(T_base_from_frame, voxel_subsample(held[order], config.anchor_m)[: config.anchors])
     tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
     table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
+    if view is not None:
+        view = depth_outline(view, table_z)
+        tool_b = np.concatenate([tool_b, voxel_subsample(outline_points(view), config.voxel_m)])
     tool_b = fill_down(tool_b, table_z, config.fill_step_m)
     target_b = fill_down(target_b, table_z, config.fill_step_m)
     q_base = se3.apply(T_base_from_frame, q_grasp)
@@ -322,7 +332,6 @@ def sample_grasps(
         section = fit_section(held, q_grasp, config.slice_m)
         T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
     else:
-        view = depth_outline(view, table_z)
         section = round_section(se3.apply(T_base_from_frame, held), q_base, config.slice_m, view)
         T = np.zeros((0, 4, 4))
         if section is not None:

@@ -74,7 +74,7 @@ def round_section(
     slices: int = 7,
     reach_m: float = 0.06,
     step_m: float = 0.0005,
-    roundness_m: float = 0.003,
+    roundness_m: float = 0.002,
 ) -> Section | None:
     """The cylinder of the held points ``held`` (H, 3, base frame) around q_grasp (3,) in ``view``: its
     diameter the outline's width across the view, its centre line behind the seen front (see the module

@@ -81,6 +81,16 @@ def depth_outline(
     return dataclasses.replace(view, tool_mask=region)
 
 
+def outline_points(view: View) -> np.ndarray:
+    """The depth image's points within the tool's outline (N, 3, base frame); none without a depth image."""
+    if view.depth_m is None:
+        return np.zeros((0, 3))
+    v, u = np.nonzero(view.tool_mask & (np.asarray(view.depth_m) > 0))
+    uv = np.stack([u, v], axis=-1).astype(float)
+    p_cam = pinhole.backproject(view.camera, uv, np.asarray(view.depth_m, dtype=float)[v, u])
+    return se3.apply(se3.inverse(view.T_cam_from_base), p_cam)
+
+
 def outline_extent(
     view: View, ridge_base: np.ndarray, across: np.ndarray, reach_m: float, step_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
