@@ -166,3 +166,27 @@ def test_the_far_side_of_a_section_ends_where_the_tool_mask_ends():
     assert seeing.width_m == pytest.approx(0.034 + margin, abs=0.003)
     assert seeing.T_frame_from_ee[1, 3] == pytest.approx(0.0, abs=0.002)  # centred on the handle
     assert blind.width_m < 0.034 - 0.006
+
+
+def test_the_far_edge_is_found_at_the_seen_tops_height_not_its_highest_noise():
+    # The flat handle of the test above with 2 mm depth noise on its top: the highest noisy point stands
+    # about 5 mm above the top, and a line across the handle there leaves the mask 2-3 times as far short
+    # of the far edge (the camera is 32 degrees above the table).
+    rng = np.random.default_rng(4)
+    x, y, z = rng.uniform(-0.06, 0.06, 20000), rng.uniform(-0.017, 0.017, 20000), rng.uniform(0, 0.012, 20000)
+    solid = np.stack([x, y, z], axis=1)
+    top = np.stack([x, y, 0.012 + rng.normal(0.0, 0.002, len(x))], axis=1)
+    near = np.stack([x, np.full_like(x, -0.017), z], axis=1)
+    seen = np.concatenate([top[y < 0.002], near])[::10]
+    K, T_cam_from_base = _camera(np.array([0.0, -0.8, 0.5]), np.zeros(3))
+    view = View(
+        K,
+        _mask(K, T_cam_from_base, np.concatenate([solid, solid * [1, 1, 0] + [0, 0, 0.012]])),
+        T_cam_from_base,
+    )
+    q_grasp = np.array([0.0, 0.0, 0.006])
+    best = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), view=view)[0]
+    at_noise = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), GraspConfig(top_m=1e-6), view)[0]
+    margin = GraspConfig().margin_m
+    assert best.width_m == pytest.approx(0.034 + margin, abs=0.003)
+    assert at_noise.width_m < 0.034 + margin - 0.004
