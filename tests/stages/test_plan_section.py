@@ -30,7 +30,7 @@ def _view(erode_px: int, noise_m: float, seed: int = 0) -> tuple[View, np.ndarra
         pinhole.backproject(K, np.stack([u, v], -1).astype(float), np.ones(SIZE))
         @ se3.inverse(T_cam_from_base)[:3, :3].T
     )  # base-frame directions, unit depth along the camera's z
-    # the cylinder (y^2 + (z - R)^2 = R^2): t^2 (dy^2 + dz^2) + 2 t (oy dy + (oz - R) dz) + oy^2 + (oz - R)^2 - R^2
+    # the ray eye + t d meets the cylinder y^2 + (z - R)^2 = R^2 where a t^2 + b t + c = 0
     dy, dz = rays[..., 1], rays[..., 2]
     a, b = dy**2 + dz**2, 2 * (eye[1] * dy + (eye[2] - R_M) * dz)
     c = eye[1] ** 2 + (eye[2] - R_M) ** 2 - R_M**2
@@ -60,8 +60,8 @@ def test_depth_moves_the_masks_edge_to_the_tools(erode_px):
 
 
 def test_a_round_handle_is_as_wide_as_its_outline_across_the_view():
-    # Depth noise of 2 mm (the scene camera's is 2-3 mm at 0.8 m, smoother), a mask eroded 2 px (5 mm): a circle fitted
-    # to the seen half of the handle has no stable radius, and the mask alone is 10 mm short.
+    # Depth noise of 2 mm (the scene camera's is 2-3 mm at 0.8 m, smoother) and a mask eroded 2 px (5 mm):
+    # a circle fitted to the seen half of the handle has no stable radius, and the mask alone is 10 mm short.
     view, seen = _view(2, noise_m=0.002)
     q_grasp = np.array([0.0, -R_M, R_M])
     section = round_section(seen, q_grasp, 0.03, depth_outline(view, table_z=0.0))

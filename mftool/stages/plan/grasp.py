@@ -8,10 +8,11 @@ A single view does not see a tool's underside: the tool rests on the table, so w
 point, down to the table (the scene's lowest point), is taken as material (``fill_step_m`` apart).
 
 With a camera view, the tool mask's edge is first moved to the depth image's
-(:func:`.silhouette.depth_outline`). Candidates come first from the held section taken as a cylinder
-(:mod:`.section`: measured on the outline across the view, or without a view fitted to the points), holding
-its centre line, opened ``clearance_m`` wider than its diameter. When none of those is kept (part of a handle missing from
-the cloud turns the fitted axis), they are sampled from the points:
+(:func:`.silhouette.depth_outline`), and the depth image's points within it join the tool's. Candidates
+come first from the held section taken as a cylinder (:mod:`.section`: measured on the outline across the
+view, or without a view fitted to the points), holding its centre line, opened ``clearance_m`` wider than
+its diameter. When none of those is kept (the section is not round, or part of a handle missing from the
+cloud turns the fitted axis), they are sampled from the points:
 
 - anchors: held points, one per cube of ``anchor_m``, the ``anchors`` nearest q_grasp;
 - approaches (+z, in the robot base): straight down and tilted by each of ``tilts_deg`` toward
@@ -303,9 +304,9 @@ def sample_grasps(
 ) -> list[Grasp]:
     """Every candidate grasp on the tool, best first (rejected ones last, with why). ``tool_points`` (P, 3),
     ``target_points`` (Q, 3) and ``q_grasp`` (3,) in one frame (the target frame); ``T_base_from_frame``
-    (4, 4) places it in the robot base (down, and the table under the lowest point); ``view``, the camera
-    and the tool's mask, bounds the far side of a section (without it, a section is symmetric about its
-    ridge)."""
+    (4, 4) places it in the robot base (down, and the table under the lowest point); ``view``, the camera,
+    the tool's mask and the depth image, bounds the far side of a section (without it, a section is
+    symmetric about its ridge)."""
     tool = voxel_subsample(np.asarray(tool_points, dtype=float), config.voxel_m)
     target = voxel_subsample(np.asarray(target_points, dtype=float).reshape(-1, 3), config.voxel_m)
     q_grasp = np.asarray(q_grasp, dtype=float)

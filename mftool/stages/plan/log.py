@@ -3,9 +3,9 @@ extract channels), a plan log out, in the form ``mftool sim check`` reads (docs/
 
 Reads /align/function_keyframe, /extract/function_frames, /extract/function_plan, /transfer/keypoints,
 /transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's /masks,
-/camera/calibration and the first /camera/depth (they bound the far side of the held section); never /gt/. Writes every input channel
-unchanged, /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory and /plan/grasp_candidates. Atomic: a
-failure leaves no output file.
+/camera/calibration and the first /camera/depth (they measure the held section); never /gt/. Writes every
+input channel unchanged, /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory and /plan/grasp_candidates.
+Atomic: a failure leaves no output file.
 """
 
 from __future__ import annotations
@@ -118,7 +118,8 @@ def read_inputs(reader: LogReader) -> PlanInputs:
         if depth_m is not None and depth_m.shape != mask.shape:
             raise LogError(
                 reader.path,
-                f"depth image {depth_m.shape[1]}x{depth_m.shape[0]}, the tool mask {mask.shape[1]}x{mask.shape[0]}",
+                f"depth image {depth_m.shape[1]}x{depth_m.shape[0]}, expected the tool mask's"
+                f" {mask.shape[1]}x{mask.shape[0]}",
                 channel="/camera/depth",
             )
         view = View(camera, mask, se3.inverse(T_base_from_cam), depth_m)

@@ -4,12 +4,13 @@ radius from the tool's points near q_grasp, and the Franka Hand's poses that hol
 The axis is the held points' principal axis. Across it, within ``slice_m`` of q_grasp:
 
 - with the camera's view (:func:`round_section`), the diameter is the width of the tool's outline across
-  the view (:func:`mftool.stages.plan.silhouette.outline_extent` on the depth-refined outline, the median
-  of ``slices`` cuts along the axis), centred where the outline is; the centre lies that radius behind the seen front. A single view's depth is a few
-  millimetres noisy, so a circle fitted to the quarter or half of it that the camera sees has no stable
-  radius (a 71 mm bottle came out 127 mm, a 24 mm handle 140 mm); the outline's width is measured across
-  the view, where a depth offset does not move it. The section is taken as round when the seen points lie
-  within ``roundness_m`` (median) of that circle;
+  the view (:func:`mftool.stages.plan.silhouette.outline_extent` on the depth-refined outline through the
+  centre line, the median of ``slices`` cuts along the axis), centred where the outline is; the centre
+  lies that radius behind the seen front. A single view's depth is a few millimetres noisy, so a circle
+  fitted to the quarter or half of it that the camera sees has no stable radius (a 71 mm bottle came out
+  127 mm, a 24 mm handle 141 mm); the outline's width is measured across the view, where a depth offset
+  does not move it. The section is taken as round when the seen points lie within ``roundness_m``
+  (median) of that circle;
 - without a view (:func:`fit_section`), a circle fitted to the points across the axis (algebraically, then
   geometrically: the algebraic fit shrinks a partly seen circle).
 
