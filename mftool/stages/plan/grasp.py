@@ -7,9 +7,12 @@ single view may not see the point itself: a hand holds a bottle round its far si
 A single view does not see a tool's underside: the tool rests on the table, so what lies under a seen
 point, down to the table (the scene's lowest point), is taken as material (``fill_step_m`` apart).
 
-Candidates come first from a cylinder fitted to the held points (:mod:`.section`), holding its centre line,
-opened ``clearance_m`` wider than its diameter. When none of those is kept (part of a handle missing from
-the cloud turns the fitted axis), they are sampled from the points:
+With a camera view, the tool mask's edge is first moved to the depth image's
+(:func:`.silhouette.depth_outline`), and the depth image's points within it join the tool's. Candidates
+come first from the held section taken as a cylinder (:mod:`.section`: measured on the outline across the
+view, or without a view fitted to the points), holding its centre line, opened ``clearance_m`` wider than
+its diameter. When none of those is kept (the section is not round, or part of a handle missing from the
+cloud turns the fitted axis), they are sampled from the points:
 
 - anchors: held points, one per cube of ``anchor_m``, the ``anchors`` nearest q_grasp;
 - approaches (+z, in the robot base): straight down and tilted by each of ``tilts_deg`` toward
@@ -37,8 +40,8 @@ import numpy as np
 from mftool import robot
 from mftool.geometry import se3, so3
 from mftool.stages.plan.problem import PlanInfeasible
-from mftool.stages.plan.section import fit_section, section_frames
-from mftool.stages.plan.silhouette import View, outline_extent
+from mftool.stages.plan.section import fit_section, round_section, section_frames
+from mftool.stages.plan.silhouette import View, depth_outline, outline_extent, outline_points
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ class GraspConfig:
     offsets_m: tuple[float, ...] = (-0.01, -0.005, 0.0, 0.005, 0.01)
     backoffs_m: tuple[float, ...] = (0.0, 0.004, 0.008)
     max_tilt_deg: float = 60.0
-    clearance_m: float = 0.004
+    clearance_m: float = 0.003
     tilts_deg: tuple[float, ...] = (20.0, 40.0, 60.0)
     azimuths: int = 8
     yaws: int = 12
@@ -63,6 +66,7 @@ class GraspConfig:
     reach_m: float = 0.06
     column_m: float = 0.03
     ridge_m: float = 0.003
+    top_m: float = 0.006
     approach_m: float = 0.1
     contact_m: float = 0.0015
     table_clearance_m: float = 0.003
@@ -147,14 +151,20 @@ def _section(
     ``q`` (C, P, 3) in each candidate's frame (``frames``: their orientations (C, 3, 3) and common origin
     (3,) in the base): its lowest and highest y (C,) (NaN: no material), and whether it reaches ``reach_m``
     (C,). The points give the side the camera sees; the far side ends where the tool's outline in ``view``
-    ends, along y through the section's ridge (the material met first along the approach), or, without a
-    view, as far from the ridge as the near side."""
+    ends, along y through the section's ridge (the material met first along the approach, at the height of
+    the seen points within ``top_m`` of it: the outline's far edge moves 2-3 times as far as that height is
+    off at the camera's 20-30 degrees), or, without a view, as far from the ridge as the near side."""
     between = (np.abs(q[..., 0]) <= robot.FINGER_WIDTH_M / 2) & (np.abs(q[..., 1]) <= config.reach_m)
     between &= np.abs(q[..., 2] - depth[:, None]) <= robot.PAD_LENGTH_M / 2
     first = np.where(between, q[..., 2], np.inf).min(axis=1)
     ridge = between & (q[..., 2] <= first[:, None] + config.ridge_m)
     with np.errstate(invalid="ignore"):
         centre = np.where(ridge, q[..., 1], 0.0).sum(axis=1) / ridge.sum(axis=1)
+    top = first + config.top_m / 2
+    for _ in range(3):  # the seen top's height: the median of the points near it, not its highest noise
+        band = between & (np.abs(q[..., 2] - top[:, None]) <= config.top_m / 2)
+        has = band.any(axis=1)
+        top[has] = np.nanmedian(np.where(band[has], q[has][..., 2], np.nan), axis=1)
     lo = np.where(between, q[..., 1], np.inf).min(axis=1)
     hi = np.where(between, q[..., 1], -np.inf).max(axis=1)
     R, origin = frames
@@ -162,7 +172,7 @@ def _section(
         half = np.maximum(centre - lo, hi - centre)
         far_lo, far_hi = centre - half, centre + half
     else:
-        ridge_base = origin + np.einsum("cij,cj->ci", R, np.stack([0 * centre, centre, first], axis=1))
+        ridge_base = origin + np.einsum("cij,cj->ci", R, np.stack([0 * centre, centre, top], axis=1))
         lo_o, hi_o = outline_extent(
             view, np.nan_to_num(ridge_base), R[:, :, 1], config.reach_m, config.voxel_m / 2
         )
@@ -294,9 +304,9 @@ def sample_grasps(
 ) -> list[Grasp]:
     """Every candidate grasp on the tool, best first (rejected ones last, with why). ``tool_points`` (P, 3),
     ``target_points`` (Q, 3) and ``q_grasp`` (3,) in one frame (the target frame); ``T_base_from_frame``
-    (4, 4) places it in the robot base (down, and the table under the lowest point); ``view``, the camera
-    and the tool's mask, bounds the far side of a section (without it, a section is symmetric about its
-    ridge)."""
+    (4, 4) places it in the robot base (down, and the table under the lowest point); ``view``, the camera,
+    the tool's mask and the depth image, bounds the far side of a section (without it, a section is
+    symmetric about its ridge)."""
     tool = voxel_subsample(np.asarray(tool_points, dtype=float), config.voxel_m)
     target = voxel_subsample(np.asarray(target_points, dtype=float).reshape(-1, 3), config.voxel_m)
     q_grasp = np.asarray(q_grasp, dtype=float)
@@ -312,14 +322,25 @@ def sample_grasps(
     anchors = se3.apply(T_base_from_frame, voxel_subsample(held[order], config.anchor_m)[: config.anchors])
     tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
     table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
+    if view is not None:
+        view = depth_outline(view, table_z)
+        tool_b = np.concatenate([tool_b, voxel_subsample(outline_points(view), config.voxel_m)])
     tool_b = fill_down(tool_b, table_z, config.fill_step_m)
     target_b = fill_down(target_b, table_z, config.fill_step_m)
     q_base = se3.apply(T_base_from_frame, q_grasp)
     scene = (tool_b, target_b, table_z, q_base)
-    section = fit_section(held, q_grasp, config.slice_m)
-    T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
-    width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
-    out = _judge(T, width, [""] * len(T), scene, config)
+    if view is None:
+        section = fit_section(held, q_grasp, config.slice_m)
+        T = T_base_from_frame @ section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
+    else:
+        section = round_section(se3.apply(T_base_from_frame, held), q_base, config.slice_m, view)
+        T = np.zeros((0, 4, 4))
+        if section is not None:
+            T = section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
+    out = []
+    if len(T):
+        width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
+        out = _judge(T, width, [""] * len(T), scene, config)
     if not any(not why for *_, why in out):
         for a in anchors:
             out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, config)
