@@ -146,6 +146,14 @@ def test_a_part_out_of_view_has_no_grasp():
     assert e.value.constraint == "grasp"
 
 
+def test_a_part_seen_by_a_few_points_has_no_grasp_and_says_so():
+    # Two points near q_grasp, the rest of the tool beyond the held radius: no section can be fitted.
+    points = np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.0], [0.3, 0.0, 0.0], [0.31, 0.0, 0.0]])
+    with pytest.raises(PlanInfeasible, match="barely in view") as e:
+        sample_grasps(points, np.zeros((0, 3)), np.zeros(3), np.eye(4))
+    assert e.value.constraint == "grasp"
+
+
 def test_the_far_side_of_a_section_ends_where_the_tool_mask_ends():
     # A flat handle (34 x 12 mm) on the table, seen from the -y side: the far half of its top is missing
     # from the points, as a single view's edge filter leaves it. Without the view the section is taken as

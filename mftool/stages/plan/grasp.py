@@ -43,6 +43,9 @@ from mftool.stages.plan.problem import PlanInfeasible
 from mftool.stages.plan.section import fit_section, round_section, section_frames
 from mftool.stages.plan.silhouette import View, depth_outline, outline_extent, outline_points
 
+#: Fewer held points than this give no section to fit (its axis needs three, its width a few more).
+MIN_HELD_POINTS = 5
+
 
 @dataclass(frozen=True)
 class GraspConfig:
@@ -318,6 +321,12 @@ def sample_grasps(
             f" {config.max_unseen_m * 100:g} cm): the part the human held is not in view",
         )
     held = tool[d <= d.min() + config.held_radius_m]
+    if len(held) < MIN_HELD_POINTS:
+        raise PlanInfeasible(
+            "grasp",
+            f"no grasp: {len(held)} tool points within {config.held_radius_m * 100:g} cm of q_grasp's nearest"
+            f" (at least {MIN_HELD_POINTS}): the part the human held is barely in view",
+        )
     order = np.argsort(np.linalg.norm(held - q_grasp, axis=1), kind="stable")
     anchors = se3.apply(T_base_from_frame, voxel_subsample(held[order], config.anchor_m)[: config.anchors])
     tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)

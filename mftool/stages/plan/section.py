@@ -89,9 +89,8 @@ def round_section(
     w /= np.linalg.norm(w, axis=1, keepdims=True)
     v = np.cross(w, a)  # across the axis, away from the camera
     r = 0.0
-    for _ in range(
-        2
-    ):  # at the seen front, then through the centre line: the outline narrows toward the camera
+    # At the seen front, then through the centre line: the outline narrows toward the camera.
+    for _ in range(2):
         lo, hi = outline_extent(view, starts + r * v, w, reach_m, step_m)
         found = hi - lo > 0
         if not found.any():
