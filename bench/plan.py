@@ -5,11 +5,12 @@ then tilts 100 degrees; Pi_init 25 cm away and turned; Pi_func off the demo's ke
 bowl's box and the table as obstacles) is solved
 
 1. by ``mftool.stages.plan.optimise``: SO(3) increments about a reference, lifted rates, one expanded SX
-   graph built once per (N, rows) and reused, the time step chosen so its warm start keeps the limits;
+   graph built once per (N, rows) and reused, the time steps chosen per interval so its warm start keeps
+   the limits;
 2. by a straightforward CasADi Opti formulation of the same problem: pose = position + ZYX Euler angles per
    step, the same objective (Log in the rotation cost), keyframes as equality constraints on the Euler
    angles, the same velocity, acceleration and clearance constraints written directly on the poses (no
-   lifting, MX graph, not expanded), the same time step, starting from the same warm start.
+   lifting, MX graph, not expanded), the same time steps, starting from the same warm start.
 
 Each is solved ``--repeat`` times after one untimed solve (which builds it); printed: median wall and CPU time
 per solve, IPOPT iterations, the objective, and the ratio of the medians (targets: <= 50 ms at N = 100,
@@ -21,7 +22,6 @@ per solve, IPOPT iterations, the objective, and the ratio of the medians (target
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 
@@ -86,7 +86,7 @@ def _euler(R: np.ndarray) -> np.ndarray:
 class Straightforward:
     """The same problem as a CasADi Opti with Euler angles, built once for N steps and re-solved."""
 
-    def __init__(self, pr: TrajectoryProblem, config: OptimiserConfig, dt: float) -> None:
+    def __init__(self, pr: TrajectoryProblem, config: OptimiserConfig, dt: np.ndarray) -> None:
         n, lim, m = len(pr.T_ref), config.limits, config.limits.margin
         opti = ca.Opti()
         X = opti.variable(6, n)
@@ -108,24 +108,26 @@ class Straightforward:
                 cost += ca.sumsqr(X[:3, t] - self.P_ref[:, t]) + config.rotation_weight * ca.sumsqr(
                     symbolic.log(Rs[t] @ self.R_ref[t].T)
                 )
-        dp = [held[i + 1] - held[i] for i in range(n - 1)]
-        dw = [symbolic.log(Rs[i + 1] @ Rs[i].T) for i in range(n - 1)]
+        # Velocities per interval and accelerations over the midpoints' spacing, as `mftool sim check` measures.
+        vp = [(held[i + 1] - held[i]) / dt[i] for i in range(n - 1)]
+        vw = [symbolic.log(Rs[i + 1] @ Rs[i].T) / dt[i] for i in range(n - 1)]
+        gap = 0.5 * (np.concatenate([dt[:1], dt]) + np.concatenate([dt, dt[-1:]]))
         z = ca.MX.zeros(3)
-        ddp = [b - a for a, b in zip([z, *dp], [*dp, z], strict=True)]
-        ddw = [b - a for a, b in zip([z, *dw], [*dw, z], strict=True)]
+        ap = [(b - a) / g for a, b, g in zip([z, *vp], [*vp, z], gap, strict=True)]
+        aw = [(b - a) / g for a, b, g in zip([z, *vw], [*vw, z], gap, strict=True)]
         cost += config.smoothness_weight * (
-            sum(ca.sumsqr(a) for a in ddp) / (m * lim.accel_mps2 * dt**2) ** 2
-            + sum(ca.sumsqr(a) for a in ddw) / (m * lim.angular_accel_rps2 * dt**2) ** 2
+            sum(ca.sumsqr(a) for a in ap) / (m * lim.accel_mps2) ** 2
+            + sum(ca.sumsqr(a) for a in aw) / (m * lim.angular_accel_rps2) ** 2
         )
         opti.minimize(cost)
-        for v in dp:
-            opti.subject_to(ca.sumsqr(v) <= (m * lim.speed_mps * dt) ** 2)
-        for v in dw:
-            opti.subject_to(ca.sumsqr(v) <= (m * lim.angular_speed_rps * dt) ** 2)
-        for a in ddp:
-            opti.subject_to(ca.sumsqr(a) <= (m * lim.accel_mps2 * dt**2) ** 2)
-        for a in ddw:
-            opti.subject_to(ca.sumsqr(a) <= (m * lim.angular_accel_rps2 * dt**2) ** 2)
+        for v in vp:
+            opti.subject_to(ca.sumsqr(v) <= (m * lim.speed_mps) ** 2)
+        for v in vw:
+            opti.subject_to(ca.sumsqr(v) <= (m * lim.angular_speed_rps) ** 2)
+        for a in ap:
+            opti.subject_to(ca.sumsqr(a) <= (m * lim.accel_mps2) ** 2)
+        for a in aw:
+            opti.subject_to(ca.sumsqr(a) <= (m * lim.angular_accel_rps2) ** 2)
         for t in range(n):
             C, Nn, D = self.rows[t]
             for r in range(config.rows):
@@ -191,7 +193,7 @@ def main() -> None:
             config.rows,
             config.screen_m,
         )
-        naive = Straightforward(dataclasses.replace(pr, dt_s=res.dt_s), config, res.dt_s)
+        naive = Straightforward(pr, config, res.dt_s)
         n_wall, n_cpu, (n_cost, n_iter) = _timed(
             lambda naive=naive, T_bar=T_bar, clear=clear: naive.solve(T_bar, clear), args.repeat
         )

@@ -52,10 +52,12 @@ BOWL = Box("bowl", np.eye(4), np.array([0.08, 0.08, 0.05]), clearance_m=0.01)
 
 
 def _rates(problem: TrajectoryProblem, result) -> robot.EeRates:
-    """The held point's rates as `mftool sim check` measures them (at rest before and after)."""
+    """The held point's rates as `mftool sim check` measures them (at rest before and after, for as long as
+    the first and last intervals)."""
     H = held_path(result.T, problem.control_point)
     T = np.concatenate([H[:1], H, H[-1:]])
-    return robot.ee_rates(result.dt_s * np.arange(len(T)), T)
+    t = np.concatenate([[-result.dt_s[0]], result.t_s, [result.t_s[-1] + result.dt_s[-1]]])
+    return robot.ee_rates(t, T)
 
 
 def test_symbolic_exp_log_round_trip_and_match_numpy():
@@ -94,7 +96,7 @@ def test_keyframes_are_exact_and_limits_hold():
     assert r.accel_mps2.max() <= robot.MAX_ACCEL_MPS2
     assert r.angular_accel_rps2.max() <= robot.MAX_ANGULAR_ACCEL_RPS2
     # The time step was chosen for the limits: the demo's own 15 fps would break them.
-    assert result.dt_s > problem.dt0_s
+    assert result.dt_s.max() > problem.dt0_s
 
 
 def test_a_half_turn_in_the_reference_is_spread_within_the_turn_limit():
@@ -110,6 +112,28 @@ def test_a_half_turn_in_the_reference_is_spread_within_the_turn_limit():
     )
     result = optimise(problem)
     assert _rates(problem, result).turn_rps.max() <= robot.MAX_ANGULAR_SPEED_RPS + 1e-6
+
+
+def test_a_fast_turning_step_slows_only_its_own_intervals():
+    """A reference at a pace the limits allow (5 fps), but with one frame turned 0.6 rad off its neighbours
+    (a noisy turn-rate step, 3 rad/s at the demo's pace): the intervals into and out of it slow down, every
+    other interval keeps the demo's time step, and the limits hold as `mftool sim check` measures them."""
+    problem = dataclasses.replace(_problem(), dt0_s=0.2)
+    k = 26
+    T_ref = problem.T_ref.copy()
+    T_ref[k] = T_ref[k] @ se3.make(so3.exp([0.6, 0, 0]), np.zeros(3))
+    result = optimise(dataclasses.replace(problem, T_ref=T_ref))
+    slowed = np.flatnonzero(result.dt_s > problem.dt0_s)
+    assert {k - 1, k} <= set(slowed) <= {k - 2, k - 1, k, k + 1}
+    np.testing.assert_array_equal(np.delete(result.dt_s, slowed), problem.dt0_s)
+    np.testing.assert_allclose(np.diff(result.t_s), result.dt_s)
+    r = _rates(problem, result)
+    assert r.speed_mps.max() <= robot.MAX_SPEED_MPS
+    assert r.turn_rps.max() <= robot.MAX_ANGULAR_SPEED_RPS
+    assert r.accel_mps2.max() <= robot.MAX_ACCEL_MPS2
+    assert r.angular_accel_rps2.max() <= robot.MAX_ANGULAR_ACCEL_RPS2
+    # Without the spike the same reference keeps the demo's pace throughout.
+    np.testing.assert_array_equal(optimise(problem).dt_s, problem.dt0_s)
 
 
 def test_tighter_limits_are_held_too():
@@ -169,7 +193,7 @@ def test_too_short_a_time_step_names_the_binding_limit():
 def test_relaxed_retries_slow_the_plan_until_it_is_feasible():
     result = optimise(_problem(dt_s=0.02), OptimiserConfig(retries=6))
     assert result.relaxations and all("time step" in r for r in result.relaxations)
-    assert result.dt_s == pytest.approx(0.02 * 1.5 ** len(result.relaxations))
+    np.testing.assert_allclose(result.dt_s, 0.02 * 1.5 ** len(result.relaxations))
 
 
 def test_a_keyframe_inside_an_obstacle_names_it():

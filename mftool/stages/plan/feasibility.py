@@ -86,16 +86,22 @@ def check_keyframes(problem: TrajectoryProblem, points: np.ndarray) -> None:
                 )
 
 
-def reach(steps: int, dt: float, speed: float, accel: float) -> float:
-    """How far a point at rest can move in ``steps`` steps of ``dt`` with at most ``speed`` and ``accel``
-    (the same bound holds for angles with the angular limits)."""
-    i = np.arange(1, steps + 1)
-    return float(np.minimum(i * accel * dt**2, speed * dt).sum())
+def reach(dt: np.ndarray, speed: float, accel: float) -> float:
+    """How far a point at rest can move over the intervals ``dt`` (K,) s with at most ``speed`` and
+    ``accel``, accelerations measured between intervals' midpoints as the limits gate does (the same bound
+    holds for angles with the angular limits)."""
+    gap = 0.5 * (np.concatenate([dt[:1], dt[:-1]]) + dt)  # at rest in an interval as long as the first
+    v, far = 0.0, 0.0
+    for step, g in zip(dt, gap, strict=True):
+        v = min(v + accel * g, speed)
+        far += v * step
+    return far
 
 
-def check_reach(problem: TrajectoryProblem, config: OptimiserConfig, dt: float) -> None:
+def check_reach(problem: TrajectoryProblem, config: OptimiserConfig, dt: np.ndarray) -> None:
     """The keyframes too far apart for the limits in t_f steps make the problem infeasible before any solve."""
     lim, m, k = config.limits, config.limits.margin, problem.t_f
+    dt = dt[:k]
     H0, Hf = held_path(np.stack([problem.T_init, problem.T_func]), problem.control_point)
     gaps = (
         (
@@ -116,21 +122,27 @@ def check_reach(problem: TrajectoryProblem, config: OptimiserConfig, dt: float) 
         ),
     )
     for v_key, a_key, gap, v, a, unit in gaps:
-        if gap > reach(k, dt, m * v, m * a):
-            key = v_key if gap > k * m * v * dt else a_key
+        if gap > reach(dt, m * v, m * a):
+            key = v_key if gap > m * v * dt.sum() else a_key
             what = {name: text for name, text, _ in limit_names(lim)}[key]
             raise PlanInfeasible(
                 key,
                 f"infeasible trajectory: {what} binds: Pi_init to Pi_func is {gap:.3f} {unit} for the held point"
-                f" in {k} steps of {dt * 1000:.1f} ms, more than it reaches from rest"
-                f" ({reach(k, dt, m * v, m * a):.3f} {unit}); pass retries to relax it",
+                f" in {k} steps ({steps_ms(dt)}), more than it reaches from rest"
+                f" ({reach(dt, m * v, m * a):.3f} {unit}); pass retries to relax it",
             )
 
 
-def infeasible_message(key: str, where: str, status: str, config: OptimiserConfig, dt: float) -> str:
+def steps_ms(dt: np.ndarray) -> str:
+    """The time steps ``dt`` (K,) s in words: "of 66.7 ms" or "of 66.7-140.2 ms"."""
+    lo, hi = float(dt.min()) * 1000, float(dt.max()) * 1000
+    return f"of {lo:.1f} ms" if hi - lo < 0.05 else f"of {lo:.1f}-{hi:.1f} ms"
+
+
+def infeasible_message(key: str, where: str, status: str, config: OptimiserConfig, dt: np.ndarray) -> str:
     names = {k: what for k, what, _ in limit_names(config.limits)}
     what = names.get(key, f"the clearance from obstacle {key.split(':', 1)[-1]!r}")
     return (
-        f"infeasible trajectory ({status}): {what} binds at {where}, with a time step of {dt * 1000:.1f} ms"
+        f"infeasible trajectory ({status}): {what} binds at {where}, with time steps {steps_ms(dt)}"
         f" (at {config.limits.margin:.0%} of each limit); pass retries to relax it"
     )

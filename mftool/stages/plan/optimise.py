@@ -13,9 +13,12 @@ are fixed variables (delta = dp = 0), exact to the bit.
 
 Structure the solver exploits: each constraint touches at most three consecutive poses (a banded, sparse
 KKT system); the NLP is one SX graph (``expand``) with every datum a parameter, built once per (N, rows) and
-reused across solves; the warm start keeps the limits by construction (the time step is chosen for it), so
-IPOPT starts feasible in everything but clearance. Obstacles enter as linear rows on the face each tool point
-is beyond (:mod:`mftool.stages.plan.collision`), re-chosen in a few rounds until every point clears.
+reused across solves; the warm start keeps the limits by construction, so IPOPT starts feasible in
+everything but clearance: the time steps are chosen for it per interval, and only the intervals that would
+break a limit at the demo's pace (and their neighbours, as far as the accelerations ask) are slowed, so the
+function's own motion keeps the demo's speed where the limits allow. Obstacles enter as linear rows on
+the face each tool point is beyond (:mod:`mftool.stages.plan.collision`), re-chosen in a few rounds until
+every point clears.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from mftool.stages.plan.feasibility import (
     infeasible_message,
 )
 from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
-from mftool.stages.plan.reference import farthest_points, free_steps, held_path, slowest_ratio, warm_start
+from mftool.stages.plan.reference import farthest_points, free_steps, grid, held_path, time_steps, warm_start
 
 #: What a solve may leave of a constraint: limits as a share of their squared bound, clearance in metres.
 TOLERANCE = 1e-6
@@ -58,19 +61,25 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
     two steps. With E^t = Exp(delta^t), R^t = E^t Rbar^t, every product with the reference is a parameter
     (see :func:`_parameters`): per step the position error at the reference pbar - p_H (3), Rbar R_H^T (9),
     the cost weight, the held point's offset Rbar c (3), pbar (3), the step rotation
-    Rbar^{t+1} (Rbar^t)^T (9), and the clearance rows; then w_R, the smoothness weight and the four inverse
-    bounds (squared, except the turn's: 1 / (1 - cos theta_max), theta_max at most a quarter turn per step).
-    Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turns (1 - cos theta of each step, exact
-    at any angle) (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1; clearance rows
-    (N rows) >= 0."""
-    step_w = 3 + 9 + 1 + 3 + 3 + 9 + rows * 7
+    Rbar^{t+1} (Rbar^t)^T (9), the clearance rows, then the time scaling of interval t (of length dt_t):
+    1 / dt_t, the inverse speed bound 1 / (m v dt_t)^2 and turn bound 1 / (1 - cos theta_max,t)
+    (theta_max,t = m w dt_t, at most a quarter turn), and 1 / gap_t, the time between the midpoints of the
+    intervals either side of sample t (the last step's interval entries are unused); then w_R, the
+    smoothness weight and the inverse acceleration bounds 1 / (m a)^2 and 1 / (m alpha)^2. Accelerations are
+    the changes of the intervals' mean velocities v_t / dt_t over gap_t, as ``mftool sim check`` measures
+    them, at rest before the first and after the last interval. Constraints g: the lifting equalities
+    (6 (N-1)) = 0; speeds and turns (1 - cos theta of each step, exact at any angle) (2 (N-1)),
+    accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
+    timing = 28 + rows * 7
+    step_w = timing + 4
     x = ca.SX.sym("x", 6, n)
     V = ca.SX.sym("v", 3, n - 1)
     S = ca.SX.sym("s", 3, n - 1)
     P = ca.SX.sym("P", step_w, n)
-    G = ca.SX.sym("G", 2 + 4)
-    w_rot, w_smooth = G[0], G[1]
-    inv_v2, inv_w2, inv_a2, inv_al2 = G[2], G[3], G[4], G[5]
+    G = ca.SX.sym("G", 2 + 2)
+    w_rot, w_smooth, inv_a2, inv_al2 = G[0], G[1], G[2], G[3]
+    inv_dt, inv_v2, inv_w2 = P[timing, : n - 1], P[timing + 1, : n - 1], P[timing + 2, : n - 1]
+    inv_gap = P[timing + 3, :]
     held, Es, cost, clear = [], [], 0, []
     for t in range(n):
         dp, E = x[0:3, t], symbolic.exp(x[3:6, t])
@@ -91,14 +100,17 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
         turn.append((3 - ca.trace(step)) / 2)
     W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
     zero = ca.SX.zeros(3, 1)
-    dV = ca.horzcat(V, zero) - ca.horzcat(zero, V)  # (3, N): at rest before the first and after the last
-    dW = ca.horzcat(W, zero) - ca.horzcat(zero, W)
-    acc, ang = ca.sum1(dV**2).T * inv_a2, ca.sum1(dW**2).T * inv_al2
+    scale = ca.repmat(inv_dt, 3, 1)
+    Vr, Wr = V * scale, W * scale  # (3, N-1): the intervals' mean velocities
+    dV = ca.horzcat(Vr, zero) - ca.horzcat(zero, Vr)  # (3, N): at rest before the first and after the last
+    dW = ca.horzcat(Wr, zero) - ca.horzcat(zero, Wr)
+    gap2 = (inv_gap**2).T
+    acc, ang = ca.sum1(dV**2).T * gap2 * inv_a2, ca.sum1(dW**2).T * gap2 * inv_al2
     cost += w_smooth * (ca.sum1(acc) + ca.sum1(ang))
     g = ca.vertcat(
         *lift,
-        ca.sum1(V**2).T * inv_v2,
-        ca.vertcat(*turn) * inv_w2,
+        ca.sum1(V**2).T * inv_v2.T,
+        ca.vertcat(*turn) * inv_w2.T,
         acc,
         ang,
         *clear,
@@ -130,7 +142,7 @@ def _parameters(
     clear: ClearanceRows,
     problem: TrajectoryProblem,
     config: OptimiserConfig,
-    dt: float,
+    dt: np.ndarray,
 ) -> np.ndarray:
     """The solver's parameter vector, laid out as :func:`build_solver` reads it: the reference's products
     computed here once, so the solver's graph holds only what depends on the variables."""
@@ -153,16 +165,27 @@ def _parameters(
         col(Q),
         np.concatenate([c, clear.n, d[..., None]], axis=-1).reshape(n, rows * 7),
     ]
-    P = np.concatenate(per, axis=1).T  # (step_w, n)
     lim = config.limits
     m = lim.margin
+    step = np.append(dt, dt[-1])  # the last step has no interval: its entries are unused
+    gap = 0.5 * (np.concatenate([dt[:1], dt]) + np.concatenate([dt, dt[-1:]]))  # at rest either end
+    per.append(
+        np.stack(
+            [
+                1 / step,
+                1 / (m * lim.speed_mps * step) ** 2,
+                1 / (1 - np.cos(np.minimum(m * lim.angular_speed_rps * step, np.pi / 2))),
+                1 / gap,
+            ],
+            axis=1,
+        )
+    )
+    P = np.concatenate(per, axis=1).T  # (step_w, n)
     G = [
         config.rotation_weight,
         config.smoothness_weight,
-        1 / (m * lim.speed_mps * dt) ** 2,
-        1 / (1 - np.cos(min(m * lim.angular_speed_rps * dt, np.pi / 2))),
-        1 / (m * lim.accel_mps2 * dt**2) ** 2,
-        1 / (m * lim.angular_accel_rps2 * dt**2) ** 2,
+        1 / (m * lim.accel_mps2) ** 2,
+        1 / (m * lim.angular_accel_rps2) ** 2,
     ]
     return np.concatenate([P.reshape(-1, order="F"), np.asarray(G, dtype=float)])
 
@@ -215,8 +238,7 @@ def optimise(problem: TrajectoryProblem, config: OptimiserConfig | None = None) 
                 problem = replace(problem, boxes=boxes)
                 relaxations.append(f"clearance to {name} / {RELAX_FACTOR:g} ({e})")
             else:
-                dt = problem.dt_s if problem.dt_s is not None else problem.dt0_s
-                problem = replace(problem, dt_s=dt * RELAX_FACTOR)
+                problem = replace(problem, slowdown=problem.slowdown * RELAX_FACTOR)
                 relaxations.append(f"time step x {RELAX_FACTOR:g} ({e})")
     raise AssertionError("unreachable")
 
@@ -229,9 +251,11 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
     check_keyframes(problem, points)
     T_bar = warm_start(problem, config.free_share)
     held = held_path(T_bar, problem.control_point)
-    dt = problem.dt_s
-    if dt is None:
-        dt = problem.dt0_s * max(1.0, slowest_ratio(held, problem.dt0_s, config.limits) * config.headroom)
+    if problem.dt_s is None:
+        dt = time_steps(held, problem.dt0_s, config.limits, config.headroom)
+    else:
+        dt = np.full(n - 1, problem.dt_s)
+    dt = dt * problem.slowdown
     check_reach(problem, config, dt)
     weights = np.zeros(n)
     weights[free_steps(n, config.free_share) :] = 1.0
@@ -263,7 +287,7 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         T_bar = T
         if short <= 1e-4:
             return ToolTrajectory(
-                t_s=dt * np.arange(n),
+                t_s=grid(dt),
                 T=T,
                 cost=float(sol["f"]),
                 iterations=iterations,

@@ -36,7 +36,8 @@ class Limits:
 class TrajectoryProblem:
     """One problem: the reference ``T_ref`` (N, 4, 4), the (warped) demo's function frames Pi_H^t, whose
     origins are p_func^t; the keyframes ``T_init`` = Pi_init and ``T_func`` = Pi_func (4, 4) at step ``t_f``;
-    the demo's time step ``dt0_s``, or a fixed ``dt_s``; the held point ``control_point`` (3,) and the tool's
+    the demo's time step ``dt0_s``, from which each interval is slowed as far as the limits ask, or a fixed
+    uniform ``dt_s``; every interval then ``slowdown`` times slower (the relaxed retries raise it); the held point ``control_point`` (3,) and the tool's
     points ``tool_points`` (P, 3), both in the tool's function frame; and the obstacle ``boxes``."""
 
     T_ref: np.ndarray
@@ -48,6 +49,7 @@ class TrajectoryProblem:
     tool_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     boxes: tuple[Box, ...] = ()
     dt_s: float | None = None
+    slowdown: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -58,11 +60,12 @@ class OptimiserConfig:
     w_R (m^2 per rad^2); ``smoothness_weight``: weight of the held point's accelerations as shares of their
     limits, squared; ``rows``: clearance rows per step; ``max_points``: tool points checked (farthest-point
     subsample); ``screen_m``: pairs farther than this from their inflated box get no row; ``rounds``: most
-    solves to reach full clearance; ``headroom``: without a fixed ``dt_s`` the time step is chosen so that the
-    warm start moves at most 1 / headroom of each (margin) velocity limit and 1 / headroom^2 of each
-    acceleration limit, strictly inside them, which the interior-point solver needs to start well; ``retries``: relaxed retries of an infeasible problem (0: none, the
-    default): each slows the trajectory by RELAX_FACTOR when a limit binds, or divides the binding box's
-    clearance by it; ``max_iter``: IPOPT's iteration budget."""
+    solves to reach full clearance; ``headroom``: without a fixed ``dt_s`` each interval's time step is
+    chosen so that the warm start moves at most 1 / headroom of each (margin) velocity limit and
+    1 / headroom^2 of each acceleration limit, strictly inside them, which the interior-point solver needs
+    to start well (:func:`mftool.stages.plan.reference.time_steps`); ``retries``: relaxed retries of an
+    infeasible problem (0: none, the default): each slows the trajectory by RELAX_FACTOR when a limit binds,
+    or divides the binding box's clearance by it; ``max_iter``: IPOPT's iteration budget."""
 
     limits: Limits = Limits()
     free_share: float = 0.3
@@ -80,7 +83,8 @@ class OptimiserConfig:
 @dataclass(frozen=True)
 class ToolTrajectory:
     """The optimised Pi_R^t: times ``t_s`` (N,) s and poses ``T`` (N, 4, 4); the objective ``cost``; IPOPT
-    ``iterations`` and wall time ``solve_s`` summed over ``rounds`` solves; the time step ``dt_s``; and the
+    ``iterations`` and wall time ``solve_s`` summed over ``rounds`` solves; the time steps ``dt_s`` (N-1,) s
+    of the intervals (``t_s``'s differences, held exactly by the limits); and the
     ``relaxations`` a relaxed retry applied (empty when none)."""
 
     t_s: np.ndarray
@@ -89,5 +93,5 @@ class ToolTrajectory:
     iterations: int
     solve_s: float
     rounds: int
-    dt_s: float
+    dt_s: np.ndarray
     relaxations: tuple[str, ...] = ()

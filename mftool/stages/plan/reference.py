@@ -1,5 +1,6 @@
 """The optimiser's reference: the warm start through both keyframes, the held point's path, and the time
-step that keeps the robot's limits (appendix C's early-cost relaxation and velocity constraint)."""
+steps, one per interval, that keep the robot's limits (appendix C's early-cost relaxation and velocity
+constraint)."""
 
 from __future__ import annotations
 
@@ -52,22 +53,53 @@ def held_path(T: np.ndarray, control_point: np.ndarray) -> np.ndarray:
     return T @ se3.make(np.eye(3), control_point)
 
 
-def _rates_at_rest(T_held: np.ndarray, dt: float) -> robot.EeRates:
-    """The held point's rates on the grid ``dt``, one still interval padded at each end (as the gates do)."""
-    T = np.concatenate([T_held[:1], T_held, T_held[-1:]])
-    return robot.ee_rates(dt * np.arange(len(T)), T)
+def grid(dt_s: np.ndarray) -> np.ndarray:
+    """The sample times (N,) s, from 0, of the intervals ``dt_s`` (N-1,) s."""
+    return np.concatenate([[0.0], np.cumsum(dt_s)])
 
 
-def slowest_ratio(T_held: np.ndarray, dt: float, limits: Limits) -> float:
-    """How many times slower the path ``T_held`` (N, 4, 4) on the grid ``dt`` must run to keep ``margin``
-    times the limits (velocities scale with 1 / k, accelerations with 1 / k^2)."""
-    r = _rates_at_rest(T_held, dt)
+def rates_at_rest(T_held: np.ndarray, dt_s: np.ndarray) -> robot.EeRates:
+    """The held point's rates on the intervals ``dt_s`` (N-1,) s, with one still interval as long as its
+    neighbour before the first sample and after the last, as ``mftool sim check``'s limits gate pads them:
+    ``speed_mps`` and ``turn_rps`` (N+1,) hold the still interval first and last, ``accel_mps2`` and
+    ``angular_accel_rps2`` (N,) are stamped at every sample of ``T_held`` (N, 4, 4)."""
+    dt_s = np.asarray(dt_s, dtype=float)
+    t = np.concatenate([[-dt_s[0]], grid(dt_s), [dt_s.sum() + dt_s[-1]]])
+    return robot.ee_rates(t, np.concatenate([T_held[:1], T_held, T_held[-1:]]))
+
+
+#: Most passes of :func:`time_steps`' per-interval slowing before it slows the whole grid instead.
+TIME_STEP_PASSES = 100
+
+
+def time_steps(T_held: np.ndarray, dt0_s: float, limits: Limits, headroom: float = 1.0) -> np.ndarray:
+    """Per-interval time steps (N-1,) s for the path ``T_held`` (N, 4, 4): each the demo's ``dt0_s``, but
+    those intervals that would break the limits slowed, until the path keeps at most 1 / ``headroom`` of
+    each (``margin``) velocity limit and 1 / headroom^2 of each acceleration limit, measured as the limits
+    gate measures them (:func:`rates_at_rest`).
+
+    An interval's speed or turn rate falls as 1 / k when it is slowed k times; an acceleration, at a sample
+    between two intervals, falls as 1 / k^2 when both are: each pass slows every interval by the most its
+    own velocities and its two samples' accelerations ask. Slowing one interval changes its neighbours'
+    accelerations, so passes repeat until none is over; after TIME_STEP_PASSES the whole grid is slowed
+    by its worst ratio (the rates scale exactly so then)."""
     m = limits.margin
-    return float(
-        max(
-            r.speed_mps.max() / (m * limits.speed_mps),
-            r.turn_rps.max() / (m * limits.angular_speed_rps),
-            np.sqrt(r.accel_mps2.max() / (m * limits.accel_mps2)),
-            np.sqrt(r.angular_accel_rps2.max() / (m * limits.angular_accel_rps2)),
-        )
+    v_max = (m * limits.speed_mps / headroom, m * limits.angular_speed_rps / headroom)
+    a_max = (m * limits.accel_mps2 / headroom**2, m * limits.angular_accel_rps2 / headroom**2)
+    dt = np.full(len(T_held) - 1, float(dt0_s))
+    for _ in range(TIME_STEP_PASSES):
+        r = rates_at_rest(T_held, dt)
+        over_v = np.maximum(r.speed_mps / v_max[0], r.turn_rps / v_max[1])[1:-1]
+        over_a = np.sqrt(np.maximum(r.accel_mps2 / a_max[0], r.angular_accel_rps2 / a_max[1]))
+        k = np.maximum.reduce([np.ones_like(dt), over_v, over_a[:-1], over_a[1:]])
+        if k.max() <= 1.0 + 1e-9:
+            return dt
+        dt = dt * k
+    r = rates_at_rest(T_held, dt)
+    worst = max(
+        (r.speed_mps / v_max[0]).max(),
+        (r.turn_rps / v_max[1]).max(),
+        np.sqrt((r.accel_mps2 / a_max[0]).max()),
+        np.sqrt((r.angular_accel_rps2 / a_max[1]).max()),
     )
+    return dt * max(1.0, float(worst))
