@@ -24,9 +24,11 @@ def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
     return points[chosen]
 
 
-def _blend(T_a: np.ndarray, T_b: np.ndarray, s: float) -> np.ndarray:
-    R = T_a[:3, :3] @ so3.exp(s * so3.log(T_a[:3, :3].T @ T_b[:3, :3]))
-    return se3.make(R, (1 - s) * T_a[:3, 3] + s * T_b[:3, 3])
+def _blend(T_a: np.ndarray, T_b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The poses (K, 4, 4) the shares ``s`` (K,) of the way from ``T_a`` (4, 4) to each of ``T_b``
+    (K, 4, 4): along the geodesic in rotation, straight in position."""
+    R = T_a[:3, :3] @ so3.exp(s[:, None] * so3.log(T_a[:3, :3].T @ T_b[:, :3, :3]))
+    return se3.make(R, (1 - s[:, None]) * T_a[:3, 3] + s[:, None] * T_b[:, :3, 3])
 
 
 def free_steps(n: int, share: float) -> int:
@@ -41,9 +43,8 @@ def warm_start(problem: TrajectoryProblem, free_share: float) -> np.ndarray:
     moved = problem.T_func @ se3.inverse(T_ref[t_f]) @ T_ref
     k = max(1, min(free_steps(len(T_ref), free_share), t_f))
     out = moved.copy()
-    for t in range(k):
-        tau = t / k
-        out[t] = _blend(problem.T_init, moved[t], 10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    tau = np.arange(k) / k
+    out[:k] = _blend(problem.T_init, moved[:k], 10 * tau**3 - 15 * tau**4 + 6 * tau**5)
     out[0], out[t_f] = problem.T_init, problem.T_func
     return out
 
