@@ -108,26 +108,34 @@ class Straightforward:
                 cost += ca.sumsqr(X[:3, t] - self.P_ref[:, t]) + config.rotation_weight * ca.sumsqr(
                     symbolic.log(Rs[t] @ self.R_ref[t].T)
                 )
-        # Velocities per interval and accelerations over the midpoints' spacing, as `mftool sim check` measures.
-        vp = [(held[i + 1] - held[i]) / dt[i] for i in range(n - 1)]
-        vw = [symbolic.log(Rs[i + 1] @ Rs[i].T) / dt[i] for i in range(n - 1)]
+        # Displacements per interval and changes of the mean velocities over the midpoints' spacing g, as
+        # `mftool sim check` measures them, each bounded in metres (radians) as the structured solver scales
+        # them: |dp| <= m v dt, |dv| g <= m a g^2 (IPOPT fails to converge on the same rows in m/s).
+        dp = [held[i + 1] - held[i] for i in range(n - 1)]
+        dw = [symbolic.log(Rs[i + 1] @ Rs[i].T) for i in range(n - 1)]
         gap = 0.5 * (np.concatenate([dt[:1], dt]) + np.concatenate([dt, dt[-1:]]))
         z = ca.MX.zeros(3)
-        ap = [(b - a) / g for a, b, g in zip([z, *vp], [*vp, z], gap, strict=True)]
-        aw = [(b - a) / g for a, b, g in zip([z, *vw], [*vw, z], gap, strict=True)]
+
+        def changes(d: list) -> list:
+            v = [x / h for x, h in zip(d, dt, strict=True)]
+            return [(y - x) * g for x, y, g in zip([z, *v], [*v, z], gap, strict=True)]
+
+        ddp, ddw = changes(dp), changes(dw)
         cost += config.smoothness_weight * (
-            sum(ca.sumsqr(a) for a in ap) / (m * lim.accel_mps2) ** 2
-            + sum(ca.sumsqr(a) for a in aw) / (m * lim.angular_accel_rps2) ** 2
+            sum(ca.sumsqr(a) / (m * lim.accel_mps2 * g**2) ** 2 for a, g in zip(ddp, gap, strict=True))
+            + sum(
+                ca.sumsqr(a) / (m * lim.angular_accel_rps2 * g**2) ** 2 for a, g in zip(ddw, gap, strict=True)
+            )
         )
         opti.minimize(cost)
-        for v in vp:
-            opti.subject_to(ca.sumsqr(v) <= (m * lim.speed_mps) ** 2)
-        for v in vw:
-            opti.subject_to(ca.sumsqr(v) <= (m * lim.angular_speed_rps) ** 2)
-        for a in ap:
-            opti.subject_to(ca.sumsqr(a) <= (m * lim.accel_mps2) ** 2)
-        for a in aw:
-            opti.subject_to(ca.sumsqr(a) <= (m * lim.angular_accel_rps2) ** 2)
+        for v, h in zip(dp, dt, strict=True):
+            opti.subject_to(ca.sumsqr(v) <= (m * lim.speed_mps * h) ** 2)
+        for v, h in zip(dw, dt, strict=True):
+            opti.subject_to(ca.sumsqr(v) <= (m * lim.angular_speed_rps * h) ** 2)
+        for a, g in zip(ddp, gap, strict=True):
+            opti.subject_to(ca.sumsqr(a) <= (m * lim.accel_mps2 * g**2) ** 2)
+        for a, g in zip(ddw, gap, strict=True):
+            opti.subject_to(ca.sumsqr(a) <= (m * lim.angular_accel_rps2 * g**2) ** 2)
         for t in range(n):
             C, Nn, D = self.rows[t]
             for r in range(config.rows):
