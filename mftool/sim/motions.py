@@ -32,6 +32,7 @@ from mftool.geometry import se3, so3
 from mftool.sim.assets import ObjectModel, parts_mesh, render_mesh
 from mftool.sim.cavity import cavity
 from mftool.sim.meshes import edge_samples
+from mftool.sim.physics import BRUSH_CRUMBS_RADIUS_M
 
 PHASES = ("rest", "approach", "grasp", "transport", "function", "retreat")
 UP = np.array([0.0, 0.0, 1.0])
@@ -293,6 +294,16 @@ class _Setting:
         low = self.verts[:, 2] < self.verts[:, 2].min() + 0.01
         return float(max(0.0, self.verts[low, 0].max()))
 
+    def lanes(self, half_width_m: float) -> np.ndarray:
+        """Sideways offsets (m, along the tool's side axis +y, held upright) of side-by-side strokes that cover a
+        strip 2 ``half_width_m`` wide centred on p_func with the working face (see :meth:`front`): the strip's
+        width in face widths, to the nearest whole number (a face a little narrower than the strip still
+        sweeps what lies at its edges), spread so the outer strokes reach the strip's edges."""
+        low = self.verts[:, 2] < self.verts[:, 2].min() + 0.01
+        width = float(np.ptp(self.verts[low, 1]))
+        n = max(1, round(2.0 * half_width_m / width))
+        return np.linspace(-1.0, 1.0, n) * (half_width_m - width / 2.0) if n > 1 else np.zeros(1)
+
     def lowest(self, R: np.ndarray) -> float:
         """How far the tool reaches below p_func (m) when rotated by R."""
         return float(-(self.verts @ R[2]).min())
@@ -313,6 +324,10 @@ class _Setting:
 #: set 1 mm in, a long-handled brush held far from its face tips up in the hand under the surface's push and
 #: slides in contact for under half its strokes (long_brush: 8 cm of 19 at dt 2 ms; 3 mm in: 13 cm).
 BRUSH_PRESS_M = {"human": 0.001, "robot": 0.003}
+#: Brush: whether the strokes cover the crumbs side by side (:meth:`_Setting.lanes`). A person brushes once;
+#: the robot adds a stroke beside it where the face is much narrower than the crumbs (long_brush: 2.7 cm of
+#: 4.8), whose single stroke moved 58-77 % of them, under twice the judge's 40 %.
+BRUSH_LANES = {"human": False, "robot": True}
 
 
 #: The scoop: the bowl's forward tilt while it drags along the floor (on its side, its mouth facing the way
@@ -442,15 +457,20 @@ def _function_keys(
         # Bristle face onto the surface behind the crumbs, forward, a short back stroke, forward through them.
         # The strokes are placed by the face's front edge: it is set down a stroke behind p_goal (a face set
         # down on crumbs would crush them) and ends 1.2 strokes past it, so the crumbs stay on the plate.
+        # With var["brush_lanes"] (BRUSH_LANES) the same strokes repeat side by side across the crumbs.
         stroke = 0.05 * var["amplitude"]
         edge = h * st.front() + UP * var["brush_press_m"]  # the face's front edge, pressed in, to p_func
         above = UP * (var["brush_press_m"] + 0.06 * clear)  # the edge 6 cm (robot) above the surface
-        s.to(R_hold, p_goal - h * stroke - edge + above, 1.0 * speed, "transport")
-        s.to(R_hold, p_goal - h * stroke - edge, 0.5 * speed, "function", "t_f")
-        s.to(R_hold, p_goal + h * stroke * 0.6 - edge, 0.6 * speed, "function")
-        s.to(R_hold, p_goal - h * stroke * 0.2 - edge, 0.4 * speed, "function")
-        s.to(R_hold, p_goal + h * stroke * 1.2 - edge, 0.7 * speed, "function")
-        s.to(R_hold, s.p + UP * 0.08 * clear, 0.6 * speed, "retreat")
+        lanes = st.lanes(BRUSH_CRUMBS_RADIUS_M) if var["brush_lanes"] else np.zeros(1)
+        for i, offset in enumerate(lanes):
+            p_lane = p_goal + R_hold[:, 1] * offset
+            s.to(R_hold, p_lane - h * stroke - edge + above, 1.0 * speed, "function" if i else "transport")
+            s.to(R_hold, p_lane - h * stroke - edge, 0.5 * speed, "function", None if i else "t_f")
+            s.to(R_hold, p_lane + h * stroke * 0.6 - edge, 0.6 * speed, "function")
+            s.to(R_hold, p_lane - h * stroke * 0.2 - edge, 0.4 * speed, "function")
+            s.to(R_hold, p_lane + h * stroke * 1.2 - edge, 0.7 * speed, "function")
+            last = i == len(lanes) - 1
+            s.to(R_hold, s.p + UP * 0.08 * clear, 0.6 * speed, "retreat" if last else "function")
     elif function == "pound":
         # Raise the head and strike the nail head with the striking face, var["strikes"] times (see
         # POUND_STRIKES), driving it in (a strike is as fast for a person as for the robot: it is not paced).
@@ -518,6 +538,7 @@ def function_motion(
     var["wind_up_deg"], var["aim_below_m"] = POUND_STRIKE["human" if human else "robot"]
     var["strikes"] = POUND_STRIKES["human" if human else "robot"]
     var["brush_press_m"] = BRUSH_PRESS_M["human" if human else "robot"]
+    var["brush_lanes"] = BRUSH_LANES["human" if human else "robot"]
 
     s = _Script(R0, p0)
     if human:

@@ -23,6 +23,7 @@ from mftool.sim.motions import (
     min_jerk,
     tilt,
 )
+from mftool.sim.physics import BRUSH_CRUMBS_RADIUS_M
 
 
 def _motion(function: str, *, human: bool, seed: int = 0, fps: float = 30.0):
@@ -229,3 +230,22 @@ def test_a_human_pour_tips_past_level_and_the_robot_keeps_its_angle():
     assert HUMAN_POUR_DEG[0] - 1 < tilt_deg.max() < HUMAN_POUR_DEG[1] * 1.1 + 1
     robot = _motion("pour", human=False)[0]
     assert np.degrees(np.arccos(robot.T_world_from_tool[robot.keyframes["t_f"], 2, 2])) > 100
+
+
+@pytest.mark.parametrize(("name", "lanes"), [("long_brush", 2), ("scrub_brush", 1)])
+def test_the_robot_brushes_side_by_side_where_the_face_is_narrower_than_the_crumbs(name, lanes):
+    tool, target = assets.build(name, 0), assets.build("plate", 0)
+    T_tool0 = se3.make(np.eye(3), np.array([0.45, -0.15, 0.0])) @ tool.T_rest
+    T_target = se3.make(np.eye(3), np.array([0.55, 0.1, 0.0])) @ target.T_rest
+    for human, want in ((False, lanes), (True, 1)):
+        m = function_motion(
+            "brush", tool, target, T_tool0, T_target, rng=np.random.default_rng(0), fps=50.0, human=human
+        )
+        p = se3.apply(m.T_world_from_tool, tool.keypoints["function"])
+        side = m.T_world_from_tool[m.keyframes["t_f"], :3, 1]
+        on = p[:, 2] < p[m.keyframes["t_f"], 2] + 1e-4  # the face pressed onto the plate
+        offsets = np.unique(np.round((p[on] - p[m.keyframes["t_f"]]) @ side, 3))
+        assert len(offsets) == want, offsets
+        if want > 1:  # the strokes span the crumbs' width, less one face width
+            width = np.ptp(offsets)
+            assert 2 * BRUSH_CRUMBS_RADIUS_M - 0.03 < width < 2 * BRUSH_CRUMBS_RADIUS_M
