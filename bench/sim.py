@@ -10,9 +10,10 @@
    a stroke in the air, ...; the execution gates': played 4x too fast, a late grasp, a spun hand, off the
    tool, held by the function part, a closed hand, a hand open beyond its range): one table per function of
    oracle successes (with its peak end-effector speed, turn rate and accelerations, and its smallest margin
-   per judged figure: the figure over its threshold, ``mftool.sim.judges.THRESHOLDS``, the least over the
-   layouts) and, per control, failures per tool. Done means the oracle succeeds in 10 of 10 layouts for
-   every tool with margins >= 2, at every --dt the check accepts, and every control fails in every layout.
+   per judged figure: the figure over its threshold, or its ceiling over the figure,
+   ``mftool.sim.judges.margins``, the least over the layouts) and, per control, failures per tool. Done
+   means the oracle succeeds in 10 of 10 layouts for every tool with margins >= 2, at every --dt the check
+   accepts, and every control fails in every layout.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
@@ -34,7 +35,7 @@ from tqdm import tqdm
 
 from mftool.log import convert
 from mftool.sim import assets, camera, checks, controls, gates, oracle, scenelog
-from mftool.sim.judges import THRESHOLDS
+from mftool.sim.judges import CEILINGS, THRESHOLDS, margins
 from mftool.sim.physics import PhysicsConfig, scene_layout
 from mftool.sim.render import render
 from mftool.sim.scene import TABLE, SceneConfig, write_scene
@@ -120,14 +121,13 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
         path, plan = _scene(Path(tmp), function, tool, target, seed)
         reports = {kind: _report(function, path, plan, kind, dt_s) for kind in kinds}
         expert = reports["oracle"].metrics if "oracle" in reports else _expert_gates(path, plan).metrics
-    limits = THRESHOLDS[function]
     return {
         "function": function,
         "tool": tool,
         "seed": seed,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
         "oracle_peaks": {m.name: m.value for m in expert if m.name in PEAKS},
-        "oracle_margins": {m.name: m.value / limits[m.name] for m in expert if m.name in limits},
+        "oracle_margins": margins(function, {m.name: m.value for m in expert}),
     }
 
 
@@ -231,7 +231,9 @@ def main() -> int:
         for function in dict.fromkeys(r["function"] for r in table):
             rows = [r for r in table if r["function"] == function]
             kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
-            judged = [n for n in THRESHOLDS[function] if f"{n}_margin" in rows[0]]
+            judged = [
+                n for n in (*THRESHOLDS[function], *CEILINGS.get(function, {})) if f"{n}_margin" in rows[0]
+            ]
             widths = [max(len(k), 5) for k in kinds]
             print(
                 f"{'function':<9} {'tool':<18} {'oracle':>6} "

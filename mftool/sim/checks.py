@@ -9,8 +9,9 @@ trajectory; the world is
 beads or a heap). Each function's judge (``mftool.sim.judges``; the thresholds are named in its module)
 watches the run step by step:
 
-- pour: >= POUR_MIN_FRACTION of the particles end in the target container (they start in the tool's vessel,
-  whose only way out is its function part);
+- pour: >= POUR_MIN_FRACTION of the particles end in the target container, and at most POUR_MAX_SPILL of
+  those that left the tool land beside it (they start in the tool's vessel, whose only way out is its
+  function part);
 - cut: the edge goes >= CUT_MIN_DEPTH_M into the block edge first and strokes >= CUT_MIN_STROKE_M along
   itself while in it (a touch, a plunge without a stroke, a stroke in the air or a blade moved flat fail);
 - scoop: after lifting, >= SCOOP_MIN_PARTICLES particles rest on the tool's function part above the rim;

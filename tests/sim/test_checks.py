@@ -62,10 +62,15 @@ def test_a_ladle_scoops_the_same_way_as_the_spoon():
     assert metrics(report)["held"] >= scoop.SCOOP_MIN_PARTICLES
 
 
-def test_pour_reports_the_transferred_fraction():
+def test_pour_judges_what_left_the_tool_by_where_it_landed():
     scene = make_scene("pour")
-    m = metrics(run("pour", oracle.oracle_plan(scene), scene, dataclasses.replace(FAST, particles=30)))
-    assert m["transferred_fraction"] >= pour.POUR_MIN_FRACTION and m["transferred"] <= 30
+    plan = oracle.oracle_plan(scene)
+    config = dataclasses.replace(FAST, particles=30)
+    m = metrics(run("pour", plan, scene, config))
+    assert m["transferred_fraction"] >= 2 * pour.POUR_MIN_FRACTION and m["transferred"] <= 30
+    assert m["spilled_share"] <= pour.POUR_MAX_SPILL / 2
+    shifted = metrics(run("pour", controls.control(plan, "shift"), scene, config))  # poured beside the bowl
+    assert shifted["spilled_share"] > pour.POUR_MAX_SPILL
 
 
 def test_pound_judges_each_strike_on_its_own():

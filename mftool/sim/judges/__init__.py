@@ -21,3 +21,17 @@ THRESHOLDS: dict[str, dict[str, float]] = {
     "brush": brush.THRESHOLDS,
     "pound": pound.THRESHOLDS,
 }
+#: Per function, the metrics its judge bounds from above and each bound: the bound over the figure is the
+#: verdict's margin.
+CEILINGS: dict[str, dict[str, float]] = {"pour": pour.CEILINGS}
+
+
+def margins(function: str, metrics: dict[str, float]) -> dict[str, float]:
+    """How far each judged figure in ``metrics`` (name -> value) of a ``function`` report clears its bar: the
+    figure over its threshold (THRESHOLDS), or its ceiling over the figure (CEILINGS; inf at 0). A verdict
+    passes with every margin >= 1."""
+    out = {n: metrics[n] / t for n, t in THRESHOLDS[function].items() if n in metrics}
+    for n, c in CEILINGS.get(function, {}).items():
+        if n in metrics:
+            out[n] = c / metrics[n] if metrics[n] > 0 else float("inf")
+    return out
