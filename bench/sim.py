@@ -17,7 +17,7 @@
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
     .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
-        [--control too_fast] [--no-oracle]
+        [--tool ladle] [--control too_fast] [--no-oracle]
 """
 
 from __future__ import annotations
@@ -138,11 +138,16 @@ def sweep(
     dt_s: float,
     functions: tuple[str, ...],
     run_oracle: bool = True,
+    names: tuple[str, ...] = (),
 ) -> list[dict]:
-    """Every tool x ``layouts`` layout seeds: the oracle (unless not ``run_oracle``: then only its gates,
-    for its peak rates) and those of the negative controls named in ``negatives`` that apply to the tool's
-    function."""
-    tools = [e for e in assets.catalog() if e.role == "tool" and e.function in functions]
+    """Every tool of ``functions`` (only those ``names``, when given) x ``layouts`` layout seeds: the oracle
+    (unless not ``run_oracle``: then only its gates, for its peak rates) and those of the negative controls
+    named in ``negatives`` that apply to the tool's function."""
+    tools = [
+        e
+        for e in assets.catalog()
+        if e.role == "tool" and e.function in functions and (not names or e.name in names)
+    ]
     work = [
         (
             e.function,
@@ -208,6 +213,7 @@ def main() -> int:
         help="sweep only these negative controls",
     )
     parser.add_argument("--function", choices=FUNCTIONS, action="append", help="sweep only these functions")
+    parser.add_argument("--tool", action="append", help="sweep only these tools (of the functions swept)")
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     args = parser.parse_args()
     if args.sweep:
@@ -218,6 +224,7 @@ def main() -> int:
             args.dt,
             tuple(args.function or FUNCTIONS),
             run_oracle=not args.no_oracle,
+            names=tuple(args.tool or ()),
         )
         table = sweep_table(trials)
         if args.json:
@@ -225,8 +232,8 @@ def main() -> int:
             return 0
         print(
             f"dt {args.dt} s; oracle: successes, its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s,"
-            " 13 m/s^2, 25 rad/s^2) and its smallest margin per judged figure (figure / threshold over the"
-            " layouts; done means >= 2); each negative control: failures, out of the layouts run"
+            " 13 m/s^2, 25 rad/s^2) and its smallest margin per judged figure (figure / threshold, or ceiling"
+            " / figure, over the layouts; done means >= 2); each negative control: failures, out of the layouts run"
         )
         for function in dict.fromkeys(r["function"] for r in table):
             rows = [r for r in table if r["function"] == function]
