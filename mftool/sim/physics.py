@@ -41,8 +41,11 @@ SCOOP_HEAP_HEIGHT_M = 0.038
 BRUSH_CRUMBS_RADIUS_M = 0.024
 #: Contact of the tool's interaction part per function. Bristles and sponges are compliant: MuJoCo's default
 #: contact softness (time constant 20 ms) instead of 2 dt, so a crumb caught under the face is pressed into it
-#: rather than shot out at metres per second.
-TOOL_CONTACT = {"brush": ' solref="0.02 1"'}
+#: rather than shot out at metres per second. Diced food is soft too: a deep cup (a ladle's, a measuring
+#: scoop's) has no room beside the heap and is set down on its edge, and with the rigid contact the cubes
+#: caught under it were shot out (up to 23 cm above the floor, the ladle on layout 1) and the heap scattered
+#: before the drag; softly pressed, they stay, and the measuring scoop holds 23-38 cubes (was 6-17).
+TOOL_CONTACT = {"brush": ' solref="0.02 1"', "scoop": ' solref="0.02 1"'}
 #: Collision bits: the nail passes through its block (it sits in a hole) but meets the tool.
 NAIL_COLLISION = ' contype="2" conaffinity="2"'
 TOOL_COLLISION = ' contype="3" conaffinity="3"'
