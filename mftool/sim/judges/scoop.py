@@ -14,8 +14,9 @@ from mftool.sim.cavity import cavity
 from mftool.sim.judges.trace import Observer, Verdict
 
 #: A spoonful: at least this many 7 mm cubes held in the tool after lifting (a scoop 5 cm off the heap grazes
-#: up to 3 of them). The expert, layouts 0-2 at dt 2 ms: spoon 28-35, soup_spoon 23-34, tablespoon 14-18,
-#: scoop 6-17, ladle 2-13 (a deep cup dragged on its side fills with a few cubes; the heap flows round it).
+#: up to 3 of them). The expert's fewest over layouts 0-2 at dt 2 ms: spoon 29, soup_spoon 25, tablespoon 18,
+#: scoop 23 (also at 1 ms), ladle 5 (also at 1 ms; 5-28: its 8 cm cup has no room beside the heap in the
+#: tub and is set down on the heap's edge, then drags through its far half only).
 SCOOP_MIN_PARTICLES = 5
 HELD_M = 0.012
 #: The metrics the verdict compares with a threshold, and each threshold (a verdict's margin is their ratio).
