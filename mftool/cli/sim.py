@@ -333,8 +333,10 @@ def register_check(sub: argparse._SubParsersAction) -> None:
         help="execute a plan in MuJoCo on a scene and report success",
         description="Rebuild the scene's layout from /gt/scene, execute the plan's /plan/ee_trajectory with "
         "the tool held rigidly at /plan/grasp, and judge the scene's function with measurable conditions "
-        "(pour: fraction of particles transferred; cut: blade contact from above; scoop: particles held "
-        "after lifting; pound: strike speed and nail displacement; brush: crumbs displaced). First, without "
+        "(pour: a share of the particles poured into the target with few spilled beside it; cut: the edge's "
+        "depth in the block and its stroke along itself; scoop: particles held after lifting; pound: strikes "
+        "that each drive the nail; brush: the face's slide along the surface and the crumbs it moves). "
+        "First, without "
         "physics, execution gates fail a plan a Franka Panda with the Franka Hand could not run: the "
         "end effector over the arm's Cartesian limits (1.7 m/s, 2.5 rad/s, 13 m/s^2, 25 rad/s^2, from the "
         "trajectory's samples), a grasp that is not the trajectory's first pose, does not hold the tool "
