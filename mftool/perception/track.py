@@ -190,7 +190,8 @@ class ToolTracker:
         """Update the grip from this frame's ``hand`` joints (21, 3) and return the tool's motion predicted by
         the holding hand (None when no hand holds the tool) and the palm's motion since the previous frame (m,
         0 without a hand). The grip is anchored (palm joints, tool motion) when a hand first comes within
-        ``hold_distance_m`` of the tool and released after ``release_frames`` frames away from it."""
+        ``hold_distance_m`` of the tool, re-anchored on each frame whose pose the depth confirms (``update``),
+        and released after ``release_frames`` frames away from it."""
         c = self.config
         prev, self._palm_prev = self._palm_prev, hand
         self._palm_before = prev
@@ -270,9 +271,13 @@ class ToolTracker:
         if src is not None:
             cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in self._distinct(starts)]
         best, notes = None, []
-        held = self._grip is not None and joints is not None
+        # The hand holds the tool now when it is at the tool's last pose: one that drew back from a tool it
+        # had touched but not closed on (a hand hovering over a resting knife) does not pull the fits to it.
+        held = self._grip is not None and joints is not None and self._grip_away == 0
         for M, f, r, how in cands:
-            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m, static)
+            chk = fit.depth_check(
+                self.K, M, self._check, depth_m, excl, c.depth_tol_m, static, c.depth_slack_px
+            )
             if chk.contradiction > c.max_contradiction:
                 continue
             hidden = chk.hand >= 0.3 * chk.n
@@ -299,9 +304,12 @@ class ToolTracker:
             self._steps.append(step)
             return step
         _, M, f, r, how, chk = best
-        ang, dist = fit.pose_gap(M, M_last, self._centre())
-        if self._grip is not None and joints is not None and ang < c.regrip_deg and dist < c.regrip_m:
-            self._grip = (joints, M)  # the hand moved, the tool did not: it is not held yet
+        if self._grip is not None and joints is not None and chk.support >= c.reseed_support:
+            # Re-anchor the grip on every pose the depth confirms: the hand then predicts the tool's motion
+            # since the last such frame. An anchor kept from first contact goes stale while the hand slides
+            # along a resting tool before closing on it (a knife: 10 cm between touching the blade and
+            # lifting by the handle), and its prediction, 10 cm off, pulled the fits along the blade.
+            self._grip = (joints, M)
         notes.append(f"from {how}; depth support {chk.support:.2f}")
         return self._accept(index, M, depth_m, excl, fg, k, ratio, r, f, gray, "; ".join(notes), chk.support)
 

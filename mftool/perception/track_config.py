@@ -40,14 +40,13 @@ class TrackConfig:
     silhouette_dilate_px: int = 5  # growth of the projected silhouette when taking the frame's points
     mask_close_px: int = 5
     depth_tol_m: float = 0.01  # a model point agrees with the frame's depth within this
+    depth_slack_px: int = 2  # a model point is compared with the depth this many pixels round its own
     min_depth_support: float = 0.15  # share of projected model points agreeing with depth to accept a fit
     max_contradiction: float = 0.6  # share of seen model points the camera sees past: above, a fit fails
     still_px: float = 0.3  # median track motion (px) below which the tool is taken not to have moved
     still_hand_m: float = 0.015  # ... and the holding hand's palm centre moved less than this from the grip
     hold_distance_m: float = 0.03  # a hand joint this near the tool's points holds it
     release_frames: int = 3  # the hand lets go after this many frames away from the tool
-    regrip_deg: float = 1.0  # a fit this near the last pose while the hand moves re-anchors the grip
-    regrip_m: float = 0.003
     hand_max_error_m: float = 0.015  # palm joint outlier threshold of the hand-motion fit
     hand_prior_deg: float = 30.0  # scale of the penalty for straying from the held hand's prediction
     hand_prior_m: float = 0.015

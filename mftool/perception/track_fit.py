@@ -96,10 +96,14 @@ def depth_check(
     exclude: np.ndarray | None,
     tol_m: float,
     static: np.ndarray | None = None,
+    slack_px: int = 0,
 ) -> DepthCheck:
     """Project the model ``points`` (N, 3, frame 0) moved by ``M`` into the depth image and compare (see
     :class:`DepthCheck`); points on ``exclude`` (the hand) count as hidden, and so do points agreeing with the
-    depth of ``static`` pixels (the unchanged frame-0 scene: a pose lying on the table is no evidence)."""
+    depth of ``static`` pixels (the unchanged frame-0 scene: a pose lying on the table is no evidence).
+    ``slack_px`` > 0 compares each point with the pixels within that many pixels of its own: it agrees when any
+    of them does and contradicts only when the camera sees past it at all of them, so that a thin tool seen
+    edge-on (a knife's spine, a handle a few pixels wide) is not judged by a one-pixel misalignment."""
     h, w = depth_m.shape
     p = se3.apply(M, points)
     p = p[p[:, 2] > 1e-3]
@@ -108,15 +112,21 @@ def depth_check(
     uv = np.round(pinhole.project(K, p)).astype(int)
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
     p, uv = p[inside], uv[inside]
-    z = depth_m[uv[:, 1], uv[:, 0]]
-    known = z > 0
     on_hand = np.zeros(len(p), bool) if exclude is None else exclude[uv[:, 1], uv[:, 0]]
-    known &= ~on_hand
-    d = z - p[:, 2]
-    agree = known & (np.abs(d) < tol_m)
+    r = np.arange(-slack_px, slack_px + 1)
+    du, dv = (a.ravel() for a in np.meshgrid(r, r))
+    cu = np.clip(uv[:, :1] + du, 0, w - 1)  # (N, W) window pixels
+    cv = np.clip(uv[:, 1:] + dv, 0, h - 1)
+    z = depth_m[cv, cu]
+    known = (z > 0) & ~on_hand[:, None]
+    if exclude is not None:
+        known &= ~exclude[cv, cu]
+    d = z - p[:, 2:]
+    close = known & (np.abs(d) < tol_m)
     if static is not None:
-        agree &= ~static[uv[:, 1], uv[:, 0]]
-    through = known & (d >= tol_m)
+        close &= ~static[cv, cu]
+    agree = close.any(axis=1)
+    through = known.any(axis=1) & np.where(known, d >= tol_m, True).all(axis=1)
     return DepthCheck(len(p), int(agree.sum()), int(through.sum()), int(on_hand.sum()))
 
 

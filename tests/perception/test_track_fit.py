@@ -1,11 +1,13 @@
-"""track_fit.icp: geometric ICP lets a textured cylinder slide about its axis; coloured ICP holds it."""
+"""track_fit.icp: geometric ICP lets a textured cylinder slide about its axis; coloured ICP holds it.
+track_fit.depth_check: its slack judges a thin tool by the depth round each projected point."""
 
 from __future__ import annotations
 
 import numpy as np
 import open3d as o3d
+import pytest
 
-from mftool.geometry import se3, so3
+from mftool.geometry import pinhole, se3, so3
 from mftool.perception import track_fit as fit
 
 
@@ -51,3 +53,29 @@ def test_coloured_icp_without_colours_is_the_geometric_fit():
     a = fit.icp(src, model, M0, 0.01, 20, 0.9)
     b = fit.icp(src, model, M0, 0.01, 20, 1.0)
     np.testing.assert_array_equal(a[0], b[0])
+
+
+def _strip_scene(offset_px: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A knife's spine seen edge-on: model points (N, 3) along a 1-pixel line at 0.5 m over a table at 0.8 m,
+    and a depth image (H, W) m in which the spine lies ``offset_px`` pixels below where the model projects."""
+    K = np.array([[500.0, 0.0, 80.0], [0.0, 500.0, 60.0], [0.0, 0.0, 1.0]])
+    u = np.arange(30, 130)
+    points = pinhole.backproject(K, np.stack([u, np.full_like(u, 60)], -1), np.full(len(u), 0.5))
+    depth = np.full((120, 160), 0.8, np.float32)
+    depth[60 + offset_px, 30:130] = 0.5
+    return K, points, depth
+
+
+@pytest.mark.parametrize("offset_px", [1, 2])
+def test_depth_check_slack_forgives_a_thin_tool_a_pixel_off(offset_px):
+    K, points, depth = _strip_scene(offset_px)
+    exact = fit.depth_check(K, np.eye(4), points, depth, None, 0.01)
+    assert exact.support == 0.0 and exact.contradiction == 1.0  # every point sees the table past it
+    slack = fit.depth_check(K, np.eye(4), points, depth, None, 0.01, slack_px=2)
+    assert slack.support == 1.0 and slack.contradiction == 0.0
+
+
+def test_depth_check_slack_still_refuses_a_pose_beside_the_tool():
+    K, points, depth = _strip_scene(6)
+    slack = fit.depth_check(K, np.eye(4), points, depth, None, 0.01, slack_px=2)
+    assert slack.support == 0.0 and slack.contradiction == 1.0
