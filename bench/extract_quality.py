@@ -84,7 +84,7 @@ def truth_tracker(demo: Path):
     M = T @ se3.inverse(T[0])
 
     class TruthTracker(ToolTracker):
-        def update(self, rgb, depth_m, exclude=None, hand=None) -> TrackStep:
+        def update(self, rgb, depth_m, exclude=None, hand=None, hand_side=None) -> TrackStep:
             i = len(self._truth) + 1
             step = TrackStep(
                 i, M[i], "tracked", 0, 1.0, 0.0, 1.0, self.mask(M[i], depth_m), "simulator truth"

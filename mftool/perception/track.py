@@ -91,6 +91,8 @@ class ToolTracker:
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._joints: dict[int, np.ndarray | None] = {}  # the holding hand's joints per frame, for bridging
+        self._sides: dict[int, str | None] = {}  # ... and its handedness
+        self._side_last: str | None = None  # the handedness of the last hand seen
         self._held: dict[int, bool] = {}  # whether a hand held the tool at each frame
         self._gray_prev = _gray(rgb0)
         self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
@@ -194,6 +196,15 @@ class ToolTracker:
         and released after ``release_frames`` frames away from it."""
         c = self.config
         prev, self._palm_prev = self._palm_prev, hand
+        side = self._sides.get(len(self._steps))
+        if hand is not None and self._side_last is not None and side != self._side_last:
+            # Another hand than the last one seen (the nearest hand changed sides): a palm fit across the two is
+            # no motion (a left palm fits a right one turned 180 degrees). The new hand's grip starts here.
+            prev = None
+            if self._grip is not None:
+                self._grip = (hand, M_last)
+        if hand is not None:
+            self._side_last = side
         self._palm_before = prev
         if hand is None:
             self._grip_away += 1
@@ -222,10 +233,12 @@ class ToolTracker:
         depth_m: np.ndarray,
         exclude: np.ndarray | None = None,
         hand: np.ndarray | None = None,
+        hand_side: str | None = None,
     ) -> TrackStep:
         """Track the tool into the next frame: colour (H, W, 3) uint8 RGB, depth (H, W) m (0 = invalid),
         ``exclude`` (H, W) bool pixels known not to be the tool (the hand), or None; ``hand`` (21, 3) the
-        camera-frame joints (NaN where unknown) of the hand nearest the tool, or None."""
+        camera-frame joints (NaN where unknown) of the hand nearest the tool, or None, and ``hand_side`` its
+        handedness ("left" | "right"; None when unknown: then every hand is taken to be the same one)."""
         c = self.config
         if depth_m.shape != self._shape:
             raise InputError(
@@ -234,6 +247,7 @@ class ToolTracker:
         excl = None if exclude is None else np.asarray(exclude, bool)
         joints = None if hand is None else np.asarray(hand, float).reshape(21, 3)
         self._joints[len(self._steps)] = joints
+        self._sides[len(self._steps)] = None if joints is None else hand_side
         gray = _gray(rgb)
         index = len(self._steps)
         M_last = self._good[-1][1]
@@ -419,7 +433,7 @@ class ToolTracker:
         None when no hand held it at ``a`` or the palm is not known at ``i``."""
         c = self.config
         J_a, J_i = self._joints.get(a), self._joints.get(i)
-        if J_a is None or J_i is None:
+        if J_a is None or J_i is None or self._sides.get(a) != self._sides.get(i):
             return None
         if not (self._held.get(a) or self._held.get(i)):
             return None
@@ -427,7 +441,7 @@ class ToolTracker:
         if T is None:
             return None
         M = T @ good[a]
-        J_b = None if b is None else self._joints.get(b)
+        J_b = None if b is None or self._sides.get(b) != self._sides.get(a) else self._joints.get(b)
         T_b = None if J_b is None else fit.hand_motion(J_a, J_b, 2 * c.hand_max_error_m, c.seed)
         if T_b is not None:  # close the loop on the next measured pose
             D = good[b] @ se3.inverse(T_b @ good[a])

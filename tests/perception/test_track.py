@@ -243,3 +243,30 @@ def test_lost_frames_are_carried_by_the_holding_hand():
     assert all("carried by the holding hand" in s.note for s in bridged), [s.note for s in bridged]
     rot, trans = _errors(steps, frames, centre)
     assert rot.max() < 3.0 and trans.max() < 0.008, (rot, trans)
+
+
+def test_a_change_of_hand_is_not_a_motion():
+    # The box rests; the hand passed as nearest turns from the right one over it to a left one (here a copy
+    # turned 180 degrees: a left palm fits a right one so turned) while the box is hidden (frames 5-7: the hand
+    # covers it, and the camera sees nothing to track features by).
+    frames, centre = _video(1)
+    rgb0, depth0, mask0, _ = frames[0]
+    right = _hand_joints(np.eye(4), centre)
+    flip = se3.make(np.eye(3), centre) @ se3.make(so3.exp([np.pi, 0, 0]), np.zeros(3))
+    left = se3.apply(flip @ se3.make(np.eye(3), -centre), right)
+    worst = {}
+    for sides in (False, True):
+        tracker = ToolTracker(K, rgb0, depth0, mask0)
+        for i in range(1, 10):
+            hidden = i in (5, 6, 7)
+            hand, side = (left, "left") if hidden else (right, "right")
+            tracker.update(
+                np.zeros_like(rgb0) if hidden else rgb0,
+                depth0,
+                np.ones((H, W), bool) if hidden else None,
+                hand=hand,
+                hand_side=side if sides else None,
+            )
+        worst[sides] = max(np.degrees(so3.angle(s.M[:3, :3], np.eye(3))) for s in tracker.finish())
+    assert worst[False] > 90.0  # without handedness the switch reads as the box turning over
+    assert worst[True] < 1.0, worst

@@ -276,6 +276,7 @@ def extract(
             frame.depth_m,
             exclude=_exclude(hands[-1], frame.depth_m.shape, config.hand_radius_px),
             hand=None if near is None else near.joints,
+            hand_side=None if near is None else near.handedness,
         )
     track = tracker.finish()
     if len(track) != n:
