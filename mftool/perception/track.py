@@ -384,20 +384,24 @@ class ToolTracker:
     ) -> bool:
         """Whether the tool kept still since the previous (tracked) frame: the live tracks off the hand moved
         less than ``still_px`` and most of them lie on the tool's silhouette at its last pose (tracks left on
-        the background say nothing about the tool), and no holding hand's palm moved more than
-        ``still_hand_m`` from the grip or ``still_palm_step_m`` since the previous frame."""
+        the background say nothing about the tool), and, unless ``still_trusted_tracks`` of them lie on the
+        tool, no holding hand's palm moved more than ``still_hand_m`` from the grip or ``still_palm_step_m``
+        since the previous frame (a hand reaching over a resting tool does not move it; a textureless tool's
+        few tracks are not enough to say so)."""
         c = self.config
         if self._good[-1][0] != len(self._steps) - 1 or flow is None or flow >= c.still_px:
             return False
-        if self._grip is not None and joints is not None:
-            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
-            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
-                return False
         ui = self._tracks.pixels()
         if excl is not None:
             ui = ui[~excl[ui[:, 1], ui[:, 0]]]
         on = self._silhouette(M_last, c.silhouette_dilate_px, c.mask_close_px)[ui[:, 1], ui[:, 0]]
-        return bool(on.mean() >= c.still_on_tool) if len(on) else False
+        if not len(on) or on.mean() < c.still_on_tool:
+            return False
+        if self._grip is not None and joints is not None and on.sum() < c.still_trusted_tracks:
+            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
+            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
+                return False
+        return True
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         """(N,) True for the points (N, 3) clear of the support plane."""

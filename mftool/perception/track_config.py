@@ -57,6 +57,9 @@ class TrackConfig:
     change_grow_px: int = 4  # growth of the tool's frame-0 region, which is never static scene
     still_on_tool: float = 0.8  # share of the still tracks that must lie on the tool's silhouette to hold
     still_palm_step_m: float = 0.004  # ... and the holding palm moved less than this since the last frame
+    still_trusted_tracks: int = (
+        10  # ... unless this many still tracks lie on the tool: they outweigh the palm
+    )
     reseed_support: float = 0.35  # depth support a pose needs for new features to be seeded from it
     alone_support: float = 0.35  # depth support a features-only or hand-only candidate needs
     held_gate_m: float = 0.05  # a held tool's candidate with no model point this near a hand joint fails

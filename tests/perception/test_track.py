@@ -270,3 +270,19 @@ def test_a_change_of_hand_is_not_a_motion():
         worst[sides] = max(np.degrees(so3.angle(s.M[:3, :3], np.eye(3))) for s in tracker.finish())
     assert worst[False] > 90.0  # without handedness the switch reads as the box turning over
     assert worst[True] < 1.0, worst
+
+
+def test_a_hand_reaching_over_a_resting_tool_does_not_move_it():
+    # The textured box rests while a hand sweeps 1 cm a frame along it, over its top: its still tracks say it
+    # did not move, however far the palm goes.
+    frames, centre = _video(1)
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    for i in range(1, 8):
+        depth = (depth0 + np.random.default_rng(i).normal(0, 0.001, depth0.shape)).astype(np.float32)
+        hand = _hand_joints(se3.make(np.eye(3), [0.01 * i - 0.04, 0.0, -0.01]), centre)
+        tracker.update(rgb0, depth, hand=hand, hand_side="right")
+    steps = tracker.finish()
+    assert all(s.note == "still" and np.array_equal(s.M, np.eye(4)) for s in steps[1:]), [
+        s.note for s in steps
+    ]
