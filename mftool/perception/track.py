@@ -78,6 +78,12 @@ class ToolTracker:
         near = np.abs(z - np.median(z)) < max(0.05, 3 * np.median(np.abs(z - np.median(z))) + 0.02)
         self._points, self._uv0 = points[near], uv[near]
         self._model = self._model_cloud(self._points, _colours(rgb0, self._uv0))
+        # A tool a few pixels wide (a knife, a thin handle) is judged with slack: seen edge-on, a one-pixel
+        # misalignment puts it on the background. A wider one keeps the exact per-pixel test, which tells its
+        # rotations apart better (the slack cost the pour sample's mug 4 degrees).
+        half_width = cv2.distanceTransform(mask0.astype(np.uint8), cv2.DIST_L2, 3)[mask0]
+        thin = np.percentile(half_width, 90) <= c.thin_half_width_px
+        self._slack_px = c.depth_slack_px if thin else 0
         try:
             self._plane: SupportPlane | None = fit_support_plane(
                 self.K, depth0_m, cv2.dilate(mask0.astype(np.uint8), _disk(15)).astype(bool), seed=c.seed
@@ -290,7 +296,7 @@ class ToolTracker:
         held = self._grip is not None and joints is not None and self._grip_away == 0
         for M, f, r, how in cands:
             chk = fit.depth_check(
-                self.K, M, self._check, depth_m, excl, c.depth_tol_m, static, c.depth_slack_px
+                self.K, M, self._check, depth_m, excl, c.depth_tol_m, static, self._slack_px
             )
             if chk.contradiction > c.max_contradiction:
                 continue

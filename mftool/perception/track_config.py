@@ -40,7 +40,8 @@ class TrackConfig:
     silhouette_dilate_px: int = 5  # growth of the projected silhouette when taking the frame's points
     mask_close_px: int = 5
     depth_tol_m: float = 0.01  # a model point agrees with the frame's depth within this
-    depth_slack_px: int = 2  # a model point is compared with the depth this many pixels round its own
+    depth_slack_px: int = 2  # a thin tool's model point is compared with the depth this many pixels round it
+    thin_half_width_px: float = 8.0  # a tool is thin when 90 % of its frame-0 mask lies this near its edge
     min_depth_support: float = 0.15  # share of projected model points agreeing with depth to accept a fit
     max_contradiction: float = 0.6  # share of seen model points the camera sees past: above, a fit fails
     still_px: float = 0.3  # median track motion (px) below which the tool is taken not to have moved
