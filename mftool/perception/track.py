@@ -78,11 +78,13 @@ class ToolTracker:
         near = np.abs(z - np.median(z)) < max(0.05, 3 * np.median(np.abs(z - np.median(z))) + 0.02)
         self._points, self._uv0 = points[near], uv[near]
         self._model = self._model_cloud(self._points, _colours(rgb0, self._uv0))
-        # A tool a few pixels wide (a knife, a thin handle) is judged with slack: seen edge-on, a one-pixel
-        # misalignment puts it on the background. A wider one keeps the exact per-pixel test, which tells its
-        # rotations apart better (the slack cost the pour sample's mug 4 degrees).
+        # A long, narrow tool (a knife, a spoon, a hammer's handle) is judged with slack: seen edge-on, a
+        # one-pixel misalignment puts it on the background. A compact one (a mug) keeps the exact per-pixel
+        # test, which tells its rotations apart better (the slack cost the pour sample's mug 4 degrees).
         half_width = cv2.distanceTransform(mask0.astype(np.uint8), cv2.DIST_L2, 3)[mask0]
-        thin = np.percentile(half_width, 90) <= c.thin_half_width_px
+        rows, cols = np.nonzero(mask0)
+        length = 4.0 * np.sqrt(np.linalg.eigvalsh(np.cov(np.stack([cols, rows]).astype(float)))[-1])
+        thin = np.percentile(half_width, 90) <= c.thin_width_ratio * length
         self._slack_px = c.depth_slack_px if thin else 0
         try:
             self._plane: SupportPlane | None = fit_support_plane(

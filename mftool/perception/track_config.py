@@ -41,7 +41,9 @@ class TrackConfig:
     mask_close_px: int = 5
     depth_tol_m: float = 0.01  # a model point agrees with the frame's depth within this
     depth_slack_px: int = 2  # a thin tool's model point is compared with the depth this many pixels round it
-    thin_half_width_px: float = 8.0  # a tool is thin when 90 % of its frame-0 mask lies this near its edge
+    # A tool is thin when 90 % of its frame-0 mask lies within this share of its length (4 standard deviations
+    # along its main axis) from its edge: knives, spoons, hammers and brushes 0.04-0.12, mugs 0.24-0.25.
+    thin_width_ratio: float = 0.15
     min_depth_support: float = 0.15  # share of projected model points agreeing with depth to accept a fit
     max_contradiction: float = 0.6  # share of seen model points the camera sees past: above, a fit fails
     still_px: float = 0.3  # median track motion (px) below which the tool is taken not to have moved
