@@ -78,6 +78,14 @@ class ToolTracker:
         near = np.abs(z - np.median(z)) < max(0.05, 3 * np.median(np.abs(z - np.median(z))) + 0.02)
         self._points, self._uv0 = points[near], uv[near]
         self._model = self._model_cloud(self._points, _colours(rgb0, self._uv0))
+        # A long, narrow tool (a knife, a spoon, a hammer's handle) is judged with slack: seen edge-on, a
+        # one-pixel misalignment puts it on the background. A compact one (a mug) keeps the exact per-pixel
+        # test, which tells its rotations apart better (the slack cost the pour sample's mug 4 degrees).
+        half_width = cv2.distanceTransform(mask0.astype(np.uint8), cv2.DIST_L2, 3)[mask0]
+        rows, cols = np.nonzero(mask0)
+        length = 4.0 * np.sqrt(np.linalg.eigvalsh(np.cov(np.stack([cols, rows]).astype(float)))[-1])
+        thin = np.percentile(half_width, 90) <= c.thin_width_ratio * length
+        self._slack_px = c.depth_slack_px if thin else 0
         try:
             self._plane: SupportPlane | None = fit_support_plane(
                 self.K, depth0_m, cv2.dilate(mask0.astype(np.uint8), _disk(15)).astype(bool), seed=c.seed
@@ -91,6 +99,8 @@ class ToolTracker:
         self._grip: tuple[np.ndarray, np.ndarray] | None = None  # (palm joints, tool motion) at the grasp
         self._grip_away = 0
         self._joints: dict[int, np.ndarray | None] = {}  # the holding hand's joints per frame, for bridging
+        self._sides: dict[int, str | None] = {}  # ... and its handedness
+        self._side_last: str | None = None  # the handedness of the last hand seen
         self._held: dict[int, bool] = {}  # whether a hand held the tool at each frame
         self._gray_prev = _gray(rgb0)
         self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
@@ -190,9 +200,19 @@ class ToolTracker:
         """Update the grip from this frame's ``hand`` joints (21, 3) and return the tool's motion predicted by
         the holding hand (None when no hand holds the tool) and the palm's motion since the previous frame (m,
         0 without a hand). The grip is anchored (palm joints, tool motion) when a hand first comes within
-        ``hold_distance_m`` of the tool and released after ``release_frames`` frames away from it."""
+        ``hold_distance_m`` of the tool, re-anchored on each frame whose pose the depth confirms (``update``),
+        and released after ``release_frames`` frames away from it."""
         c = self.config
         prev, self._palm_prev = self._palm_prev, hand
+        side = self._sides.get(len(self._steps))
+        if hand is not None and self._side_last is not None and side != self._side_last:
+            # Another hand than the last one seen (the nearest hand changed sides): a palm fit across the two is
+            # no motion (a left palm fits a right one turned 180 degrees). The new hand's grip starts here.
+            prev = None
+            if self._grip is not None:
+                self._grip = (hand, M_last)
+        if hand is not None:
+            self._side_last = side
         self._palm_before = prev
         if hand is None:
             self._grip_away += 1
@@ -221,10 +241,12 @@ class ToolTracker:
         depth_m: np.ndarray,
         exclude: np.ndarray | None = None,
         hand: np.ndarray | None = None,
+        hand_side: str | None = None,
     ) -> TrackStep:
         """Track the tool into the next frame: colour (H, W, 3) uint8 RGB, depth (H, W) m (0 = invalid),
         ``exclude`` (H, W) bool pixels known not to be the tool (the hand), or None; ``hand`` (21, 3) the
-        camera-frame joints (NaN where unknown) of the hand nearest the tool, or None."""
+        camera-frame joints (NaN where unknown) of the hand nearest the tool, or None, and ``hand_side`` its
+        handedness ("left" | "right"; None when unknown: then every hand is taken to be the same one)."""
         c = self.config
         if depth_m.shape != self._shape:
             raise InputError(
@@ -233,6 +255,7 @@ class ToolTracker:
         excl = None if exclude is None else np.asarray(exclude, bool)
         joints = None if hand is None else np.asarray(hand, float).reshape(21, 3)
         self._joints[len(self._steps)] = joints
+        self._sides[len(self._steps)] = None if joints is None else hand_side
         gray = _gray(rgb)
         index = len(self._steps)
         M_last = self._good[-1][1]
@@ -270,9 +293,13 @@ class ToolTracker:
         if src is not None:
             cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in self._distinct(starts)]
         best, notes = None, []
-        held = self._grip is not None and joints is not None
+        # The hand holds the tool now when it is at the tool's last pose: one that drew back from a tool it
+        # had touched but not closed on (a hand hovering over a resting knife) does not pull the fits to it.
+        held = self._grip is not None and joints is not None and self._grip_away == 0
         for M, f, r, how in cands:
-            chk = fit.depth_check(self.K, M, self._check, depth_m, excl, c.depth_tol_m, static)
+            chk = fit.depth_check(
+                self.K, M, self._check, depth_m, excl, c.depth_tol_m, static, self._slack_px
+            )
             if chk.contradiction > c.max_contradiction:
                 continue
             hidden = chk.hand >= 0.3 * chk.n
@@ -299,9 +326,12 @@ class ToolTracker:
             self._steps.append(step)
             return step
         _, M, f, r, how, chk = best
-        ang, dist = fit.pose_gap(M, M_last, self._centre())
-        if self._grip is not None and joints is not None and ang < c.regrip_deg and dist < c.regrip_m:
-            self._grip = (joints, M)  # the hand moved, the tool did not: it is not held yet
+        if self._grip is not None and joints is not None and chk.support >= c.reseed_support:
+            # Re-anchor the grip on every pose the depth confirms: the hand then predicts the tool's motion
+            # since the last such frame. An anchor kept from first contact goes stale while the hand slides
+            # along a resting tool before closing on it (a knife: 10 cm between touching the blade and
+            # lifting by the handle), and its prediction, 10 cm off, pulled the fits along the blade.
+            self._grip = (joints, M)
         notes.append(f"from {how}; depth support {chk.support:.2f}")
         return self._accept(index, M, depth_m, excl, fg, k, ratio, r, f, gray, "; ".join(notes), chk.support)
 
@@ -362,20 +392,24 @@ class ToolTracker:
     ) -> bool:
         """Whether the tool kept still since the previous (tracked) frame: the live tracks off the hand moved
         less than ``still_px`` and most of them lie on the tool's silhouette at its last pose (tracks left on
-        the background say nothing about the tool), and no holding hand's palm moved more than
-        ``still_hand_m`` from the grip or ``still_palm_step_m`` since the previous frame."""
+        the background say nothing about the tool), and, unless ``still_trusted_tracks`` of them lie on the
+        tool, no holding hand's palm moved more than ``still_hand_m`` from the grip or ``still_palm_step_m``
+        since the previous frame (a hand reaching over a resting tool does not move it; a textureless tool's
+        few tracks are not enough to say so)."""
         c = self.config
         if self._good[-1][0] != len(self._steps) - 1 or flow is None or flow >= c.still_px:
             return False
-        if self._grip is not None and joints is not None:
-            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
-            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
-                return False
         ui = self._tracks.pixels()
         if excl is not None:
             ui = ui[~excl[ui[:, 1], ui[:, 0]]]
         on = self._silhouette(M_last, c.silhouette_dilate_px, c.mask_close_px)[ui[:, 1], ui[:, 0]]
-        return bool(on.mean() >= c.still_on_tool) if len(on) else False
+        if not len(on) or on.mean() < c.still_on_tool:
+            return False
+        if self._grip is not None and joints is not None and on.sum() < c.still_trusted_tracks:
+            step = 0.0 if self._palm_before is None else fit.palm_shift(self._palm_before, joints)
+            if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
+                return False
+        return True
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         """(N,) True for the points (N, 3) clear of the support plane."""
@@ -411,7 +445,7 @@ class ToolTracker:
         None when no hand held it at ``a`` or the palm is not known at ``i``."""
         c = self.config
         J_a, J_i = self._joints.get(a), self._joints.get(i)
-        if J_a is None or J_i is None:
+        if J_a is None or J_i is None or self._sides.get(a) != self._sides.get(i):
             return None
         if not (self._held.get(a) or self._held.get(i)):
             return None
@@ -419,7 +453,7 @@ class ToolTracker:
         if T is None:
             return None
         M = T @ good[a]
-        J_b = None if b is None else self._joints.get(b)
+        J_b = None if b is None or self._sides.get(b) != self._sides.get(a) else self._joints.get(b)
         T_b = None if J_b is None else fit.hand_motion(J_a, J_b, 2 * c.hand_max_error_m, c.seed)
         if T_b is not None:  # close the loop on the next measured pose
             D = good[b] @ se3.inverse(T_b @ good[a])
