@@ -25,6 +25,7 @@ from mftool.stages.align import (
 )
 from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_support
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
+from mftool.stages.align.stage import goal_point
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry
 from mftool.testing import assert_pose_close, random_pose
 
@@ -336,3 +337,63 @@ def test_the_keyframe_follows_the_bowls_axis_not_the_frames_origin() -> None:
         result.candidates[0].frame.origin, pour_inputs().pi_demo.origin + offset, atol=2e-3
     )
     assert result.valid
+
+
+# --- pound and cut: the function point on the target ------------------------------------------------------------
+
+#: A nail in a block (box top at z 0.03, 551 points): its head, 5 points 2.5 cm above the block at (0.05, 0.02).
+NAIL_XY = np.array([0.05, 0.02])
+NAIL_TOP = 0.055
+
+
+def _nail_block() -> np.ndarray:
+    head = np.array(
+        [[*(NAIL_XY + d), NAIL_TOP - 0.001 * i] for i, d in enumerate(0.002 * np.eye(2)[[0, 1, 0, 1, 0]])]
+    )
+    return np.concatenate([box_points(), head])
+
+
+def _face_at(q: np.ndarray) -> KeyframeState:
+    """A mallet face at q (3,), pointing down, its head and handle above it."""
+    grasp, centre = q + np.array([0.0, -0.1, 0.02]), q + np.array([0.0, -0.05, 0.02])
+    frame = function_frame(q, grasp, centre)
+    a = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
+    face = q + 0.015 * np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
+    handle = q + np.stack([np.zeros(10), np.linspace(-0.12, 0.0, 10), np.full(10, 0.02)], axis=1)
+    tool = np.concatenate([face, face + np.array([0.0, 0.0, 0.04]), handle])
+    inputs = pour_inputs()
+    return KeyframeState(
+        "pound",
+        frame,
+        centre,
+        tool,
+        _nail_block(),
+        inputs.K,
+        inputs.image_size,
+        inputs.T_cam_from_target,
+    )
+
+
+def test_the_highest_part_is_the_nails_head_not_the_blocks_top() -> None:
+    shape = TargetShape.of(_nail_block())
+    assert np.linalg.norm(shape.peak_xy - NAIL_XY) < 0.003
+    assert abs(shape.peak_z - NAIL_TOP) < 0.003
+    assert shape.top_z < 0.031  # the 99th percentile is the block's top: the five head points escape it
+
+
+def test_pound_accepts_the_face_on_the_nails_head_and_rejects_it_beside_the_nail() -> None:
+    on = GeometricEvaluator()(_face_at(np.array([*NAIL_XY, NAIL_TOP - 0.005])))
+    assert on.valid, on.reason
+    beside = GeometricEvaluator()(_face_at(np.array([NAIL_XY[0] + 0.017, NAIL_XY[1], 0.035])))
+    assert not beside.valid and beside.blamed == "point" and "highest part" in beside.reason
+
+
+def test_the_point_goal_of_pound_lies_on_the_nails_head_and_of_cut_in_the_blocks_top() -> None:
+    demo = _nail_block() - np.array([0.0, 0.0, 0.01])  # the demo's nail stands 1 cm lower in its frame
+    q = goal_point("pound", np.array([0.0, -0.03, NAIL_TOP - 0.015]), _nail_block(), demo)
+    np.testing.assert_allclose(q, [*NAIL_XY, NAIL_TOP - 0.005], atol=2e-3)
+    q = goal_point("cut", np.array([0.3, 0.0, -0.05]), box_points(), box_points())
+    rule, shape = RULES["cut"], TargetShape.of(box_points())
+    assert np.all(q[:2] <= shape.top_hi) and q[2] == pytest.approx(shape.top_z + rule.above_lo_m)
+    pour = np.array([0.3, 0.0, -0.05])
+    np.testing.assert_array_equal(goal_point("pour", pour, bowl_points(), bowl_points()), pour)

@@ -35,6 +35,14 @@ TOUCH_M = 0.004
 SUPPORT_TOLERANCE_M = 0.003
 #: More touching points than this outside the contact region is a collision (a few are depth noise).
 COLLISION_POINTS = 3
+#: The target's highest part (a nail's head) is what lies within PEAK_BAND_M below its PEAK_RANK-th highest
+#: point: a nail's head is a handful of points among a block's thousand, which any percentile misses, and the
+#: rank skips a stray pixel or two above it.
+PEAK_RANK = 3
+PEAK_BAND_M = 0.004
+#: The function point lies on the highest part when its horizontal distance from that part's centre is at
+#: most this (m): a face 1.5 cm or more across still covers a nail's head.
+PEAK_REACH_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -72,7 +80,7 @@ class TargetShape:
     and of its bottom ``floor_z``; its vertical axis ``axis_xy`` (2,) (the centre of its top's outline where
     that is round, else the frame's z axis) and the radius of its opening about it (the top ring)
     ``rim_r``; the horizontal box of its top face ``top_lo``, ``top_hi`` (2,); the horizontal centre of its
-    highest part ``peak_xy`` (2,)."""
+    highest part ``peak_xy`` (2,) and that part's height ``peak_z`` (see PEAK_RANK)."""
 
     top_z: float
     floor_z: float
@@ -81,6 +89,7 @@ class TargetShape:
     top_lo: np.ndarray
     top_hi: np.ndarray
     peak_xy: np.ndarray
+    peak_z: float
 
     @classmethod
     def of(cls, points: np.ndarray) -> TargetShape:
@@ -88,7 +97,8 @@ class TargetShape:
         p = np.asarray(points, dtype=float).reshape(-1, 3)
         top = float(np.percentile(p[:, 2], 99))
         face = p[p[:, 2] >= top - 0.01]
-        peak = p[p[:, 2] >= top - 0.004]
+        peak_z = float(np.sort(p[:, 2])[::-1][min(PEAK_RANK, len(p)) - 1])
+        peak = p[p[:, 2] >= peak_z - PEAK_BAND_M]
         _, axis = target_symmetry(p)
         return cls(
             top_z=top,
@@ -98,7 +108,13 @@ class TargetShape:
             top_lo=np.percentile(face[:, :2], 2, axis=0),
             top_hi=np.percentile(face[:, :2], 98, axis=0),
             peak_xy=np.median(peak[:, :2], axis=0),
+            peak_z=peak_z,
         )
+
+    def height(self, rule: Rule) -> float:
+        """The height (m) the function point's is measured from: the highest part's for a point function
+        (pound: the nail's head), else the top's."""
+        return self.peak_z if rule.region == "peak" else self.top_z
 
 
 @dataclass(frozen=True)
@@ -108,7 +124,9 @@ class Rule:
     ``above_hi_m``]. Axis: the function axis' upward component at most ``axis_max_up`` (sine of the angle
     above horizontal); with ``toward`` the opening must also be nearer the target's axis than the tool's
     centre. Plane: no tool point more than ``below_m`` below the function point. Collision: tool points within
-    ``contact_m`` of the function point may touch the target."""
+    ``contact_m`` of the function point may touch the target. With ``place`` the point primitive's goal is
+    put on the region (:func:`region_point`): where the function needs the point on the target itself (a
+    nail's head, a block's top), the demo's point, read off another target, would miss it."""
 
     region: str
     above_lo_m: float
@@ -117,14 +135,15 @@ class Rule:
     below_m: float
     contact_m: float
     toward: bool = False
+    place: bool = False
 
 
 RULES: dict[str, Rule] = {
     "pour": Rule("opening", 0.0, 0.15, -0.17, 0.02, 0.0, toward=True),
-    "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10),
+    "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10, place=True),
     "scoop": Rule("cavity", -0.2, 0.03, 0.5, 0.045, 0.05),
     "brush": Rule("top", -0.015, 0.015, 0.5, 0.01, 0.08),
-    "pound": Rule("peak", -0.02, 0.015, 0.5, 0.01, 0.04),
+    "pound": Rule("peak", -0.03, 0.015, 0.5, 0.01, 0.04, place=True),
 }
 
 
@@ -152,7 +171,30 @@ def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> tuple[str, fl
         d = float(np.linalg.norm(off))
         return ("", 0.0) if d == 0.0 else (f"{1e2 * d:.1f} cm off the target's top face", d)
     d = float(np.linalg.norm(q[:2] - shape.peak_xy))
-    return ("", 0.0) if d <= 0.015 else (f"{1e2 * d:.1f} cm from the target's highest part", d - 0.015)
+    return (
+        ("", 0.0)
+        if d <= PEAK_REACH_M
+        else (f"{1e2 * d:.1f} cm from the target's highest part", d - PEAK_REACH_M)
+    )
+
+
+def region_point(rule: Rule, shape: TargetShape, point: np.ndarray) -> np.ndarray:
+    """The point (3,) of the function's region of the target nearest ``point`` (3,), at a height within the
+    rule's band: the point primitive's goal on this target (pound: on the nail's head; cut: on the block's
+    top, the edge in it; pour, scoop: over the opening)."""
+    q = np.asarray(point, dtype=float).reshape(3).copy()
+    if rule.region == "peak":
+        q[:2] = shape.peak_xy
+    elif rule.region == "top":
+        q[:2] = np.clip(q[:2], shape.top_lo, shape.top_hi)
+    else:
+        rim = shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
+        off = q[:2] - shape.axis_xy
+        r = float(np.linalg.norm(off))
+        q[:2] = shape.axis_xy + (off * (max(rim, 0.0) / r) if r > rim else off)
+    base = shape.height(rule)
+    q[2] = np.clip(q[2], base + rule.above_lo_m, base + rule.above_hi_m)
+    return q
 
 
 def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
@@ -161,12 +203,13 @@ def check_point(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding
     miss, d = _region_miss(rule, shape, q)
     if miss:
         return f"function point {miss}", d / HALF_SCORE_M
-    above = q[2] - shape.top_z
+    above = q[2] - shape.height(rule)
     if not rule.above_lo_m <= above <= rule.above_hi_m:
         lo, hi = 1e2 * rule.above_lo_m, 1e2 * rule.above_hi_m
         off = max(rule.above_lo_m - above, above - rule.above_hi_m)
+        part = "highest part" if rule.region == "peak" else "top"
         return (
-            f"function point {1e2 * above:+.1f} cm from the target's top (wants {lo:+.1f}..{hi:+.1f})",
+            f"function point {1e2 * above:+.1f} cm from the target's {part} (wants {lo:+.1f}..{hi:+.1f})",
             off / HALF_SCORE_M,
         )
     return PASS

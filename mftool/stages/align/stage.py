@@ -26,7 +26,7 @@ from mftool.functions import FUNCTIONS
 from mftool.geometry import pinhole, se3
 from mftool.geometry.function_frame import NORMAL_UXV, FunctionFrame, function_frame
 from mftool.geometry.target_frame import principal_axes
-from mftool.stages.align.evaluate import KeyframeState, Verdict
+from mftool.stages.align.evaluate import RULES, KeyframeState, TargetShape, Verdict, region_point
 from mftool.stages.align.primitives import PRIMITIVES, Goal, Spread, compose, resample
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry, top_xy
 
@@ -197,6 +197,25 @@ def _about_axes(R: np.ndarray, demo_axis: np.ndarray, scene_axis: np.ndarray) ->
     return se3.make(R, b - R @ a)
 
 
+def goal_point(
+    function: str, point: np.ndarray, target_points: np.ndarray, demo_target_points: np.ndarray | None
+) -> np.ndarray:
+    """The point primitive's goal (3,) for the demo's p_func^{t_f} ``point`` (3,), carried into the scene's
+    target frame: for a function whose rule places it (:attr:`.evaluate.Rule.place`), its height above the
+    demo target's top (or highest part) kept above the scene target's (points (Q', 3), (Q, 3)), and the
+    point then moved onto the function's region of the scene target (:func:`.evaluate.region_point`); else
+    as it is."""
+    rule = RULES[function]
+    q = np.asarray(point, dtype=float).reshape(3)
+    if not rule.place:
+        return q
+    scene = TargetShape.of(target_points)
+    if demo_target_points is not None and len(demo_target_points) >= 3:
+        demo = TargetShape.of(np.asarray(demo_target_points, dtype=float).reshape(-1, 3))
+        q = q + np.array([0.0, 0.0, scene.height(rule) - demo.height(rule)])
+    return region_point(rule, scene, q)
+
+
 def _progress(new: Verdict, old: Verdict) -> bool:
     """Whether a candidate is a better place to resample from: nearer valid, or as near with the fault moved
     to another primitive."""
@@ -226,6 +245,8 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
     R_sym = repositioning(order, hand_side(inputs.pi_demo, demo_axis), test_side)
     T_sym = _about_axes(R_sym, demo_axis, axis) if order != 1 else np.eye(4)
     first = Goal.of(_signed(inputs.pi_demo, rest_sign(inputs.pi_demo0))).moved(T_sym)
+    point = goal_point(inputs.function, first.point, target_points, inputs.demo_target_points)
+    first = dataclasses.replace(first, point=point)
     evaluator = backends.create("keyframe_evaluator", config.evaluator)
     rng = np.random.default_rng(config.seed)
     answers: list[tuple[str, str, dict, object]] = []
