@@ -23,7 +23,7 @@ from mftool.stages.align import (
     initial_frame,
     keyframe_state,
 )
-from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_support
+from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_plane, check_support
 from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
 from mftool.stages.align.stage import goal_point
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry
@@ -394,6 +394,35 @@ def test_the_point_goal_of_pound_lies_on_the_nails_head_and_of_cut_in_the_blocks
     np.testing.assert_allclose(q, [*NAIL_XY, NAIL_TOP - 0.005], atol=2e-3)
     q = goal_point("cut", np.array([0.3, 0.0, -0.05]), box_points(), box_points())
     rule, shape = RULES["cut"], TargetShape.of(box_points())
-    assert np.all(q[:2] <= shape.top_hi) and q[2] == pytest.approx(shape.top_z + rule.above_lo_m)
+    margin = (rule.above_hi_m - rule.above_lo_m) / 4.0  # clear of the band's edge
+    assert np.all(q[:2] <= shape.top_hi) and q[2] == pytest.approx(shape.top_z + rule.above_lo_m + margin)
     pour = np.array([0.3, 0.0, -0.05])
     np.testing.assert_array_equal(goal_point("pour", pour, bowl_points(), bowl_points()), pour)
+
+
+def test_cut_rejects_a_leaning_blade_and_blames_the_plane() -> None:
+    """A blade 8 cm long and 4 cm tall with its edge on the block's top: upright it passes the plane check,
+    turned 60 degrees about its length it is blamed on the plane."""
+    x, z = np.meshgrid(np.linspace(-0.04, 0.04, 17), np.linspace(0.0, 0.04, 9))
+    blade = np.stack([x.ravel(), np.zeros(x.size), z.ravel()], axis=1)
+    q = np.array([0.0, 0.0, 0.025])
+    inputs = pour_inputs()
+    rule, shape = RULES["cut"], TargetShape.of(box_points())
+
+    def state(R: np.ndarray) -> KeyframeState:
+        pts = q + blade @ R.T
+        frame = function_frame(q, q + R @ [0.1, 0.0, 0.02], q + R @ [0.05, 0.0, 0.02])
+        return KeyframeState(
+            "cut",
+            frame,
+            frame.origin,
+            pts,
+            box_points(),
+            inputs.K,
+            inputs.image_size,
+            inputs.T_cam_from_target,
+        )
+
+    assert check_plane(rule, shape, state(np.eye(3))) == PASS
+    why, short = check_plane(rule, shape, state(so3.exp(np.radians(60.0) * np.array([1.0, 0.0, 0.0]))))
+    assert "leans 60 deg" in why and short > 0

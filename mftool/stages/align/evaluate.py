@@ -12,7 +12,9 @@ them, and names the first that fails:
   and nearer the target's axis; cut: the blade across, not pointing into the target; scoop, brush and
   pound: not pointing up away from the target);
 - plane: the working side facing the target: no part of the tool reaches further below the function point
-  than the function allows (the lip, edge, face or bowl is the tool's lowest part);
+  than the function allows (the lip, edge, face or bowl is the tool's lowest part); for cut also the blade
+  upright (its thinnest direction near the function point within ``blade_max_deg`` of horizontal: a leaning
+  blade slides in flat, not edge first);
 - collision: no tool point outside the function's contact region touches the target (blamed on the point).
 - support: no tool point below the support the target stands on (blamed on the point).
 """
@@ -25,6 +27,7 @@ import numpy as np
 
 from mftool.geometry import pinhole
 from mftool.geometry.function_frame import FunctionFrame
+from mftool.geometry.target_frame import principal_axes
 from mftool.perception.keypoints import nearest_distances
 from mftool.stages.align.symmetry import target_symmetry
 
@@ -43,6 +46,10 @@ PEAK_BAND_M = 0.004
 #: The function point lies on the highest part when its horizontal distance from that part's centre is at
 #: most this (m): a face 1.5 cm or more across still covers a nail's head.
 PEAK_REACH_M = 0.01
+#: The blade is the tool's points within BLADE_RADIUS_M of the function point, read when at least
+#: BLADE_POINTS of them are seen.
+BLADE_RADIUS_M = 0.03
+BLADE_POINTS = 10
 
 
 @dataclass(frozen=True)
@@ -126,7 +133,8 @@ class Rule:
     centre. Plane: no tool point more than ``below_m`` below the function point. Collision: tool points within
     ``contact_m`` of the function point may touch the target. With ``place`` the point primitive's goal is
     put on the region (:func:`region_point`): where the function needs the point on the target itself (a
-    nail's head, a block's top), the demo's point, read off another target, would miss it."""
+    nail's head, a block's top), the demo's point, read off another target, would miss it. Plane: the blade
+    (see BLADE_RADIUS_M) leans at most ``blade_max_deg`` from upright (90: not checked)."""
 
     region: str
     above_lo_m: float
@@ -136,11 +144,12 @@ class Rule:
     contact_m: float
     toward: bool = False
     place: bool = False
+    blade_max_deg: float = 90.0
 
 
 RULES: dict[str, Rule] = {
     "pour": Rule("opening", 0.0, 0.15, -0.17, 0.02, 0.0, toward=True),
-    "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10, place=True),
+    "cut": Rule("top", -0.03, 0.015, 0.5, 0.01, 0.10, place=True, blade_max_deg=20.0),
     "scoop": Rule("cavity", -0.2, 0.03, 0.5, 0.045, 0.05),
     "brush": Rule("top", -0.015, 0.015, 0.5, 0.01, 0.08),
     "pound": Rule("peak", -0.03, 0.015, 0.5, 0.01, 0.04, place=True),
@@ -180,7 +189,7 @@ def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> tuple[str, fl
 
 def region_point(rule: Rule, shape: TargetShape, point: np.ndarray) -> np.ndarray:
     """The point (3,) of the function's region of the target nearest ``point`` (3,), at a height within the
-    rule's band: the point primitive's goal on this target (pound: on the nail's head; cut: on the block's
+    middle half of the rule's band (clear of its edges, where a resampled point would fall out): the point primitive's goal on this target (pound: on the nail's head; cut: on the block's
     top, the edge in it; pour, scoop: over the opening)."""
     q = np.asarray(point, dtype=float).reshape(3).copy()
     if rule.region == "peak":
@@ -192,8 +201,8 @@ def region_point(rule: Rule, shape: TargetShape, point: np.ndarray) -> np.ndarra
         off = q[:2] - shape.axis_xy
         r = float(np.linalg.norm(off))
         q[:2] = shape.axis_xy + (off * (max(rim, 0.0) / r) if r > rim else off)
-    base = shape.height(rule)
-    q[2] = np.clip(q[2], base + rule.above_lo_m, base + rule.above_hi_m)
+    base, margin = shape.height(rule), (rule.above_hi_m - rule.above_lo_m) / 4.0
+    q[2] = np.clip(q[2], base + rule.above_lo_m + margin, base + rule.above_hi_m - margin)
     return q
 
 
@@ -237,7 +246,25 @@ def check_plane(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding
     if below > rule.below_m:
         why = f"the tool reaches {1e2 * below:.1f} cm below its function point: the working side faces away"
         return why, (below - rule.below_m) / HALF_SCORE_M
+    lean = blade_lean_deg(state.tool_points, state.frame.origin)
+    if lean > rule.blade_max_deg:
+        why = (
+            f"the blade leans {lean:.0f} deg from upright (at most {rule.blade_max_deg:.0f}): it goes in flat"
+        )
+        return why, (np.sin(np.radians(lean)) - np.sin(np.radians(rule.blade_max_deg))) / HALF_SCORE_SINE
     return PASS
+
+
+def blade_lean_deg(tool_points: np.ndarray, q: np.ndarray) -> float:
+    """How far (degrees) the blade at the function point q (3,) leans from upright: the angle above horizontal
+    of the thinnest principal axis of the tool's points (P, 3) within BLADE_RADIUS_M of q (the blade's
+    normal); 0 when fewer than BLADE_POINTS lie there."""
+    P = np.asarray(tool_points, dtype=float).reshape(-1, 3)
+    near = P[np.linalg.norm(P - np.asarray(q, dtype=float), axis=1) < BLADE_RADIUS_M]
+    if len(near) < BLADE_POINTS:
+        return 0.0
+    normal = principal_axes(near)[1][:, 2]
+    return float(np.degrees(np.arcsin(min(1.0, abs(normal[2])))))
 
 
 def check_collision(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding:
