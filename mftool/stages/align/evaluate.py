@@ -119,7 +119,7 @@ class TargetShape:
         )
 
     def height(self, rule: Rule) -> float:
-        """The height (m) the function point's is measured from: the highest part's for a point function
+        """The height (m) the function point's height is measured from: the highest part's for a point function
         (pound: the nail's head), else the top's."""
         return self.peak_z if rule.region == "peak" else self.top_z
 
@@ -189,18 +189,16 @@ def _region_miss(rule: Rule, shape: TargetShape, q: np.ndarray) -> tuple[str, fl
 
 def region_point(rule: Rule, shape: TargetShape, point: np.ndarray) -> np.ndarray:
     """The point (3,) of the function's region of the target nearest ``point`` (3,), at a height within the
-    middle half of the rule's band (clear of its edges, where a resampled point would fall out): the point primitive's goal on this target (pound: on the nail's head; cut: on the block's
-    top, the edge in it; pour, scoop: over the opening)."""
+    middle half of the rule's band (clear of its edges, where a resampled point would fall out): the point
+    primitive's goal on this target. Regions "peak" (pound: on the nail's head) and "top" (cut: on the
+    block's top, the edge in it)."""
     q = np.asarray(point, dtype=float).reshape(3).copy()
     if rule.region == "peak":
         q[:2] = shape.peak_xy
     elif rule.region == "top":
         q[:2] = np.clip(q[:2], shape.top_lo, shape.top_hi)
     else:
-        rim = shape.rim_r - (0.005 if rule.region == "cavity" else 0.0)
-        off = q[:2] - shape.axis_xy
-        r = float(np.linalg.norm(off))
-        q[:2] = shape.axis_xy + (off * (max(rim, 0.0) / r) if r > rim else off)
+        raise ValueError(f"region {rule.region!r}: a goal is placed on a 'peak' or a 'top' only")
     base, margin = shape.height(rule), (rule.above_hi_m - rule.above_lo_m) / 4.0
     q[2] = np.clip(q[2], base + rule.above_lo_m + margin, base + rule.above_hi_m - margin)
     return q

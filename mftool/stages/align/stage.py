@@ -4,7 +4,8 @@ the scene's target frame.
 
 Steps: Pi_R^0 from K_R^0 (:func:`mftool.geometry.function_frame.function_frame`, its normal of the same kind
 as the demo's frame at t_f: u x v, or extract's side fallback, the tool's middle principal axis); the goal Pi_H^{t_f}, turned by the target's symmetry so the
-tool approaches from its own side (:mod:`.symmetry`); the three primitives composed into a first candidate
+tool approaches from its own side (:mod:`.symmetry`), its point put on the scene target's function region
+where the function's rule says so (:func:`goal_point`: pound, cut); the three primitives composed into a first candidate
 (:mod:`.primitives`); then the refinement loop: the evaluator (backend kind ``keyframe_evaluator``, default
 :class:`.evaluate.GeometricEvaluator`) judges each candidate and blames a primitive, and the next candidate
 resamples that primitive uniformly around the initial goal (a seeded rng; after ``patience`` candidates
