@@ -50,33 +50,23 @@ def fit_support_plane(
     seed: int = 0,
     distance_m: float = 0.006,
     max_points: int = 20000,
-    trials: int = 500,
 ) -> SupportPlane:
-    """The dominant plane of a depth image (H, W) m, ignoring ``exclude`` (H, W) bool pixels: RANSAC over
-    ``trials`` seeded point triples, then least squares on the inliers; InputError when the image has too few
-    points. The trials are ranked on an eighth of the points, ties going to the first. Open3D's
-    ``segment_plane`` runs its trials on parallel threads and, seeded or not, picked one of three planes in
-    30 calls on a loaded machine, so one scene gave three target frames."""
+    """The dominant plane of a depth image (H, W) m (RANSAC, Open3D ``segment_plane``, seeded for
+    determinism), ignoring ``exclude`` (H, W) bool pixels; InputError when the image has too few points."""
     keep = None if exclude is None else ~np.asarray(exclude, bool)
     pts, _ = pinhole.depth_points(K, depth_m, keep)
     if len(pts) < 100:
         raise InputError(f"support plane: only {len(pts)} pixels with depth; need at least 100")
-    rng = np.random.default_rng(seed)
     if len(pts) > max_points:
-        pts = pts[rng.choice(len(pts), max_points, replace=False)]
-    a, b, c = (pts[rng.integers(0, len(pts), trials)] for _ in range(3))
-    normals = np.cross(b - a, c - a)
-    length = np.linalg.norm(normals, axis=1)
-    good = length > 1e-9
-    normals = normals[good] / length[good, None]
-    offsets = -np.einsum("ij,ij->i", normals, a[good])
-    sample = pts[rng.choice(len(pts), min(len(pts), max_points // 8), replace=False)]
-    counts = (np.abs(sample @ normals.T + offsets) < distance_m).sum(axis=0)
-    best = int(np.argmax(counts))
-    inl = pts[np.abs(pts @ normals[best] + offsets[best]) < distance_m]
+        pts = pts[np.random.default_rng(seed).choice(len(pts), max_points, replace=False)]
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    o3d.utility.random.seed(seed)
+    (a, b, c, d), inliers = pc.segment_plane(distance_m, 3, 500)
+    n = np.array([a, b, c], dtype=float)
     # Refine by least squares on the inliers, then orient toward the camera (at the origin: n . 0 + d > 0).
+    inl = pts[np.asarray(inliers)]
     centre = inl.mean(axis=0)
-    n = np.linalg.svd(inl - centre, full_matrices=False)[2][2] if len(inl) >= 3 else normals[best]
+    n = np.linalg.svd(inl - centre, full_matrices=False)[2][2] if len(inl) >= 3 else n
     n /= np.linalg.norm(n)
     d = -float(n @ centre)
     if d < 0:

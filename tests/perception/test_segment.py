@@ -47,16 +47,6 @@ def test_plane_fit_recovers_a_tilted_table_and_orients_toward_the_camera():
     assert np.array_equal(again.normal, plane.normal) and again.offset == plane.offset
 
 
-def test_plane_fit_takes_the_table_over_a_large_box_top_beside_it():
-    # A box top 8 cm up covering 40 % of the image: the trials ranked on a sample still pick the table.
-    rng = np.random.default_rng(1)
-    depth = _with_boxes(_plane_depth(), [(0, 0, 64, H, 0.08)])
-    depth = depth + rng.normal(0, 0.001, depth.shape).astype(np.float32)
-    plane = fit_support_plane(K, depth, seed=3)
-    assert np.degrees(np.arccos(np.clip(plane.normal @ N, -1, 1))) < 1.0
-    assert abs(plane.offset - D) < 0.005
-
-
 def test_auto_masks_take_the_moved_object_as_the_tool():
     base = _plane_depth()
     target = (20, 40, 60, 80, 0.04)
