@@ -24,7 +24,14 @@ from mftool.stages.align import (
     keyframe_state,
 )
 from mftool.stages.align.evaluate import PASS, RULES, TargetShape, check_plane, check_support
-from mftool.stages.align.primitives import Spread, axis_alignment, plane_alignment, point_alignment, resample
+from mftool.stages.align.primitives import (
+    Spread,
+    axis_alignment,
+    plane_alignment,
+    point_alignment,
+    resample,
+    roll_deg,
+)
 from mftool.stages.align.stage import goal_point
 from mftool.stages.align.symmetry import REVOLUTION, hand_side, repositioning, target_symmetry
 from mftool.testing import assert_pose_close, random_pose
@@ -94,9 +101,9 @@ def test_pi_func_keeps_the_test_tools_own_grasp_vector() -> None:
 def test_resampling_stays_within_its_spread_and_moves_only_its_primitive(primitive: str) -> None:
     rng = np.random.default_rng(3)
     goal = Goal.of(_random_frame(rng))
-    spread = Spread(point_m=0.02, axis_deg=20.0, plane_deg=30.0)
-    for _ in range(50):
-        g = resample(goal, goal, primitive, spread, rng)
+    spread = Spread(point_m=0.02, axis_deg=20.0, plane_step_deg=30.0)
+    for index in range(50):
+        g = resample(goal, goal, primitive, spread, rng, index)
         assert abs(g.axis @ g.normal) < 1e-9 and abs(np.linalg.norm(g.normal) - 1) < 1e-9
         if primitive == "point":
             assert 0 < np.linalg.norm(g.point - goal.point) <= 0.02
@@ -106,7 +113,16 @@ def test_resampling_stays_within_its_spread_and_moves_only_its_primitive(primiti
             np.testing.assert_array_equal(g.point, goal.point)
         else:
             np.testing.assert_array_equal(g.axis, goal.axis)
-            assert 0 < np.degrees(np.arccos(np.clip(g.normal @ goal.normal, -1, 1))) <= 30.0 + 1e-9
+            np.testing.assert_array_equal(g.point, goal.point)
+            turn = np.degrees(np.arctan2(np.cross(goal.normal, g.normal) @ goal.axis, goal.normal @ g.normal))
+            assert turn == pytest.approx(roll_deg(index, 30.0), abs=1e-6)
+
+
+def test_the_plane_sweep_covers_the_full_turn_nearest_the_demos_roll_first() -> None:
+    first_pass = [roll_deg(i, 15.0) for i in range(23)]
+    assert sorted(first_pass) == [a for a in range(-165, 181, 15) if a != 0]
+    assert [abs(a) for a in first_pass] == sorted(abs(a) for a in first_pass)
+    assert [roll_deg(i, 15.0) for i in (23, 24)] == [7.5, -7.5]  # the next pass fills the gaps
 
 
 def test_pi_init_takes_its_normal_of_the_demos_kind() -> None:
@@ -325,6 +341,36 @@ def test_a_blame_that_resampling_cannot_mend_moves_on_to_the_next_primitive() ->
         backends.unregister("keyframe_evaluator", "axis-only")
     assert [c.primitive for c in result.candidates] == ["initial"] + ["plane"] * 4 + ["point"] * 4 + ["axis"]
     assert result.valid and result.accepted == 9
+
+
+def _roll_deg(frame: FunctionFrame, demo: FunctionFrame) -> float:
+    """How far (degrees) ``frame``'s normal is turned about the demo's axis from the demo's normal."""
+    v = np.asarray(demo.v, float)
+    return float(np.degrees(np.arctan2(np.cross(demo.n, frame.n) @ v, np.asarray(demo.n) @ frame.n)))
+
+
+def test_a_roll_150_degrees_from_the_demos_is_found() -> None:
+    """A straight tool's demo normal says little about its roll: an evaluator content only with the normal
+    150 +- 20 degrees about the axis from the demo's (with a flat score, so no progress to follow) is met within
+    the default budget, at the sweep's roll nearest the demo's (135, not 150 or 165). A +-45 degree spread,
+    widened at most threefold (+-135) in 64 candidates, did not reach it."""
+    demo = pour_inputs().pi_demo
+
+    def evaluator() -> object:
+        def judge(state: KeyframeState) -> Verdict:
+            off = abs(_roll_deg(state.frame, demo) - 150.0)
+            return Verdict(True, "ok") if off <= 20.0 + 1e-9 else Verdict(False, "roll it", "plane", 0.5)
+
+        return judge
+
+    backends.register("keyframe_evaluator", "roll-150", evaluator)
+    try:
+        result = align(pour_inputs(), AlignConfig(evaluator="roll-150", symmetry="none"))
+    finally:
+        backends.unregister("keyframe_evaluator", "roll-150")
+    assert result.valid and result.candidates[result.accepted].primitive == "plane"
+    assert _roll_deg(result.pi_func, demo) == pytest.approx(135.0, abs=1e-6)
+    np.testing.assert_allclose(result.pi_func.v, demo.v, atol=1e-9)
 
 
 def test_the_keyframe_follows_the_bowls_axis_not_the_frames_origin() -> None:

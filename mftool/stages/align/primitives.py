@@ -10,7 +10,9 @@ point. ``T_motion = T_point @ T_plane @ T_axis`` and ``Pi_func = T_motion Pi_R^0
 goal's; its u is the test tool's own grasp vector, carried.
 
 Resampling (the refinement loop) draws a goal uniformly around the initial one in one primitive: the point in
-a ball, the axis in a spherical cap, the plane's normal by an angle about the axis.
+a ball, the axis in a spherical cap. The plane's normal is swept over the full turn about the axis, nearest the
+initial roll first (:func:`roll_deg`): a straight tool's demo normal u x v comes from nearly collinear
+keypoints and says little about its roll, so the roll it needs may lie anywhere.
 """
 
 from __future__ import annotations
@@ -84,17 +86,17 @@ def compose(pi_init: FunctionFrame, goal: Goal) -> tuple[np.ndarray, FunctionFra
 @dataclass(frozen=True)
 class Spread:
     """How far around the initial goal a resampled one may lie: ``point_m`` (ball radius, m), ``axis_deg``
-    (cap half-angle) and ``plane_deg`` (the normal's turn about the axis, either way)."""
+    (cap half-angle); the plane's normal sweeps the full turn about the axis in steps of ``plane_step_deg``
+    (:func:`roll_deg`)."""
 
     point_m: float = 0.03
     axis_deg: float = 30.0
-    plane_deg: float = 45.0
+    plane_step_deg: float = 15.0
 
     def widened(self, factor: float) -> Spread:
-        """This spread ``factor`` times as wide (the axis' cap at most a hemisphere, the plane's half turn)."""
-        return Spread(
-            self.point_m * factor, min(90.0, self.axis_deg * factor), min(180.0, self.plane_deg * factor)
-        )
+        """This spread ``factor`` times as wide (the axis' cap at most a hemisphere; the plane's sweep, a full
+        turn already, keeps its step)."""
+        return Spread(self.point_m * factor, min(90.0, self.axis_deg * factor), self.plane_step_deg)
 
 
 def _perpendicular(a: np.ndarray) -> np.ndarray:
@@ -102,10 +104,34 @@ def _perpendicular(a: np.ndarray) -> np.ndarray:
     return p / np.linalg.norm(p)
 
 
-def resample(goal: Goal, around: Goal, primitive: str, spread: Spread, rng: np.random.Generator) -> Goal:
-    """``goal`` with its ``primitive`` ("point", "axis" or "plane") drawn uniformly around ``around``'s: the
-    point in a ball of ``spread.point_m``, the axis in a cap of ``spread.axis_deg`` (the normal turned with it
-    by the smallest rotation), the normal turned about the axis by up to ``spread.plane_deg``."""
+def _van_der_corput(n: int) -> float:
+    """The n-th point (n >= 0) of the base-2 van der Corput sequence in [0, 1): 0, 1/2, 1/4, 3/4, ..."""
+    x, scale = 0.0, 0.5
+    while n:
+        n, bit = divmod(n, 2)
+        x, scale = x + bit * scale, scale / 2.0
+    return x
+
+
+def roll_deg(index: int, step_deg: float) -> float:
+    """The ``index``-th (>= 0) roll (degrees, in (-180, 180]) of the plane's sweep about the axis: the full
+    turn in steps of ``step_deg``, ordered by distance from the initial roll (+step, -step, +2 step, ...,
+    180), without the initial roll itself (candidate 0 has it). Each further pass shifts the grid back by the van
+    der Corput sequence (half a step, then a quarter, ...), so a long sweep keeps filling the gaps."""
+    half = max(1, round(180.0 / step_deg))
+    per_pass = 2 * half - 1
+    npass, k = divmod(index, per_pass)
+    magnitude = (k // 2 + 1) * step_deg - _van_der_corput(npass) * step_deg
+    return magnitude if k % 2 == 0 else -magnitude
+
+
+def resample(
+    goal: Goal, around: Goal, primitive: str, spread: Spread, rng: np.random.Generator, index: int = 0
+) -> Goal:
+    """``goal`` with its ``primitive`` ("point", "axis" or "plane") drawn around ``around``'s: uniformly, the
+    point in a ball of ``spread.point_m`` and the axis in a cap of ``spread.axis_deg`` (the normal turned with
+    it by the smallest rotation); the normal turned about the axis by the ``index``-th roll of the plane's
+    sweep (:func:`roll_deg`, step ``spread.plane_step_deg``; ``index`` counts the plane's earlier draws)."""
     if primitive == "point":
         d = rng.normal(size=3)
         r = spread.point_m * rng.uniform() ** (1.0 / 3.0)
@@ -122,7 +148,7 @@ def resample(goal: Goal, around: Goal, primitive: str, spread: Spread, rng: np.r
         normal -= (normal @ axis) * axis
         return dataclasses.replace(goal, axis=axis, normal=normal / np.linalg.norm(normal))
     if primitive == "plane":
-        angle = np.radians(rng.uniform(-spread.plane_deg, spread.plane_deg))
+        angle = np.radians(roll_deg(index, spread.plane_step_deg))
         normal = so3.exp(angle * goal.axis) @ around.normal
         normal -= (normal @ goal.axis) * goal.axis
         return dataclasses.replace(goal, normal=normal / np.linalg.norm(normal))

@@ -8,8 +8,9 @@ tool approaches from its own side (:mod:`.symmetry`), its point put on the scene
 where the function's rule says so (:func:`goal_point`: pound, cut); the three primitives composed into a first candidate
 (:mod:`.primitives`); then the refinement loop: the evaluator (backend kind ``keyframe_evaluator``, default
 :class:`.evaluate.GeometricEvaluator`) judges each candidate and blames a primitive, and the next candidate
-resamples that primitive uniformly around the initial goal (a seeded rng; after ``patience`` candidates
-without progress the next primitive, then all three again in a wider spread), until one is valid or
+resamples that primitive around the initial goal (point and axis uniformly, a seeded rng; the plane's roll
+over the full turn about the axis, nearest the demo's roll first, :func:`.primitives.roll_deg`; after
+``patience`` candidates without progress the next primitive, then all three again in a wider spread), until one is valid or
 ``budget`` candidates have been tried. Without a valid one the best-scoring candidate is kept and
 :attr:`Alignment.valid` is False.
 """
@@ -268,10 +269,13 @@ def align(inputs: AlignInputs, config: AlignConfig | None = None) -> Alignment:
 
     candidates = [judge(0, "initial", first)]
     current, stale = candidates[0], 0
+    drawn = dict.fromkeys(PRIMITIVES, 0)
     while not candidates[-1].verdict.valid and len(candidates) < config.budget:
         turn, widen = divmod(stale // config.patience, len(PRIMITIVES))[::-1]
         primitive = PRIMITIVES[(PRIMITIVES.index(current.verdict.blamed) + turn) % len(PRIMITIVES)]
-        goal = resample(current.goal, first, primitive, config.spread.widened(1.0 + widen), rng)
+        spread = config.spread.widened(1.0 + widen)
+        goal = resample(current.goal, first, primitive, spread, rng, drawn[primitive])
+        drawn[primitive] += 1
         cand = judge(len(candidates), primitive, goal)
         candidates.append(cand)
         stale += 1
