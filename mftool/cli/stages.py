@@ -78,8 +78,9 @@ frame at t_f, turned about the target's up axis by its symmetry so the tool work
 three interaction primitives (point: q_func onto p_func; axis: v_R onto v_H; plane: the function planes'
 normals), composed into Pi_func. An evaluator then judges the keyframe (default: geometric, per function,
 plus tool-target collision); when it is not valid it names the primitive at fault and a new candidate is
-drawn uniformly around that constraint (seeded), until one is valid or --budget candidates were tried (then
-the best is kept, and the output says it is not valid).
+drawn around that constraint (point and axis uniformly, seeded; the plane's roll over the full turn about
+the axis, nearest the demo's first), until one is valid or --budget candidates were tried (then the best is
+kept, and the output says it is not valid).
 
 Reads what `mftool transfer` writes: /transfer/keypoints, /transfer/points, /transfer/target_frame, the
 scene's /camera/calibration and /task, and the demo's /extract/function_plan and /extract/function_frames.
