@@ -299,7 +299,10 @@ def run_transfer_cmd(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(asdict(summary))
         return 0
-    print(f"{summary.output}: {summary.function}, {summary.tool_points} test tool points")
+    print(
+        f"{summary.output}: {summary.function}, {summary.tool_points} test tool points"
+        f" ({summary.mask_added_px} tool mask pixels added)"
+    )
     for k, kp in summary.keypoints.items():
         x, y, z = kp["p"]
         print(f"  {k}: ({x:+.3f}, {y:+.3f}, {z:+.3f}) m, confidence {kp['confidence']:.2f}, {kp['source']}")

@@ -171,6 +171,14 @@ CHANNELS: tuple[Channel, ...] = (
         "K_R^0 = q_func, q_grasp, q_center on the test tool (frame_index 0), with confidence and source",
     ),
     _C(
+        "/transfer/tool_mask",
+        (ObjectMask,),
+        CAMERA,
+        "0/1 per pixel",
+        "transfer",
+        "the scene's tool mask with the thin parts the detector's lost (frame_index 0; source: pixels added)",
+    ),
+    _C(
         "/transfer/backend_answers",
         (BackendAnswer,),
         "",

@@ -2,7 +2,8 @@
 extract channels), a plan log out, in the form ``mftool sim check`` reads (docs/channels.md).
 
 Reads /align/function_keyframe, /extract/function_frames, /extract/function_plan, /transfer/keypoints,
-/transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's /masks,
+/transfer/points, /transfer/target_frame and /camera/extrinsics, and where the log has them the tool's mask
+(/transfer/tool_mask, transfer's refined one, else /masks),
 /camera/calibration and the first /camera/depth (they measure the held section); never /gt/. Writes every
 input channel unchanged, /plan/tool_trajectory, /plan/grasp, /plan/ee_trajectory and /plan/grasp_candidates.
 Atomic: a failure leaves no output file.
@@ -82,6 +83,17 @@ def _cloud(reader: LogReader) -> tuple[np.ndarray, np.ndarray]:
     return tool, target
 
 
+def _tool_mask(reader: LogReader) -> np.ndarray | None:
+    """The tool's mask (H, W) bool: transfer's refined one (/transfer/tool_mask) where the log has it, else the
+    scene's frame-0 /masks tool mask; None when neither."""
+    if "/transfer/tool_mask" in reader.topics():
+        try:
+            return convert.from_mask(_one(reader, "/transfer/tool_mask").proto)
+        except ValueError as e:
+            raise LogError(reader.path, str(e), channel="/transfer/tool_mask") from None
+    return (convert.first_masks(reader) or {}).get("tool")
+
+
 def read_inputs(reader: LogReader) -> PlanInputs:
     """The plan's inputs from an align log (see NEEDS)."""
     topics = set(reader.topics())
@@ -110,7 +122,7 @@ def read_inputs(reader: LogReader) -> PlanInputs:
     T_cam_from_target = convert.from_frame_transform(_one(reader, "/transfer/target_frame").proto)
     T_base_from_cam = convert.from_frame_transform(_one(reader, "/camera/extrinsics").proto)
     view = None
-    mask = (convert.first_masks(reader) or {}).get("tool")
+    mask = _tool_mask(reader)
     if mask is not None and "/camera/calibration" in topics:
         camera = convert.camera(_one(reader, "/camera/calibration").proto)
         depth = reader.read("/camera/depth")[:1]

@@ -2,7 +2,8 @@
 
 Reads from the extract log /extract/function_plan, /extract/keypoints (frame 0), /extract/points,
 /extract/target_frame, /camera/calibration and the first /camera/color, /camera/depth and /extract/tool_masks; from the scene log
-/camera/color, /camera/depth, /camera/calibration, /masks and /task; never /gt/. Writes /transfer/* and
+/camera/color, /camera/depth, /camera/calibration, /masks and /task; never /gt/. Writes /transfer/* (with
+/transfer/tool_mask, the tool's mask refined, which plan reads in place of /masks) and
 carries the scene's camera channels, /masks and /task and the demo's /extract/* channels that align and plan
 read, so the next stage needs only this log. Writes atomically: a failure leaves no output file.
 """
@@ -19,6 +20,7 @@ from mftool.errors import InputError, LogError
 from mftool.functions import canonical_function
 from mftool.log import convert
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
+from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
@@ -128,6 +130,7 @@ class TransferSummary:
     function: str
     keypoints: dict[str, dict[str, object]]
     tool_points: int
+    mask_added_px: int
 
 
 def run_transfer(
@@ -167,6 +170,7 @@ def run_transfer(
             for k, kp in result.keypoints.items()
         },
         tool_points=len(result.tool_points),
+        mask_added_px=result.mask_added_px,
     )
 
 
@@ -193,6 +197,21 @@ def _write(writer: LogWriter, result: Transfer, t0: int) -> None:
             source_func=kp["q_func"].source,
             source_grasp=kp["q_grasp"].source,
             source_center=kp["q_center"].source,
+        ),
+        t0,
+    )
+    h, w = result.tool_mask.shape
+    writer.write(
+        "/transfer/tool_mask",
+        ObjectMask(
+            timestamp=convert.stamp(t0),
+            frame_id=CAMERA,
+            frame_index=0,
+            role="tool",
+            width=w,
+            height=h,
+            mask=result.tool_mask.astype(np.uint8).tobytes(),
+            source=f"transfer: /masks tool refined (GrabCut + depth), {result.mask_added_px} px added",
         ),
         t0,
     )

@@ -24,7 +24,8 @@ from mftool.geometry import pinhole
 from mftool.perception.correspondence import ToolView
 from mftool.perception.footprint import completed
 from mftool.perception.keypoints import Keypoint, center_point
-from mftool.perception.segment import scene_clouds
+from mftool.perception.refine_mask import refine_mask
+from mftool.perception.segment import fit_support_plane, scene_clouds
 
 #: The keypoints algorithm 1 transfers, and the one it computes on the test tool itself.
 TRANSFERRED = ("func", "grasp")
@@ -73,7 +74,8 @@ class Scene:
 class Transfer:
     """What transfer found: ``T_cam_from_target`` (4, 4) the scene's target frame; the test tool's and the
     target's points (M, 3), (P, 3) in it; ``keypoints`` q_func, q_grasp, q_center with confidence and source;
-    ``backend_answers`` (step, backend, request, answer) of any backend that gave one."""
+    ``backend_answers`` (step, backend, request, answer) of any backend that gave one; ``tool_mask`` (H, W)
+    bool the refined tool mask the points came from and ``mask_added_px`` the pixels it added to the scene's."""
 
     function: str
     T_cam_from_target: np.ndarray
@@ -81,6 +83,8 @@ class Transfer:
     target_points: np.ndarray
     keypoints: dict[str, Keypoint]
     backend_answers: list[tuple[str, str, dict, object]]
+    tool_mask: np.ndarray
+    mask_added_px: int
 
 
 def _check(demo: DemoTool, scene: Scene) -> None:
@@ -93,6 +97,15 @@ def _check(demo: DemoTool, scene: Scene) -> None:
     missing = [r for r in ("tool", "target") if r not in scene.masks]
     if missing:
         raise InputError(f"the scene has no {missing[0]} mask; transfer needs the tool and target masks")
+
+
+def tool_mask(scene: Scene) -> np.ndarray:
+    """The scene's tool mask (H, W) bool with the thin parts the detector's mask lost
+    (:func:`mftool.perception.refine_mask.refine_mask`, kept out of the target's mask), on the support plane
+    fitted without the two objects."""
+    tool, target = (np.asarray(scene.masks[r], bool) for r in ("tool", "target"))
+    plane = fit_support_plane(scene.K, scene.depth_m, exclude=tool | target)
+    return refine_mask(scene.rgb, scene.depth_m, scene.K, plane, tool, target)
 
 
 def _answer(answers: list, step: str, backend: str, request: dict, instance: object) -> None:
@@ -108,8 +121,8 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
     with the hand and its own mask at frame 0, the demo tools' shapes matched worse on the bench.)"""
     config = config or TransferConfig()
     _check(demo, scene)
-    clouds = scene_clouds(scene.K, scene.depth_m, scene.masks["tool"], scene.masks["target"])
-    mask = np.asarray(scene.masks["tool"], bool)
+    mask = tool_mask(scene)
+    clouds = scene_clouds(scene.K, scene.depth_m, mask, scene.masks["target"])
     tool_points = completed(
         scene.K, clouds.T_cam_from_target, mask, scene.depth_m, clouds.tool_points, clouds.floor_m
     )
@@ -162,4 +175,6 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
         target_points=clouds.target_points,
         keypoints=found,
         backend_answers=answers,
+        tool_mask=mask,
+        mask_added_px=int(np.count_nonzero(mask & ~np.asarray(scene.masks["tool"], bool))),
     )
