@@ -46,6 +46,15 @@ def _joined(region: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.isin(label, keep[keep > 0])
 
 
+def _opened(mask: np.ndarray) -> np.ndarray:
+    """``mask`` (H, W) bool less what no 2x2 square inside it covers: the single-pixel specks and threads of a
+    depth image's noise go, a handle two pixels wide or more stays where it is. (The anchors are explicit: an
+    even kernel's default anchor shifts OpenCV's opening by a pixel.)"""
+    square = np.ones((2, 2), np.uint8)
+    inner = cv2.erode(mask.astype(np.uint8), square, anchor=(0, 0))
+    return cv2.dilate(inner, square, anchor=(1, 1)).astype(bool)
+
+
 def reach_px(K: pinhole.Intrinsics, depth_m: np.ndarray, mask: np.ndarray, reach_m: float = REACH_M) -> int:
     """``reach_m`` in pixels at the median depth (m) of the pixels of ``mask`` (H, W) bool with depth (H, W);
     0 when none has depth."""
@@ -90,6 +99,5 @@ def refine_mask(
     cv2.grabCut(bgr, gc, None, bgd, fgd, iterations, cv2.GC_INIT_WITH_MASK)
     colour = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
     smooth = cv2.medianBlur(np.asarray(depth_m, np.float32), 3)
-    standing = standout_mask(K, smooth, plane, standout_m).astype(np.uint8)
-    standing = cv2.morphologyEx(standing, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8)).astype(bool)
+    standing = _opened(standout_mask(K, smooth, plane, standout_m))
     return _joined((colour | standing) & zone, mask)

@@ -23,10 +23,11 @@ from mftool.perception.keypoints import Keypoint
 from mftool.perception.segment import scene_clouds
 from mftool.stages.extract import run_extract
 from mftool.stages.transfer import TransferConfig, read_scene, run_transfer
+from mftool.stages.transfer.stage import tool_mask
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"
-TRANSFER_TOPICS = {"/transfer/target_frame", "/transfer/points", "/transfer/keypoints"}
+TRANSFER_TOPICS = {"/transfer/target_frame", "/transfer/points", "/transfer/keypoints", "/transfer/tool_mask"}
 
 
 # --- synthetic tools (target frame: z up, resting on z = 0) -------------------------------------------------
@@ -209,9 +210,13 @@ def test_transfer_writes_k_r_in_the_scenes_target_frame_and_carries_its_inputs(
             "/extract/tool_pose",
         ):
             assert counts[t] >= 1, t
-        # The scene's target frame is built as extract builds the demo's.
+        # The scene's target frame is built as extract builds the demo's, from the refined tool mask, which
+        # holds the scene's and is written forward for plan.
         s = read_scene(sc)
-        clouds = scene_clouds(s.K, s.depth_m, s.masks["tool"], s.masks["target"])
+        refined = convert.from_mask(log.read("/transfer/tool_mask")[0].proto)
+        np.testing.assert_array_equal(refined, tool_mask(s))
+        assert (refined >= s.masks["tool"]).all() and not (refined & s.masks["target"]).any()
+        clouds = scene_clouds(s.K, s.depth_m, refined, s.masks["target"])
         T = convert.from_frame_transform(log.read("/transfer/target_frame")[0].proto)
         np.testing.assert_allclose(T, clouds.T_cam_from_target, atol=1e-9)
         tool = convert.from_role_cloud(log.read("/transfer/points")[0].proto)[0]
