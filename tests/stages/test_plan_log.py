@@ -13,6 +13,8 @@ from plan_logs import SAMPLES, align_log
 
 from mftool.cli.main import main
 from mftool.geometry import se3
+from mftool.log import convert
+from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.convert import from_pose
 from mftool.log.reader import LogReader
 from mftool.log.writer import LogWriter
@@ -98,6 +100,27 @@ def test_the_plan_sees_the_tool_mask_through_the_logs_lens_distortion(logs, tmp_
     with LogReader(out) as r:
         view = read_inputs(r).view
     np.testing.assert_array_equal(view.camera.D, [0.3, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_the_plan_reads_transfers_refined_tool_mask_over_the_scenes(logs, tmp_path):
+    """Where the log has /transfer/tool_mask (transfer's refined mask), the plan's view is that mask, not the
+    detector's /masks tool mask."""
+    src, _ = logs
+    out = tmp_path / "refined.align.mcap"
+    with LogReader(src) as r, LogWriter(out) as w:
+        for raw in r.iter_raw():
+            w.copy(raw)
+        scene = next(m for m in r.read("/masks") if m.proto.role == "tool")
+        refined = convert.from_mask(scene.proto).copy()
+        refined[:3, :3] = True  # a corner the scene's mask leaves out
+        pb = ObjectMask()
+        pb.CopyFrom(scene.proto)
+        pb.mask = refined.astype(np.uint8).tobytes()
+        w.write("/transfer/tool_mask", pb, scene.log_time_ns)
+    with LogReader(out) as r:
+        np.testing.assert_array_equal(read_inputs(r).view.tool_mask, refined)
+    with LogReader(src) as r:
+        assert not read_inputs(r).view.tool_mask[:3, :3].any()
 
 
 def test_a_scene_log_is_not_an_align_log(capsys, tmp_path):
