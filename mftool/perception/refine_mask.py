@@ -26,7 +26,7 @@ from mftool.geometry import pinhole
 from mftool.perception.segment import SupportPlane, standout_mask
 
 #: How far (m, at the mask's depth) around the mask the refinement may add pixels.
-REACH_M = 0.20
+REACH_M = 0.10
 #: A ring pixel whose (3x3 median-filtered) depth puts it this high (m) above the support stands out.
 STANDOUT_M = 0.005
 #: GrabCut's iterations.
