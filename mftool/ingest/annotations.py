@@ -18,8 +18,7 @@ import numpy as np
 from mftool.errors import InputError
 from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.task_pb2 import Task
-from mftool.log.channels import CAMERA
-from mftool.log.convert import stamp
+from mftool.log.convert import object_mask, stamp
 
 ROLES = ("tool", "target")
 
@@ -76,17 +75,7 @@ def load_mask(spec: MaskSpec) -> np.ndarray:
 
 def mask_message(spec: MaskSpec, mask: np.ndarray, t_ns: int) -> ObjectMask:
     """An ObjectMask for a loaded (H, W) uint8 mask; ``source`` is the file name."""
-    h, w = mask.shape
-    return ObjectMask(
-        timestamp=stamp(t_ns),
-        frame_id=CAMERA,
-        frame_index=spec.frame_index,
-        role=spec.role,
-        width=w,
-        height=h,
-        mask=np.ascontiguousarray(mask, dtype=np.uint8).tobytes(),
-        source=spec.path.name,
-    )
+    return object_mask(mask, spec.role, spec.frame_index, t_ns, spec.path.name)
 
 
 def parse_task(text: str, t_ns: int) -> Task:

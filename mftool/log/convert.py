@@ -22,6 +22,7 @@ from mftool.geometry.function_frame import FunctionFrame
 from mftool.log._generated.common_pb2 import Pose, Vec3
 from mftool.log._generated.extract_pb2 import BackendAnswer
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
+from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.success_pb2 import Metric
 from mftool.log._generated.trajectory_pb2 import SE3Trajectory
 
@@ -279,6 +280,21 @@ def first_masks(reader) -> dict[str, np.ndarray] | None:
         except ValueError as e:
             raise LogError(reader.path, str(e), channel="/masks") from None
     return out or None
+
+
+def object_mask(mask: np.ndarray, role: str, frame_index: int, t_ns: int, source: str) -> ObjectMask:
+    """An ObjectMask (camera frame) of ``mask`` (H, W) bool or 0/1, for ``role`` on frame ``frame_index``."""
+    h, w = mask.shape
+    return ObjectMask(
+        timestamp=stamp(t_ns),
+        frame_id="camera",
+        frame_index=frame_index,
+        role=role,
+        width=w,
+        height=h,
+        mask=np.ascontiguousarray(mask, dtype=np.uint8).tobytes(),
+        source=source,
+    )
 
 
 def from_mask(msg) -> np.ndarray:

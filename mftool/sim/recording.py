@@ -20,7 +20,6 @@ from mftool.geometry.function_frame import function_frame
 from mftool.log import convert
 from mftool.log._generated.function_frame_pb2 import FunctionFrame
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
-from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log._generated.sim_scene_pb2 import SimObject, SimScene
 from mftool.log._generated.task_pb2 import Task
 from mftool.log.writer import LogWriter
@@ -148,20 +147,9 @@ def detector_mask(instance: np.ndarray, index: int, rng: np.random.Generator) ->
 
 def write_masks(writer: LogWriter, instance: np.ndarray, rng: np.random.Generator, t_ns: int = 0) -> None:
     """/masks for the tool (instance 0) and the target (instance 1) of the first frame."""
-    h, w = instance.shape
     for index, role in ((0, "tool"), (1, "target")):
         mask, how = detector_mask(instance, index, rng)
-        msg = ObjectMask(
-            timestamp=convert.stamp(t_ns),
-            frame_id="camera",
-            frame_index=0,
-            role=role,
-            width=w,
-            height=h,
-            mask=mask.tobytes(),
-            source=how,
-        )
-        writer.write("/masks", msg, t_ns)
+        writer.write("/masks", convert.object_mask(mask, role, 0, t_ns, how), t_ns)
 
 
 def keypoints_in(tool: ObjectModel, T_frame_from_tool: np.ndarray) -> np.ndarray:

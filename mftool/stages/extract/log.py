@@ -22,7 +22,6 @@ from mftool.log._generated.extract_pb2 import FunctionEvidence, ToolTrackState
 from mftool.log._generated.function_frame_pb2 import FunctionFrame as FunctionFramePb
 from mftool.log._generated.function_plan_pb2 import FunctionPlan, FunctionStep
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
-from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.convert import first_masks
 from mftool.log.reader import LogReader, file_sha256
@@ -261,21 +260,7 @@ def _write(writer: LogWriter, result: Extraction, video: LogVideo, hand_backend:
             ),
             t,
         )
-        h, w = step.mask.shape
-        writer.write(
-            "/extract/tool_masks",
-            ObjectMask(
-                timestamp=stamp,
-                frame_id=CAMERA,
-                frame_index=i,
-                role="tool",
-                width=w,
-                height=h,
-                mask=np.ascontiguousarray(step.mask, np.uint8).tobytes(),
-                source="extract",
-            ),
-            t,
-        )
+        writer.write("/extract/tool_masks", convert.object_mask(step.mask, "tool", i, t, "extract"), t)
         writer.write(
             "/extract/evidence",
             FunctionEvidence(

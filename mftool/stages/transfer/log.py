@@ -20,7 +20,6 @@ from mftool.errors import InputError, LogError
 from mftool.functions import canonical_function
 from mftool.log import convert
 from mftool.log._generated.functional_keypoints_pb2 import FunctionalKeypoints
-from mftool.log._generated.object_mask_pb2 import ObjectMask
 from mftool.log.channels import CAMERA, TARGET
 from mftool.log.reader import LogReader, file_sha256
 from mftool.log.writer import LogWriter, Provenance
@@ -200,21 +199,8 @@ def _write(writer: LogWriter, result: Transfer, t0: int) -> None:
         ),
         t0,
     )
-    h, w = result.tool_mask.shape
-    writer.write(
-        "/transfer/tool_mask",
-        ObjectMask(
-            timestamp=convert.stamp(t0),
-            frame_id=CAMERA,
-            frame_index=0,
-            role="tool",
-            width=w,
-            height=h,
-            mask=result.tool_mask.astype(np.uint8).tobytes(),
-            source=f"transfer: /masks tool refined (GrabCut + depth), {result.mask_added_px} px added",
-        ),
-        t0,
-    )
+    source = f"transfer: /masks tool refined (GrabCut + depth), {result.mask_added_px} px added"
+    writer.write("/transfer/tool_mask", convert.object_mask(result.tool_mask, "tool", 0, t0, source), t0)
     for step, backend, request, answer in result.backend_answers:
         record = convert.backend_answer(step, backend, request, answer, t0)
         writer.write("/transfer/backend_answers", record, t0)
