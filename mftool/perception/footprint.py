@@ -11,7 +11,8 @@ cm up): the point lands within about (its true height - ``height_m``) / tan(elev
 the view, a centimetre or two from this bench's camera, where the shape of the tool (its principal axis, its
 ends, which end is thin) is what the points are for. Only lifted points that a chain of points links to the
 cloud are kept (:func:`joined`). What a detector's mask leaves out (a thin handle eroded away: the pastry
-brush's, the ladle's on the samples) nothing here brings back."""
+brush's, the ladle's on the samples) is not brought back here but before, by
+:func:`mftool.perception.refine_mask.refine_mask`."""
 
 from __future__ import annotations
 
