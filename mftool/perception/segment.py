@@ -223,20 +223,15 @@ def target_cloud(K: np.ndarray, depth_m: np.ndarray, target_mask: np.ndarray) ->
 
 
 def scene_clouds(
-    K: pinhole.Intrinsics,
-    depth_m: np.ndarray,
-    tool_mask: np.ndarray,
-    target_mask: np.ndarray,
-    plane: SupportPlane | None = None,
+    K: pinhole.Intrinsics, depth_m: np.ndarray, tool_mask: np.ndarray, target_mask: np.ndarray
 ) -> SceneClouds:
     """The target frame and the tool's and target's points of one depth image (H, W) m with pinhole ``K``
     (3, 3) and the objects' masks (H, W) bool: the support plane fitted without the two objects, the target
     frame of the target's points on it (:func:`mftool.geometry.target_frame.target_frame`), both clouds
-    (:func:`tool_cloud`, :func:`target_cloud`) taken to that frame; ``plane`` the support plane when the caller
-    has fitted it already. InputError when the target mask has fewer than 30 pixels with depth."""
+    (:func:`tool_cloud`, :func:`target_cloud`) taken to that frame. InputError when the target mask has
+    fewer than 30 pixels with depth."""
     tool_mask, target_mask = np.asarray(tool_mask, bool), np.asarray(target_mask, bool)
-    if plane is None:
-        plane = fit_support_plane(K, depth_m, exclude=tool_mask | target_mask)
+    plane = fit_support_plane(K, depth_m, exclude=tool_mask | target_mask)
     target_cam = target_cloud(K, depth_m, target_mask)
     support_point = -plane.offset * plane.normal
     T_cam_from_target = target_frame(target_cam, plane.normal, support_point=support_point)

@@ -23,7 +23,7 @@ from mftool.perception.keypoints import Keypoint
 from mftool.perception.segment import scene_clouds
 from mftool.stages.extract import run_extract
 from mftool.stages.transfer import TransferConfig, read_scene, run_transfer
-from mftool.stages.transfer.stage import support_plane, tool_mask
+from mftool.stages.transfer.stage import tool_mask
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"
@@ -214,10 +214,9 @@ def test_transfer_writes_k_r_in_the_scenes_target_frame_and_carries_its_inputs(
         # holds the scene's and is written forward for plan.
         s = read_scene(sc)
         refined = convert.from_mask(log.read("/transfer/tool_mask")[0].proto)
-        plane = support_plane(s)
-        np.testing.assert_array_equal(refined, tool_mask(s, plane))
+        np.testing.assert_array_equal(refined, tool_mask(s))
         assert (refined >= s.masks["tool"]).all() and not (refined & s.masks["target"]).any()
-        clouds = scene_clouds(s.K, s.depth_m, refined, s.masks["target"], plane)
+        clouds = scene_clouds(s.K, s.depth_m, refined, s.masks["target"])
         T = convert.from_frame_transform(log.read("/transfer/target_frame")[0].proto)
         np.testing.assert_allclose(T, clouds.T_cam_from_target, atol=1e-9)
         tool = convert.from_role_cloud(log.read("/transfer/points")[0].proto)[0]

@@ -25,7 +25,7 @@ from mftool.perception.correspondence import ToolView
 from mftool.perception.footprint import completed
 from mftool.perception.keypoints import Keypoint, center_point
 from mftool.perception.refine_mask import refine_mask
-from mftool.perception.segment import SupportPlane, fit_support_plane, scene_clouds
+from mftool.perception.segment import fit_support_plane, scene_clouds
 
 #: The keypoints algorithm 1 transfers, and the one it computes on the test tool itself.
 TRANSFERRED = ("func", "grasp")
@@ -99,16 +99,12 @@ def _check(demo: DemoTool, scene: Scene) -> None:
         raise InputError(f"the scene has no {missing[0]} mask; transfer needs the tool and target masks")
 
 
-def support_plane(scene: Scene) -> SupportPlane:
-    """The scene's support plane, fitted without the tool's and the target's masks."""
-    return fit_support_plane(scene.K, scene.depth_m, exclude=scene.masks["tool"] | scene.masks["target"])
-
-
-def tool_mask(scene: Scene, plane: SupportPlane) -> np.ndarray:
+def tool_mask(scene: Scene) -> np.ndarray:
     """The scene's tool mask (H, W) bool with the thin parts the detector's mask lost
-    (:func:`mftool.perception.refine_mask.refine_mask`, kept out of the target's mask), on the support
-    ``plane``."""
+    (:func:`mftool.perception.refine_mask.refine_mask`, kept out of the target's mask), on the support plane
+    fitted without the two objects."""
     tool, target = (np.asarray(scene.masks[r], bool) for r in ("tool", "target"))
+    plane = fit_support_plane(scene.K, scene.depth_m, exclude=tool | target)
     return refine_mask(scene.rgb, scene.depth_m, scene.K, plane, tool, target)
 
 
@@ -125,9 +121,8 @@ def transfer(demo: DemoTool, scene: Scene, config: TransferConfig | None = None)
     with the hand and its own mask at frame 0, the demo tools' shapes matched worse on the bench.)"""
     config = config or TransferConfig()
     _check(demo, scene)
-    plane = support_plane(scene)  # one fit for the mask's refinement and the clouds
-    mask = tool_mask(scene, plane)
-    clouds = scene_clouds(scene.K, scene.depth_m, mask, scene.masks["target"], plane)
+    mask = tool_mask(scene)
+    clouds = scene_clouds(scene.K, scene.depth_m, mask, scene.masks["target"])
     tool_points = completed(
         scene.K, clouds.T_cam_from_target, mask, scene.depth_m, clouds.tool_points, clouds.floor_m
     )
