@@ -36,6 +36,9 @@ FINGER_THICKNESS_M = 0.01
 FINGER_LENGTH_M = 0.05
 #: The finger pads: the last this much of each finger, at its tip (m).
 PAD_LENGTH_M = 0.02
+#: libfranka's default ``epsilon_inner`` and ``epsilon_outer`` of ``Gripper::grasp`` (m): the object counts
+#: as grasped when the fingers stop within (width - epsilon_inner, width + epsilon_outer).
+GRASP_EPSILON_M = 0.005
 
 
 @dataclass(frozen=True)

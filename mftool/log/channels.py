@@ -197,7 +197,16 @@ CHANNELS: tuple[Channel, ...] = (
         "answers of a configured keyframe evaluator (a VLM), recorded for deterministic replay",
     ),
     _C("/plan/tool_trajectory", (SE3Trajectory,), TARGET, "m, s", "plan", "Pi_R^t"),
-    _C("/plan/grasp", (GraspPose,), BASE, "m", "plan", "grasp pose"),
+    _C(
+        "/plan/grasp",
+        (GraspPose,),
+        BASE,
+        "m",
+        "plan",
+        "the grasp as libfranka runs it: ee_pose (the first pose of a_t), the pre-grasp opening"
+        " pregrasp_width_m (Gripper::move), then Gripper::grasp(width_m, epsilon_inner_m, epsilon_outer_m):"
+        " held when the fingers stop within (width_m - epsilon_inner_m, width_m + epsilon_outer_m)",
+    ),
     _C("/plan/ee_trajectory", (SE3Trajectory,), BASE, "m, s", "plan", "a_t, end-effector poses"),
     _C(
         "/plan/grasp_candidates",

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from mftool.errors import InputError
 from mftool.geometry import se3, so3
 from mftool.sim.motions import BRUSH_PRESS_M, CUT_PRESS_M, POUND_STRIKE, min_jerk, min_jerk_move
-from mftool.sim.oracle import Plan, grasp_hold
+from mftool.sim.oracle import Plan, grasp_hold, pregrasp_width
 
 SHIFT_M = 0.05
 SHORT_M = 0.05
@@ -81,6 +81,10 @@ OFF_TOOL_M = 0.1
 SPUN_DEG = 90.0
 #: The opening ``wide_open`` plans, beyond the Franka Hand's 80 mm (m).
 WIDE_OPEN_M = 0.1
+#: How much narrower than the handle ``misjudged`` commands the grasp (m: more than libfranka's default
+#: epsilon_inner of 5 mm), and the epsilons ``unsure`` commands (m: the section known to within 4 cm).
+MISJUDGED_M = 0.008
+UNSURE_M = 0.02
 
 
 def too_fast(plan: Plan) -> Plan:
@@ -120,17 +124,37 @@ def by_function_part(plan: Plan) -> Plan:
     tool = plan.tool
     T_hold, width = grasp_hold(tool, tool.interaction_part, tool.keypoints["function"])
     T = plan.T_base_from_ee @ se3.inverse(plan.T_tool_from_ee) @ T_hold
-    return replace(plan, T_base_from_ee=T, T_tool_from_ee=T_hold, width_m=width)
+    return replace(
+        plan,
+        T_base_from_ee=T,
+        T_tool_from_ee=T_hold,
+        width_m=width,
+        pregrasp_width_m=pregrasp_width(tool, T_hold, width),
+    )
 
 
 def closed_hand(plan: Plan) -> Plan:
-    """The hand planned fully closed (0 mm) on the handle: its fingers inside the tool (gate: fingers)."""
-    return replace(plan, width_m=0.0)
+    """The hand fully closed (0 mm) before it comes in and on the handle: its fingers come down through the
+    tool (gate: fingers)."""
+    return replace(plan, width_m=0.0, pregrasp_width_m=0.0)
 
 
 def wide_open(plan: Plan) -> Plan:
-    """The hand planned open WIDE_OPEN_M, beyond its range (gate: fingers)."""
-    return replace(plan, width_m=WIDE_OPEN_M)
+    """The hand opened WIDE_OPEN_M before it comes in, beyond its range (gate: fingers)."""
+    return replace(plan, pregrasp_width_m=WIDE_OPEN_M)
+
+
+def misjudged(plan: Plan) -> Plan:
+    """The grasp commanded on a section MISJUDGED_M narrower than the handle, with libfranka's default
+    epsilons: the fingers stop on the handle outside the window, and libfranka reports the grasp failed
+    (gate: fingers)."""
+    return replace(plan, width_m=max(0.0, plan.width_m - MISJUDGED_M))
+
+
+def unsure(plan: Plan) -> Plan:
+    """The expert's grasp with epsilons of UNSURE_M either way: a window that would accept nearly anything
+    between the fingers (gate: fingers)."""
+    return replace(plan, epsilon_inner_m=UNSURE_M, epsilon_outer_m=UNSURE_M)
 
 
 GATE_CONTROLS: dict[str, Callable[[Plan], Plan]] = {
@@ -141,6 +165,8 @@ GATE_CONTROLS: dict[str, Callable[[Plan], Plan]] = {
     "by_function_part": by_function_part,
     "closed_hand": closed_hand,
     "wide_open": wide_open,
+    "misjudged": misjudged,
+    "unsure": unsure,
 }
 
 # --- judge controls: each breaks one condition of a function's judge (mftool.sim.judges) ------------------

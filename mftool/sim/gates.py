@@ -13,10 +13,15 @@ reason that names what and when. A plan passes when:
 3. **handle**: the fingers close on the tool, and at least HANDLE_MIN_SHARE of what lies between their pads
    is the tool's handle part (the spec's ground truth);
 4. **opening**: the hand can open wide enough to pass what lies between its pads (HAND_OPENING_M);
-5. **fingers**: the plan's opening (``width_m``: how far apart the fingers hold the tool) is within
-   HAND_OPENING_M and that of the section between the pads (within WIDTH_TOLERANCE_M: the pads touch what
-   they hold), and there neither finger is inside the tool by more than FINGER_TOLERANCE_M, nor passes
-   through it on its way in along the approach.
+5. **fingers**: the grasp runs as libfranka runs it. The hand opens to ``pregrasp_width_m``
+   (``Gripper::move``), within HAND_OPENING_M and at least the held section's opening, and comes in along
+   the approach with neither finger passing through the tool (by more than FINGER_TOLERANCE_M); then
+   ``Gripper::grasp(width_m, ..., epsilon_inner_m, epsilon_outer_m)`` closes the fingers until they stop on
+   the section, and libfranka counts the tool grasped only when they stop within (width_m - epsilon_inner_m,
+   width_m + epsilon_outer_m). Each epsilon is at most EPSILON_MAX_M, libfranka's default: the window is
+   then at most 1 cm wide, so a plan that does not know the section to within a centimetre fails, and a
+   window so wide that it would take a finger stopping on some other part for the handle (the handles here
+   are 10-30 mm across) is refused.
 
 Gates 3-5 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
 resting tool. That is also where the check holds the tool (it welds the tool to the hand there, as it lies):
@@ -44,7 +49,8 @@ PLAN_GRASP_TOLERANCE_M = 0.001
 PLAN_GRASP_TOLERANCE_DEG = 1.0
 HANDLE_MIN_SHARE = 0.75
 FINGER_TOLERANCE_M = 0.0015
-WIDTH_TOLERANCE_M = 0.004
+#: The widest ``epsilon_inner_m`` or ``epsilon_outer_m`` a plan may command (m): libfranka's default.
+EPSILON_MAX_M = robot.GRASP_EPSILON_M
 
 
 @dataclass(frozen=True)
@@ -186,33 +192,48 @@ def opening(x: Execution) -> Verdict:
 
 
 def fingers(x: Execution) -> Verdict:
-    """Gate 5: the plan's opening is within the hand's range and that of the held section, and there neither
-    finger is inside the tool."""
+    """Gate 5: the hand opens to its pre-grasp width, comes in clear of the tool and closes on the held
+    section within libfranka's window (see the module docstring)."""
     lo, hi = robot.HAND_OPENING_M
-    width = x.grasp.width_m
-    metrics = [metric("planned_opening", width, "m")]
-    if not lo <= width <= hi:
-        return (
-            f"the planned opening (/plan/grasp width_m) {width * 1000:.0f} mm is outside the Franka Hand's"
-            f" {lo * 1000:g}-{hi * 1000:g} mm",
-            metrics,
-        )
-    depth, side = grip.finger_depth(x.tool, x.T_tool_from_ee0, width)
+    g, section = x.grasp, x.section.opening_m
+    pregrasp, width = g.pregrasp_width_m, g.width_m
+    metrics = [
+        metric("pregrasp_opening", pregrasp, "m"),
+        metric("planned_opening", width, "m"),
+        metric("epsilon_inner", g.epsilon_inner_m, "m"),
+        metric("epsilon_outer", g.epsilon_outer_m, "m"),
+    ]
+    for name, value in (("pregrasp_width_m", pregrasp), ("width_m", width)):
+        if not lo <= value <= hi:
+            return (
+                f"the planned opening (/plan/grasp {name}) {value * 1000:.0f} mm is outside the Franka Hand's"
+                f" {lo * 1000:g}-{hi * 1000:g} mm",
+                metrics,
+            )
+    for name, eps in (("epsilon_inner_m", g.epsilon_inner_m), ("epsilon_outer_m", g.epsilon_outer_m)):
+        if not 0.0 <= eps <= EPSILON_MAX_M:
+            return (
+                f"/plan/grasp {name} {eps * 1000:.1f} mm is outside 0-{EPSILON_MAX_M * 1000:g} mm: a grasp"
+                f" that does not know the section to within {2 * EPSILON_MAX_M * 1000:g} mm",
+                metrics,
+            )
+    depth, side = grip.finger_depth(x.tool, x.T_tool_from_ee0, pregrasp)
     metrics.append(metric("finger_depth", depth, "m"))
-    section = x.section.opening_m
-    if abs(width - section) > WIDTH_TOLERANCE_M:
-        where = "inside the" if width < section else "wider than the"
-        return (
-            f"at t = {x.t_s[0]:.2f} s the fingers, opened {width * 1000:.0f} mm, are {where}"
-            f" {section * 1000:.0f} mm section of the {x.tool.name} they are to hold (within"
-            f" {WIDTH_TOLERANCE_M * 1000:g} mm)",
-            metrics,
-        )
-    if depth > FINGER_TOLERANCE_M:
+    if section > pregrasp or depth > FINGER_TOLERANCE_M:
         finger = "+y" if side > 0 else "-y"
         return (
-            f"at t = {x.t_s[0]:.2f} s, opened {width * 1000:.0f} mm, the {finger} finger is (or passes on its way"
-            f" in) {depth * 1000:.1f} mm inside the {x.tool.name} (at most {FINGER_TOLERANCE_M * 1000:g} mm)",
+            f"at t = {x.t_s[0]:.2f} s, opened {pregrasp * 1000:.0f} mm before the grasp, the {finger} finger is"
+            f" (or passes on its way in) {depth * 1000:.1f} mm inside the {x.tool.name}, whose section there"
+            f" is {section * 1000:.0f} mm (at most {FINGER_TOLERANCE_M * 1000:g} mm)",
+            metrics,
+        )
+    inner, outer = width - g.epsilon_inner_m, width + g.epsilon_outer_m
+    if not inner < section < outer:
+        return (
+            f"at t = {x.t_s[0]:.2f} s the fingers stop on the {section * 1000:.0f} mm section of the"
+            f" {x.tool.name}, outside the {inner * 1000:.0f}-{outer * 1000:.0f} mm the grasp accepts"
+            f" (width_m {width * 1000:.0f} mm, epsilon_inner_m {g.epsilon_inner_m * 1000:.1f} mm, epsilon_outer_m"
+            f" {g.epsilon_outer_m * 1000:.1f} mm): libfranka reports the grasp failed",
             metrics,
         )
     return None, metrics

@@ -4,7 +4,10 @@ It reads only /gt/scene, rebuilds the tool and the target from their names and s
 function's robot motion (mftool.sim.motions, ``human=False``) from the tool's pose, and holds the tool at
 its grasp point: the end effector approaches along the tool's -up axis (from above, as held; a spec may
 name another approach, as the sponge does: from behind), fingers closing across the handle along the tool's
-side axis, origin on the handle's centre line. The end effector's path is then time-scaled to the Franka
+side axis, origin on the handle's centre line. It grasps as a libfranka user would: the hand open
+PREGRASP_CLEARANCE_M wider than the handle on the way in (less where the fingers would meet another part
+of the tool), then ``Gripper::grasp`` on the handle's width with libfranka's default epsilons. The end
+effector's path is then time-scaled to the Franka
 Panda's Cartesian limits (``mftool.sim.retime``): the expert obeys the execution gates it is judged by.
 Same scene, same plan, byte for byte.
 
@@ -26,6 +29,8 @@ from mftool.log._generated.sim_scene_pb2 import SimScene
 from mftool.log.convert import pose, se3_trajectory, stamp
 from mftool.log.reader import file_sha256
 from mftool.log.writer import LogWriter, Provenance
+from mftool.robot import GRASP_EPSILON_M, HAND_OPENING_M
+from mftool.sim import grip
 from mftool.sim.assets import ObjectModel
 from mftool.sim.motions import function_motion
 from mftool.sim.physics import scene_layout
@@ -33,12 +38,16 @@ from mftool.sim.retime import retime
 from mftool.sim.scenelog import carry, read_scene
 
 PLAN_FPS = 50.0
+#: How much wider than the handle the expert opens the hand before it comes in (m).
+PREGRASP_CLEARANCE_M = 0.01
 
 
 @dataclass(frozen=True)
 class Plan:
     """A robot plan in the base frame: ``t_s`` (N,) s, ``T_base_from_ee`` (N, 4, 4), the rigid hold
-    ``T_tool_from_ee`` (4, 4) and gripper opening ``width_m``, keyframe indices "t_0", "t_g", "t_f", the
+    ``T_tool_from_ee`` (4, 4), the grasp as libfranka runs it (the hand opened to ``pregrasp_width_m``, then
+    closed on ``width_m``, held when the fingers stop within (width_m - epsilon_inner_m, width_m +
+    epsilon_outer_m); see ``mftool.sim.gates``), keyframe indices "t_0", "t_g", "t_f", the
     tool's function frames Pi_R^t in the target frame ``T_target_from_func`` (N, 4, 4), and the ``tool`` it
     was planned for."""
 
@@ -46,6 +55,9 @@ class Plan:
     T_base_from_ee: np.ndarray
     T_tool_from_ee: np.ndarray
     width_m: float
+    pregrasp_width_m: float
+    epsilon_inner_m: float
+    epsilon_outer_m: float
     keyframes: dict[str, int]
     T_target_from_func: np.ndarray
     tool: ObjectModel
@@ -78,6 +90,18 @@ def grasp_hold(
     return se3.make(R, origin), width
 
 
+def pregrasp_width(tool: ObjectModel, T_tool_from_ee: np.ndarray, width_m: float) -> float:
+    """How far the expert opens the hand before it comes in at ``T_tool_from_ee`` (4, 4) to hold ``width_m``:
+    PREGRASP_CLEARANCE_M wider (within the hand's opening), or a half, a quarter or none of that where a
+    finger would otherwise pass through the tool on its way in."""
+    widest = HAND_OPENING_M[1]
+    for share in (1.0, 0.5, 0.25):
+        opening = min(width_m + share * PREGRASP_CLEARANCE_M, widest)
+        if grip.finger_depth(tool, T_tool_from_ee, opening)[0] <= grip.GRID_M / 2:
+            return opening
+    return min(width_m, widest)
+
+
 def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
     """The expert plan for ``scene`` (a /gt/scene message in the base frame)."""
     tool, target, T_tool0, T_target = scene_layout(scene)
@@ -99,6 +123,9 @@ def oracle_plan(scene: SimScene, *, fps: float = PLAN_FPS) -> Plan:
         T_base_from_ee=T_ee,
         T_tool_from_ee=T_tool_from_ee,
         width_m=width,
+        pregrasp_width_m=pregrasp_width(tool, T_tool_from_ee, width),
+        epsilon_inner_m=GRASP_EPSILON_M,
+        epsilon_outer_m=GRASP_EPSILON_M,
         keyframes=dict(zip(names, frames, strict=True)),
         T_target_from_func=se3.inverse(T_target) @ T_ee @ se3.inverse(T_tool_from_ee) @ Pi,
         tool=tool,
@@ -115,6 +142,9 @@ def grasp_message(plan: Plan, t_ns: int) -> GraspPose:
         tool_from_ee=pose(plan.T_tool_from_ee),
         width_m=plan.width_m,
         score=1.0,
+        pregrasp_width_m=plan.pregrasp_width_m,
+        epsilon_inner_m=plan.epsilon_inner_m,
+        epsilon_outer_m=plan.epsilon_outer_m,
     )
 
 

@@ -23,6 +23,8 @@ GATE_OF = {
     "by_function_part": {"handle"},
     "closed_hand": {"fingers"},
     "wide_open": {"fingers"},
+    "misjudged": {"fingers"},
+    "unsure": {"fingers"},
 }
 
 
@@ -119,3 +121,36 @@ def test_a_plan_that_fails_a_gate_is_not_simulated():
     assert not report.success and report.reason.startswith("Not executable (handle): at t = 0.00 s")
     assert "by its bowl, not its handle" in report.reason
     assert {"ee_peak_speed", "planned_grasp_offset", "handle_share"} <= {m.name for m in report.metrics}
+
+
+def test_the_expert_opens_wider_before_it_comes_in_and_its_window_holds_the_section():
+    scene = make_scene("cut")
+    report = gates.run_gates(execution(scene, oracle.oracle_plan(scene)))
+    m = metrics(report)
+    assert m["pregrasp_opening"] > m["held_section"]
+    assert m["planned_opening"] - m["epsilon_inner"] < m["held_section"]
+    assert m["held_section"] < m["planned_opening"] + m["epsilon_outer"]
+
+
+def test_a_grasp_on_a_misjudged_section_is_reported_failed_as_libfranka_would():
+    scene = make_scene("brush")
+    plan = controls.control(oracle.oracle_plan(scene), "misjudged")
+    report = gates.run_gates(execution(scene, plan))
+    assert report.gate == "fingers" and "libfranka reports the grasp failed" in report.reason
+
+
+def test_a_window_wider_than_libfrankas_default_is_refused():
+    scene = make_scene("scoop")
+    plan = oracle.oracle_plan(scene)
+    ok = dataclasses.replace(plan, epsilon_inner_m=gates.EPSILON_MAX_M, epsilon_outer_m=gates.EPSILON_MAX_M)
+    assert gates.run_gates(execution(scene, ok)).ok
+    report = gates.run_gates(execution(scene, controls.control(plan, "unsure")))
+    assert report.gate == "fingers" and "epsilon_inner_m 20.0 mm is outside 0-5 mm" in report.reason
+
+
+def test_a_hand_opened_narrower_than_the_section_comes_down_on_the_tool():
+    scene = make_scene("pour")
+    plan = oracle.oracle_plan(scene)
+    narrow = dataclasses.replace(plan, pregrasp_width_m=plan.width_m - 0.004)
+    report = gates.run_gates(execution(scene, narrow))
+    assert report.gate == "fingers" and "before the grasp" in report.reason and "inside the" in report.reason

@@ -27,7 +27,7 @@ from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__
 from mftool.log._generated import common_pb2 as mftool_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x12mftool/grasp.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xaf\x01\n\tGraspPose\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x1d\n\x07\x65\x65_pose\x18\x03 \x01(\x0b\x32\x0c.mftool.Pose\x12\"\n\x0ctool_from_ee\x18\x04 \x01(\x0b\x32\x0c.mftool.Pose\x12\x0f\n\x07width_m\x18\x05 \x01(\x01\x12\r\n\x05score\x18\x06 \x01(\x02\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x12mftool/grasp.proto\x12\x06mftool\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x13mftool/common.proto\"\xfb\x01\n\tGraspPose\x12-\n\ttimestamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x1d\n\x07\x65\x65_pose\x18\x03 \x01(\x0b\x32\x0c.mftool.Pose\x12\"\n\x0ctool_from_ee\x18\x04 \x01(\x0b\x32\x0c.mftool.Pose\x12\x0f\n\x07width_m\x18\x05 \x01(\x01\x12\r\n\x05score\x18\x06 \x01(\x02\x12\x18\n\x10pregrasp_width_m\x18\x07 \x01(\x01\x12\x17\n\x0f\x65psilon_inner_m\x18\x08 \x01(\x01\x12\x17\n\x0f\x65psilon_outer_m\x18\t \x01(\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -35,5 +35,5 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'mftool.grasp_pb2', _globals
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_GRASPPOSE']._serialized_start=85
-  _globals['_GRASPPOSE']._serialized_end=260
+  _globals['_GRASPPOSE']._serialized_end=336
 # @@protoc_insertion_point(module_scope)
