@@ -94,13 +94,16 @@ def test_grasps_hold_the_handle_from_above_and_reject_collisions():
     assert not best.rejected and np.isfinite(best.score)
     assert best.T_frame_from_ee[2, 2] < -0.99  # straight down
     assert abs(best.T_frame_from_ee[:3, 0] @ [1.0, 0, 0]) > 0.99  # fingers close across the handle
-    assert best.width_m == pytest.approx(0.024 + GraspConfig().margin_m, abs=2e-3)
+    assert best.width_m == pytest.approx(0.024, abs=2e-3)
+    # Opened wider on the way in than the window's outer edge, the window within libfranka's default.
+    assert best.pregrasp_width_m > best.width_m + best.epsilon_outer_m
+    assert 0 < best.epsilon_inner_m <= best.epsilon_outer_m <= robot.GRASP_EPSILON_M
     assert [g.score for g in grasps if not g.rejected] == sorted(
         (g.score for g in grasps if not g.rejected), reverse=True
     )
     # A few target points right where the best grasp's +y finger pad goes: that grasp, and every one whose
     # fingers pass there, is now rejected.
-    pad = (best.width_m / 2 + robot.FINGER_THICKNESS_M / 2) * np.array([0.0, 1.0, 0.0])
+    pad = (best.pregrasp_width_m / 2 + robot.FINGER_THICKNESS_M / 2) * np.array([0.0, 1.0, 0.0])
     cluster = se3.apply(best.T_frame_from_ee, pad + np.random.default_rng(1).uniform(-0.002, 0.002, (10, 3)))
     blocked = sample_grasps(handle, cluster, q_grasp, np.eye(4))
     same = [g for g in blocked if np.allclose(g.T_frame_from_ee, best.T_frame_from_ee)]
@@ -116,7 +119,7 @@ def test_a_section_wider_than_the_hand_is_not_held_across_it():
     )
     assert any(f"the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm" in g.rejected for g in grasps)
     # What is kept from above holds a chord near the top and opens as wide as the cylinder is between its
-    # pads (within the gate's 4 mm), not the 90 mm diameter.
+    # pads (within the grasp's window), not the 90 mm diameter.
     kept = [g for g in grasps if not g.rejected and g.T_frame_from_ee[2, 2] < -0.99]
     assert kept
     w, pad = robot.FINGER_WIDTH_M / 2, robot.PAD_LENGTH_M / 2
@@ -126,7 +129,8 @@ def test_a_section_wider_than_the_hand_is_not_held_across_it():
         q = se3.apply(g.T_frame_from_ee, box)
         inside = (q[:, 1] ** 2 + (q[:, 2] - r) ** 2 <= r**2) & (np.abs(q[:, 0]) <= 0.06)
         section = 2 * np.abs(box[inside, 1]).max()
-        assert section < robot.HAND_OPENING_M[1] and abs(g.width_m - section) <= 0.004
+        assert section < robot.HAND_OPENING_M[1] and section <= g.pregrasp_width_m
+        assert g.width_m - g.epsilon_inner_m - 0.001 < section < g.width_m + g.epsilon_outer_m + 0.001
 
 
 def test_fingertips_keep_above_the_table():
@@ -169,9 +173,8 @@ def test_the_far_side_of_a_section_ends_where_the_tool_mask_ends():
     q_grasp = np.array([0.0, 0.0, 0.006])
     blind = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4))[0]
     seeing = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), view=view)[0]
-    margin = GraspConfig().margin_m
     assert seeing.T_frame_from_ee[2, 2] < -0.99 and abs(seeing.T_frame_from_ee[1, 1]) > 0.99  # across y
-    assert seeing.width_m == pytest.approx(0.034 + margin, abs=0.003)
+    assert seeing.width_m == pytest.approx(0.034, abs=0.003)
     assert seeing.T_frame_from_ee[1, 3] == pytest.approx(0.0, abs=0.002)  # centred on the handle
     assert blind.width_m < 0.034 - 0.006
 
@@ -208,6 +211,5 @@ def test_the_far_edge_is_found_at_the_seen_tops_height_not_its_highest_noise():
     q_grasp = np.array([0.0, 0.0, 0.006])
     best = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), view=view)[0]
     at_noise = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), GraspConfig(top_m=1e-6), view)[0]
-    margin = GraspConfig().margin_m
-    assert best.width_m == pytest.approx(0.034 + margin, abs=0.003)
-    assert at_noise.width_m < 0.034 + margin - 0.004
+    assert best.width_m == pytest.approx(0.034, abs=0.003)
+    assert at_noise.width_m < 0.034 - 0.004

@@ -33,7 +33,7 @@ rather than along it). Deterministic.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -41,7 +41,14 @@ from mftool import robot
 from mftool.geometry import se3, so3
 from mftool.stages.plan.problem import PlanInfeasible
 from mftool.stages.plan.section import fit_section, round_section, section_frames
-from mftool.stages.plan.silhouette import View, depth_outline, outline_extent, outline_points
+from mftool.stages.plan.silhouette import (
+    View,
+    depth_outline,
+    outline_extent,
+    outline_points,
+    pixel_m,
+    table_height,
+)
 
 #: Fewer held points than this give no section to fit (its axis needs three, its width a few more).
 MIN_HELD_POINTS = 5
@@ -78,17 +85,62 @@ class GraspConfig:
     tilt_weight: float = 1.0
     offset_weight: float = 10.0
     width_weight: float = 5.0
+    epsilon_sd: float = 2.0
 
 
 @dataclass(frozen=True)
 class Grasp:
-    """One candidate: the end effector ``T_frame_from_ee`` (4, 4), the opening ``width_m``, its ``score``
-    (higher is better; -inf when rejected) and ``rejected``, why not ("" when kept)."""
+    """One candidate: the end effector ``T_frame_from_ee`` (4, 4); the grasp as libfranka runs it: the hand
+    opened to ``pregrasp_width_m`` on the way in, then closed on ``width_m`` (the section the fingers are
+    expected to stop on), held when they stop within (width_m - epsilon_inner_m, width_m +
+    epsilon_outer_m); its ``score`` (higher is better; -inf when rejected) and ``rejected``, why not ("" when
+    kept)."""
 
     T_frame_from_ee: np.ndarray
     width_m: float
+    pregrasp_width_m: float
+    epsilon_inner_m: float
+    epsilon_outer_m: float
     score: float
     rejected: str = ""
+
+
+@dataclass(frozen=True)
+class Opening:
+    """How candidates (C of them) close: ``width_m`` (C,), the section the fingers are expected to stop on
+    (the fingers stop where the first of them meets the tool: off the section's centre by c, at its width
+    plus 2 |c|), its uncertainty as libfranka's ``epsilon_inner_m`` and ``epsilon_outer_m`` (C,), and
+    ``pregrasp_width_m`` (C,), how far the hand opens on the way in: the section's width, its epsilon_outer
+    and a clearance (as much of it as the hand's widest opening leaves)."""
+
+    width_m: np.ndarray
+    pregrasp_width_m: np.ndarray
+    epsilon_inner_m: np.ndarray
+    epsilon_outer_m: np.ndarray
+
+    @classmethod
+    def measured(
+        cls,
+        width_m: np.ndarray,
+        diameter_sd_m: np.ndarray,
+        centre_sd_m: np.ndarray,
+        clearance_m: float,
+        k: float,
+    ) -> Opening:
+        """From the measured section: its width (C,) and the standard deviations (C,) of the width and of
+        its centre across the fingers (m); the window covers ``k`` of them either way (the outer side also
+        the fingers' stop off the centre, twice the centre's)."""
+        inner = k * np.asarray(diameter_sd_m, dtype=float)
+        outer = k * np.hypot(diameter_sd_m, 2 * np.asarray(centre_sd_m, dtype=float))
+        width = np.asarray(width_m, dtype=float)
+        # The clearance gives way where the hand's widest opening is nearer (the fingers open fully).
+        reach = width + outer
+        pregrasp = np.minimum(reach + clearance_m, np.maximum(reach, robot.HAND_OPENING_M[1]))
+        return cls(width, pregrasp, inner, outer)
+
+    def __getitem__(self, i: int) -> Opening:
+        """Candidate ``i``'s opening (its fields 0-d arrays)."""
+        return Opening(*(np.asarray(getattr(self, f.name)[i]) for f in fields(self)))
 
 
 def voxel_subsample(points: np.ndarray, voxel_m: float) -> np.ndarray:
@@ -226,16 +278,26 @@ def _fit_depth(
 
 def _from_points(
     anchor: np.ndarray, tool_b: np.ndarray, table_z: float, view: View | None, config: GraspConfig
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
+) -> tuple[np.ndarray, Opening, list[str]]:
     """Candidates at ``anchor`` (3,) fitted to the tool's points ``tool_b`` (P, 3, base frame, filled down to
-    the table at ``table_z``): poses (C, 4, 4) in the base, openings (C,) and why each is rejected already
+    the table at ``table_z``): poses (C, 4, 4) in the base, how they close and why each is rejected already
     ("" when not)."""
     R = approach_rotations(config)
     q = _in_frames(R, anchor, tool_b, config)
     first = _first_material(q, config)
     depth, lo, hi, edge = _fit_depth(q, (R, anchor), first + config.depth_m, table_z, view, config)
     ok = np.isfinite(lo)
-    width = np.where(ok, hi - lo, 0.0) + config.margin_m
+    # The section's measurement has the grain of what it is measured on: each edge somewhere in its pixel of
+    # the outline (or voxel of the points, without a view), sd 1 / sqrt(12) of it.
+    grain = pixel_m(view, anchor) if view is not None else config.voxel_m
+    n = np.ones(len(R))
+    width = Opening.measured(
+        np.where(ok, hi - lo, 0.0),
+        n * grain / np.sqrt(6),
+        n * grain / np.sqrt(24),
+        config.margin_m,
+        config.epsilon_sd,
+    )
     origin = np.stack([np.zeros(len(R)), np.where(ok, 0.5 * (lo + hi), 0.0), depth], axis=1)
     T = se3.make(R, anchor + np.einsum("cij,cj->ci", R, origin))
     why = [
@@ -251,15 +313,18 @@ def _from_points(
 
 def _judge(
     T: np.ndarray,
-    width: np.ndarray,
+    opening: Opening,
     why: list[str],
     scene: tuple[np.ndarray, np.ndarray, float, np.ndarray],
     config: GraspConfig,
-) -> list[tuple[np.ndarray, float, float, str]]:
-    """Check and score the candidates ``T`` (C, 4, 4, base frame), opened ``width`` (C,), with ``why`` (C,)
-    they are rejected already; ``scene``: the tool's and target's points (base frame, filled down), the
-    table's height and q_grasp (base frame). (pose, opening, score, why not) per candidate."""
+) -> list[tuple[np.ndarray, Opening, float, str]]:
+    """Check and score the candidates ``T`` (C, 4, 4, base frame) closing as ``opening`` says (the fingers
+    checked opened to its pre-grasp width, along their way in), with ``why`` (C,) they are rejected already;
+    ``scene``: the tool's and target's points (base frame, filled down), the table's height and q_grasp
+    (base frame). (pose, its opening, score, why not) per candidate."""
     tool_b, target_b, table_z, q_base = scene
+    width = opening.pregrasp_width_m
+    eps = np.maximum(opening.epsilon_inner_m, opening.epsilon_outer_m)
     R, p = T[:, :3, :3], T[:, :3, 3]
     hits, target_hits = np.zeros(len(T), int), np.zeros(len(T), int)
     reach = config.approach_m + robot.FINGER_LENGTH_M + config.reach_m
@@ -284,7 +349,12 @@ def _judge(
         elif down[i] < np.cos(np.radians(config.max_tilt_deg)) - 1e-9:
             reason = f"approach more than {config.max_tilt_deg:g} degrees from straight down"
         elif width[i] > robot.HAND_OPENING_M[1]:
-            reason = f"section {width[i] * 1000:.0f} mm wider than the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm"
+            reason = f"opening {width[i] * 1000:.0f} mm wider than the hand's {robot.HAND_OPENING_M[1] * 1000:g} mm"
+        elif eps[i] > robot.GRASP_EPSILON_M:
+            reason = (
+                f"the section known to within {eps[i] * 1000:.1f} mm only (libfranka's window: at most"
+                f" {robot.GRASP_EPSILON_M * 1000:g} mm either way)"
+            )
         elif hits[i]:
             reason = f"a finger passes through the tool ({hits[i]} points)"
         elif target_hits[i]:
@@ -293,7 +363,7 @@ def _judge(
             reason = (
                 f"a fingertip {(table_z + config.table_clearance_m - tips[i]) * 1000:.0f} mm too low (table)"
             )
-        out.append((T[i], float(width[i]), float(score[i]), reason))
+        out.append((T[i], opening[i], float(score[i]), reason))
     return out
 
 
@@ -332,6 +402,7 @@ def sample_grasps(
     tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
     table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
     if view is not None:
+        table_z = table_height(view) or table_z
         view = depth_outline(view, table_z)
         tool_b = np.concatenate([tool_b, voxel_subsample(outline_points(view), config.voxel_m)])
     tool_b = fill_down(tool_b, table_z, config.fill_step_m)
@@ -348,12 +419,30 @@ def sample_grasps(
             T = section_frames(section, config.turns, config.offsets_m, config.backoffs_m)
     out = []
     if len(T):
-        width = np.full(len(T), 2 * section.radius_m + config.clearance_m)
-        out = _judge(T, width, [""] * len(T), scene, config)
+        n = np.ones(len(T))
+        opening = Opening.measured(
+            n * 2 * section.radius_m,
+            n * section.diameter_sd_m,
+            n * section.centre_sd_m,
+            config.clearance_m,
+            config.epsilon_sd,
+        )
+        out = _judge(T, opening, [""] * len(T), scene, config)
     if not any(not why for *_, why in out):
         for a in anchors:
             out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, config)
     T_frame_from_base = se3.inverse(T_base_from_frame)
-    grasps = [Grasp(T_frame_from_base @ T, w, sc if not why else -np.inf, why) for T, w, sc, why in out]
+    grasps = [
+        Grasp(
+            T_frame_from_base @ T,
+            float(o.width_m),
+            float(o.pregrasp_width_m),
+            float(o.epsilon_inner_m),
+            float(o.epsilon_outer_m),
+            sc if not why else -np.inf,
+            why,
+        )
+        for T, o, sc, why in out
+    ]
     ranked = sorted(range(len(grasps)), key=lambda i: (bool(grasps[i].rejected), -out[i][2], i))
     return [grasps[i] for i in ranked]

@@ -49,6 +49,7 @@ class PlanSummary:
     duration_s: float
     keyframes: dict[str, int]
     grasp_width_m: float
+    grasp_pregrasp_width_m: float
     grasp_score: float
     grasps_kept: int
     grasps_sampled: int
@@ -165,6 +166,9 @@ def grasp_messages(result: Plan, inputs: PlanInputs, t_ns: int) -> list[GraspPos
                 tool_from_ee=convert.pose(T_func_from_ee),
                 width_m=g.width_m,
                 score=g.score,
+                pregrasp_width_m=g.pregrasp_width_m,
+                epsilon_inner_m=g.epsilon_inner_m,
+                epsilon_outer_m=g.epsilon_outer_m,
             )
         )
     return out
@@ -220,6 +224,7 @@ def run_plan(
         duration_s=float(result.t_s[-1]),
         keyframes=result.keyframes,
         grasp_width_m=result.grasp.width_m,
+        grasp_pregrasp_width_m=result.grasp.pregrasp_width_m,
         grasp_score=result.grasp.score,
         grasps_kept=sum(not g.rejected for g in result.grasps),
         grasps_sampled=len(result.grasps),

@@ -27,17 +27,26 @@ from scipy.optimize import least_squares
 
 from mftool.geometry import se3, so3
 from mftool.geometry.target_frame import principal_axes
-from mftool.stages.plan.silhouette import View, outline_extent
+from mftool.stages.plan.silhouette import View, outline_extent, pixel_m
 
 
 @dataclass(frozen=True)
 class Section:
     """The held part as a cylinder: unit ``axis`` (3,), a point ``centre`` (3,) on its centre line, and
-    ``radius_m``."""
+    ``radius_m``; how uncertain the measurement is (m, one standard deviation): ``diameter_sd_m`` of the
+    diameter and ``centre_sd_m`` of the centre line across the fingers."""
 
     axis: np.ndarray
     centre: np.ndarray
     radius_m: float
+    diameter_sd_m: float = 0.0
+    centre_sd_m: float = 0.0
+
+
+def robust_sd(x: np.ndarray) -> float:
+    """The standard deviation of ``x`` (n,) from its median absolute deviation (0 for fewer than two)."""
+    x = np.asarray(x, dtype=float)
+    return 1.4826 * float(np.median(np.abs(x - np.median(x)))) if len(x) > 1 else 0.0
 
 
 def _near(
@@ -63,7 +72,11 @@ def fit_section(held: np.ndarray, q_grasp: np.ndarray, slice_m: float) -> Sectio
     fit = least_squares(lambda x: np.linalg.norm(uv - x[:2], axis=1) - x[2], [u0, v0, r0], method="lm")
     u0, v0, radius = float(fit.x[0]), float(fit.x[1]), float(abs(fit.x[2]))
     line = c + u0 * e1 + v0 * e2
-    return Section(a, line + np.dot(q_grasp - line, a) * a, radius)
+    # The fit's covariance: the residuals' variance through the inverse of the Gauss-Newton normal matrix.
+    dof = max(len(uv) - 3, 1)
+    cov = np.linalg.pinv(fit.jac.T @ fit.jac) * float(np.sum(fit.fun**2)) / dof
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return Section(a, line + np.dot(q_grasp - line, a) * a, radius, 2 * float(sd[2]), float(max(sd[:2])))
 
 
 def round_section(
@@ -97,7 +110,8 @@ def round_section(
             return None
         r = 0.5 * float(np.median((hi - lo)[found]))
     k = np.flatnonzero(found)[np.argsort((hi - lo)[found], kind="stable")[found.sum() // 2]]
-    mid = starts[k] + r * v[k] + 0.5 * (lo[k] + hi[k]) * w[k]
+    mids = starts + r * v + 0.5 * (lo + hi)[:, None] * w  # each cut's centre, on the centre line's height
+    mid = mids[k]
     mid -= np.dot(mid - q_grasp, a) * a
     w = np.cross(a, mid - cam)
     w /= np.linalg.norm(w)
@@ -112,7 +126,13 @@ def round_section(
     off = np.linalg.norm(d - np.outer(d @ a, a), axis=1) - r
     if np.median(np.abs(off)) > roundness_m:
         return None
-    return Section(a, centre, r)
+    # The cuts' spread along the held segment, with the outline's own grain: each edge is somewhere in its
+    # pixel (a uniform error of a pixel's width, sd 1 / sqrt(12) of it), so the width's sd is 1 / sqrt(6)
+    # pixel and the centre's 1 / sqrt(24).
+    px = pixel_m(view, centre)
+    diameter_sd = float(np.hypot(robust_sd((hi - lo)[found]), px / np.sqrt(6)))
+    centre_sd = float(np.hypot(robust_sd((mids[found] - centre) @ w), px / np.sqrt(24)))
+    return Section(a, centre, r, diameter_sd, centre_sd)
 
 
 def section_frames(

@@ -53,6 +53,30 @@ class View:
         return out
 
 
+def table_height(view: View, *, ring_px: tuple[int, int] = (4, 9)) -> float | None:
+    """The table's base height (m) around the tool: the median base height of the depth image's pixels in
+    the ring ``ring_px`` (from, to) pixels outside the tool's mask; None without a depth image or with no
+    depth in the ring. A noisy cloud's lowest point lies 5-7 mm below the table (the scene camera's depth
+    noise is 2-3 mm), and against that height every table pixel beside the tool stood above it."""
+    if view.depth_m is None:
+        return None
+    depth = np.asarray(view.depth_m, dtype=float)
+    disk = ndimage.generate_binary_structure(2, 1)
+    near = ndimage.binary_dilation(view.tool_mask, disk, iterations=ring_px[0])
+    ring = ndimage.binary_dilation(view.tool_mask, disk, iterations=ring_px[1]) & ~near & (depth > 0)
+    if not ring.any():
+        return None
+    v, u = np.nonzero(ring)
+    p_cam = pinhole.backproject(view.camera, np.stack([u, v], axis=-1).astype(float), depth[v, u])
+    return float(np.median(se3.apply(se3.inverse(view.T_cam_from_base), p_cam)[:, 2]))
+
+
+def pixel_m(view: View, p_base: np.ndarray) -> float:
+    """How wide one pixel of the view is (m) at the base-frame point ``p_base`` (3,), across the view."""
+    K = pinhole.camera(view.camera).K
+    return float(se3.apply(view.T_cam_from_base, p_base)[2] / np.sqrt(K[0, 0] * K[1, 1]))
+
+
 def depth_outline(
     view: View, table_z: float, *, band_px: int = 3, jump_m: float = 0.01, lift_m: float = 0.003
 ) -> View:
