@@ -3,8 +3,8 @@ function by its outcome, as a person would call it success (appendix A of the pa
 Before any physics, the execution gates (``mftool.sim.gates``: the Panda's limits, the grasp) must pass.
 
 The tool is held rigidly where the fingers close on it at the trajectory's first pose (it is welded to the
-hand as it lies; the grasp's ``tool_from_ee`` is the planner's record, not executed) and follows the
-trajectory; the world is
+hand as it lies, moved along the closing direction as far as the fingers centre it between them; the
+grasp's ``tool_from_ee`` is the planner's record, not executed) and follows the trajectory; the world is
 ``mftool.sim.physics``'s (a block that yields along a blade, a nail that slides only under impacts, crumbs,
 beads or a heap). Each function's judge (``mftool.sim.judges``; the thresholds are named in its module)
 watches the run step by step:
@@ -66,7 +66,7 @@ def check(
     config: PhysicsConfig | None = None,
 ) -> SuccessReport:
     """Execute ``ee_traj`` (end-effector poses in the scene's base frame) with the tool welded to the hand
-    as it lies where the first pose closes the fingers, on the layout of ``scene``, and judge ``function``;
+    as it lies where the first pose closes the fingers (centred between them), on the layout of ``scene``, and judge ``function``;
     a plan that fails an execution gate (``mftool.sim.gates``) fails without physics. Deterministic."""
     if function not in JUDGES:
         raise ConfigError(f"/gt/scene: unknown function {function!r}; known: {', '.join(JUDGES)}")
@@ -75,12 +75,13 @@ def check(
     t_s, T_ee = ee_samples(ee_traj)
     report = SuccessReport(timestamp=scene.timestamp, function=function, tool=tool.name, target=target.name)
     report.checker = f"mftool.sim.checks (MuJoCo {mujoco.__version__}, dt {config.dt_s} s)"
-    gate = gates.run_gates(gates.Execution(tool, T_tool0, grasp, t_s, T_ee))
+    execution = gates.Execution(tool, T_tool0, grasp, t_s, T_ee)
+    gate = gates.run_gates(execution)
     report.metrics.extend(gate.metrics)
     if not gate.ok:
         report.reason = f"Not executable ({gate.gate}): {gate.reason}."
         return report
-    world = build_world(function, tool, target, T_tool0, T_target, T_ee[0], config)
+    world = build_world(function, tool, target, execution.T_base_from_held_tool, T_target, T_ee[0], config)
     judge = JUDGES[function](world)
     f = tool.keypoints["function"]
     dt = world.model.opt.timestep

@@ -83,7 +83,7 @@ SPUN_DEG = 90.0
 WIDE_OPEN_M = 0.1
 #: How much narrower than the handle ``misjudged`` commands the grasp (m: more than libfranka's default
 #: epsilon_inner of 5 mm), and the epsilons ``unsure`` commands (m: the section known to within 4 cm).
-MISJUDGED_M = 0.008
+MISJUDGED_M = 0.01
 UNSURE_M = 0.02
 
 

@@ -17,16 +17,19 @@ reason that names what and when. A plan passes when:
    (``Gripper::move``), within HAND_OPENING_M and at least the held section's opening, and comes in along
    the approach with neither finger passing through the tool (by more than FINGER_TOLERANCE_M); then
    ``Gripper::grasp(width_m, ..., epsilon_inner_m, epsilon_outer_m)`` closes the fingers until they stop on
-   the section, and libfranka counts the tool grasped only when they stop within (width_m - epsilon_inner_m,
-   width_m + epsilon_outer_m). Each epsilon is at most EPSILON_MAX_M, libfranka's default: the window is
+   the section: the first to touch pushes the tool toward the other (the fingers move symmetrically), so
+   they stop as far apart as the section is wide across them, wherever its middle was. libfranka counts the
+   tool grasped only when they stop within (width_m - epsilon_inner_m, width_m + epsilon_outer_m). Each epsilon is at most EPSILON_MAX_M, libfranka's default: the window is
    then at most 1 cm wide, so a plan that does not know the section to within a centimetre fails, and a
    window so wide that it would take a finger stopping on some other part for the handle (the handles here
    are 10-30 mm across) is refused.
 
 Gates 3-5 place the hand model of ``mftool.sim.grip`` where the trajectory's first pose puts it on the
-resting tool. That is also where the check holds the tool (it welds the tool to the hand there, as it lies):
-a plan cannot make the tool jump at the start, and the grasp's ``tool_from_ee`` is the planner's own record
-(in whatever tool frame it knows), never executed. Deterministic.
+resting tool. That is also where the check holds the tool (it welds the tool to the hand there, as it lies,
+moved only along the closing direction by as much as the fingers centre the section,
+:attr:`Execution.T_base_from_held_tool`): a plan cannot make the tool jump at the start, and the grasp's
+``tool_from_ee`` is the planner's own record (in whatever tool frame it knows), never executed.
+Deterministic.
 """
 
 from __future__ import annotations
@@ -73,6 +76,14 @@ class Execution:
     def section(self) -> grip.HeldSection:
         """What the finger pads close on at t = 0."""
         return grip.held_section(self.tool, self.T_tool_from_ee0)
+
+    @property
+    def T_base_from_held_tool(self) -> np.ndarray:
+        """The tool as the closed fingers hold it at t = 0 (4, 4): where it rests, moved along the closing
+        direction (the end effector's +y) until the section's middle is midway between the fingers."""
+        T_ee = self.T_base_from_ee[0]
+        shift = se3.make(np.eye(3), np.array([0.0, -self.section.centre_m, 0.0]))
+        return T_ee @ shift @ se3.inverse(T_ee) @ self.T_base_from_tool
 
 
 @dataclass
@@ -196,8 +207,11 @@ def fingers(x: Execution) -> Verdict:
     section within libfranka's window (see the module docstring)."""
     lo, hi = robot.HAND_OPENING_M
     g, section = x.grasp, x.section.opening_m
+    stop = x.section.width_m
     pregrasp, width = g.pregrasp_width_m, g.width_m
     metrics = [
+        metric("held_width", stop, "m"),
+        metric("held_offset", x.section.centre_m, "m"),
         metric("pregrasp_opening", pregrasp, "m"),
         metric("planned_opening", width, "m"),
         metric("epsilon_inner", g.epsilon_inner_m, "m"),
@@ -228,10 +242,10 @@ def fingers(x: Execution) -> Verdict:
             metrics,
         )
     inner, outer = width - g.epsilon_inner_m, width + g.epsilon_outer_m
-    if not inner < section < outer:
+    if not inner < stop < outer:
         return (
-            f"at t = {x.t_s[0]:.2f} s the fingers stop on the {section * 1000:.0f} mm section of the"
-            f" {x.tool.name}, outside the {inner * 1000:.0f}-{outer * 1000:.0f} mm the grasp accepts"
+            f"at t = {x.t_s[0]:.2f} s the fingers stop {stop * 1000:.0f} mm apart on the {x.tool.name}, outside"
+            f" the {inner * 1000:.0f}-{outer * 1000:.0f} mm the grasp accepts"
             f" (width_m {width * 1000:.0f} mm, epsilon_inner_m {g.epsilon_inner_m * 1000:.1f} mm, epsilon_outer_m"
             f" {g.epsilon_outer_m * 1000:.1f} mm): libfranka reports the grasp failed",
             metrics,

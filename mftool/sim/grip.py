@@ -2,7 +2,10 @@
 
 The hand is modelled simply, as :mod:`mftool.robot` gives its geometry: two box fingers in the end-effector
 frame (+z the approach, +y the closing direction, origin midway between the finger pads), moving
-symmetrically. The hand comes in along +z, already open to its planned opening.
+symmetrically, as the Franka Hand's do. The hand comes in along +z, already open to its pre-grasp opening,
+and closes: the first finger to meet the section pushes it toward the other until both touch, so the
+fingers stop as far apart as the section is wide (``HeldSection.width_m``) and the tool ends up moved
+along +y by ``-HeldSection.centre_m``.
 
 The tool's material is its physics compound (``mftool.sim.assets.physics_geoms``: what MuJoCo collides
 with), tested point by point on grids of GRID_M (across the fingers: GRID_Y_M).
@@ -78,11 +81,15 @@ def _grid(lo: np.ndarray, hi: np.ndarray, step: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class HeldSection:
     """The tool's material between the pads: ``opening_m``, how far the hand must open to pass it (twice its
-    largest distance from the centre plane, 0 when there is none); ``parts`` (S, n_parts), which parts hold
-    each of the S material points found there (see :func:`material`), and ``reaches_edge``: the section goes
-    on beyond the search (REACH_Y_M), so ``opening_m`` is a lower bound."""
+    largest distance from the centre plane, 0 when there is none); ``width_m``, how wide it is across the
+    fingers (where they stop, 0 when there is none) and ``centre_m``, where its middle is along +y;
+    ``parts`` (S, n_parts), which parts hold each of the S material points found there (see
+    :func:`material`), and ``reaches_edge``: the section goes on beyond the search (REACH_Y_M), so
+    ``opening_m`` and ``width_m`` are lower bounds."""
 
     opening_m: float
+    width_m: float
+    centre_m: float
     parts: np.ndarray
     reaches_edge: bool
 
@@ -98,9 +105,16 @@ def held_section(model: assets.ObjectModel, T_obj_from_ee: np.ndarray) -> HeldSe
     parts = material(model, se3.apply(T_obj_from_ee, q))
     held = parts.any(axis=1)
     if not held.any():
-        return HeldSection(0.0, parts[held], False)
-    y = np.abs(q[held, 1])
-    return HeldSection(float(2 * y.max()), parts[held], bool(y.max() >= REACH_Y_M - 1e-9))
+        return HeldSection(0.0, 0.0, 0.0, parts[held], False)
+    y = q[held, 1]
+    far = float(np.abs(y).max())
+    return HeldSection(
+        2 * far,
+        float(y.max() - y.min()),
+        float(0.5 * (y.max() + y.min())),
+        parts[held],
+        bool(far >= REACH_Y_M - 1e-9),
+    )
 
 
 def finger_depth(model: assets.ObjectModel, T_obj_from_ee: np.ndarray, opening_m: float) -> tuple[float, int]:

@@ -5,12 +5,14 @@ function; a failing plan is not simulated."""
 import dataclasses
 import time
 
+import numpy as np
 import pytest
 from sim_scenes import PAIRS, make_scene
 
 from mftool import robot
+from mftool.geometry import se3
 from mftool.log import convert
-from mftool.sim import checks, controls, gates, oracle
+from mftool.sim import checks, controls, gates, grip, oracle
 from mftool.sim.physics import scene_layout
 
 #: The gates each control of controls.GATE_CONTROLS may break (a spun hand fails the one the tool's shape
@@ -154,3 +156,18 @@ def test_a_hand_opened_narrower_than_the_section_comes_down_on_the_tool():
     narrow = dataclasses.replace(plan, pregrasp_width_m=plan.width_m - 0.004)
     report = gates.run_gates(execution(scene, narrow))
     assert report.gate == "fingers" and "before the grasp" in report.reason and "inside the" in report.reason
+
+
+def test_a_grasp_off_the_handles_middle_holds_it_centred_when_the_hand_opens_wide_enough():
+    scene = make_scene("pound")
+    plan = oracle.oracle_plan(scene)
+    T = plan.T_base_from_ee @ se3.make(np.eye(3), np.array([0.0, 0.003, 0.0]))
+    off = dataclasses.replace(plan, T_base_from_ee=T, pregrasp_width_m=plan.width_m + 0.01)
+    x = execution(scene, off)
+    report = gates.run_gates(x)
+    assert report.ok, report.reason
+    m = metrics(report)
+    assert m["held_section"] > m["held_width"] + 0.004  # the farther side is 3 mm further out
+    # Held where the fingers centre it: the handle's middle on the end effector's centre plane.
+    centred = grip.held_section(x.tool, se3.inverse(x.T_base_from_held_tool) @ T[0])
+    assert abs(centred.centre_m) <= grip.GRID_Y_M

@@ -45,3 +45,15 @@ def test_closed_fingers_are_inside_the_handle_by_half_its_width():
     depth, side = grip.finger_depth(knife, T_tool_from_ee, 0.0)
     assert depth == pytest.approx(width / 2, abs=grip.GRID_M)
     assert side in (1, -1)
+
+
+def test_fingers_off_the_handles_middle_stop_at_its_width_and_centre_it():
+    # The Franka Hand's fingers move together: the first to touch pushes the handle to the middle, so they
+    # stop as far apart as the handle is wide, and the hand must open twice the farther side to pass it.
+    hammer = assets.build("hammer", 0)
+    T_tool_from_ee, width = oracle.grasp_hold(hammer)
+    off = T_tool_from_ee @ se3.make(np.eye(3), np.array([0.0, 0.004, 0.0]))
+    section = grip.held_section(hammer, off)
+    assert section.width_m == pytest.approx(width, abs=2 * grip.GRID_Y_M)
+    assert section.centre_m == pytest.approx(-0.004, abs=grip.GRID_Y_M)
+    assert section.opening_m == pytest.approx(width + 0.008, abs=2 * grip.GRID_Y_M)

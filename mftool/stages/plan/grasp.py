@@ -107,11 +107,12 @@ class Grasp:
 
 @dataclass(frozen=True)
 class Opening:
-    """How candidates (C of them) close: ``width_m`` (C,), the section the fingers are expected to stop on
-    (the fingers stop where the first of them meets the tool: off the section's centre by c, at its width
-    plus 2 |c|), its uncertainty as libfranka's ``epsilon_inner_m`` and ``epsilon_outer_m`` (C,), and
-    ``pregrasp_width_m`` (C,), how far the hand opens on the way in: the section's width, its epsilon_outer
-    and a clearance (as much of it as the hand's widest opening leaves)."""
+    """How candidates (C of them) close, as libfranka runs the Franka Hand: ``width_m`` (C,), the section's
+    width across the fingers, where they stop (the first to touch pushes the tool toward the other until
+    both do), its uncertainty as libfranka's ``epsilon_inner_m`` and ``epsilon_outer_m`` (C,), and
+    ``pregrasp_width_m`` (C,), how far the hand opens on the way in: wide enough for both fingers to pass
+    outside the section wherever its middle lies within the uncertainty of its centre, and a clearance (as
+    much of it as the hand's widest opening leaves)."""
 
     width_m: np.ndarray
     pregrasp_width_m: np.ndarray
@@ -128,15 +129,14 @@ class Opening:
         k: float,
     ) -> Opening:
         """From the measured section: its width (C,) and the standard deviations (C,) of the width and of
-        its centre across the fingers (m); the window covers ``k`` of them either way (the outer side also
-        the fingers' stop off the centre, twice the centre's)."""
-        inner = k * np.asarray(diameter_sd_m, dtype=float)
-        outer = k * np.hypot(diameter_sd_m, 2 * np.asarray(centre_sd_m, dtype=float))
+        its centre across the fingers (m); the window and the pre-grasp opening cover ``k`` of them (the
+        opening must pass a section off the fingers' middle by c: its width plus 2 |c|)."""
+        eps = k * np.asarray(diameter_sd_m, dtype=float)
         width = np.asarray(width_m, dtype=float)
+        reach = width + k * np.hypot(diameter_sd_m, 2 * np.asarray(centre_sd_m, dtype=float))
         # The clearance gives way where the hand's widest opening is nearer (the fingers open fully).
-        reach = width + outer
         pregrasp = np.minimum(reach + clearance_m, np.maximum(reach, robot.HAND_OPENING_M[1]))
-        return cls(width, pregrasp, inner, outer)
+        return cls(width, pregrasp, eps, eps)
 
     def __getitem__(self, i: int) -> Opening:
         """Candidate ``i``'s opening (its fields 0-d arrays)."""
