@@ -213,3 +213,20 @@ def test_the_far_edge_is_found_at_the_seen_tops_height_not_its_highest_noise():
     at_noise = sample_grasps(seen, np.zeros((0, 3)), q_grasp, np.eye(4), GraspConfig(top_m=1e-6), view)[0]
     assert best.width_m == pytest.approx(0.034, abs=0.003)
     assert at_noise.width_m < 0.034 - 0.004
+
+
+def test_a_section_that_changes_along_the_pads_is_known_less_well():
+    # Without a view, sampled from the points: on a uniform 24 mm handle the window is the points' grain;
+    # where a 24 mm handle steps to 40 mm under the pads, the three measurements across them disagree and
+    # the window widens (or the grasp is refused: more than libfranka's 5 mm either way).
+    uniform = _handle(seen_from=None)
+    thick = _handle(radius=0.02, seen_from=None)
+    stepped = np.concatenate([uniform[uniform[:, 0] < 0.0], thick[thick[:, 0] >= 0.0]])
+    config = GraspConfig(anchors=1)
+    a = sample_grasps(uniform, np.zeros((0, 3)), np.array([0.0, 0.0, 0.024]), np.eye(4), config)
+    b = sample_grasps(stepped, np.zeros((0, 3)), np.array([0.0, 0.0, 0.024]), np.eye(4), config)
+    down = lambda gs: [g for g in gs if not g.rejected and g.T_frame_from_ee[2, 2] < -0.99]  # noqa: E731
+    eps = [g.epsilon_inner_m for g in down(a)]
+    assert eps and max(eps) < 0.002
+    wide = [g for g in b if g.T_frame_from_ee[2, 2] < -0.99 and abs(g.T_frame_from_ee[0, 3]) < 0.005]
+    assert wide and all(g.rejected or g.epsilon_inner_m > 0.003 for g in wide)

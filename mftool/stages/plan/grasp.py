@@ -203,8 +203,8 @@ def _section(
     config: GraspConfig,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The material between the pads with their centre ``depth`` (C,) along the approach, from the points
-    ``q`` (C, P, 3) in each candidate's frame (``frames``: their orientations (C, 3, 3) and common origin
-    (3,) in the base): its lowest and highest y (C,) (NaN: no material), and whether it reaches ``reach_m``
+    ``q`` (C, P, 3) in each candidate's frame (``frames``: their orientations (C, 3, 3) and origins (3,)
+    or (C, 3) in the base): its lowest and highest y (C,) (NaN: no material), and whether it reaches ``reach_m``
     (C,). The points give the side the camera sees; the far side ends where the tool's outline in ``view``
     ends, along y through the section's ridge (the material met first along the approach, at the height of
     the seen points within ``top_m`` of it: the outline's far edge moves 2-3 times as far as that height is
@@ -232,7 +232,8 @@ def _section(
             view, np.nan_to_num(ridge_base), R[:, :, 1], config.reach_m, config.voxel_m / 2
         )
         far_lo, far_hi = centre + lo_o, centre + hi_o
-    facing = R[:, :, 1] @ ((view.camera_base if view else origin) - origin) > 0
+    to_camera = np.broadcast_to((view.camera_base if view else origin) - origin, R[:, :, 1].shape)
+    facing = np.einsum("ci,ci->c", R[:, :, 1], to_camera) > 0
     lo = np.where(facing | (view is None), np.minimum(lo, far_lo), lo)
     hi = np.where(~facing | (view is None), np.maximum(hi, far_hi), hi)
     lo, hi = np.where(np.isfinite(centre), lo, np.nan), np.where(np.isfinite(centre), hi, np.nan)
@@ -287,14 +288,25 @@ def _from_points(
     first = _first_material(q, config)
     depth, lo, hi, edge = _fit_depth(q, (R, anchor), first + config.depth_m, table_z, view, config)
     ok = np.isfinite(lo)
-    # The section's measurement has the grain of what it is measured on: each edge somewhere in its pixel of
-    # the outline (or voxel of the points, without a view), sd 1 / sqrt(12) of it.
+    # The section's spread along the held segment: measured again half a finger's width either side of the
+    # pads' middle (along x), the spread of the three widths and centres; with the grain of what it is
+    # measured on: each edge somewhere in its pixel of the outline (or voxel of the points, without a view),
+    # sd 1 / sqrt(12) of it. Where a neighbour holds no material no spread is measured: the candidate is
+    # rejected.
+    cuts = [(lo, hi)]
+    for dx in (-robot.FINGER_WIDTH_M / 2, robot.FINGER_WIDTH_M / 2):
+        shifted = (R, anchor + dx * R[:, :, 0])
+        cuts.append(_section(q - [dx, 0.0, 0.0], depth, shifted, view, config)[:2])
+    widths = np.array([b - a for a, b in cuts])
+    centres = np.array([0.5 * (a + b) for a, b in cuts])
+    known = np.all(np.isfinite(widths), axis=0)
     grain = pixel_m(view, anchor) if view is not None else config.voxel_m
-    n = np.ones(len(R))
+    spread_w = np.where(known, np.std(np.nan_to_num(widths), axis=0, ddof=1), 0.0)
+    spread_c = np.where(known, np.std(np.nan_to_num(centres), axis=0, ddof=1), 0.0)
     width = Opening.measured(
         np.where(ok, hi - lo, 0.0),
-        n * grain / np.sqrt(6),
-        n * grain / np.sqrt(24),
+        np.hypot(spread_w, grain / np.sqrt(6)),
+        np.hypot(spread_c, grain / np.sqrt(24)),
         config.margin_m,
         config.epsilon_sd,
     )
@@ -305,6 +317,8 @@ def _from_points(
         if not ok[i]
         else f"the section reaches {config.reach_m * 100:g} cm from the pads' centre"
         if edge[i]
+        else "no material half a finger's width beside the pads' middle: the section's spread unknown"
+        if not known[i]
         else ""
         for i in range(len(R))
     ]

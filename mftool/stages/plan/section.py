@@ -10,7 +10,8 @@ The axis is the held points' principal axis. Across it, within ``slice_m`` of q_
   fitted to the quarter or half of it that the camera sees has no stable radius (a 71 mm bottle came out
   127 mm, a 24 mm handle 141 mm); the outline's width is measured across the view, where a depth offset
   does not move it. The section is taken as round when the seen points lie within ``roundness_m``
-  (median) of that circle;
+  (median) of that circle. Its uncertainty: the cuts' spread, the outline's pixel grain and how far the
+  seen points' own extent across the view disagrees with the outline's;
 - without a view (:func:`fit_section`), a circle fitted to the points across the axis (algebraically, then
   geometrically: the algebraic fit shrinks a partly seen circle).
 
@@ -128,9 +129,12 @@ def round_section(
         return None
     # The cuts' spread along the held segment, with the outline's own grain: each edge is somewhere in its
     # pixel (a uniform error of a pixel's width, sd 1 / sqrt(12) of it), so the width's sd is 1 / sqrt(6)
-    # pixel and the centre's 1 / sqrt(24).
+    # pixel and the centre's 1 / sqrt(24). The seen points span the section across the view too (the
+    # camera sees its front half, from silhouette edge to edge): half their disagreement with the outline
+    # (the sample mallet's 22 mm handle: outline 28 mm, points 20 mm) joins the width's uncertainty.
     px = pixel_m(view, centre)
-    diameter_sd = float(np.hypot(robust_sd((hi - lo)[found]), px / np.sqrt(6)))
+    seen = np.diff(np.percentile((held - centre) @ w, [2.0, 98.0]))[0]
+    diameter_sd = float(np.linalg.norm([robust_sd((hi - lo)[found]), px / np.sqrt(6), 0.5 * (seen - 2 * r)]))
     centre_sd = float(np.hypot(robust_sd((mids[found] - centre) @ w), px / np.sqrt(24)))
     return Section(a, centre, r, diameter_sd, centre_sd)
 
