@@ -59,15 +59,19 @@ class Box:
             active &= (steps < first) | (steps > last)
         return active
 
+    def _in_box(self, x: np.ndarray) -> np.ndarray:
+        """Points ``x`` (..., 3) in the box's frame (..., 3)."""
+        return (np.asarray(x, dtype=float) - self.T_frame_from_box[:3, 3]) @ self.T_frame_from_box[:3, :3]
+
     def face_separation(self, x: np.ndarray) -> np.ndarray:
         """How far points ``x`` (..., 3) lie beyond each of the six faces (..., 6), in the order +x, +y, +z,
         -x, -y, -z (negative: on the box's side of that face)."""
-        q = se3.apply(se3.inverse(self.T_frame_from_box), x)
+        q = self._in_box(x)
         return np.concatenate([q - self.half_m, -q - self.half_m], axis=-1)
 
     def distance(self, x: np.ndarray) -> np.ndarray:
         """Signed distance (...,) of points ``x`` (..., 3) from the box (negative inside), m."""
-        q = np.abs(se3.apply(se3.inverse(self.T_frame_from_box), x)) - self.half_m
+        q = np.abs(self._in_box(x)) - self.half_m
         outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
         return outside + np.minimum(q.max(axis=-1), 0.0)
 
@@ -96,7 +100,7 @@ class ClearanceRows:
 
 def tool_points_at(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     """The tool's points (P, 3), given in its function frame, at the poses ``T`` (N, 4, 4): (N, P, 3)."""
-    return np.einsum("nij,pj->npi", T[:, :3, :3], points) + T[:, None, :3, 3]
+    return points @ np.swapaxes(T[:, :3, :3], -1, -2) + T[:, None, :3, 3]
 
 
 def clearance_rows(
@@ -136,19 +140,25 @@ def clearance_rows(
         -np.ones((n_steps, rows)),
         -np.ones((n_steps, rows), int),
     )
-    for t in steps:
-        slot, taken = 0, set()
-        for k in np.argsort(gap[t], kind="stable"):
-            if slot >= rows or not gap[t, k] < screen_m:
-                break
-            b, j = divmod(int(k), n_points)
-            f = face[t, k]
-            out.c[t, slot], out.n[t, slot], out.d[t, slot] = points[j], normals[b][f], offsets[b][f]
-            out.box[t, slot] = b
-            taken.add((b, j))
-            slot += 1
-        if keep is None:
-            continue
+    # Per step the nearest pairs first (a stable sort: ties in the order of boxes, then points), those within
+    # the screen distance, at most ``rows`` of them.
+    nearest = np.argsort(gap, axis=1, kind="stable")[:, :rows]  # (N, <= rows)
+    used = np.take_along_axis(gap, nearest, axis=1) < screen_m
+    t_, slot_ = np.nonzero(used)
+    k = nearest[t_, slot_]
+    b_, j_ = np.divmod(k, n_points)
+    f_ = face[t_, k]
+    if len(k):
+        out.c[t_, slot_] = points[j_]
+        out.n[t_, slot_] = np.concatenate(normals)[6 * b_ + f_]
+        out.d[t_, slot_] = np.concatenate(offsets)[6 * b_ + f_]
+        out.box[t_, slot_] = b_
+    if keep is None:
+        return out
+    filled = used.sum(axis=1)
+    for t in np.flatnonzero(np.any(keep.box >= 0, axis=1) & (filled < rows)):
+        slot = int(filled[t])
+        taken = set(zip(b_[t_ == t].tolist(), j_[t_ == t].tolist(), strict=True))
         for r in np.flatnonzero(keep.box[t] >= 0):
             j = int(np.flatnonzero(np.all(points == keep.c[t, r], axis=1))[0])
             if slot >= rows or (int(keep.box[t, r]), j) in taken:

@@ -51,53 +51,78 @@ TOLERANCE = 1e-6
 RELAX_FACTOR = 1.5
 
 
-@lru_cache(maxsize=8)
-def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
-    """The IPOPT solver for N = ``n`` steps and ``rows`` clearance rows per step (cached: built once).
+#: The solver's parameters per step before its clearance rows, per clearance row, and of time scaling.
+STEP_PARAMETERS, ROW_PARAMETERS, TIMING_PARAMETERS = 17, 11, 4
 
-    Decision variables, in order: per step [dp (3), delta (3)] (6 N), then per interval the held point's
-    displacement v_i (3 (N-1)) and the step rotation w_i = Log(R^{i+1} (R^i)^T) (3 (N-1)), lifted into
-    variables by equality constraints so that each nonlinear term is differentiated once and couples at most
-    two steps. With E^t = Exp(delta^t), R^t = E^t Rbar^t, every product with the reference is a parameter
-    (see :func:`_parameters`): per step the position error at the reference pbar - p_H (3), Rbar R_H^T (9),
-    the cost weight, the held point's offset Rbar c (3), pbar (3), the step rotation
-    Rbar^{t+1} (Rbar^t)^T (9), the clearance rows, then the time scaling of interval t (of length dt_t):
-    1 / dt_t, the inverse speed bound 1 / (m v dt_t)^2 and turn bound 1 / (1 - cos theta_max,t)
-    (theta_max,t = m w dt_t, at most a quarter turn), and 1 / gap_t, the time between the midpoints of the
-    intervals either side of sample t (the last step's interval entries are unused); then w_R, the
-    smoothness weight and the inverse acceleration bounds 1 / (m a)^2 and 1 / (m alpha)^2. Accelerations are
-    the changes of the intervals' mean velocities v_t / dt_t over gap_t, as ``mftool sim check`` measures
-    them, at rest before the first and after the last interval. Constraints g: the lifting equalities
-    (6 (N-1)) = 0; speeds and turns (1 - cos theta of each step, exact at any angle) (2 (N-1)),
-    accelerations and angular accelerations (2 N), all <= 1; clearance rows (N rows) >= 0."""
-    timing = 28 + rows * 7
-    step_w = timing + 4
+
+@lru_cache(maxsize=8)
+def build_solver(n: int, first: int, rows: int, max_iter: int) -> ca.Function:
+    """The IPOPT solver for N = ``n`` steps, the trajectory cost over steps ``first``..N-1, and ``rows``
+    clearance rows per step (cached: built once).
+
+    Decision variables, in order: per step [dh (3), a (3)] (6 N), the held point's displacement from its
+    reference hbar^t and the Gibbs vector of the rotation increment E^t = Cay(a^t) (:mod:`.symbolic`), so
+    R^t = E^t Rbar^t and p^t = hbar^t + dh^t - E^t o^t with o^t = Rbar^t c the held point's offset; then per
+    interval the sine vector s_i of the step rotation R^{i+1} (R^i)^T (3 (N-1)), lifted into variables by
+    equality constraints so that each nonlinear term is differentiated once and couples at most two steps.
+    The held point's displacements over the intervals, v_i = hbar^{i+1} - hbar^i + dh^{i+1} - dh^i, are
+    linear in the variables. Every product with the reference is a parameter (see :func:`_parameters`):
+    per step the position error at the reference pbar - p_H (3), the quaternion of Rbar R_H^T (4), o (3),
+    hbar^{t+1} - hbar^t (3), the quaternion of the reference's step Rbar^{t+1} (Rbar^t)^T (4), the clearance
+    rows (11 each: n, the point c relative to the held point, c x n, n . c, and the row's value at the
+    reference), then the time scaling of interval t (of length dt_t): 1 / dt_t, the inverse speed bound
+    1 / (m v dt_t)^2 and turn bound 1 / (1 - cos theta_max,t) (theta_max,t = m w dt_t, at most a quarter turn),
+    and 1 / gap_t, the time between the midpoints of the intervals either side of sample t (the last step's
+    interval entries are unused); then w_R, the smoothness weight and the inverse acceleration bounds
+    1 / (m a)^2 and 1 / (m alpha)^2. Accelerations are the changes of the intervals' mean velocities
+    v_t / dt_t over gap_t, as ``mftool sim check`` measures them, at rest before the first and after the
+    last interval. Constraints g: the lifting equalities (3 (N-1)) = 0; speeds and turns (1 - cos theta of
+    each step, exact at any angle) (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1;
+    clearance rows (N rows) >= 0."""
+    timing = STEP_PARAMETERS + ROW_PARAMETERS * rows
     x = ca.SX.sym("x", 6, n)
-    V = ca.SX.sym("v", 3, n - 1)
     S = ca.SX.sym("s", 3, n - 1)
-    P = ca.SX.sym("P", step_w, n)
-    G = ca.SX.sym("G", 2 + 2)
+    P = ca.SX.sym("P", timing + TIMING_PARAMETERS, n)
+    G = ca.SX.sym("G", 4)
     w_rot, w_smooth, inv_a2, inv_al2 = G[0], G[1], G[2], G[3]
     inv_dt, inv_v2, inv_w2 = P[timing, : n - 1], P[timing + 1, : n - 1], P[timing + 2, : n - 1]
     inv_gap = P[timing + 3, :]
-    held, Es, cost, clear = [], [], 0, []
+    dh, a = x[0:3, :], x[3:6, :]
+    cost, clear, quats, norms = 0, [], [], []
     for t in range(n):
-        dp, E = x[0:3, t], symbolic.exp(x[3:6, t])
-        e0, M = P[0:3, t], ca.reshape(P[3:12, t], 3, 3)
-        cost += P[12, t] * (ca.sumsqr(e0 + dp) + w_rot * ca.sumsqr(symbolic.log(E @ M)))
-        held.append(P[16:19, t] + dp + E @ P[13:16, t])
-        Es.append(E)
+        at = a[:, t]
+        a2 = ca.dot(at, at)
+        quats.append(ca.vertcat(at, 1))  # E^t's quaternion, of norm^2 1 + |a|^2
+        norms.append(1 + a2)
+        if t >= first:
+            e = P[0:3, t] + dh[:, t] + P[7:10, t] - symbolic.cayley_rotate(at, P[7:10, t])  # p^t - p_H^t
+            q = symbolic.quat_mul(quats[t], P[3:7, t])  # E^t Rbar^t R_H^T
+            cost += ca.sumsqr(e) + w_rot * symbolic.angle_squared(2 * ca.sumsqr(q[:3]) / norms[t])
+        k = 2 / norms[t]
         for r in range(rows):
-            o = 28 + 7 * r
-            nr = P[o + 3 : o + 6, t]
-            clear.append(ca.dot(nr, dp + E @ P[o : o + 3, t]) - P[o + 6, t])
+            o = STEP_PARAMETERS + ROW_PARAMETERS * r
+            nr, cr, m, nc, at_ref = (
+                P[o : o + 3, t],
+                P[o + 3 : o + 6, t],
+                P[o + 6 : o + 9, t],
+                P[o + 9, t],
+                P[o + 10, t],
+            )
+            # n . Cay(a) c = n . c + k (a . (c x n) + (n . a)(a . c) - |a|^2 n . c)
+            turned = k * (ca.dot(at, m) + ca.dot(nr, at) * ca.dot(at, cr) - a2 * nc)
+            clear.append(at_ref + ca.dot(nr, dh[:, t]) + turned)
     lift, turn = [], []
     for i in range(n - 1):
-        step = Es[i + 1] @ ca.reshape(P[19:28, i], 3, 3) @ Es[i].T
-        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - symbolic.sine_vector(step)]
-        # 1 - cos(theta) of the step's rotation, exact at any angle: the sine vector (and W from it) cannot
-        # tell theta from pi - theta, and a solver bounding W alone once turned 2.98 rad in one 1.18 s step.
-        turn.append((3 - ca.trace(step)) / 2)
+        # The step rotation E^{i+1} Qbar_i (E^i)^T as a quaternion (v, w) of norm^2 |E^{i+1}|^2 |E^i|^2:
+        # its sine vector is 2 w v and 1 - cos(theta) = 2 |v|^2, over that norm^2.
+        inverse = ca.vertcat(-a[:, i], 1)
+        q = symbolic.quat_mul(symbolic.quat_mul(quats[i + 1], P[13:17, i]), inverse)
+        norm2 = norms[i + 1] * norms[i]
+        lift.append(S[:, i] - 2 * q[3] * q[:3] / norm2)
+        # 1 - cos(theta), exact at any angle: the sine vector (and W from it) cannot tell theta from
+        # pi - theta, and a solver bounding W alone once turned 2.98 rad in one 1.18 s step.
+        turn.append(2 * ca.sumsqr(q[:3]) / norm2)
+    V = P[10:13, : n - 1] + dh[:, 1:] - dh[:, :-1]
     W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
     zero = ca.SX.zeros(3, 1)
     scale = ca.repmat(inv_dt, 3, 1)
@@ -115,7 +140,7 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
         ang,
         *clear,
     )
-    nlp = {"x": ca.vertcat(ca.vec(x), ca.vec(V), ca.vec(S)), "p": ca.vertcat(ca.vec(P), G), "f": cost, "g": g}
+    nlp = {"x": ca.vertcat(ca.vec(x), ca.vec(S)), "p": ca.vertcat(ca.vec(P), G), "f": cost, "g": g}
     opts = {
         "expand": True,
         "print_time": False,
@@ -130,6 +155,10 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
             # The adaptive barrier's golden-section search for the centring parameter: IPOPT's default of 8
             # steps costs a linear solve each and, on this problem, more iterations (30 vs 12 at N = 200).
             "quality_function_max_section_steps": 3,
+            # Refine a linear solve's answer only when its residual asks for it (IPOPT still refines while
+            # the residual ratio is above 1e-10): the default's one unconditional refinement per solve is a
+            # third of MUMPS' back-solves (28 to 19 per solve at N = 100) and changed no iterate here.
+            "min_refinement_steps": 0,
         },
     }
     return ca.nlpsol("mimicfunc_trajectory", "ipopt", nlp, opts)
@@ -138,7 +167,6 @@ def build_solver(n: int, rows: int, max_iter: int) -> ca.Function:
 def _parameters(
     T_bar: np.ndarray,
     T_ref: np.ndarray,
-    weights: np.ndarray,
     clear: ClearanceRows,
     problem: TrajectoryProblem,
     config: OptimiserConfig,
@@ -148,72 +176,70 @@ def _parameters(
     computed here once, so the solver's graph holds only what depends on the variables."""
     n, rows = len(T_bar), clear.d.shape[1]
     Rbar, pbar = T_bar[:, :3, :3], T_bar[:, :3, 3]
-
-    def col(M: np.ndarray) -> np.ndarray:
-        return M.transpose(0, 2, 1).reshape(len(M), 9)  # column-major, as casadi reshapes
-
-    offset = Rbar @ problem.control_point  # (N, 3)
-    Q = np.concatenate([Rbar[1:] @ np.swapaxes(Rbar[:-1], -1, -2), np.eye(3)[None]])  # last: unused
-    c = np.einsum("nij,nrj->nri", Rbar, clear.c)  # (N, rows, 3) the rows' points about the reference
-    d = clear.d - np.einsum("nri,ni->nr", clear.n, pbar)
-    per = [
-        pbar - T_ref[:, :3, 3],
-        col(Rbar @ np.swapaxes(T_ref[:, :3, :3], -1, -2)),
-        weights[:, None],
-        offset,
-        pbar,
-        col(Q),
-        np.concatenate([c, clear.n, d[..., None]], axis=-1).reshape(n, rows * 7),
-    ]
+    offset = Rbar @ problem.control_point  # (N, 3) o^t
+    hbar = pbar + offset
+    step = np.concatenate([Rbar[1:] @ np.swapaxes(Rbar[:-1], -1, -2), np.eye(3)[None]])  # last: unused
+    c = np.matmul(clear.c, np.swapaxes(Rbar, -1, -2)) - offset[:, None]  # (N, rows, 3) about the held point
+    nc = np.sum(clear.n * c, axis=-1)
+    at_ref = np.sum(clear.n * hbar[:, None], axis=-1) + nc - clear.d  # n . (p + R c) - d at the reference
+    rows_p = np.concatenate([clear.n, c, np.cross(c, clear.n), nc[..., None], at_ref[..., None]], axis=-1)
     lim = config.limits
     m = lim.margin
-    step = np.append(dt, dt[-1])  # the last step has no interval: its entries are unused
+    dt_step = np.append(dt, dt[-1])  # the last step has no interval: its entries are unused
     gap = 0.5 * (np.concatenate([dt[:1], dt]) + np.concatenate([dt, dt[-1:]]))  # at rest either end
-    per.append(
-        np.stack(
-            [
-                1 / step,
-                1 / (m * lim.speed_mps * step) ** 2,
-                1 / (1 - np.cos(np.minimum(m * lim.angular_speed_rps * step, np.pi / 2))),
-                1 / gap,
-            ],
-            axis=1,
-        )
-    )
-    P = np.concatenate(per, axis=1).T  # (step_w, n)
+    P = np.concatenate(
+        [
+            pbar - T_ref[:, :3, 3],
+            so3.to_quat(Rbar @ np.swapaxes(T_ref[:, :3, :3], -1, -2)),
+            offset,
+            np.concatenate([np.diff(hbar, axis=0), np.zeros((1, 3))]),
+            so3.to_quat(step),
+            rows_p.reshape(n, rows * ROW_PARAMETERS),
+            np.stack(
+                [
+                    1 / dt_step,
+                    1 / (m * lim.speed_mps * dt_step) ** 2,
+                    1 / (1 - np.cos(np.minimum(m * lim.angular_speed_rps * dt_step, np.pi / 2))),
+                    1 / gap,
+                ],
+                axis=1,
+            ),
+        ],
+        axis=1,
+    )  # (N, width)
     G = [
         config.rotation_weight,
         config.smoothness_weight,
         1 / (m * lim.accel_mps2) ** 2,
         1 / (m * lim.angular_accel_rps2) ** 2,
     ]
-    return np.concatenate([P.reshape(-1, order="F"), np.asarray(G, dtype=float)])
+    return np.concatenate([P.ravel(), np.asarray(G, dtype=float)])
 
 
-def _poses(x: np.ndarray, T_bar: np.ndarray) -> np.ndarray:
+def _poses(x: np.ndarray, T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
     """The poses (N, 4, 4) the variables ``x`` (6 N,) give about the reference ``T_bar`` (N, 4, 4)."""
     X = x.reshape(-1, 6)
-    return se3.make(so3.exp(X[:, 3:]) @ T_bar[:, :3, :3], T_bar[:, :3, 3] + X[:, :3])
+    E = so3.from_quat(np.concatenate([X[:, 3:], np.ones((len(X), 1))], axis=1))  # Cay(a)
+    offset = T_bar[:, :3, :3] @ control_point
+    p = T_bar[:, :3, 3] + X[:, :3] + offset - (E @ offset[..., None])[..., 0]
+    return se3.make(E @ T_bar[:, :3, :3], p)
 
 
 def _bounds(n: int, fixed: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds: the keyframe steps ``fixed`` held at their reference, rotation increments within a
-    quarter turn of it (well inside the chart's injective ball), the lifted rates free."""
+    quarter turn of it about each axis (|a_i| <= tan(pi / 4), well inside the chart), the lifted rates free."""
     lb, ub = np.full((n, 6), -np.inf), np.full((n, 6), np.inf)
-    lb[:, 3:], ub[:, 3:] = -np.pi / 2, np.pi / 2
+    lb[:, 3:], ub[:, 3:] = -1.0, 1.0
     lb[list(fixed)] = ub[list(fixed)] = 0.0
-    free = np.full(6 * (n - 1), np.inf)
+    free = np.full(3 * (n - 1), np.inf)
     return np.concatenate([lb.ravel(), -free]), np.concatenate([ub.ravel(), free])
 
 
-def _initial(T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
-    """The solver's starting point: the reference itself (dp = delta = 0) and its lifted rates."""
-    held = held_path(T_bar, control_point)
+def _initial(T_bar: np.ndarray) -> np.ndarray:
+    """The solver's starting point: the reference itself (dh = a = 0) and its steps' sine vectors."""
     R = T_bar[:, :3, :3]
-    v = np.diff(held[:, :3, 3], axis=0)
-    M = R[1:] @ np.swapaxes(R[:-1], -1, -2)
-    s = 0.5 * np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], axis=-1)
-    return np.concatenate([np.zeros(6 * len(T_bar)), v.ravel(), s.ravel()])
+    q = so3.to_quat(R[1:] @ np.swapaxes(R[:-1], -1, -2))
+    return np.concatenate([np.zeros(6 * len(T_bar)), (2 * q[:, 3:] * q[:, :3]).ravel()])
 
 
 def optimise(problem: TrajectoryProblem, config: OptimiserConfig | None = None) -> ToolTrajectory:
@@ -257,23 +283,21 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         dt = np.full(n - 1, problem.dt_s)
     dt = dt * problem.slowdown
     check_reach(problem, config, dt)
-    weights = np.zeros(n)
-    weights[free_steps(n, config.free_share) :] = 1.0
     free = np.ones(n, bool)
     free[[0, t_f]] = False
-    solver = build_solver(n, config.rows, config.max_iter)
+    solver = build_solver(n, free_steps(n, config.free_share), config.rows, config.max_iter)
     lbx, ubx = _bounds(n, (0, t_f))
-    n_lift, n_g = 6 * (n - 1), 2 * (n - 1) + 2 * n
+    n_lift, n_g = 3 * (n - 1), 2 * (n - 1) + 2 * n
     lbg = np.concatenate([np.zeros(n_lift), np.full(n_g, -np.inf), np.zeros(n * config.rows)])
     ubg = np.concatenate([np.zeros(n_lift), np.ones(n_g), np.full(n * config.rows, np.inf)])
     clear, iterations, solve_s = None, 0, 0.0
     for round_ in range(1, config.rounds + 1):
         clear = clearance_rows(problem.boxes, T_bar, points, free, config.rows, config.screen_m, keep=clear)
-        p = _parameters(T_bar, problem.T_ref, weights, clear, problem, config, dt)
+        p = _parameters(T_bar, problem.T_ref, clear, problem, config, dt)
         # Unused rows get no bounds at all, so IPOPT drops them from the KKT system.
         lbg[n_lift + n_g :] = np.where(clear.box.ravel() >= 0, 0.0, -np.inf)
         t0 = time.perf_counter()
-        sol = solver(x0=_initial(T_bar, problem.control_point), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        sol = solver(x0=_initial(T_bar), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         solve_s += time.perf_counter() - t0
         stats = solver.stats()
         iterations += int(stats["iter_count"])
@@ -281,7 +305,7 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         if not stats["success"]:
             key, where = binding_constraint(g, n, config.rows, clear, problem.boxes)
             raise PlanInfeasible(key, infeasible_message(key, where, stats["return_status"], config, dt))
-        T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar)
+        T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar, problem.control_point)
         T[0], T[t_f] = problem.T_init, problem.T_func
         short, box, step = clearance_violation(T, points, problem.boxes, free)
         T_bar = T

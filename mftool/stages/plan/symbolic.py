@@ -1,15 +1,21 @@
-"""SO(3) Exp and Log as CasADi expressions, for the trajectory optimiser (no Euler angles, no wrap-around).
+"""SO(3) in CasADi expressions, for the trajectory optimiser (no Euler angles, no wrap-around).
 
-Both are written with the series of their singular coefficients near the identity (a branch the solver's
-derivatives pass through smoothly), so a rotation increment of exactly zero, where every solve starts, has
-exact first and second derivatives. The numpy versions the rest of mftool uses are :mod:`mftool.geometry.so3`.
+The optimiser's chart of SO(3) about its reference is the Cayley transform: a rotation increment is a Gibbs
+vector a = tan(theta / 2) times the unit axis, the rotation of the quaternion (a, 1) normalised. Rational,
+with no branch, exactly orthogonal for every a, and cheap to differentiate: the rotation of a vector
+(:func:`cayley_rotate`), a step's rotation (an unnormalised quaternion product, :func:`quat_mul`) and its
+angle (:func:`angle_squared`, from the versine 1 - cos theta = 2 |v|^2 / |q|^2 of a quaternion (v, w)) cost a
+few dozen operations each, where rotation matrices and their Log cost hundreds. :func:`log` (Log with the
+series of its singular coefficient near the identity, exact first and second derivatives at zero) serves
+formulations on rotation matrices. Quaternions are (x, y, z, w), as :mod:`mftool.geometry.so3` orders them;
+the numpy versions the rest of mftool uses are there.
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
-#: Below this squared angle (rad^2) the coefficients come from their Taylor series.
+#: Below this squared angle (rad^2), or versine, the coefficients come from their Taylor series.
 SERIES_BELOW = 1e-6
 
 
@@ -22,16 +28,27 @@ def hat(w: ca.SX) -> ca.SX:
     )
 
 
-def exp(w: ca.SX) -> ca.SX:
-    """Exp map: axis-angle ``w`` (3,) in radians -> rotation matrix (3, 3), by Rodrigues' formula."""
-    t2 = ca.dot(w, w)
-    small = t2 < SERIES_BELOW
-    safe = ca.if_else(small, 1.0, t2)  # the closed forms are evaluated (and differentiated) away from 0 only
-    t = ca.sqrt(safe)
-    a = ca.if_else(small, 1 - t2 / 6 + t2**2 / 120, ca.sin(t) / t)
-    b = ca.if_else(small, 0.5 - t2 / 24 + t2**2 / 720, (1 - ca.cos(t)) / safe)
-    K = hat(w)
-    return ca.DM.eye(3) + a * K + b * (K @ K)
+def cayley_rotate(a: ca.SX, v: ca.SX) -> ca.SX:
+    """Cay(a) v (3,): the vector ``v`` (3,) turned by the rotation of the Gibbs vector ``a`` (3,),
+    v + 2 (a x v + a x (a x v)) / (1 + |a|^2)."""
+    av = ca.cross(a, v)
+    return v + (2 / (1 + ca.dot(a, a))) * (av + ca.cross(a, av))
+
+
+def quat_mul(p: ca.SX, q: ca.SX) -> ca.SX:
+    """The Hamilton product p q (4,) of quaternions ``p``, ``q`` (4,) [x, y, z, w]: R(p q) = R(p) R(q), and
+    |p q| = |p| |q|, so unnormalised factors (such as (a, 1) of a Gibbs vector a) multiply their norms."""
+    pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
+    return ca.vertcat(pw * qv + qw * pv + ca.cross(pv, qv), pw * qw - ca.dot(pv, qv))
+
+
+def angle_squared(u: ca.SX) -> ca.SX:
+    """theta^2 = |Log(R)|^2 of a rotation from its versine ``u`` = 1 - cos(theta) (for a quaternion (v, w) of
+    any norm, 2 |v|^2 / |q|^2, accurate near the identity): acos(1 - u)^2, by its series
+    2 u + u^2 / 3 + 4 u^3 / 45 below SERIES_BELOW, where acos' derivative is singular but theta^2's is not.
+    Exact away from the half turn (u = 2), like :func:`log`."""
+    small = u < SERIES_BELOW
+    return ca.if_else(small, 2 * u + u**2 / 3 + 4 * u**3 / 45, ca.acos(1 - ca.if_else(small, 0.0, u)) ** 2)
 
 
 def log(R: ca.SX) -> ca.SX:
