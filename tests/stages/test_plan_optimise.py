@@ -60,17 +60,19 @@ def _rates(problem: TrajectoryProblem, result) -> robot.EeRates:
     return robot.ee_rates(t, T)
 
 
-def test_symbolic_cayley_chart_matches_numpy():
-    """The optimiser's chart: Cay(a) turns a vector as the quaternion (a, 1) does, quaternion products compose
-    as rotation matrices do, and theta^2 from the versine is |Log|^2 at every angle short of the half turn."""
-    a, v, p, q = ca.SX.sym("a", 3), ca.SX.sym("v", 3), ca.SX.sym("p", 4), ca.SX.sym("q", 4)
-    rotate = ca.Function("rotate", [a, v], [symbolic.cayley_rotate(a, v)])
+def test_symbolic_quaternions_match_numpy():
+    """The optimiser's rotations: Exp as a unit quaternion turns a vector as so3.exp does, quaternion products
+    compose as rotation matrices do, and theta^2 from the versine is |Log|^2 at every angle short of the half
+    turn."""
+    w, v, p, q = ca.SX.sym("w", 3), ca.SX.sym("v", 3), ca.SX.sym("p", 4), ca.SX.sym("q", 4)
+    exp_quat = ca.Function("exp_quat", [w], [symbolic.exp_quat(w)])
+    rotate = ca.Function("rotate", [w, v], [symbolic.quat_rotate(symbolic.exp_quat(w), v)])
     mul = ca.Function("mul", [p, q], [symbolic.quat_mul(p, q)])
     rng = np.random.default_rng(1)
-    for g, x in zip(rng.normal(size=(5, 3)), rng.normal(size=(5, 3)), strict=True):
-        np.testing.assert_allclose(
-            np.array(rotate(g, x)).ravel(), so3.from_quat(np.append(g, 1)) @ x, atol=1e-12
-        )
+    angles = [np.zeros(3), np.array([1e-5, 0, 0]), *rng.normal(size=(5, 3))]
+    for g, x in zip(angles, rng.normal(size=(7, 3)), strict=True):
+        np.testing.assert_allclose(np.linalg.norm(np.array(exp_quat(g))), 1.0, atol=1e-12)
+        np.testing.assert_allclose(np.array(rotate(g, x)).ravel(), so3.exp(g) @ x, atol=1e-12)
     P, Q = rng.normal(size=(2, 4))
     np.testing.assert_allclose(
         so3.from_quat(np.array(mul(P, Q)).ravel()), so3.from_quat(P) @ so3.from_quat(Q), atol=1e-12
@@ -79,11 +81,10 @@ def test_symbolic_cayley_chart_matches_numpy():
     angle_squared = ca.Function("angle_squared", [u], [symbolic.angle_squared(u)])
     for theta in (0.0, 1e-5, 1.4e-3, 1.5e-3, 0.3, 2.0, 3.1):  # both sides of the series' switch
         np.testing.assert_allclose(float(angle_squared(1 - np.cos(theta))), theta**2, rtol=1e-9, atol=1e-15)
-    # At the identity, where every solve starts, |Log Cay(a)|^2 = 4 |a|^2 + O(|a|^4) has the exact Hessian 8 I.
-    r = symbolic.quat_mul(ca.vertcat(a, 1), ca.DM([0, 0, 0, 1]))
-    theta2 = symbolic.angle_squared(2 * ca.sumsqr(r[:3]) / (1 + ca.dot(a, a)))
-    hessian = ca.Function("hessian", [a], [ca.hessian(theta2, a)[0]])
-    np.testing.assert_allclose(np.array(hessian(np.zeros(3))), 8 * np.eye(3), atol=1e-12)
+    # At the identity, where every solve starts, |Log Exp(w)|^2 = |w|^2 has the exact Hessian 2 I, not NaN.
+    theta2 = symbolic.angle_squared(2 * ca.sumsqr(symbolic.exp_quat(w)[:3]))
+    hessian = ca.Function("hessian", [w], [ca.hessian(theta2, w)[0]])
+    np.testing.assert_allclose(np.array(hessian(np.zeros(3))), 2 * np.eye(3), atol=1e-12)
 
 
 def test_symbolic_log_matches_numpy():

@@ -60,45 +60,45 @@ def build_solver(n: int, first: int, rows: int, max_iter: int) -> ca.Function:
     """The IPOPT solver for N = ``n`` steps, the trajectory cost over steps ``first``..N-1, and ``rows``
     clearance rows per step (cached: built once).
 
-    Decision variables, in order: per step [dh (3), a (3)] (6 N), the held point's displacement from its
-    reference hbar^t and the Gibbs vector of the rotation increment E^t = Cay(a^t) (:mod:`.symbolic`), so
-    R^t = E^t Rbar^t and p^t = hbar^t + dh^t - E^t o^t with o^t = Rbar^t c the held point's offset; then per
-    interval the sine vector s_i of the step rotation R^{i+1} (R^i)^T (3 (N-1)), lifted into variables by
-    equality constraints so that each nonlinear term is differentiated once and couples at most two steps.
-    The held point's displacements over the intervals, v_i = hbar^{i+1} - hbar^i + dh^{i+1} - dh^i, are
-    linear in the variables. Every product with the reference is a parameter (see :func:`_parameters`):
-    per step the position error at the reference pbar - p_H (3), the quaternion of Rbar R_H^T (4), o (3),
-    hbar^{t+1} - hbar^t (3), the quaternion of the reference's step Rbar^{t+1} (Rbar^t)^T (4), the clearance
-    rows (11 each: n, the point c relative to the held point, c x n, n . c, and the row's value at the
-    reference), then the time scaling of interval t (of length dt_t): 1 / dt_t, the inverse speed bound
-    1 / (m v dt_t)^2 and turn bound 1 / (1 - cos theta_max,t) (theta_max,t = m w dt_t, at most a quarter turn),
-    and 1 / gap_t, the time between the midpoints of the intervals either side of sample t (the last step's
-    interval entries are unused); then w_R, the smoothness weight and the inverse acceleration bounds
-    1 / (m a)^2 and 1 / (m alpha)^2. Accelerations are the changes of the intervals' mean velocities
-    v_t / dt_t over gap_t, as ``mftool sim check`` measures them, at rest before the first and after the
-    last interval. Constraints g: the lifting equalities (3 (N-1)) = 0; speeds and turns (1 - cos theta of
-    each step, exact at any angle) (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1;
+    Decision variables, in order: per step [dp (3), delta (3)] (6 N), with E^t = Exp(delta^t) (as its unit
+    quaternion, :func:`.symbolic.exp_quat`), R^t = E^t Rbar^t and p^t = pbar^t + dp^t; then per interval the
+    held point's displacement v_i (3 (N-1)) and the sine vector s_i of the step rotation R^{i+1} (R^i)^T
+    (3 (N-1)), lifted into variables by equality constraints so that each nonlinear term is differentiated
+    once and couples at most two steps. Rotations enter as quaternion products: a step's sine vector and
+    1 - cos theta, and the rotation cost's versine, are a few dozen operations each (no rotation matrices, no
+    matrix Log). Every product with the reference is a parameter (see :func:`_parameters`): per step the
+    position error at the reference pbar - p_H (3), the quaternion of Rbar R_H^T (4), the held point's offset
+    o = Rbar c (3), pbar (3), the quaternion of the reference's step Rbar^{t+1} (Rbar^t)^T (4), the clearance
+    rows (11 each: n, the point c turned by Rbar, c x n, n . c, and the row's value at the reference), then
+    the time scaling of interval t (of length dt_t): 1 / dt_t, the inverse speed bound 1 / (m v dt_t)^2 and
+    turn bound 1 / (1 - cos theta_max,t) (theta_max,t = m w dt_t, at most a quarter turn), and 1 / gap_t, the
+    time between the midpoints of the intervals either side of sample t (the last step's interval entries are
+    unused); then w_R, the smoothness weight and the inverse acceleration bounds 1 / (m a)^2 and
+    1 / (m alpha)^2. Accelerations are the changes of the intervals' mean velocities v_t / dt_t over gap_t,
+    as ``mftool sim check`` measures them, at rest before the first and after the last interval.
+    Constraints g: the lifting equalities (6 (N-1)) = 0; speeds and turns (1 - cos theta of each step, exact
+    at any angle) (2 (N-1)), accelerations and angular accelerations (2 N), all <= 1;
     clearance rows (N rows) >= 0."""
     timing = STEP_PARAMETERS + ROW_PARAMETERS * rows
     x = ca.SX.sym("x", 6, n)
+    V = ca.SX.sym("v", 3, n - 1)
     S = ca.SX.sym("s", 3, n - 1)
     P = ca.SX.sym("P", timing + TIMING_PARAMETERS, n)
     G = ca.SX.sym("G", 4)
     w_rot, w_smooth, inv_a2, inv_al2 = G[0], G[1], G[2], G[3]
     inv_dt, inv_v2, inv_w2 = P[timing, : n - 1], P[timing + 1, : n - 1], P[timing + 2, : n - 1]
     inv_gap = P[timing + 3, :]
-    dh, a = x[0:3, :], x[3:6, :]
-    cost, clear, quats, norms = 0, [], [], []
+    dp, delta = x[0:3, :], x[3:6, :]
+    cost, clear, quats, held = 0, [], [], []
     for t in range(n):
-        at = a[:, t]
-        a2 = ca.dot(at, at)
-        quats.append(ca.vertcat(at, 1))  # E^t's quaternion, of norm^2 1 + |a|^2
-        norms.append(1 + a2)
+        q_t = symbolic.exp_quat(delta[:, t])  # E^t's unit quaternion (u, w)
+        quats.append(q_t)
+        held.append(P[10:13, t] + dp[:, t] + symbolic.quat_rotate(q_t, P[7:10, t]))
         if t >= first:
-            e = P[0:3, t] + dh[:, t] + P[7:10, t] - symbolic.cayley_rotate(at, P[7:10, t])  # p^t - p_H^t
-            q = symbolic.quat_mul(quats[t], P[3:7, t])  # E^t Rbar^t R_H^T
-            cost += ca.sumsqr(e) + w_rot * symbolic.angle_squared(2 * ca.sumsqr(q[:3]) / norms[t])
-        k = 2 / norms[t]
+            q = symbolic.quat_mul(q_t, P[3:7, t])  # E^t Rbar^t R_H^T
+            cost += ca.sumsqr(P[0:3, t] + dp[:, t]) + w_rot * symbolic.angle_squared(2 * ca.sumsqr(q[:3]))
+        u, w = q_t[:3], q_t[3]
+        u2 = ca.dot(u, u)
         for r in range(rows):
             o = STEP_PARAMETERS + ROW_PARAMETERS * r
             nr, cr, m, nc, at_ref = (
@@ -108,21 +108,19 @@ def build_solver(n: int, first: int, rows: int, max_iter: int) -> ca.Function:
                 P[o + 9, t],
                 P[o + 10, t],
             )
-            # n . Cay(a) c = n . c + k (a . (c x n) + (n . a)(a . c) - |a|^2 n . c)
-            turned = k * (ca.dot(at, m) + ca.dot(nr, at) * ca.dot(at, cr) - a2 * nc)
-            clear.append(at_ref + ca.dot(nr, dh[:, t]) + turned)
+            # n . E c - n . c = 2 w u . (c x n) + 2 ((n . u)(u . c) - |u|^2 n . c)
+            turned = 2 * (w * ca.dot(u, m) + ca.dot(nr, u) * ca.dot(u, cr) - u2 * nc)
+            clear.append(at_ref + ca.dot(nr, dp[:, t]) + turned)
     lift, turn = [], []
     for i in range(n - 1):
-        # The step rotation E^{i+1} Qbar_i (E^i)^T as a quaternion (v, w) of norm^2 |E^{i+1}|^2 |E^i|^2:
-        # its sine vector is 2 w v and 1 - cos(theta) = 2 |v|^2, over that norm^2.
-        inverse = ca.vertcat(-a[:, i], 1)
+        # The step rotation E^{i+1} Qbar_i (E^i)^T as a unit quaternion (v, w): its sine vector is 2 w v
+        # and 1 - cos(theta) = 2 |v|^2.
+        inverse = ca.vertcat(-quats[i][:3], quats[i][3])
         q = symbolic.quat_mul(symbolic.quat_mul(quats[i + 1], P[13:17, i]), inverse)
-        norm2 = norms[i + 1] * norms[i]
-        lift.append(S[:, i] - 2 * q[3] * q[:3] / norm2)
+        lift += [V[:, i] - (held[i + 1] - held[i]), S[:, i] - 2 * q[3] * q[:3]]
         # 1 - cos(theta), exact at any angle: the sine vector (and W from it) cannot tell theta from
         # pi - theta, and a solver bounding W alone once turned 2.98 rad in one 1.18 s step.
-        turn.append(2 * ca.sumsqr(q[:3]) / norm2)
-    V = P[10:13, : n - 1] + dh[:, 1:] - dh[:, :-1]
+        turn.append(2 * ca.sumsqr(q[:3]))
     W = ca.horzcat(*[symbolic.log_from_sine(S[:, i]) for i in range(n - 1)])
     zero = ca.SX.zeros(3, 1)
     scale = ca.repmat(inv_dt, 3, 1)
@@ -140,7 +138,7 @@ def build_solver(n: int, first: int, rows: int, max_iter: int) -> ca.Function:
         ang,
         *clear,
     )
-    nlp = {"x": ca.vertcat(ca.vec(x), ca.vec(S)), "p": ca.vertcat(ca.vec(P), G), "f": cost, "g": g}
+    nlp = {"x": ca.vertcat(ca.vec(x), ca.vec(V), ca.vec(S)), "p": ca.vertcat(ca.vec(P), G), "f": cost, "g": g}
     opts = {
         "expand": True,
         "print_time": False,
@@ -177,11 +175,10 @@ def _parameters(
     n, rows = len(T_bar), clear.d.shape[1]
     Rbar, pbar = T_bar[:, :3, :3], T_bar[:, :3, 3]
     offset = Rbar @ problem.control_point  # (N, 3) o^t
-    hbar = pbar + offset
     step = np.concatenate([Rbar[1:] @ np.swapaxes(Rbar[:-1], -1, -2), np.eye(3)[None]])  # last: unused
-    c = np.matmul(clear.c, np.swapaxes(Rbar, -1, -2)) - offset[:, None]  # (N, rows, 3) about the held point
+    c = np.matmul(clear.c, np.swapaxes(Rbar, -1, -2))  # (N, rows, 3) the rows' points about the reference
     nc = np.sum(clear.n * c, axis=-1)
-    at_ref = np.sum(clear.n * hbar[:, None], axis=-1) + nc - clear.d  # n . (p + R c) - d at the reference
+    at_ref = np.sum(clear.n * pbar[:, None], axis=-1) + nc - clear.d  # n . (p + R c) - d at the reference
     rows_p = np.concatenate([clear.n, c, np.cross(c, clear.n), nc[..., None], at_ref[..., None]], axis=-1)
     lim = config.limits
     m = lim.margin
@@ -192,7 +189,7 @@ def _parameters(
             pbar - T_ref[:, :3, 3],
             so3.to_quat(Rbar @ np.swapaxes(T_ref[:, :3, :3], -1, -2)),
             offset,
-            np.concatenate([np.diff(hbar, axis=0), np.zeros((1, 3))]),
+            pbar,
             so3.to_quat(step),
             rows_p.reshape(n, rows * ROW_PARAMETERS),
             np.stack(
@@ -216,30 +213,29 @@ def _parameters(
     return np.concatenate([P.ravel(), np.asarray(G, dtype=float)])
 
 
-def _poses(x: np.ndarray, T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
+def _poses(x: np.ndarray, T_bar: np.ndarray) -> np.ndarray:
     """The poses (N, 4, 4) the variables ``x`` (6 N,) give about the reference ``T_bar`` (N, 4, 4)."""
     X = x.reshape(-1, 6)
-    E = so3.from_quat(np.concatenate([X[:, 3:], np.ones((len(X), 1))], axis=1))  # Cay(a)
-    offset = T_bar[:, :3, :3] @ control_point
-    p = T_bar[:, :3, 3] + X[:, :3] + offset - (E @ offset[..., None])[..., 0]
-    return se3.make(E @ T_bar[:, :3, :3], p)
+    return se3.make(so3.exp(X[:, 3:]) @ T_bar[:, :3, :3], T_bar[:, :3, 3] + X[:, :3])
 
 
 def _bounds(n: int, fixed: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds: the keyframe steps ``fixed`` held at their reference, rotation increments within a
     quarter turn of it about each axis (|a_i| <= tan(pi / 4), well inside the chart), the lifted rates free."""
     lb, ub = np.full((n, 6), -np.inf), np.full((n, 6), np.inf)
-    lb[:, 3:], ub[:, 3:] = -1.0, 1.0
+    lb[:, 3:], ub[:, 3:] = -np.pi / 2, np.pi / 2
     lb[list(fixed)] = ub[list(fixed)] = 0.0
-    free = np.full(3 * (n - 1), np.inf)
+    free = np.full(6 * (n - 1), np.inf)
     return np.concatenate([lb.ravel(), -free]), np.concatenate([ub.ravel(), free])
 
 
-def _initial(T_bar: np.ndarray) -> np.ndarray:
-    """The solver's starting point: the reference itself (dh = a = 0) and its steps' sine vectors."""
+def _initial(T_bar: np.ndarray, control_point: np.ndarray) -> np.ndarray:
+    """The solver's starting point: the reference itself (dp = delta = 0) and its lifted rates."""
+    held = held_path(T_bar, control_point)
     R = T_bar[:, :3, :3]
     q = so3.to_quat(R[1:] @ np.swapaxes(R[:-1], -1, -2))
-    return np.concatenate([np.zeros(6 * len(T_bar)), (2 * q[:, 3:] * q[:, :3]).ravel()])
+    v = np.diff(held[:, :3, 3], axis=0)
+    return np.concatenate([np.zeros(6 * len(T_bar)), v.ravel(), (2 * q[:, 3:] * q[:, :3]).ravel()])
 
 
 def optimise(problem: TrajectoryProblem, config: OptimiserConfig | None = None) -> ToolTrajectory:
@@ -287,7 +283,7 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
     free[[0, t_f]] = False
     solver = build_solver(n, free_steps(n, config.free_share), config.rows, config.max_iter)
     lbx, ubx = _bounds(n, (0, t_f))
-    n_lift, n_g = 3 * (n - 1), 2 * (n - 1) + 2 * n
+    n_lift, n_g = 6 * (n - 1), 2 * (n - 1) + 2 * n
     lbg = np.concatenate([np.zeros(n_lift), np.full(n_g, -np.inf), np.zeros(n * config.rows)])
     ubg = np.concatenate([np.zeros(n_lift), np.ones(n_g), np.full(n * config.rows, np.inf)])
     clear, iterations, solve_s = None, 0, 0.0
@@ -297,7 +293,7 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         # Unused rows get no bounds at all, so IPOPT drops them from the KKT system.
         lbg[n_lift + n_g :] = np.where(clear.box.ravel() >= 0, 0.0, -np.inf)
         t0 = time.perf_counter()
-        sol = solver(x0=_initial(T_bar), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        sol = solver(x0=_initial(T_bar, problem.control_point), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         solve_s += time.perf_counter() - t0
         stats = solver.stats()
         iterations += int(stats["iter_count"])
@@ -305,7 +301,7 @@ def _optimise_once(problem: TrajectoryProblem, config: OptimiserConfig) -> ToolT
         if not stats["success"]:
             key, where = binding_constraint(g, n, config.rows, clear, problem.boxes)
             raise PlanInfeasible(key, infeasible_message(key, where, stats["return_status"], config, dt))
-        T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar, problem.control_point)
+        T = _poses(np.asarray(sol["x"]).ravel()[: 6 * n], T_bar)
         T[0], T[t_f] = problem.T_init, problem.T_func
         short, box, step = clearance_violation(T, points, problem.boxes, free)
         T_bar = T

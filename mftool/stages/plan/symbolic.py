@@ -1,14 +1,14 @@
 """SO(3) in CasADi expressions, for the trajectory optimiser (no Euler angles, no wrap-around).
 
-The optimiser's chart of SO(3) about its reference is the Cayley transform: a rotation increment is a Gibbs
-vector a = tan(theta / 2) times the unit axis, the rotation of the quaternion (a, 1) normalised. Rational,
-with no branch, exactly orthogonal for every a, and cheap to differentiate: the rotation of a vector
-(:func:`cayley_rotate`), a step's rotation (an unnormalised quaternion product, :func:`quat_mul`) and its
-angle (:func:`angle_squared`, from the versine 1 - cos theta = 2 |v|^2 / |q|^2 of a quaternion (v, w)) cost a
-few dozen operations each, where rotation matrices and their Log cost hundreds. :func:`log` (Log with the
-series of its singular coefficient near the identity, exact first and second derivatives at zero) serves
-formulations on rotation matrices. Quaternions are (x, y, z, w), as :mod:`mftool.geometry.so3` orders them;
-the numpy versions the rest of mftool uses are there.
+The optimiser's rotation increments are Exp(w) about a reference, taken as unit quaternions
+(:func:`exp_quat`, with the series of its coefficients near the identity, a branch the solver's derivatives
+pass through smoothly, so an increment of exactly zero, where every solve starts, has exact first and second
+derivatives). Turning a vector (:func:`quat_rotate`), composing step rotations (:func:`quat_mul`) and the
+angle of a rotation (:func:`angle_squared`, from the versine 1 - cos theta = 2 |v|^2 of a unit quaternion
+(v, w)) cost a few dozen operations each, where rotation matrices and their Log cost hundreds. :func:`log`
+(Log of a rotation matrix, with the same care near the identity) serves formulations on rotation matrices.
+Quaternions are [x, y, z, w], as :mod:`mftool.geometry.so3` orders them; the numpy versions the rest of mftool
+uses are there.
 """
 
 from __future__ import annotations
@@ -19,32 +19,34 @@ import casadi as ca
 SERIES_BELOW = 1e-6
 
 
-def hat(w: ca.SX) -> ca.SX:
-    """The skew matrix (3, 3) of ``w`` (3,): hat(w) @ x = w x x."""
-    return ca.vertcat(
-        ca.horzcat(0, -w[2], w[1]),
-        ca.horzcat(w[2], 0, -w[0]),
-        ca.horzcat(-w[1], w[0], 0),
-    )
+def exp_quat(w: ca.SX) -> ca.SX:
+    """The unit quaternion (4,) [x, y, z, w] of Exp(``w``), ``w`` (3,) axis-angle in radians:
+    (sin(theta / 2) w / theta, cos(theta / 2)), with the series of both coefficients in theta^2 near zero."""
+    t2 = ca.dot(w, w)
+    small = t2 < SERIES_BELOW
+    # The closed forms are evaluated (and differentiated) away from 0 only.
+    t = ca.sqrt(ca.if_else(small, 1.0, t2))
+    s = ca.if_else(small, 0.5 - t2 / 48 + t2**2 / 3840, ca.sin(t / 2) / t)
+    c = ca.if_else(small, 1 - t2 / 8 + t2**2 / 384, ca.cos(t / 2))
+    return ca.vertcat(s * w, c)
 
 
-def cayley_rotate(a: ca.SX, v: ca.SX) -> ca.SX:
-    """Cay(a) v (3,): the vector ``v`` (3,) turned by the rotation of the Gibbs vector ``a`` (3,),
-    v + 2 (a x v + a x (a x v)) / (1 + |a|^2)."""
-    av = ca.cross(a, v)
-    return v + (2 / (1 + ca.dot(a, a))) * (av + ca.cross(a, av))
+def quat_rotate(q: ca.SX, v: ca.SX) -> ca.SX:
+    """R(q) v (3,): the vector ``v`` (3,) turned by the unit quaternion ``q`` (4,) [x, y, z, w],
+    v + 2 w (u x v) + 2 u x (u x v)."""
+    uv = ca.cross(q[:3], v)
+    return v + 2 * (q[3] * uv + ca.cross(q[:3], uv))
 
 
 def quat_mul(p: ca.SX, q: ca.SX) -> ca.SX:
-    """The Hamilton product p q (4,) of quaternions ``p``, ``q`` (4,) [x, y, z, w]: R(p q) = R(p) R(q), and
-    |p q| = |p| |q|, so unnormalised factors (such as (a, 1) of a Gibbs vector a) multiply their norms."""
+    """The Hamilton product p q (4,) of quaternions ``p``, ``q`` (4,) [x, y, z, w]: R(p q) = R(p) R(q)."""
     pv, pw, qv, qw = p[:3], p[3], q[:3], q[3]
     return ca.vertcat(pw * qv + qw * pv + ca.cross(pv, qv), pw * qw - ca.dot(pv, qv))
 
 
 def angle_squared(u: ca.SX) -> ca.SX:
-    """theta^2 = |Log(R)|^2 of a rotation from its versine ``u`` = 1 - cos(theta) (for a quaternion (v, w) of
-    any norm, 2 |v|^2 / |q|^2, accurate near the identity): acos(1 - u)^2, by its series
+    """theta^2 = |Log(R)|^2 of a rotation from its versine ``u`` = 1 - cos(theta) (for a unit quaternion
+    (v, w), 2 |v|^2, accurate near the identity): acos(1 - u)^2, by its series
     2 u + u^2 / 3 + 4 u^3 / 45 below SERIES_BELOW, where acos' derivative is singular but theta^2's is not.
     Exact away from the half turn (u = 2), like :func:`log`."""
     small = u < SERIES_BELOW
