@@ -7,10 +7,12 @@ contact with the hand and the target, and keeps the curves it read them from (:c
 - a *use* is an episode between two rests of the tool (still, at its rest height, upright and not in the
   hand: a tool that starts on the target dwells there in the hand mid-use); t_g is where
   the tool starts to move (the hand has closed on it: the hand-tool distance says how sure that is, and
-  no hand falls back to the motion onset alone), t_end where it rests again;
+  no hand falls back to the motion onset alone; the onset is read from the rising side of the first move's
+  speed, which holds when the lift runs on into the carry), t_end where it rests again;
 - t_f, per function: pour, the end of the tilt up to the pour (the start of the dwell at the peak tilt);
   cut, brush, scoop, the end of the descent onto or into the target (the stroke or dip starts there);
-  pound, the first strike (the first closest approach after the head is raised).
+  pound, the first strike (the bottom of the first fast drop of the lifted tool onto the target, read off
+  the unsmoothed height: at 5 fps a strike's bottom is one frame).
 
 Curves are smoothed robustly (a running-median outlier filter, then a 1-2-1 average); frames marked
 unreliable (bridged poses) are interpolated over and never chosen as keyframes.
@@ -44,6 +46,10 @@ CONTACT_M = 0.006
 #: The tool is clearly lifted this far (m) above its grasp height; the top of the lift tolerates dips this small.
 LIFT_M = 0.03
 TOP_TOL_M = 0.002
+#: Pound: a strike's drop is at least this share of the fastest drop in the use, and its bottom within this
+#: (m) of the tool's nearest approach to the target (see :func:`_first_strike`).
+STRIKE_DROP_SHARE = 0.5
+STRIKE_BAND_M = 0.03
 #: The stroke's height band (m) above the lowest height in contact (cut, brush).
 STROKE_BAND_M = 0.01
 #: The hand touches the tool within this (m), and its fingers take this long (s) to close from first touch;
@@ -129,9 +135,9 @@ def evidence_curves(
     return Evidence(t_s, hand_tool, speed, tool_target, tilt, c[:, 2])
 
 
-def smooth(x: np.ndarray, reliable: np.ndarray | None = None, *, window: int = 5) -> np.ndarray:
-    """A robust smoothing of ``x`` (N,): unreliable and NaN samples interpolated over, outliers beyond three
-    scaled MADs of a running median of ``window`` replaced by it, then a 1-2-1 average. All NaN stays NaN."""
+def filled(x: np.ndarray, reliable: np.ndarray | None = None) -> np.ndarray:
+    """``x`` (N,) with its unreliable and NaN samples interpolated over from their neighbours (N,); all NaN
+    stays NaN."""
     x = np.asarray(x, dtype=float).copy()
     if reliable is not None:
         x[~np.asarray(reliable, dtype=bool)] = np.nan
@@ -139,7 +145,15 @@ def smooth(x: np.ndarray, reliable: np.ndarray | None = None, *, window: int = 5
     if not ok.any():
         return x
     idx = np.arange(len(x))
-    x = np.interp(idx, idx[ok], x[ok])
+    return np.interp(idx, idx[ok], x[ok])
+
+
+def smooth(x: np.ndarray, reliable: np.ndarray | None = None, *, window: int = 5) -> np.ndarray:
+    """A robust smoothing of ``x`` (N,): unreliable and NaN samples interpolated over, outliers beyond three
+    scaled MADs of a running median of ``window`` replaced by it, then a 1-2-1 average. All NaN stays NaN."""
+    x = filled(x, reliable)
+    if not np.isfinite(x).any():
+        return x
     h = window // 2
     pad = np.pad(x, h, mode="edge")
     win = np.lib.stride_tricks.sliding_window_view(pad, window)
@@ -172,6 +186,19 @@ def _move_span(rate: np.ndarray, i_peak: int, lo: int, hi: int) -> tuple[float, 
     return (a + b) / 2 - half, (a + b) / 2 + half
 
 
+def _move_onset(rate: np.ndarray, i_peak: int, lo: int) -> float:
+    """Where a move whose rate ``rate`` (N,) peaks at ``i_peak`` starts, from its rising side alone: a
+    minimum-jerk move's rate crosses 10% of its peak at 8.6% of its duration and peaks at 50%, so the onset
+    lies 0.086 / 0.414 of the rise before the crossing, searched back to ``lo``. Unlike
+    :func:`_move_span`, a move that blends into the next (a lift that runs on into the carry and the
+    strikes, its rate never falling to 10%) does not push the onset early."""
+    thr = 0.1 * rate[i_peak]
+    a = i_peak
+    while a > lo and rate[a - 1] > thr:
+        a -= 1
+    return a - (i_peak - a) * 0.086 / 0.414
+
+
 @dataclass(frozen=True)
 class _Curves:
     t: np.ndarray
@@ -181,6 +208,8 @@ class _Curves:
     h: np.ndarray
     hand: np.ndarray
     reliable: np.ndarray
+    h_raw: np.ndarray  # the height and the tool-target distance, unsmoothed (a strike can last one frame)
+    d_raw: np.ndarray
 
 
 def _episodes(c: _Curves) -> list[tuple[int, int]]:
@@ -209,7 +238,7 @@ def _episodes(c: _Curves) -> list[tuple[int, int]]:
         j = lo + int(above[0])
         while j < hi and c.speed[j + 1] >= c.speed[j]:
             j += 1
-        t_move = int(np.clip(round(_move_span(c.speed, j, lo, hi)[0]), lo, hi - 1))
+        t_move = int(np.clip(round(_move_onset(c.speed, j, lo)), lo, hi - 1))
         # The hand closes on the tool before it moves: where its contact began, if a hand is known.
         hand = c.hand[: t_move + 1]
         t_g = t_move
@@ -234,6 +263,33 @@ def _reliable_near(i: int, c: _Curves, lo: int, hi: int) -> tuple[int, bool]:
     return lo + int(ok[np.argmin(np.abs(lo + ok - i))]), False
 
 
+def _first_strike(c: _Curves, t_g: int, s0: int, hi: int) -> int:
+    """Pound's t_f in [s0, hi]: the first strike, the bottom of the first fast drop of the lifted tool onto
+    the target. Put down again at its resting height, a tool whose handle lay beside the target comes nearer
+    it than at any strike (a hammer's, 1-2 mm against 9-14 mm at the nail), and a tracker's jitter at rest
+    can read as fast, so only the lifted tool's frames count.
+
+    A strike is over within a frame or two of a 5 fps video (the head falls in about 0.1 s), so it is read
+    off the unsmoothed height: a frame where the height stops falling (a local minimum), reached by a drop
+    at least STRIKE_DROP_SHARE of the fastest in the use, within STRIKE_BAND_M of the nearest approach to
+    the target (a pose tracked at speed is centimetres off: the sample hammer demo's first strike reads
+    2.6 cm from the nail, its last 0.7 cm). Without such a frame: the first contact reached fast, on the
+    smoothed curves."""
+    lifted = c.h[s0 : hi + 1] > c.h[t_g] + LIFT_M
+    d = np.where(lifted, c.d_raw[s0 : hi + 1], np.inf) if lifted.any() else c.d_raw[s0 : hi + 1]
+    drop = np.clip(-np.diff(c.h_raw[s0 - 1 : hi + 2]) / np.diff(c.t[s0 - 1 : hi + 2]), 0.0, None)
+    bottom = drop[:-1] > STRIKE_DROP_SHARE * drop.max()
+    bottom &= c.h_raw[s0 + 1 : hi + 2] >= c.h_raw[s0 : hi + 1]
+    strikes = np.flatnonzero(bottom & (d <= d.min() + STRIKE_BAND_M) & c.reliable[s0 : hi + 1])
+    if len(strikes):
+        return s0 + int(strikes[0])
+    d = np.where(lifted, c.d[s0 : hi + 1], np.inf) if lifted.any() else c.d[s0 : hi + 1]
+    touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
+    fast = 0.5 * c.speed[s0 : hi + 1].max()
+    strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]
+    return int(strikes[0] if strikes else touch[0])
+
+
 def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
     lo, hi = t_g + 1, max(t_g + 1, t_end - 1)
     if function == "pour":
@@ -251,17 +307,7 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
         s0 += 1
     d = c.d[s0 : hi + 1]
     if function == "pound":
-        # The first strike: a contact reached fast (a slow pass near the target is not one) by the lifted
-        # tool. Put down again at its resting height, a tool whose handle lay beside the target comes nearer
-        # it than at any strike (a hammer's, 1-2 mm against 9-14 mm at the nail), and a tracker's jitter at
-        # rest can read as fast.
-        lifted = c.h[s0 : hi + 1] > c.h[t_g] + LIFT_M
-        if lifted.any():
-            d = np.where(lifted, d, np.inf)
-        touch = s0 + np.flatnonzero(d <= d.min() + CONTACT_M)
-        fast = 0.5 * c.speed[s0 : hi + 1].max()
-        strikes = [i for i in touch if c.speed[max(i - 2, 0) : i + 1].max() > fast]
-        return int(strikes[0] if strikes else touch[0])
+        return _first_strike(c, t_g, s0, hi)
     near = np.flatnonzero(d <= d.min() + NEAR_M)
     near = near[: 1 + int(np.argmax(np.append(np.diff(near) > 1, True)))]  # the first approach only
     down = np.clip(-np.gradient(c.h, c.t), 0.0, None)  # the descent rate
@@ -306,6 +352,8 @@ def function_plan(
         smooth(evidence.tool_height_m, ok),
         smooth(evidence.hand_tool_m, ok),
         ok,
+        filled(evidence.tool_height_m, ok),
+        filled(evidence.tool_target_m, ok),
     )
     episodes = [(g, e) for g, e in _episodes(c) if c.d[g : e + 1].min() < USE_M]
     seen = np.where(np.isfinite(evidence.hand_tool_m), evidence.hand_tool_m, np.inf)  # raw: no filled gaps

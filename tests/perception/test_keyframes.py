@@ -3,7 +3,7 @@ import pytest
 
 from mftool.errors import InputError
 from mftool.geometry import se3, so3
-from mftool.perception.keyframes import evidence_curves, function_plan
+from mftool.perception.keyframes import Evidence, evidence_curves, function_plan
 
 FPS = 15.0
 
@@ -142,3 +142,58 @@ def test_a_tool_that_starts_resting_on_the_target(function):
     t, M, tool, target, hands, t_g, t_f = _demo(function, np.random.default_rng(6), start_on_target=True)
     (step,) = function_plan(evidence_curves(t, M, tool, target, hands), [function])
     assert abs(step.t_g - t_g) <= 3 and abs(step.t_f - t_f) <= 3, (step, t_g, t_f)
+
+
+def _curves(h, d, hand, fps=5.0):
+    """Evidence from per-frame curves: the tool's centre height ``h`` (N,) (m, tilt 0), its distance to the
+    target ``d`` (N,) and the hand's ``hand`` (N,); the speed is the height's rate."""
+    t = np.arange(len(h)) / fps
+    speed = np.abs(np.gradient(h, t))
+    return Evidence(
+        t, np.asarray(hand, float), speed, np.asarray(d, float), np.zeros(len(h)), np.asarray(h, float)
+    )
+
+
+def _pound_at_5fps():
+    """A hammer demo at 5 fps: the hand hovers within 3 cm of the tool from frame 7 and closes on it at 11,
+    where a lift starts that runs on into the carry (its speed never falls to 10 % of its peak: no rest
+    between the moves); three strikes, each one frame at the bottom (frames 28, 32, 36), the first read
+    2.5 cm off the nail by the tracker, the others 0.5 cm; carried back, put down, let go."""
+    rise = _mj(11)
+    h = np.concatenate(
+        [
+            np.zeros(12),
+            0.10 * rise[1:],  # 12-21: the lift and carry, blended into ...
+            0.10 + 0.02 * _mj(6)[1:],  # 22-26: ... the wind-up to 12 cm
+            [0.16, 0.03, 0.10, 0.14, 0.16, 0.03, 0.10, 0.14, 0.16, 0.03],  # 27-36: strikes at 28, 32, 36
+            0.10 * (1.0 - _mj(9)[1:]),  # 37-44: carried back down
+            np.zeros(15),
+        ]
+    )
+    d = np.maximum(h - 0.03, 0.0) + 0.005
+    d[:12] = d[-15:] = 0.2
+    d[28] = 0.025
+    hand = np.full(len(h), 0.2)
+    hand[7:11] = 0.025
+    hand[11:-13] = 0.005
+    return h, d, hand
+
+
+def test_a_lift_that_runs_on_into_the_carry_starts_where_its_speed_rises():
+    # The onset of the first move is read from its rising side: read from a span that never ends (the speed
+    # stays up through the carry) it fell back to the end of the rest, when the hand first came near.
+    h, d, hand = _pound_at_5fps()
+    (step,) = function_plan(_curves(h, d, hand), ["pound"])
+    assert 10 <= step.t_g <= 12, step
+
+
+def test_pound_t_f_is_the_first_strike_of_a_5_fps_video_though_it_reads_far():
+    # Each strike's bottom is one frame: smoothed, they vanish; and the first reads 2.5 cm from the nail,
+    # farther than the last by more than a contact's tolerance.
+    h, d, hand = _pound_at_5fps()
+    (step,) = function_plan(_curves(h, d, hand), ["pound"])
+    assert step.t_f == 28, step
+    d_far = d.copy()
+    d_far[28] = 0.05  # 4.5 cm farther than the others: not a strike on the target
+    (step,) = function_plan(_curves(h, d_far, hand), ["pound"])
+    assert step.t_f == 32, step
