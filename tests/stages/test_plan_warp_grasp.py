@@ -9,7 +9,7 @@ from mftool import robot
 from mftool.geometry import pinhole, se3, so3
 from mftool.stages.plan import GraspConfig, PlanInfeasible, WarpConfig, sample_grasps, warp
 from mftool.stages.plan.silhouette import View
-from mftool.stages.plan.warp import align_angle, symmetry_turn
+from mftool.stages.plan.warp import align_angle, keyframe_turn, symmetry_turn
 
 
 def _demo(n: int = 20) -> np.ndarray:
@@ -187,6 +187,22 @@ def test_symmetry_turn_turns_the_demo_about_the_vertical_only():
     # Heights above the keyframe are kept (the tilt is left to the keyframe constraint), the rest turned.
     np.testing.assert_allclose(out[:, 2, 3] - out[t_f, 2, 3], T[:, 2, 3] - T[t_f, 2, 3], atol=1e-12)
     np.testing.assert_allclose(out[:, :3, :3], twist @ T[:, :3, :3], atol=1e-9)
+
+
+def test_keyframe_turn_carries_aligns_attitude_to_every_frame_and_keeps_the_motion():
+    # Align tilted the keyframe by 40 degrees (a mallet's face turned down where the demo hammer's frame
+    # held it tilted): every frame turns with it in the tool's own frame, so each frame's rotation relative
+    # to the keyframe stays the demo's; positions are not moved.
+    T, t_f = _demo(), 12
+    T_func = se3.make(T[t_f, :3, :3] @ so3.exp(np.array([0.0, np.radians(40.0), 0.0])), T[t_f, :3, 3])
+    out = keyframe_turn(T, T_func, t_f)
+    np.testing.assert_allclose(out[t_f], T_func, atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, 3], T[:, :3, 3])
+    relative = np.einsum("nij,kj->nik", out[:, :3, :3], out[t_f, :3, :3])
+    np.testing.assert_allclose(relative, np.einsum("nij,kj->nik", T[:, :3, :3], T[t_f, :3, :3]), atol=1e-12)
+    # Without it, the frame three steps on would stand 40 degrees off its keyframe's turned attitude.
+    off = so3.log(out[t_f + 3, :3, :3].T @ T[t_f + 3, :3, :3])
+    assert np.degrees(np.linalg.norm(off)) == pytest.approx(40.0, abs=1e-6)
 
 
 def test_the_far_edge_is_found_at_the_seen_tops_height_not_its_highest_noise():

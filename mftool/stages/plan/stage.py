@@ -4,7 +4,7 @@ the aligned keyframes to the tool's trajectory Pi_R^t, a grasp, and the end effe
 1. The robot's plan starts where the human's hand closed on the tool (the demo's t_g): it begins holding
    the resting tool. The demo's Pi_H^t from t_g on are warped into the scene (:mod:`.warp`) and carried
    onto align's Pi_func at t_f, which align may have turned by the target's symmetry
-   (:func:`.warp.symmetry_turn`).
+   (:func:`.warp.symmetry_turn`) and refined for the test tool (:func:`.warp.keyframe_turn`).
 2. Grasps are sampled around q_grasp on the tool and ranked (:mod:`.grasp`); the best one fixes the held
    point, the end effector's origin in the tool's function frame.
 3. Obstacles: the target's bounding box (no obstacle from where the demo brings the tool to it around t_f
@@ -26,7 +26,7 @@ from mftool.stages.plan.optimise import optimise
 from mftool.stages.plan.problem import OptimiserConfig, PlanInfeasible, ToolTrajectory, TrajectoryProblem
 from mftool.stages.plan.reference import free_steps
 from mftool.stages.plan.silhouette import View
-from mftool.stages.plan.warp import WarpConfig, symmetry_turn, warp
+from mftool.stages.plan.warp import WarpConfig, keyframe_turn, symmetry_turn, warp
 
 #: Half the thickness of the table's obstacle box under its surface (m): thick, so that a point below the
 #: surface is nearest its top face (the one the clearance rows push it back out of).
@@ -150,8 +150,9 @@ def plan(inputs: PlanInputs, config: PlanConfig | None = None) -> Plan:
     # Align turned the demo's keyframe by the target's symmetry (and its refinement by what it resampled),
     # so the frames before and after t_f must turn with it: against the warp alone the rotation cost pulled
     # the tool up to a quarter turn off the keyframe's orientation after t_f (a hammer's later strikes
-    # landed on its side).
-    T_ref = symmetry_turn(T_warp, inputs.T_func, t_f - t_g)
+    # landed on its side). What align refined of the tool's attitude holds at every frame likewise (a
+    # club hammer's later strikes came down 50 degrees off its face).
+    T_ref = keyframe_turn(symmetry_turn(T_warp, inputs.T_func, t_f - t_g), inputs.T_func, t_f - t_g)
     grasps = sample_grasps(
         inputs.tool_points,
         inputs.target_points,

@@ -74,11 +74,24 @@ def symmetry_turn(T_warp: np.ndarray, T_func: np.ndarray, t_f: int) -> np.ndarra
     Align turns its goal by the target's symmetry (a nail's, a bowl's) before it refines it, so Pi_func
     differs from the warped demo's frame at t_f by D = R_func (R_warp^{t_f})^T: that turn about z and what
     the refinement changed. The twist of D about z (its swing-twist split) is the symmetry repositioning
-    R_sym of appendix C, applied here to every frame, positions and orientations alike; the rest is left to
-    the keyframe constraint, so the cost still pulls toward the demo's own tilt of the tool."""
+    R_sym of appendix C, applied here to every frame, positions and orientations alike; the rest (a refined
+    attitude) is :func:`keyframe_turn`'s."""
     T = np.asarray(T_warp, dtype=float)
     T_func = np.asarray(T_func, dtype=float)
     q = so3.to_quat(T_func[:3, :3] @ T[t_f, :3, :3].T)  # [x, y, z, w]
     Z = se3.make(so3.exp(np.array([0.0, 0.0, 2.0 * np.arctan2(q[2], q[3])])), np.zeros(3))
     pivot = se3.make(np.eye(3), T_func[:3, 3])
     return pivot @ Z @ se3.make(np.eye(3), -T[t_f, :3, 3]) @ T
+
+
+def keyframe_turn(T_ref: np.ndarray, T_func: np.ndarray, t_f: int) -> np.ndarray:
+    """The frames ``T_ref`` (N, 4, 4) with every orientation turned in the tool's own frame by the turn
+    C = (R_ref^{t_f})^T R_func that carries the frame at ``t_f`` onto the function keyframe ``T_func``
+    (4, 4): (N, 4, 4), positions kept. What align's refinement changed about the tool's attitude at t_f (a
+    mallet's face turned down onto the nail where the hammer's frame tilted it) then holds at every frame,
+    and each frame's rotation relative to the keyframe, R^t (R^{t_f})^T, is the demo's: the second and
+    third strikes come down as the first, not at the demo's own tilt of a differently shaped tool."""
+    T = np.asarray(T_ref, dtype=float).copy()
+    C = T[t_f, :3, :3].T @ np.asarray(T_func, dtype=float)[:3, :3]
+    T[:, :3, :3] = T[:, :3, :3] @ C
+    return T
