@@ -50,25 +50,67 @@ def fit_support_plane(
     seed: int = 0,
     distance_m: float = 0.006,
     max_points: int = 20000,
+    trials: int = 500,
+    rank_points: int = 2500,
 ) -> SupportPlane:
-    """The dominant plane of a depth image (H, W) m (RANSAC, Open3D ``segment_plane``, seeded for
-    determinism), ignoring ``exclude`` (H, W) bool pixels; InputError when the image has too few points."""
+    """The dominant plane of a depth image (H, W) m, ignoring ``exclude`` (H, W) bool pixels; InputError when
+    the image has too few points.
+
+    Every k-th valid pixel (at most ``max_points``); RANSAC over ``trials`` point triples drawn from a
+    ``seed``-ed numpy generator, each ranked by its MSAC cost (squared distances capped at ``distance_m``) on
+    every k-th of those (``rank_points``), ties going to the first; then :func:`refine_plane`, whose fixed
+    point is the same whichever triple won (within 1e-5 degrees and 1e-5 mm over seeds on the samples). All
+    sequential numpy: one depth image gives the same bits on every call and in every process. (Open3D's
+    ``segment_plane`` runs its trials on parallel threads and stops once one is good enough: seeded, it
+    returned two planes 0.3 degrees and 2.8 mm apart over ten calls on one frame of the cut sample.)"""
     keep = None if exclude is None else ~np.asarray(exclude, bool)
     pts, _ = pinhole.depth_points(K, depth_m, keep)
     if len(pts) < 100:
         raise InputError(f"support plane: only {len(pts)} pixels with depth; need at least 100")
-    if len(pts) > max_points:
-        pts = pts[np.random.default_rng(seed).choice(len(pts), max_points, replace=False)]
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    o3d.utility.random.seed(seed)
-    (a, b, c, d), inliers = pc.segment_plane(distance_m, 3, 500)
-    n = np.array([a, b, c], dtype=float)
-    # Refine by least squares on the inliers, then orient toward the camera (at the origin: n . 0 + d > 0).
-    inl = pts[np.asarray(inliers)]
-    centre = inl.mean(axis=0)
-    n = np.linalg.svd(inl - centre, full_matrices=False)[2][2] if len(inl) >= 3 else n
-    n /= np.linalg.norm(n)
-    d = -float(n @ centre)
+    pts = pts[:: -(-len(pts) // max_points)]
+    a, b, c = (pts[i] for i in np.random.default_rng(seed).integers(0, len(pts), (3, trials)))
+    normals = np.cross(b - a, c - a)
+    length = np.linalg.norm(normals, axis=1)
+    good = length > 1e-9
+    normals = normals[good] / length[good, None]
+    offsets = -np.einsum("ij,ij->i", normals, a[good])
+    sample = pts[:: max(1, len(pts) // rank_points)]
+    cost = np.minimum((sample @ normals.T + offsets) ** 2, distance_m**2).sum(axis=0)
+    best = int(np.argmin(cost))
+    return refine_plane(pts, SupportPlane(normals[best], float(offsets[best])), distance_m)
+
+
+def refine_plane(
+    points: np.ndarray, plane: SupportPlane, distance_m: float, *, iterations: int = 100
+) -> SupportPlane:
+    """``plane`` refitted to ``points`` (N, 3) by iteratively reweighted least squares with Tukey's biweight,
+    cut off at 4.685 robust standard deviations (1.4826 median absolute residuals) of the points within
+    ``distance_m``, and at most at ``distance_m``, until the plane moves less than a nanometre (at most
+    ``iterations`` times); oriented toward the camera (at the origin: n . 0 + d > 0).
+
+    A RANSAC plane is one triple's, tilted by the noise at those three points. Least squares on its
+    ``distance_m`` band, even repeated until the band stops changing, keeps what the band took in: a shelf
+    1.5 m behind the table that it grazed tilted a simulated table 0.3 degrees and lifted it 2.5 mm, and
+    started from another triple it settles elsewhere (2 mm apart). The biweight weighs each point by its
+    residual at the scale of the support's own noise, so it settles on the support's points whichever
+    triple it started from: 0.006 degrees and 0.06 mm from the truth on noise-free simulated depth."""
+    n, d = np.asarray(plane.normal, dtype=float), float(plane.offset)
+    for _ in range(iterations):
+        r = points @ n + d
+        near = np.abs(r) < distance_m
+        if np.count_nonzero(near) < 3:
+            break
+        cut = min(distance_m, 4.685 * max(1.4826 * float(np.median(np.abs(r[near]))), 1e-4))
+        w = np.clip(1.0 - (r / cut) ** 2, 0.0, None) ** 2
+        centre = w @ points / w.sum()
+        q = (points - centre) * np.sqrt(w)[:, None]
+        n_new = np.linalg.eigh(q.T @ q)[1][:, 0]
+        n_new = n_new if n_new @ n >= 0 else -n_new
+        d_new = -float(n_new @ centre)
+        moved = float(np.linalg.norm(n_new - n)) + abs(d_new - d)
+        n, d = n_new, d_new
+        if moved < 1e-9:
+            break
     if d < 0:
         n, d = -n, -d
     return SupportPlane(n, d)

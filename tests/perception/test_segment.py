@@ -43,8 +43,43 @@ def test_plane_fit_recovers_a_tilted_table_and_orients_toward_the_camera():
     assert np.degrees(np.arccos(np.clip(plane.normal @ N, -1, 1))) < 1.0
     assert abs(plane.offset - D) < 0.005
     assert plane.distance(np.zeros((1, 3)))[0] > 0  # the camera is on the positive side
-    again = fit_support_plane(K, depth, seed=0)  # seeded: the same plane every time
-    assert np.array_equal(again.normal, plane.normal) and again.offset == plane.offset
+
+
+def test_plane_fit_gives_the_same_bits_every_call_whichever_triple_wins():
+    rng = np.random.default_rng(0)
+    depth = _with_boxes(_plane_depth(), [(60, 50, 80, 70, 0.05)])
+    depth = depth + rng.normal(0, 0.001, depth.shape).astype(np.float32)
+    first = fit_support_plane(K, depth)
+    for _ in range(20):
+        again = fit_support_plane(K, depth)
+        assert again.normal.tobytes() == first.normal.tobytes() and again.offset == first.offset
+    for seed in range(1, 6):  # another RANSAC winner, the same refined plane
+        other = fit_support_plane(K, depth, seed=seed)
+        assert np.degrees(np.arccos(min(1.0, other.normal @ first.normal))) < 1e-5
+        assert abs(other.offset - first.offset) < 1e-8
+
+
+def test_plane_fit_is_not_tilted_by_a_far_strip_just_off_the_table():
+    # The far 20 rows 7 mm nearer (a shelf behind the table): a RANSAC plane through table and strip holds
+    # both in its 6 mm band, and least squares on that band kept 0.25-0.45 degrees and 2-4 mm of its tilt
+    # (Open3D's segment_plane plus one refit, five seeds); the biweight settles on the table.
+    rng = np.random.default_rng(0)
+    depth = _with_boxes(_plane_depth(), [(0, 0, W, 20, 0.007)])
+    depth = depth + rng.normal(0, 0.001, depth.shape).astype(np.float32)
+    for seed in range(3):
+        plane = fit_support_plane(K, depth, seed=seed)
+        assert np.degrees(np.arccos(min(1.0, plane.normal @ N))) < 0.02
+        assert abs(plane.offset - D) < 0.0002
+
+
+def test_plane_fit_takes_the_table_over_a_large_box_top_beside_it():
+    # A box top 8 cm up covering 40 % of the image: the trials ranked on a sample still pick the table.
+    rng = np.random.default_rng(1)
+    depth = _with_boxes(_plane_depth(), [(0, 0, 64, H, 0.08)])
+    depth = depth + rng.normal(0, 0.001, depth.shape).astype(np.float32)
+    plane = fit_support_plane(K, depth, seed=3)
+    assert np.degrees(np.arccos(np.clip(plane.normal @ N, -1, 1))) < 0.1
+    assert abs(plane.offset - D) < 0.0005
 
 
 def test_auto_masks_take_the_moved_object_as_the_tool():
