@@ -164,10 +164,11 @@ class ToolTracker:
         exclude: np.ndarray | None,
         starts: list[np.ndarray],
         fg: np.ndarray,
+        static: np.ndarray,
     ) -> o3d.geometry.PointCloud | None:
         """The frame's foreground points ``fg`` inside the union of the silhouettes predicted by ``starts``,
-        minus ``exclude`` and the support plane, subsampled and coloured from ``rgb``, as ICP's source cloud;
-        None when there are too few."""
+        minus ``exclude`` and the support as this frame shows it (:meth:`_off_support`), subsampled and coloured
+        from ``rgb``, as ICP's source cloud; None when there are too few."""
         c = self.config
         region = fg & np.logical_or.reduce(
             [self._silhouette(M, c.silhouette_dilate_px, c.mask_close_px) for M in starts]
@@ -175,7 +176,7 @@ class ToolTracker:
         if exclude is not None:
             region &= ~exclude
         pts, uv = pinhole.depth_points(self.K, depth_m, region)
-        off = self._off_plane(pts)
+        off = self._off_support(pts, depth_m, static)
         pts, uv = pts[off], uv[off]
         if len(pts) < 10:
             return None
@@ -288,7 +289,7 @@ class ToolTracker:
             shift = se3.apply(M_hand, self._centre()) - se3.apply(M_last, self._centre())
             starts.append((M_hand, "hand"))
             starts.append((se3.make(np.eye(3), shift) @ M_last, "hand translation"))
-        src = self._source(rgb, depth_m, excl, [M for M, _ in starts], fg)
+        src = self._source(rgb, depth_m, excl, [M for M, _ in starts], fg, static)
         cands = [(M, 0.0, 0.0, f"{how} alone") for M, how in starts if how != "prediction"]
         if src is not None:
             cands += [(*self._icp(src, M, M_last), f"ICP from {how}") for M, how in self._distinct(starts)]
@@ -411,11 +412,25 @@ class ToolTracker:
                 return False
         return True
 
-    def _off_plane(self, pts: np.ndarray) -> np.ndarray:
-        """(N,) True for the points (N, 3) clear of the support plane."""
+    def _off_support(self, pts: np.ndarray, depth_m: np.ndarray, static: np.ndarray) -> np.ndarray:
+        """(N,) True for the points (N, 3) more than ``plane_clear_m`` clear of the support as this frame shows
+        it: the frame-0 plane moved by the median distance from it of the unchanged scene (``static`` (H, W)
+        bool, every ``support_stride_px``-th pixel) within ``support_window_m`` of it (the plane as fitted
+        with fewer than 30 such pixels). A time-of-flight camera's whole image drifts by millimetres over a
+        recording (the simulator's: -2 to +5 mm on the cut fixture) and a fitted plane is a millimetre or two
+        off, and a clearance of 6 mm from the fixed frame-0 plane took in or left out the table round a
+        resting knife by both: 2.5 mm on the plane moved the cut, scoop, brush and pound samples' t_f by 13
+        to 47 frames. (The scene round the tool alone holds the target's surface, a plate or a tub's rim.)"""
+        c = self.config
         if self._plane is None:
             return np.ones(len(pts), bool)
-        return self._plane.distance(pts) > self.config.plane_clear_m
+        k = c.support_stride_px
+        sub = np.zeros(static.shape, bool)
+        sub[::k, ::k] = static[::k, ::k]
+        seen = self._plane.distance(pinhole.depth_points(self.K, depth_m, sub)[0])
+        seen = seen[np.abs(seen) < c.support_window_m]
+        shift = float(np.median(seen)) if len(seen) >= 30 else 0.0
+        return self._plane.distance(pts) - shift > c.plane_clear_m
 
     def _centre(self) -> np.ndarray:
         return self._points.mean(axis=0)

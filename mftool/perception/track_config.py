@@ -36,7 +36,11 @@ class TrackConfig:
     icp_coarse_m: float = 0.04  # the farthest reach of ICP's coarse pass when the predicted step is large
     icp_min_fitness: float = 0.25  # ICP fit accepted alone (without features) above this fitness
     icp_max_rmse_m: float = 0.006
-    plane_clear_m: float = 0.006  # frame points this near the support plane are left out of ICP
+    plane_clear_m: float = (
+        0.006  # frame points this near the support as the frame shows it are left out of ICP
+    )
+    support_stride_px: int = 4  # the support is seen in every this-many-th pixel of the unchanged scene
+    support_window_m: float = 0.01  # ... within this of the frame-0 support plane
     silhouette_dilate_px: int = 5  # growth of the projected silhouette when taking the frame's points
     mask_close_px: int = 5
     depth_tol_m: float = 0.01  # a model point agrees with the frame's depth within this

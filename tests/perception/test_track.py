@@ -286,3 +286,20 @@ def test_a_hand_reaching_over_a_resting_tool_does_not_move_it():
     assert all(s.note == "still" and np.array_equal(s.M, np.eye(4)) for s in steps[1:]), [
         s.note for s in steps
     ]
+
+
+def test_the_support_is_left_out_where_the_frame_shows_it_under_a_depth_drift(video):
+    # The whole image 8 mm nearer than at frame 0 (a time-of-flight camera's drift, or a frame-0 plane fitted
+    # 8 mm low): measured from the frame-0 plane the table stands 8 mm out, past the 6 mm clearance, and ICP
+    # took it for the tool; measured from the support the frame shows, it is left out and the box kept.
+    frames, _ = video
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0)
+    depth = np.where(depth0 > 0, depth0 - 0.008, 0).astype(np.float32)
+    table, _ = pinhole.depth_points(
+        K, depth, ~cv2.dilate(mask0.astype(np.uint8), np.ones((9, 9))).astype(bool)
+    )
+    box, _ = pinhole.depth_points(K, depth, cv2.erode(mask0.astype(np.uint8), np.ones((5, 5))).astype(bool))
+    static = tracker._scene.static(depth)
+    assert not tracker._off_support(table, depth, static).any()
+    assert tracker._off_support(box, depth, static).mean() > 0.95
