@@ -219,7 +219,10 @@ def _compare_value(fd: FieldDescriptor, a: Any, b: Any, path: str, tol: Toleranc
     if fd.type == FieldDescriptor.TYPE_MESSAGE:
         _compare_message(a, b, path, tol, out)
     elif fd.type in _NUMBER_TYPES:
-        # ints subtract exactly (a float would lose nanoseconds beyond 2**53); NaN equals only NaN
+        # ints subtract exactly (a float would lose nanoseconds beyond 2**53); NaN equals only NaN; equal
+        # infinities are equal (their difference is NaN)
+        if a == b:
+            return
         delta = abs(a - b)
         if delta != delta:
             if a == a or b == b:

@@ -137,6 +137,16 @@ def test_nan_equals_only_nan(tmp_path: Path) -> None:
     assert not ch.equal and ch.first_path == "[0].p_func.x"
 
 
+def test_equal_infinities_are_equal(tmp_path: Path) -> None:
+    """A rejected grasp candidate scores -inf in both runs: -inf - -inf is NaN, yet the logs are equal."""
+    for name, x in (("a", -float("inf")), ("b", -float("inf")), ("c", float("inf"))):
+        with LogWriter(tmp_path / f"{name}.mcap") as w:
+            w.write("/extract/keypoints", FunctionalKeypoints(p_func=Vec3(x=x)), 0)
+    assert diff_logs(tmp_path / "a.mcap", tmp_path / "b.mcap").equal
+    (ch,) = diff_logs(tmp_path / "a.mcap", tmp_path / "c.mcap").channels
+    assert not ch.equal and ch.first_path == "[0].p_func.x"
+
+
 def test_raw_and_compressed_images_compare_by_pixels(tmp_path: Path) -> None:
     rng = np.random.default_rng(1)
     frames = [rng.integers(0, 256, (6, 8, 3), dtype=np.uint8)]
