@@ -13,11 +13,13 @@
    per judged figure: the figure over its threshold, or its ceiling over the figure,
    ``mftool.sim.judges.margins``, the least over the layouts) and, per control, failures per tool. Done
    means the oracle succeeds in 10 of 10 layouts for every tool with margins >= 2, at every --dt the check
-   accepts, and every control fails in every layout.
+   accepts, and every control fails in every layout. The sweep runs at each ``--dt`` given (by default both
+   ends of ``mftool.sim.checks.DT_RANGE_S``, the time steps the CLI accepts): one table per time step, then
+   every trial whose verdict differs between them.
 
     .venv/bin/python bench/sim.py [--repeat 5] [--dt 0.002] [--json]
-    .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--no-negatives] [--function pour]
-        [--tool ladle] [--control too_fast] [--no-oracle]
+    .venv/bin/python bench/sim.py --sweep [--layouts 10] [--jobs 2] [--dt 0.001 --dt 0.002] [--no-negatives]
+        [--function pour] [--tool ladle] [--control too_fast] [--no-oracle]
 """
 
 from __future__ import annotations
@@ -125,6 +127,7 @@ def _trial(args: tuple[str, str, str, int, tuple[str, ...], float]) -> dict:
         "function": function,
         "tool": tool,
         "seed": seed,
+        "dt_s": dt_s,
         **{kind: {"success": bool(r.success), "reason": r.reason} for kind, r in reports.items()},
         "oracle_peaks": {m.name: m.value for m in expert if m.name in PEAKS},
         "oracle_margins": margins(function, {m.name: m.value for m in expert}),
@@ -135,14 +138,14 @@ def sweep(
     layouts: int,
     jobs: int,
     negatives: tuple[str, ...],
-    dt_s: float,
+    dts: tuple[float, ...],
     functions: tuple[str, ...],
     run_oracle: bool = True,
     names: tuple[str, ...] = (),
 ) -> list[dict]:
-    """Every tool of ``functions`` (only those ``names``, when given) x ``layouts`` layout seeds: the oracle
-    (unless not ``run_oracle``: then only its gates, for its peak rates) and those of the negative controls
-    named in ``negatives`` that apply to the tool's function."""
+    """Every tool of ``functions`` (only those ``names``, when given) x ``layouts`` layout seeds x each physics
+    time step of ``dts`` (s): the oracle (unless not ``run_oracle``: then only its gates, for its peak rates)
+    and those of the negative controls named in ``negatives`` that apply to the tool's function."""
     tools = [
         e
         for e in assets.catalog()
@@ -160,6 +163,7 @@ def sweep(
             ),
             dt_s,
         )
+        for dt_s in dts
         for e in tools
         for s in range(layouts)
     ]
@@ -168,12 +172,13 @@ def sweep(
 
 
 def sweep_table(trials: list[dict]) -> list[dict]:
-    """Per tool: oracle successes, its smallest margin per judged figure (figure / threshold, over the
-    layouts) and, per negative control, failures, out of the layouts run."""
-    rows: dict[str, dict] = {}
+    """Per time step and tool: oracle successes, its smallest margin per judged figure (figure / threshold,
+    over the layouts) and, per negative control, failures, out of the layouts run."""
+    rows: dict[tuple[float, str], dict] = {}
     for t in trials:
         row = rows.setdefault(
-            t["tool"], {"function": t["function"], "tool": t["tool"], "layouts": 0, "oracle": 0}
+            (t["dt_s"], t["tool"]),
+            {"dt_s": t["dt_s"], "function": t["function"], "tool": t["tool"], "layouts": 0, "oracle": 0},
         )
         row["layouts"] += 1
         if "oracle" in t:
@@ -190,12 +195,63 @@ def sweep_table(trials: list[dict]) -> list[dict]:
     return list(rows.values())
 
 
+def unstable(trials: list[dict]) -> list[dict]:
+    """The (tool, layout seed, plan) whose verdict differs between the time steps swept, each with its
+    verdict per time step (``{dt_s: success}``)."""
+    verdicts: dict[tuple[str, int, str], dict[float, bool]] = {}
+    for t in trials:
+        for kind in ("oracle", *controls.CONTROLS):
+            if kind in t:
+                verdicts.setdefault((t["tool"], t["seed"], kind), {})[t["dt_s"]] = t[kind]["success"]
+    return [
+        {"tool": tool, "seed": seed, "plan": kind, "success": by_dt}
+        for (tool, seed, kind), by_dt in verdicts.items()
+        if len(set(by_dt.values())) > 1
+    ]
+
+
+def print_table(table: list[dict], dt_s: float) -> None:
+    """Print the sweep's rows of time step ``dt_s``: one table per function."""
+    print(
+        f"dt {dt_s} s; oracle: successes, its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s,"
+        " 13 m/s^2, 25 rad/s^2) and its smallest margin per judged figure (figure / threshold, or ceiling"
+        " / figure, over the layouts; done means >= 2); each negative control: failures, out of the layouts run"
+    )
+    table = [r for r in table if r["dt_s"] == dt_s]
+    for function in dict.fromkeys(r["function"] for r in table):
+        rows = [r for r in table if r["function"] == function]
+        kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
+        judged = [n for n in (*THRESHOLDS[function], *CEILINGS.get(function, {})) if f"{n}_margin" in rows[0]]
+        widths = [max(len(k), 5) for k in kinds]
+        print(
+            f"{'function':<9} {'tool':<18} {'oracle':>6} "
+            + " ".join(f"{u:>7}" for u in PEAKS.values())
+            + "".join(f" {n:>{len(n)}}" for n in judged)
+            + " "
+            + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
+        )
+        for r in rows:
+            frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
+            cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
+            peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
+            margins = "".join(f" {r[n + '_margin']:>{len(n)}.2f}" for n in judged)
+            oracle_cell = "-" if r["oracle"] is None else f"{r['oracle']}/{r['layouts']}"
+            print(f"{function:<9} {r['tool']:<18} {oracle_cell:>6} {peaks}{margins} {cells}")
+        print()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--repeat", type=int, default=5, help="render frames per size; the best counts")
-    parser.add_argument("--dt", type=float, default=0.002, help="physics time step (s)")
+    parser.add_argument(
+        "--dt",
+        type=float,
+        action="append",
+        help="physics time step (s): 0.002 by default; the sweep runs at each one given (by default both"
+        f" ends of the range the CLI accepts, {checks.DT_RANGE_S[0]:g} and {checks.DT_RANGE_S[1]:g})",
+    )
     parser.add_argument("--sweep", action="store_true", help="run the oracle sweep over every tool")
     parser.add_argument("--layouts", type=int, default=10, help="layout seeds per tool in the sweep")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes for the sweep (one core each)")
@@ -217,49 +273,32 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     args = parser.parse_args()
     if args.sweep:
+        dts = tuple(args.dt or (checks.DT_RANGE_S[0], checks.DT_RANGE_S[-1]))
         trials = sweep(
             args.layouts,
             args.jobs,
             () if args.no_negatives else tuple(args.control or controls.CONTROLS),
-            args.dt,
+            dts,
             tuple(args.function or FUNCTIONS),
             run_oracle=not args.no_oracle,
             names=tuple(args.tool or ()),
         )
-        table = sweep_table(trials)
+        table, differ = sweep_table(trials), unstable(trials)
         if args.json:
-            print(json.dumps({"table": table, "trials": trials}, indent=2))
+            print(json.dumps({"table": table, "unstable": differ, "trials": trials}, indent=2))
             return 0
-        print(
-            f"dt {args.dt} s; oracle: successes, its peak end-effector rates (Panda: 1.7 m/s, 2.5 rad/s,"
-            " 13 m/s^2, 25 rad/s^2) and its smallest margin per judged figure (figure / threshold, or ceiling"
-            " / figure, over the layouts; done means >= 2); each negative control: failures, out of the layouts run"
-        )
-        for function in dict.fromkeys(r["function"] for r in table):
-            rows = [r for r in table if r["function"] == function]
-            kinds = [k for k in controls.CONTROLS if f"{k}_failed" in rows[0]]
-            judged = [
-                n for n in (*THRESHOLDS[function], *CEILINGS.get(function, {})) if f"{n}_margin" in rows[0]
-            ]
-            widths = [max(len(k), 5) for k in kinds]
-            print(
-                f"{'function':<9} {'tool':<18} {'oracle':>6} "
-                + " ".join(f"{u:>7}" for u in PEAKS.values())
-                + "".join(f" {n:>{len(n)}}" for n in judged)
-                + " "
-                + " ".join(f"{k:>{w}}" for k, w in zip(kinds, widths, strict=True))
-            )
-            for r in rows:
-                frac = [f"{r[k + '_failed']}/{r['layouts']}" for k in kinds]
-                cells = " ".join(f"{c:>{w}}" for c, w in zip(frac, widths, strict=True))
-                peaks = " ".join(f"{r.get(name, float('nan')):>7.2f}" for name in PEAKS)
-                margins = "".join(f" {r[n + '_margin']:>{len(n)}.2f}" for n in judged)
-                oracle_cell = "-" if r["oracle"] is None else f"{r['oracle']}/{r['layouts']}"
-                print(f"{function:<9} {r['tool']:<18} {oracle_cell:>6} {peaks}{margins} {cells}")
-            print()
+        for dt_s in dts:
+            print_table(table, dt_s)
+        if len(dts) > 1:
+            print(f"verdicts that differ between dt {', '.join(f'{d:g}' for d in dts)} s: {len(differ)}")
+            for d in differ:
+                by_dt = ", ".join(
+                    f"{'success' if ok else 'failure'} at {dt:g}" for dt, ok in d["success"].items()
+                )
+                print(f"  {d['tool']} layout {d['seed']} {d['plan']}: {by_dt}")
         return 0
     _one_core()
-    result = {**bench_render(args.repeat), **bench_checks(args.dt)}
+    result = {**bench_render(args.repeat), **bench_checks((args.dt or [0.002])[-1])}
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
