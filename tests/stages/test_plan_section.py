@@ -3,13 +3,16 @@ mask's edge moved to the depth image's."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
 
 from mftool.geometry import pinhole, se3
+from mftool.stages.plan.carve import section_reach
 from mftool.stages.plan.section import fit_section, round_section
-from mftool.stages.plan.silhouette import View, depth_outline
+from mftool.stages.plan.silhouette import View, depth_outline, unseen_outline
 
 R_M, LENGTH_M = 0.012, 0.12  # a handle like the cleaver's, lying on the table along x
 SIZE = (360, 640)
@@ -82,3 +85,36 @@ def test_a_flat_handle_is_not_taken_as_round():
     top = np.stack([x, y, np.full_like(x, 0.012)], axis=1)  # the top of a 34 x 12 mm bar
     near = np.stack([x, np.full_like(x, -0.017), rng.uniform(0, 0.012, 4000)], axis=1)
     assert round_section(np.concatenate([top, near]), np.array([0.0, 0.0, 0.012]), 0.03, view) is None
+
+
+def _edge_dropped(view: View) -> View:
+    """``view`` as the flying-pixel filter leaves it: no depth on the tool's outermost ring of pixels."""
+    inner = cv2.erode(view.tool_mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    return dataclasses.replace(view, depth_m=np.where(view.tool_mask & ~inner, 0.0, view.depth_m))
+
+
+def test_the_unseen_outline_grows_onto_pixels_without_depth_only():
+    view = _edge_dropped(_view(0, noise_m=0.001)[0])
+    least = depth_outline(view, table_z=0.0)
+    most = unseen_outline(least).tool_mask
+    assert (most & ~least.tool_mask).any()
+    assert np.all(view.depth_m[most & ~least.tool_mask] <= 0)
+    assert not (most & ~view.tool_mask).any()  # the table beside the handle was seen past
+
+
+# Down onto the handle lying along x, the fingers closing across it (along y).
+T_DOWN = se3.make(np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]]), np.array([0.0, 0.0, R_M]))
+
+
+@pytest.mark.parametrize("drift_m", [0.0, -0.006])
+def test_the_section_may_reach_its_far_side_the_camera_did_not_see(drift_m):
+    # The edge pixels lost and the whole depth image nearer by a drift: the seen points lie in front of the
+    # handle, but its silhouette's cone still bounds the far side from above.
+    view = _edge_dropped(_view(0, noise_m=0.001)[0])
+    view = dataclasses.replace(view, depth_m=np.where(view.depth_m > 0, view.depth_m + drift_m, 0.0))
+    least = depth_outline(view, table_z=0.0)
+    reach = section_reach(least, T_DOWN[None], np.array([0.015]), table_z=0.0)[0]
+    assert R_M <= reach < R_M + 0.015
+    away = T_DOWN.copy()
+    away[1, 3] = 0.1  # 10 cm beside the handle: nothing to reach but the planned section
+    assert section_reach(least, away[None], np.array([0.015]), table_z=0.0)[0] == pytest.approx(0.0075)

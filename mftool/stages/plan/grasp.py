@@ -33,12 +33,14 @@ rather than along it). Deterministic.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from mftool import robot
 from mftool.geometry import se3, so3
+from mftool.stages.plan.carve import section_reach
 from mftool.stages.plan.problem import PlanInfeasible
 from mftool.stages.plan.section import fit_section, round_section, section_frames
 from mftool.stages.plan.silhouette import (
@@ -137,6 +139,13 @@ class Opening:
         # The clearance gives way where the hand's widest opening is nearer (the fingers open fully).
         pregrasp = np.minimum(reach + clearance_m, np.maximum(reach, robot.HAND_OPENING_M[1]))
         return cls(width, pregrasp, eps, eps)
+
+    def past(self, reach_m: np.ndarray, clearance_m: float) -> Opening:
+        """This opening with the pre-grasp opening wide enough for a section that may reach ``reach_m`` (C,)
+        from the fingers' middle either way, and a clearance (as much of it as the hand leaves)."""
+        span = 2 * np.asarray(reach_m, dtype=float)
+        pregrasp = np.minimum(span + clearance_m, np.maximum(span, robot.HAND_OPENING_M[1]))
+        return dataclasses.replace(self, pregrasp_width_m=np.maximum(self.pregrasp_width_m, pregrasp))
 
     def __getitem__(self, i: int) -> Opening:
         """Candidate ``i``'s opening (its fields 0-d arrays)."""
@@ -303,6 +312,11 @@ def _from_points(
     grain = pixel_m(view, anchor) if view is not None else config.voxel_m
     spread_w = np.where(known, np.std(np.nan_to_num(widths), axis=0, ddof=1), 0.0)
     spread_c = np.where(known, np.std(np.nan_to_num(centres), axis=0, ddof=1), 0.0)
+    # The pads are flat across their width: they stop on the widest of the section along it, a handle
+    # crossed obliquely (the sample ladle's 10 mm handle 18 degrees off the pads' x measured 12 mm at their
+    # middle, 18 mm between the fingers).
+    lo = np.where(known, np.min([a for a, _ in cuts], axis=0), lo)
+    hi = np.where(known, np.max([b for _, b in cuts], axis=0), hi)
     width = Opening.measured(
         np.where(ok, hi - lo, 0.0),
         np.hypot(spread_w, grain / np.sqrt(6)),
@@ -330,13 +344,19 @@ def _judge(
     opening: Opening,
     why: list[str],
     scene: tuple[np.ndarray, np.ndarray, float, np.ndarray],
+    view: View | None,
     config: GraspConfig,
 ) -> list[tuple[np.ndarray, Opening, float, str]]:
     """Check and score the candidates ``T`` (C, 4, 4, base frame) closing as ``opening`` says (the fingers
     checked opened to its pre-grasp width, along their way in), with ``why`` (C,) they are rejected already;
     ``scene``: the tool's and target's points (base frame, filled down), the table's height and q_grasp
-    (base frame). (pose, its opening, score, why not) per candidate."""
+    (base frame). With ``view`` (its mask the depth outline) the pre-grasp opening also passes as far as
+    the section may reach (:func:`.carve.section_reach`). (pose, its opening, score, why not) per
+    candidate."""
     tool_b, target_b, table_z, q_base = scene
+    if view is not None:
+        reach = section_reach(view, T, opening.width_m, table_z, reach_m=config.reach_m)
+        opening = opening.past(reach, config.clearance_m)
     width = opening.pregrasp_width_m
     eps = np.maximum(opening.epsilon_inner_m, opening.epsilon_outer_m)
     R, p = T[:, :3, :3], T[:, :3, 3]
@@ -441,10 +461,10 @@ def sample_grasps(
             config.clearance_m,
             config.epsilon_sd,
         )
-        out = _judge(T, opening, [""] * len(T), scene, config)
+        out = _judge(T, opening, [""] * len(T), scene, view, config)
     if not any(not why for *_, why in out):
         for a in anchors:
-            out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, config)
+            out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, view, config)
     T_frame_from_base = se3.inverse(T_base_from_frame)
     grasps = [
         Grasp(

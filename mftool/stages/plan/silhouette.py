@@ -105,6 +105,21 @@ def depth_outline(
     return dataclasses.replace(view, tool_mask=region)
 
 
+def unseen_outline(view: View, *, band_px: int = 1) -> View:
+    """``view`` with its tool mask (the depth outline, :func:`depth_outline`) grown over what the camera
+    did not see past: the pixels without depth within ``band_px`` of it. Free-space carving in the image:
+    a pixel whose depth lies on the table or behind the tool shows the line of sight passing the tool
+    there, so the tool's outline cannot reach it; a pixel without depth (the flying-pixel filter drops the
+    silhouette's mixed edge pixels) may be the tool's. The depth outline is the least the tool covers, this
+    the most; a 10 mm handle 3.8 pixels across the view measured 6.5 mm on the depth outline alone.
+    Unchanged without a depth image."""
+    if view.depth_m is None:
+        return view
+    disk = ndimage.generate_binary_structure(2, 1)
+    band = ndimage.binary_dilation(view.tool_mask, disk, iterations=band_px)
+    return dataclasses.replace(view, tool_mask=view.tool_mask | (band & (np.asarray(view.depth_m) <= 0)))
+
+
 def outline_points(view: View) -> np.ndarray:
     """The depth image's points within the tool's outline (N, 3, base frame); none without a depth image."""
     if view.depth_m is None:
