@@ -27,7 +27,7 @@ cloud turns the fitted axis), they are sampled from the points:
 A candidate is kept when it approaches within ``max_tilt_deg`` of straight down, the section fits the hand
 (0-80 mm), the fingers and their way in along the approach (``approach_m`` back) hold no tool point (beyond
 ``contact_m``) and no target point, and the fingertips keep above the table. Kept candidates rank by how
-straight down they approach, how near q_grasp they hold and how narrow the opening is (across a handle
+straight down they approach, how near q_grasp they hold and how narrow the section is (across a handle
 rather than along it). Deterministic.
 """
 
@@ -142,9 +142,9 @@ class Opening:
 
     def past(self, reach_m: np.ndarray, clearance_m: float) -> Opening:
         """This opening with the pre-grasp opening wide enough for a section that may reach ``reach_m`` (C,)
-        from the fingers' middle either way, and a clearance (as much of it as the hand leaves)."""
-        span = 2 * np.asarray(reach_m, dtype=float)
-        pregrasp = np.minimum(span + clearance_m, np.maximum(span, robot.HAND_OPENING_M[1]))
+        from the fingers' middle either way, and a clearance; as wide as the hand opens where that is
+        wider (a bound, not material seen: the fingers' way in is checked on the points)."""
+        pregrasp = np.minimum(2 * np.asarray(reach_m, dtype=float) + clearance_m, robot.HAND_OPENING_M[1])
         return dataclasses.replace(self, pregrasp_width_m=np.maximum(self.pregrasp_width_m, pregrasp))
 
     def __getitem__(self, i: int) -> Opening:
@@ -351,7 +351,8 @@ def _judge(
     checked opened to its pre-grasp width, along their way in), with ``why`` (C,) they are rejected already;
     ``scene``: the tool's and target's points (base frame, filled down), the table's height and q_grasp
     (base frame). With ``view`` (its mask the depth outline) the pre-grasp opening also passes as far as
-    the section may reach (:func:`.carve.section_reach`). (pose, its opening, score, why not) per
+    the section may reach (:func:`.carve.section_reach`): for a section from the points, whose far side
+    the view does not see (a round section's is its near side's mirror). (pose, its opening, score, why not) per
     candidate."""
     tool_b, target_b, table_z, q_base = scene
     if view is not None:
@@ -373,7 +374,7 @@ def _judge(
     score = (
         config.tilt_weight * down
         - config.offset_weight * np.linalg.norm(p - q_base, axis=1)
-        - config.width_weight * width
+        - config.width_weight * opening.width_m
     )
     out = []
     for i in range(len(T)):
@@ -461,7 +462,7 @@ def sample_grasps(
             config.clearance_m,
             config.epsilon_sd,
         )
-        out = _judge(T, opening, [""] * len(T), scene, view, config)
+        out = _judge(T, opening, [""] * len(T), scene, None, config)
     if not any(not why for *_, why in out):
         for a in anchors:
             out += _judge(*_from_points(a, tool_b, table_z, view, config), scene, view, config)

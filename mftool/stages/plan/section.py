@@ -28,7 +28,7 @@ from scipy.optimize import least_squares
 
 from mftool.geometry import se3, so3
 from mftool.geometry.target_frame import principal_axes
-from mftool.stages.plan.silhouette import View, outline_extent, pixel_m, unseen_outline
+from mftool.stages.plan.silhouette import View, outline_extent, pixel_m
 
 
 @dataclass(frozen=True)
@@ -103,17 +103,12 @@ def round_section(
     w /= np.linalg.norm(w, axis=1, keepdims=True)
     v = np.cross(w, a)  # across the axis, away from the camera
     r = 0.0
-    most = unseen_outline(view)
-    # At the seen front, then through the centre line: the outline narrows toward the camera. Each edge
-    # lies between the depth outline's (the least the tool covers) and the unseen outline's (the most).
+    # At the seen front, then through the centre line: the outline narrows toward the camera.
     for _ in range(2):
         lo, hi = outline_extent(view, starts + r * v, w, reach_m, step_m)
-        lo_most, hi_most = outline_extent(most, starts + r * v, w, reach_m, step_m)
         found = hi - lo > 0
         if not found.any():
             return None
-        band_lo, band_hi = lo - lo_most, hi_most - hi
-        lo, hi = lo - 0.5 * band_lo, hi + 0.5 * band_hi
         r = 0.5 * float(np.median((hi - lo)[found]))
     k = np.flatnonzero(found)[np.argsort((hi - lo)[found], kind="stable")[found.sum() // 2]]
     mids = starts + r * v + 0.5 * (lo + hi)[:, None] * w  # each cut's centre, on the centre line's height
@@ -132,17 +127,15 @@ def round_section(
     off = np.linalg.norm(d - np.outer(d @ a, a), axis=1) - r
     if np.median(np.abs(off)) > roundness_m:
         return None
-    # The cuts' spread along the held segment, with each edge's own: somewhere in its pixel and in the band
-    # between the least and the most outline (uniform errors, sd 1 / sqrt(12) of their widths); the centre's
-    # half the width's. The seen points span the section across the view too (the camera sees its front
-    # half, from silhouette edge to edge): half their disagreement with the outline (the sample mallet's
-    # 22 mm handle: outline 28 mm, points 20 mm) joins the width's uncertainty.
+    # The cuts' spread along the held segment, with the outline's own grain: each edge is somewhere in its
+    # pixel (a uniform error of a pixel's width, sd 1 / sqrt(12) of it), so the width's sd is 1 / sqrt(6)
+    # pixel and the centre's 1 / sqrt(24). The seen points span the section across the view too (the
+    # camera sees its front half, from silhouette edge to edge): half their disagreement with the outline
+    # (the sample mallet's 22 mm handle: outline 28 mm, points 20 mm) joins the width's uncertainty.
     px = pixel_m(view, centre)
-    bands = [float(np.median(b[found])) for b in (band_lo, band_hi)]
-    edges = float(np.sqrt((2 * px**2 + bands[0] ** 2 + bands[1] ** 2) / 12))
     seen = np.diff(np.percentile((held - centre) @ w, [2.0, 98.0]))[0]
-    diameter_sd = float(np.linalg.norm([robust_sd((hi - lo)[found]), edges, 0.5 * (seen - 2 * r)]))
-    centre_sd = float(np.hypot(robust_sd((mids[found] - centre) @ w), edges / 2))
+    diameter_sd = float(np.linalg.norm([robust_sd((hi - lo)[found]), px / np.sqrt(6), 0.5 * (seen - 2 * r)]))
+    centre_sd = float(np.hypot(robust_sd((mids[found] - centre) @ w), px / np.sqrt(24)))
     return Section(a, centre, r, diameter_sd, centre_sd)
 
 
