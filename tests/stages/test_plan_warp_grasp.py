@@ -8,6 +8,7 @@ import pytest
 from mftool import robot
 from mftool.geometry import pinhole, se3, so3
 from mftool.stages.plan import GraspConfig, PlanInfeasible, WarpConfig, sample_grasps, warp
+from mftool.stages.plan.grasp import Opening
 from mftool.stages.plan.silhouette import View
 from mftool.stages.plan.warp import align_angle, keyframe_turn, symmetry_turn
 
@@ -246,3 +247,14 @@ def test_a_section_that_changes_along_the_pads_is_known_less_well():
     assert eps and max(eps) < 0.002
     wide = [g for g in b if g.T_frame_from_ee[2, 2] < -0.99 and abs(g.T_frame_from_ee[0, 3]) < 0.005]
     assert wide and all(g.rejected or g.epsilon_inner_m > 0.003 for g in wide)
+
+
+def test_a_carved_reach_widens_the_pregrasp_opening_up_to_the_hands_widest():
+    opening = Opening.measured(np.full(3, 0.01), np.full(3, 0.001), np.full(3, 0.001), 0.003, 2.0)
+    wider = opening.past(np.array([0.0, 0.02, 0.05]), 0.003)
+    # A reach within the measured opening leaves it; 2 cm each way opens 4 cm and the clearance; a reach
+    # past the hand opens it fully.
+    assert wider.pregrasp_width_m[0] == pytest.approx(opening.pregrasp_width_m[0])
+    assert wider.pregrasp_width_m[1] == pytest.approx(0.043)
+    assert wider.pregrasp_width_m[2] == pytest.approx(robot.HAND_OPENING_M[1])
+    assert np.array_equal(wider.width_m, opening.width_m)
