@@ -103,7 +103,7 @@ class ToolTracker:
         self._side_last: str | None = None  # the handedness of the last hand seen
         self._held: dict[int, bool] = {}  # whether a hand held the tool at each frame
         self._gray_prev = _gray(rgb0)
-        self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px)
+        self._scene = SceneChange(depth0_m, mask0, c.change_tol_m, c.change_grow_px, rgb0)
         self._tracks = FeatureTracks(self.K, self._shape, c)
         self._tracks.seed(self._gray_prev, depth0_m, mask0, np.eye(4))
         self._steps: list[TrackStep] = [
@@ -272,12 +272,17 @@ class ToolTracker:
         flow = self._tracks.motion(uv_before, ok, excl)
         self._tracks.keep(ok)
         self._gray_prev = gray
-        if self._is_still(flow, palm_moved, joints, M_last, excl):
+        still = self._is_still(flow, palm_moved, joints, M_last, excl)
+        # Where the tracks cannot say (too few on a textureless tool), the tool's frame-0 view can; tracks that
+        # moved outweigh it (a large tool's first small steps keep most of its view).
+        rest = not still and (flow is None or flow < c.still_px) and self._at_rest(rgb, depth_m, excl)
+        if still or rest:
             # Nothing moved: keep the pose (no ICP jitter; the frames before the grasp stay at identity), and
             # re-anchor the grip here, since a hand that has not moved the tool yet does not hold it yet.
             if self._grip is not None and joints is not None:
                 self._grip = (joints, M_last)
-            return self._accept(index, M_last, depth_m, excl, fg, 0, 1.0, 0.0, 1.0, gray, "still", 1.0)
+            note = "at rest: its frame-0 view unchanged" if rest else "still"
+            return self._accept(index, M_last, depth_m, excl, fg, 0, 1.0, 0.0, 1.0, gray, note, 1.0)
         M_feat, k, ratio = self._tracks.fit(depth_m, excl)
         starts = [(M_pred, "prediction")]
         if M_feat is not None:
@@ -296,6 +301,7 @@ class ToolTracker:
         # The hand holds the tool now when it is at the tool's last pose: one that drew back from a tool it
         # had touched but not closed on (a hand hovering over a resting knife) does not pull the fits to it.
         held = self._grip is not None and joints is not None and self._grip_away == 0
+        grasped = self._grasped() if held else self._check
         for M, f, r, how in cands:
             chk = fit.depth_check(
                 self.K, M, self._check, depth_m, excl, c.depth_tol_m, static, self._slack_px
@@ -307,8 +313,8 @@ class ToolTracker:
                 continue  # no fit without depth evidence, unless the held tool is hidden in the hand
             if how.endswith("alone") and chk.support < c.alone_support and not hidden:
                 continue  # an unrefined fit needs more evidence than ICP's
-            if held and hand_distance(joints, se3.apply(M, self._check)) > c.held_gate_m:
-                continue  # a held tool stays in the hand
+            if held and hand_distance(joints, se3.apply(M, grasped)) > c.held_gate_m:
+                continue  # a held tool stays in the hand, by the part it is held by
             if how.startswith("ICP") and r > c.icp_max_rmse_m:
                 continue
             score = chk.score + 0.5 * self._tracks.agree(M) - (1.0 if how == "features alone" else 0.0)
@@ -317,6 +323,8 @@ class ToolTracker:
                 score -= c.hand_prior_weight * min(
                     1.0, (ang / c.hand_prior_deg) ** 2 + (dist / c.hand_prior_m) ** 2
                 )
+            ang = fit.pose_gap(M, M_pred, self._centre())[0]
+            score -= c.turn_prior_weight * min(1.0, (ang / c.turn_prior_deg) ** 2)
             if best is None or score > best[0]:
                 best = (score, M, f, r, how, chk)
         if best is None:
@@ -361,6 +369,18 @@ class ToolTracker:
         step = TrackStep(index, M, "tracked", k, ratio, rmse, fitness, mask, note)
         self._steps.append(step)
         return step
+
+    def _grasped(self) -> np.ndarray:
+        """The model points (K, 3), frame 0, that the grip's hand touched when it was anchored (within
+        ``hold_distance_m`` of its joints; the nearest one when none is): a knife swung about the hand keeps a
+        point of its 20 cm blade near some joint, but not its handle in the fist."""
+        J, M = self._grip
+        J = J[np.isfinite(J).all(axis=1)]
+        if len(J) == 0:
+            return self._check
+        d = np.linalg.norm(se3.apply(M, self._check)[:, None] - J[None], axis=-1).min(axis=1)
+        near = d < self.config.hold_distance_m
+        return self._check[near] if near.any() else self._check[[int(np.argmin(d))]]
 
     def _distinct(self, starts: list[tuple[np.ndarray, str]]) -> list[tuple[np.ndarray, str]]:
         """``starts`` without those within 1 mm and 0.5 degrees of an earlier one (ICP from there lands on
@@ -410,6 +430,15 @@ class ToolTracker:
             if palm_moved >= c.still_hand_m or step >= c.still_palm_step_m:
                 return False
         return True
+
+    def _at_rest(self, rgb: np.ndarray, depth_m: np.ndarray, excl: np.ndarray | None) -> bool:
+        """Whether the tool, not moved since frame 0, still lies there: its frame-0 view is unchanged where
+        visible (:meth:`SceneChange.unchanged`)."""
+        c = self.config
+        if len(self._good) != len(self._steps) or not np.array_equal(self._good[-1][1], np.eye(4)):
+            return False
+        share = self._scene.unchanged(rgb, depth_m, excl, c.rest_colour_tol, c.rest_visible)
+        return share is not None and share >= c.rest_share
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         """(N,) True for the points (N, 3) clear of the support plane."""

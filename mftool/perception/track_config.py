@@ -54,6 +54,10 @@ class TrackConfig:
     hand_prior_deg: float = 30.0  # scale of the penalty for straying from the held hand's prediction
     hand_prior_m: float = 0.015
     hand_prior_weight: float = 0.4
+    turn_prior_deg: float = (
+        30.0  # scale of the penalty for turning away from the constant-velocity prediction
+    )
+    turn_prior_weight: float = 0.1
     change_tol_m: float = (
         0.01  # depth change from frame 0 (at 1 m; grows with depth squared) that is not noise
     )
@@ -63,6 +67,12 @@ class TrackConfig:
     still_trusted_tracks: int = (
         10  # ... unless this many still tracks lie on the tool: they outweigh the palm
     )
+    # Before the tool first moves, it still lies at its frame-0 pose while this share of its visible frame-0
+    # pixels keep their colour (within rest_colour_tol of 255) and depth (a resting knife 0.83-1.0 with a hand
+    # over it, a lifting one below 0.5 within 2 frames), provided rest_visible of them are visible.
+    rest_share: float = 0.7
+    rest_colour_tol: int = 25
+    rest_visible: float = 0.15
     reseed_support: float = 0.35  # depth support a pose needs for new features to be seeded from it
     alone_support: float = 0.35  # depth support a features-only or hand-only candidate needs
     held_gate_m: float = 0.05  # a held tool's candidate with no model point this near a hand joint fails

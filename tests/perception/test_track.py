@@ -286,3 +286,54 @@ def test_a_hand_reaching_over_a_resting_tool_does_not_move_it():
     assert all(s.note == "still" and np.array_equal(s.M, np.eye(4)) for s in steps[1:]), [
         s.note for s in steps
     ]
+
+
+def _bar_video(n_still: int, n: int):
+    """A thin uniform bar (a knife's blade: 20 x 2 x 0.4 cm, no texture to track) resting on the table for
+    ``n_still`` frames, then slid 1.5 cm sideways, lifted 0.5 cm and turned 3 degrees a frame; and the joints of
+    a hand sweeping 1 cm a frame over it, 1 cm above, from frame 1."""
+    bar = _box_points(size=(0.20, 0.02, 0.004), step=0.001)
+    grey = np.full(len(bar), 230, np.uint8)
+    centre = bar.mean(axis=0)
+    frames, hands = [], []
+    for i in range(n):
+        k = max(i - n_still, 0)
+        M = se3.make(so3.exp(np.radians([0.0, 3.0 * k, 0.0])), np.zeros(3))
+        M = (
+            se3.make(np.eye(3), centre + np.array([0.0, 0.015 * k, -0.005 * k]))
+            @ M
+            @ se3.make(np.eye(3), -centre)
+        )
+        rgb, depth, mask = _render(se3.apply(M, bar), grey)
+        depth = (depth + np.random.default_rng(i).normal(0, 0.001, depth.shape)).astype(np.float32)
+        frames.append((rgb, depth, mask, M))
+        hands.append(_hand_joints(se3.make(np.eye(3), [0.01 * i - 0.05, 0.0, -0.01]), centre))
+    return frames, hands, centre
+
+
+@pytest.mark.parametrize("rest_share", [TrackConfig().rest_share, 1.01])
+def test_a_textureless_tool_at_rest_under_a_sweeping_hand_keeps_its_pose(rest_share):
+    # No tracks say the bar is still (features_max 0: none, as on a textureless knife under a hand), and any pose
+    # nearby fits the flat table's depth: its frame-0 view, unchanged, says it still lies there (rest_share
+    # 1.01: never, and the hand drags it along).
+    frames, hands, centre = _bar_video(6, 6)
+    rgb0, depth0, mask0, _ = frames[0]
+    tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig(rest_share=rest_share, features_max=0))
+    for (rgb, depth, _, _), hand in zip(frames[1:], hands[1:], strict=True):
+        tracker.update(rgb, depth, hand=hand, hand_side="right")
+    steps = tracker.finish()
+    at_rest = [np.array_equal(s.M, np.eye(4)) and s.note.startswith("at rest") for s in steps[1:]]
+    assert all(at_rest) == (rest_share <= 1.0), [s.note for s in steps]
+    rot, trans = _errors(steps, frames, centre)
+    assert (rot.max() < 0.1 and trans.max() < 0.001) == (rest_share <= 1.0), (rot, trans)
+
+
+def test_an_unchanged_view_of_the_tool_says_it_rests_a_lifted_one_not():
+    frames, _, _ = _bar_video(2, 4)
+    rgb0, depth0, mask0, _ = frames[0]
+    scene = SceneChange(depth0, mask0, 0.01, 2, rgb0)
+    assert scene.unchanged(frames[1][0], frames[1][1], None, 25, 0.15) == pytest.approx(1.0)
+    assert scene.unchanged(frames[3][0], frames[3][1], None, 25, 0.15) < 0.3  # lifted: the table shows
+    hand = np.ones((H, W), bool)
+    assert scene.unchanged(frames[1][0], frames[1][1], hand, 25, 0.15) is None  # hidden: nothing to say
+    assert SceneChange(depth0, mask0, 0.01, 2).unchanged(rgb0, depth0, None, 25, 0.15) is None
