@@ -271,9 +271,10 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
             i += 1
         return i
     # cut, brush: the first frame in contact with the target and down at the stroke's height (the lowest
-    # height while in contact, within a centimetre: a tracked pose jitters by millimetres)
+    # height while in contact, within a centimetre: a tracked pose jitters by millimetres), in the first
+    # approach: a knife put down on the table beside the board touches it too, lower than any stroke
     h = c.h[s0 : hi + 1]
-    touch = np.flatnonzero(d <= d.min() + CONTACT_M)
+    touch = near[d[near] <= d[near].min() + CONTACT_M]
     if c.d[t_g] <= d.min() + CONTACT_M:
         # It starts touching the target (an eraser on a board's ledge): the lowest point of the approach.
         first = s0 + int(near[np.flatnonzero(h[near] <= h[near].min() + 0.004)[0]])

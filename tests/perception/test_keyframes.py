@@ -81,28 +81,45 @@ def test_bridged_frames_are_never_keyframes_and_noise_is_tolerated():
     assert reliable[step.t_f] and abs(step.t_f - t_f) <= 3 and step.confidence < 1.0
 
 
-def test_pound_strikes_are_made_lifted_not_by_the_put_down_beside_the_target():
-    """A hammer resting 1.5 mm from the nail block strikes a nail head 1 cm above the block's points, then is
-    carried back over its place and put down there, still in the hand (so the use runs to the end of the
-    video): the put-down comes nearer the block than the strike, and the strike is still t_f."""
+def _put_down_beside(function: str, target_top: float, tool_x: float):
+    """A tool resting at ``tool_x`` used on the target (``_demo``), then carried back and put down on the
+    table 1.5 mm from the target, still in the hand (so the use runs to the end of the video): the evidence
+    curves and the true t_f."""
     t, M, tool, target, hands, _t_g, t_f = _demo(
-        "pound", np.random.default_rng(5), tool_x=0.06 + 0.05 + 0.0015, target_top=0.03
+        function, np.random.default_rng(5), tool_x=tool_x, target_top=target_top
     )
-    lifted = t_f + 10 + 10  # the hold at the strike, then the lift back above the block
+    lifted = t_f + 10 + 10  # the hold at the function, then the lift back above the target
+    put = se3.make(np.eye(3), [0.06 + 0.05 + 0.0015 - tool_x, 0.0, 0.0])
     back = [M[lifted]]
-    for T_to, n in ((se3.make(np.eye(3), [0.0, 0.0, 0.1]), 20), (np.eye(4), 15)):
+    for T_to, n in ((se3.make(np.eye(3), [0.0, 0.0, 0.1]) @ put, 20), (put, 15)):
         T_from = back[-1]
         back += [se3.interpolate(T_from, T_to, s) for s in _mj(n + 1)[1:]]
-    M = np.concatenate([M[: lifted + 1], np.array(back[1:]), np.repeat(np.eye(4)[None], 20, axis=0)])
+    M = np.concatenate([M[: lifted + 1], np.array(back[1:]), np.repeat(put[None], 20, axis=0)])
     held = hands[lifted]
     hands = [
         *hands[: lifted + 1],
         *(se3.apply(T, se3.apply(se3.inverse(M[lifted]), held)) for T in M[lifted + 1 :]),
     ]
     t = np.arange(len(M)) / FPS
-    ev = evidence_curves(t, M, tool, target, hands)
+    return evidence_curves(t, M, tool, target, hands), t_f
+
+
+def test_pound_strikes_are_made_lifted_not_by_the_put_down_beside_the_target():
+    """A hammer strikes a nail head 1 cm above the block's points; put down beside the block it comes nearer
+    the block than at the strike, and the strike is still t_f."""
+    ev, t_f = _put_down_beside("pound", 0.03, 0.06 + 0.05 + 0.0015)
     assert ev.tool_target_m[-1] < ev.tool_target_m[t_f] - 0.005
     (step,) = function_plan(ev, ["pound"])
+    assert abs(step.t_f - t_f) <= 3, (step, t_f)
+
+
+def test_a_cut_is_on_the_first_approach_not_the_put_down_beside_the_target():
+    """A knife resting 14 cm from the board cuts down onto its top (4 cm up), then is put down on the table
+    beside it, 1.5 mm away: in contact there too, and lower than the stroke (bench/extract_quality.py's
+    chef's knife, seed 2: t_f read at the put-down, 65 frames late)."""
+    ev, t_f = _put_down_beside("cut", 0.04, 0.25)
+    assert ev.tool_target_m[-1] < 0.006 and ev.tool_height_m[-1] < ev.tool_height_m[t_f] - 0.02
+    (step,) = function_plan(ev, ["cut"])
     assert abs(step.t_f - t_f) <= 3, (step, t_f)
 
 
