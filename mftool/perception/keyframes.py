@@ -44,6 +44,9 @@ CONTACT_M = 0.006
 #: The tool is clearly lifted this far (m) above its grasp height; the top of the lift tolerates dips this small.
 LIFT_M = 0.03
 TOP_TOL_M = 0.002
+#: The first approach to the target ends where the tool goes this far (m) from it (cut, brush): strokes
+#: stay within 2 cm of a board, a knife carried back to be put down beside it goes 5-9 cm away.
+APPROACH_M = 0.04
 #: The stroke's height band (m) above the lowest height in contact (cut, brush).
 STROKE_BAND_M = 0.01
 #: The hand touches the tool within this (m), and its fingers take this long (s) to close from first touch;
@@ -271,10 +274,13 @@ def _t_f(function: str, c: _Curves, t_g: int, t_end: int) -> int:
             i += 1
         return i
     # cut, brush: the first frame in contact with the target and down at the stroke's height (the lowest
-    # height while in contact, within a centimetre: a tracked pose jitters by millimetres), in the first
-    # approach: a knife put down on the table beside the board touches it too, lower than any stroke
+    # height while in contact, within a centimetre: a tracked pose jitters by millimetres), before the tool
+    # first leaves the target: a knife put down on the table beside the board touches it too, lower than any
+    # stroke
     h = c.h[s0 : hi + 1]
-    touch = near[d[near] <= d[near].min() + CONTACT_M]
+    left = np.flatnonzero((np.arange(len(d)) > near[0]) & (d > d.min() + APPROACH_M))
+    first_use = d[: left[0] if len(left) else len(d)]
+    touch = np.flatnonzero(first_use <= first_use.min() + CONTACT_M)
     if c.d[t_g] <= d.min() + CONTACT_M:
         # It starts touching the target (an eraser on a board's ledge): the lowest point of the approach.
         first = s0 + int(near[np.flatnonzero(h[near] <= h[near].min() + 0.004)[0]])
