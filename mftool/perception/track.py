@@ -433,12 +433,16 @@ class ToolTracker:
 
     def _at_rest(self, rgb: np.ndarray, depth_m: np.ndarray, excl: np.ndarray | None) -> bool:
         """Whether the tool, not moved since frame 0, still lies there: its frame-0 view is unchanged where
-        visible (:meth:`SceneChange.unchanged`)."""
+        visible (:meth:`SceneChange.unchanged`), or the hand ``excl`` covers most of it (a hand closing over a
+        resting knife hides it without moving it, and a thin blade lying flat fits the table's depth shifted
+        as well as where it lies: its first move has to be seen)."""
         c = self.config
         if len(self._good) != len(self._steps) or not np.array_equal(self._good[-1][1], np.eye(4)):
             return False
         share = self._scene.unchanged(rgb, depth_m, excl, c.rest_colour_tol, c.rest_visible)
-        return share is not None and share >= c.rest_share
+        if share is None:
+            return excl is not None and excl[self._scene.core0].mean() > c.rest_hidden
+        return share >= c.rest_share
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         """(N,) True for the points (N, 3) clear of the support plane."""
