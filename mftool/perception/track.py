@@ -273,9 +273,15 @@ class ToolTracker:
         self._tracks.keep(ok)
         self._gray_prev = gray
         still = self._is_still(flow, palm_moved, joints, M_last, excl)
-        # Where the tracks cannot say (too few on a textureless tool), the tool's frame-0 view can; tracks that
-        # moved outweigh it (a large tool's first small steps keep most of its view).
-        rest = not still and (flow is None or flow < c.still_px) and self._at_rest(rgb, depth_m, excl)
+        # Where the tracks cannot say (too few on a textureless tool) whether a hand near the tool moved it, the
+        # tool's frame-0 view can; tracks that moved outweigh it (a large tool's first small steps keep most of
+        # its view). With no hand near, nothing pulls a resting tool: the fits judge as before.
+        rest = (
+            not still
+            and joints is not None
+            and (flow is None or flow < c.still_px)
+            and self._at_rest(rgb, depth_m, excl)
+        )
         if still or rest:
             # Nothing moved: keep the pose (no ICP jitter; the frames before the grasp stay at identity), and
             # re-anchor the grip here, since a hand that has not moved the tool yet does not hold it yet.
@@ -433,16 +439,12 @@ class ToolTracker:
 
     def _at_rest(self, rgb: np.ndarray, depth_m: np.ndarray, excl: np.ndarray | None) -> bool:
         """Whether the tool, not moved since frame 0, still lies there: its frame-0 view is unchanged where
-        visible (:meth:`SceneChange.unchanged`), or the hand ``excl`` covers most of it (a hand closing over a
-        resting knife hides it without moving it, and a thin blade lying flat fits the table's depth shifted
-        as well as where it lies: its first move has to be seen)."""
+        visible (:meth:`SceneChange.unchanged`)."""
         c = self.config
         if len(self._good) != len(self._steps) or not np.array_equal(self._good[-1][1], np.eye(4)):
             return False
         share = self._scene.unchanged(rgb, depth_m, excl, c.rest_colour_tol, c.rest_visible)
-        if share is None:
-            return excl is not None and excl[self._scene.core0].mean() > c.rest_hidden
-        return share >= c.rest_share
+        return share is not None and share >= c.rest_share
 
     def _off_plane(self, pts: np.ndarray) -> np.ndarray:
         """(N,) True for the points (N, 3) clear of the support plane."""

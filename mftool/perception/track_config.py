@@ -73,9 +73,6 @@ class TrackConfig:
     rest_share: float = 0.7
     rest_colour_tol: int = 25
     rest_visible: float = 0.15
-    rest_hidden: float = (
-        0.5  # ... or more than this share of them lie under the hand (it closes over the tool)
-    )
     reseed_support: float = 0.35  # depth support a pose needs for new features to be seeded from it
     alone_support: float = 0.35  # depth support a features-only or hand-only candidate needs
     held_gate_m: float = 0.05  # a held tool's candidate with no model point this near a hand joint fails

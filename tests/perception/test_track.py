@@ -248,8 +248,7 @@ def test_lost_frames_are_carried_by_the_holding_hand():
 def test_a_change_of_hand_is_not_a_motion():
     # The box rests; the hand passed as nearest turns from the right one over it to a left one (here a copy
     # turned 180 degrees: a left palm fits a right one so turned) while the box is hidden (frames 5-7: the hand
-    # covers it, and the camera sees nothing to track features by). A resting tool the hand hides is held
-    # (rest_hidden), which would hide what the handedness does: rest_hidden 1.01 turns that off here.
+    # covers it, and the camera sees nothing to track features by).
     frames, centre = _video(1)
     rgb0, depth0, mask0, _ = frames[0]
     right = _hand_joints(np.eye(4), centre)
@@ -257,7 +256,7 @@ def test_a_change_of_hand_is_not_a_motion():
     left = se3.apply(flip @ se3.make(np.eye(3), -centre), right)
     worst = {}
     for sides in (False, True):
-        tracker = ToolTracker(K, rgb0, depth0, mask0, TrackConfig(rest_hidden=1.01))
+        tracker = ToolTracker(K, rgb0, depth0, mask0)
         for i in range(1, 10):
             hidden = i in (5, 6, 7)
             hand, side = (left, "left") if hidden else (right, "right")
@@ -338,19 +337,3 @@ def test_an_unchanged_view_of_the_tool_says_it_rests_a_lifted_one_not():
     hand = np.ones((H, W), bool)
     assert scene.unchanged(frames[1][0], frames[1][1], hand, 25, 0.15) is None  # hidden: nothing to say
     assert SceneChange(depth0, mask0, 0.01, 2).unchanged(rgb0, depth0, None, 25, 0.15) is None
-
-
-@pytest.mark.parametrize("rest_hidden", [TrackConfig().rest_hidden, 1.01])
-def test_a_resting_tool_the_hand_covers_is_not_moved_by_it(rest_hidden):
-    # The hand closes over the resting bar, hiding it whole (frames 2-5), its palm still moving: nothing
-    # seen says the bar moved (rest_hidden 1.01: the hidden hand's pose is taken, and drags it along).
-    frames, hands, _ = _bar_video(8, 8)
-    rgb0, depth0, mask0, _ = frames[0]
-    config = TrackConfig(rest_hidden=rest_hidden, features_max=0)
-    tracker = ToolTracker(K, rgb0, depth0, mask0, config)
-    cover = cv2.dilate(mask0.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
-    for i, ((rgb, depth, _, _), hand) in enumerate(zip(frames[1:], hands[1:], strict=True), start=1):
-        tracker.update(rgb, depth, cover if 2 <= i <= 5 else None, hand=hand, hand_side="right")
-    steps = tracker.finish()
-    held = all(np.array_equal(s.M, np.eye(4)) for s in steps)
-    assert held == (rest_hidden <= 1.0), [s.note for s in steps]
