@@ -276,11 +276,18 @@ def _first_strike(c: _Curves, t_g: int, s0: int, hi: int) -> int:
     off the unsmoothed height: a frame where the height stops falling (a local minimum), reached by a drop
     at least STRIKE_DROP_SHARE of the fastest in the use, within STRIKE_BAND_M of the nearest approach to
     the target (a pose tracked at speed is centimetres off: the sample hammer demo's first strike reads
-    2.6 cm from the nail, its last 0.7 cm). Without such a frame: the first contact reached fast, on the
-    smoothed curves."""
+    2.6 cm from the nail, its last 0.7 cm). The tracker loses a tool at speed, so a strike's fall is often
+    bridged: a drop into a tracked frame is measured from the last tracked frame before it over one frame's
+    time (the fastest the unseen fall may have been; spread over the bridge, the sample pound demo's first
+    strike fell at 0.08 m/s, and a 3 cm jitter on the nail two frames later read as the strike), and a drop into a bridged frame does not
+    count. Without such a frame: the first contact reached fast, on the smoothed curves."""
     lifted = c.h[s0 : hi + 1] > c.h[t_g] + LIFT_M
     d = np.where(lifted, c.d_raw[s0 : hi + 1], np.inf) if lifted.any() else c.d_raw[s0 : hi + 1]
-    drop = np.clip(-np.diff(c.h_raw[s0 - 1 : hi + 2]) / np.diff(c.t[s0 - 1 : hi + 2]), 0.0, None)
+    into = np.arange(s0, hi + 2)
+    last = np.maximum.accumulate(np.where(c.reliable, np.arange(len(c.t)), -1))[into - 1]
+    before = np.where(last >= 0, last, into - 1)
+    fall = (c.h_raw[before] - c.h_raw[into]) / (c.t[into] - c.t[into - 1])
+    drop = np.where(c.reliable[into], fall, 0.0).clip(0.0, None)
     bottom = drop[:-1] > STRIKE_DROP_SHARE * drop.max()
     bottom &= c.h_raw[s0 + 1 : hi + 2] >= c.h_raw[s0 : hi + 1]
     strikes = np.flatnonzero(bottom & (d <= d.min() + STRIKE_BAND_M) & c.reliable[s0 : hi + 1])

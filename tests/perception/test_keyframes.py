@@ -214,3 +214,13 @@ def test_pound_t_f_is_the_first_strike_of_a_5_fps_video_though_it_reads_far():
     d_far[28] = 0.05  # 4.5 cm farther than the others: not a strike on the target
     (step,) = function_plan(_curves(h, d_far, hand), ["pound"])
     assert step.t_f == 32, step
+
+
+def test_pound_t_f_is_a_first_strike_whose_fall_was_bridged():
+    # The tracker lost the tool as it fell (frames 26-27 bridged): interpolated over, the fall spreads over
+    # three frames at a third of its speed, and the later strikes' one-frame drops made it too slow to count.
+    h, d, hand = _pound_at_5fps()
+    reliable = np.ones(len(h), dtype=bool)
+    reliable[26:28] = False
+    (step,) = function_plan(_curves(h, d, hand), ["pound"], reliable=reliable)
+    assert step.t_f == 28, step
