@@ -11,7 +11,8 @@ two category) in ``--layouts`` fresh scenes (layout seeds 0..N-1), through trans
 - the method's successes, and where it stopped otherwise (the stage and its first words);
 - the expert's successes on the same scenes;
 
-then the same per level (instance, category). Scenes and the extract logs are cached in ``--cache``.
+then the same per level (instance, category). Scenes are cached in ``--cache``; the sample
+demo is extracted afresh once per run (a cached extract log would score an older extract).
 ``--demo truth`` replaces `mftool extract` by the demo's ground truth (`mftool eval gt-extract`): the later
 stages measured apart from extract's errors.
 
@@ -80,11 +81,13 @@ def run(functions: tuple[str, ...], layouts: int, cache: Path, demo: str = "extr
         e for e in assets.catalog() if e.role == "tool" and e.function in functions and e.level != "demo"
     ]
     work = [(e, s) for e in tools for s in range(layouts)]
+    extracted: set[str] = set()
     for e, seed in tqdm(work, desc="pipeline", file=sys.stderr):
         folder = cache / e.function
         folder.mkdir(parents=True, exist_ok=True)
         extract_log = folder / f"demo.{demo}.mcap"
-        if not extract_log.exists():
+        if e.function not in extracted:  # once per run: a cached extract log would score an older extract
+            extracted.add(e.function)
             make = run_extract if demo == "extract" else write_gt_extract
             make(ROOT / "sample_logs" / f"{e.function}_demo.mcap", extract_log)
         scene_log = folder / f"{e.name}_{seed}.scene.mcap"
