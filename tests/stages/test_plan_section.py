@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from mftool.geometry import pinhole, se3
+from mftool.perception.footprint import completed
+from mftool.stages.plan import sample_grasps
 from mftool.stages.plan.carve import section_reach
 from mftool.stages.plan.section import fit_section, round_section
 from mftool.stages.plan.silhouette import View, depth_outline, unseen_outline
@@ -118,3 +120,16 @@ def test_the_section_may_reach_its_far_side_the_camera_did_not_see(drift_m):
     away = T_DOWN.copy()
     away[1, 3] = 0.1  # 10 cm beside the handle: nothing to reach but the planned section
     assert section_reach(least, away[None], np.array([0.015]), table_z=0.0)[0] == pytest.approx(0.0075)
+
+
+def test_points_lifted_where_the_camera_saw_the_table_do_not_hold_the_grasp():
+    # A mask 2 px wider than the handle (the transfer's refined mask added 734 px on the cut sample): the
+    # transfer lifts its pixels that no point explains onto a plane 1 cm above the table, beside the handle,
+    # and filled down to the table they were material between the pads (the sample cleaver's 24 mm handle
+    # measured 38 mm). Their pixels' depth shows the table there: the plan drops them.
+    view, seen = _view(-2, noise_m=0.001)
+    points = completed(view.camera, view.T_cam_from_base, view.tool_mask, view.depth_m, seen, 0.0)
+    assert np.abs(points[len(seen) :, 1]).max() > R_M + 0.02  # lifted well beside the handle
+    best = sample_grasps(points, np.zeros((0, 3)), np.array([0.0, -R_M, R_M]), np.eye(4), view=view)[0]
+    assert not best.rejected
+    assert best.width_m == pytest.approx(2 * R_M, abs=0.003)

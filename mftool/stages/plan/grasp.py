@@ -8,7 +8,11 @@ A single view does not see a tool's underside: the tool rests on the table, so w
 point, down to the table (the scene's lowest point), is taken as material (``fill_step_m`` apart).
 
 With a camera view, the tool mask's edge is first moved to the depth image's
-(:func:`.silhouette.depth_outline`), and the depth image's points within it join the tool's. Candidates
+(:func:`.silhouette.depth_outline`), the tool's points where the camera saw past the tool (outside
+:func:`.silhouette.unseen_outline`: their pixel's depth on the table or behind) are dropped (points the
+transfer lifted onto a plane 1 cm above the table, :mod:`mftool.perception.footprint`, land beside a taller
+part: beside the sample cleaver's 24 mm handle they made it 38 mm across the pads), and the depth image's
+points within the outline join the tool's. Candidates
 come first from the held section taken as a cylinder (:mod:`.section`: measured on the outline across the
 view, or without a view fitted to the points), holding its centre line, opened ``clearance_m`` wider than
 its diameter. When none of those is kept (the section is not round, or part of a handle missing from the
@@ -50,6 +54,7 @@ from mftool.stages.plan.silhouette import (
     outline_points,
     pixel_m,
     table_height,
+    unseen_outline,
 )
 
 #: Fewer held points than this give no section to fit (its axis needs three, its width a few more).
@@ -418,6 +423,15 @@ def sample_grasps(
     tool = voxel_subsample(np.asarray(tool_points, dtype=float), config.voxel_m)
     target = voxel_subsample(np.asarray(target_points, dtype=float).reshape(-1, 3), config.voxel_m)
     q_grasp = np.asarray(q_grasp, dtype=float)
+    tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
+    table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
+    if view is not None:
+        table_z = table_height(view) or table_z
+        view = depth_outline(view, table_z)
+        if view.depth_m is not None:
+            seen = unseen_outline(view).in_mask(tool_b)
+            if seen.any():
+                tool, tool_b = tool[seen], tool_b[seen]
     d = np.linalg.norm(tool - q_grasp, axis=1)
     if not len(d) or d.min() > config.max_unseen_m:
         raise PlanInfeasible(
@@ -434,11 +448,7 @@ def sample_grasps(
         )
     order = np.argsort(np.linalg.norm(held - q_grasp, axis=1), kind="stable")
     anchors = se3.apply(T_base_from_frame, voxel_subsample(held[order], config.anchor_m)[: config.anchors])
-    tool_b, target_b = se3.apply(T_base_from_frame, tool), se3.apply(T_base_from_frame, target)
-    table_z = float(np.concatenate([tool_b, target_b])[:, 2].min())
     if view is not None:
-        table_z = table_height(view) or table_z
-        view = depth_outline(view, table_z)
         tool_b = np.concatenate([tool_b, voxel_subsample(outline_points(view), config.voxel_m)])
     tool_b = fill_down(tool_b, table_z, config.fill_step_m)
     target_b = fill_down(target_b, table_z, config.fill_step_m)
