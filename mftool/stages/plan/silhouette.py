@@ -66,8 +66,7 @@ def table_height(view: View, *, ring_px: tuple[int, int] = (4, 9)) -> float | No
     ring = ndimage.binary_dilation(view.tool_mask, disk, iterations=ring_px[1]) & ~near & (depth > 0)
     if not ring.any():
         return None
-    v, u = np.nonzero(ring)
-    p_cam = pinhole.backproject(view.camera, np.stack([u, v], axis=-1).astype(float), depth[v, u])
+    p_cam, _ = pinhole.depth_points(view.camera, depth, ring)
     return float(np.median(se3.apply(se3.inverse(view.T_cam_from_base), p_cam)[:, 2]))
 
 
@@ -124,9 +123,7 @@ def outline_points(view: View) -> np.ndarray:
     """The depth image's points within the tool's outline (N, 3, base frame); none without a depth image."""
     if view.depth_m is None:
         return np.zeros((0, 3))
-    v, u = np.nonzero(view.tool_mask & (np.asarray(view.depth_m) > 0))
-    uv = np.stack([u, v], axis=-1).astype(float)
-    p_cam = pinhole.backproject(view.camera, uv, np.asarray(view.depth_m, dtype=float)[v, u])
+    p_cam, _ = pinhole.depth_points(view.camera, np.asarray(view.depth_m, dtype=float), view.tool_mask)
     return se3.apply(se3.inverse(view.T_cam_from_base), p_cam)
 
 
