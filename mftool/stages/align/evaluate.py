@@ -104,7 +104,8 @@ class TargetShape:
         p = np.asarray(points, dtype=float).reshape(-1, 3)
         top = float(np.percentile(p[:, 2], 99))
         face = p[p[:, 2] >= top - 0.01]
-        peak_z = float(np.sort(p[:, 2])[::-1][min(PEAK_RANK, len(p)) - 1])
+        k = len(p) - min(PEAK_RANK, len(p))  # the PEAK_RANK-th highest
+        peak_z = float(np.partition(p[:, 2], k)[k])
         peak = p[p[:, 2] >= peak_z - PEAK_BAND_M]
         _, axis = target_symmetry(p)
         return cls(
@@ -244,6 +245,8 @@ def check_plane(rule: Rule, shape: TargetShape, state: KeyframeState) -> Finding
     if below > rule.below_m:
         why = f"the tool reaches {1e2 * below:.1f} cm below its function point: the working side faces away"
         return why, (below - rule.below_m) / HALF_SCORE_M
+    if rule.blade_max_deg >= 90.0:  # not checked: a lean is at most 90
+        return PASS
     lean = blade_lean_deg(state.tool_points, state.frame.origin)
     if lean > rule.blade_max_deg:
         why = (
